@@ -1,0 +1,118 @@
+"""The GP surrogate: BoTorch ``SingleTaskGP`` on ν ∈ [0, 1]² with an SE (RBF, ARD) kernel.
+
+Each observation is a success rate y = s/n from n binary trials, so its sampling variance is
+binomial, Var[y] = p(1 − p)/n. With ``noise="binomial"`` that variance is passed as
+``train_Yvar`` (a fixed, heteroskedastic noise; BoTorch standardizes it together with Y), with
+p estimated by the Jeffreys posterior mean p̃ = (s + ½)/(n + 1) so that 0/n and n/n do not get
+zero noise, and floored at ``yvar_floor``. ``noise="learned"`` fits one homoskedastic noise
+level instead (what the reference code does). ``noise_deg > 0`` swaps the kernel for the
+input-noise SE kernel of Theorem 3 (:class:`~vantage.optim.kernels.InputNoiseRBFKernel`).
+
+References: Rasmussen & Williams (2006), *Gaussian Processes for Machine Learning*, ch. 2, 5;
+Balandat et al. (2020), *BoTorch*, NeurIPS; Hvarfner et al. (2024), *Vanilla Bayesian
+Optimization Performs Great in High Dimensions* (the dimension-scaled lengthscale prior).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Literal
+
+import torch
+from botorch.fit import fit_gpytorch_mll
+from botorch.models import SingleTaskGP
+from botorch.models.transforms.outcome import Standardize
+from botorch.models.utils.gpytorch_modules import get_covar_module_with_dim_scaled_prior
+from gpytorch.constraints import GreaterThan
+from gpytorch.kernels import ScaleKernel
+from gpytorch.mlls import ExactMarginalLogLikelihood
+from gpytorch.priors import GammaPrior, LogNormalPrior
+from pydantic import BaseModel, ConfigDict, Field
+from torch import Tensor
+
+from vantage.optim.kernels import InputNoiseRBFKernel, noise_deg_to_unit
+
+DTYPE = torch.double
+
+
+class GPConfig(BaseModel):
+    """Surrogate settings (validated; unknown keys are an error)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    noise: Literal["binomial", "learned"] = "binomial"
+    yvar_floor: float = Field(1e-4, gt=0, description="lower bound on each observation's variance (rate units)")
+    noise_deg: float = Field(0.0, ge=0, le=45, description="camera placement noise σ_x in degrees (Theorem 3)")
+
+
+def binomial_yvar(successes: Tensor, trials: Tensor, floor: float) -> Tensor:
+    """Var[s/n] = p̃(1 − p̃)/n with p̃ = (s + ½)/(n + 1), floored at ``floor``."""
+    p = (successes + 0.5) / (trials + 1.0)
+    return torch.clamp(p * (1.0 - p) / trials, min=floor)
+
+
+def make_covar_module(config: GPConfig, dim: int = 2) -> ScaleKernel:
+    """σ_f² · SE-ARD kernel with BoTorch's dimension-scaled lengthscale prior (input-noise SE if noise_deg > 0)."""
+    base = get_covar_module_with_dim_scaled_prior(ard_num_dims=dim)
+    if config.noise_deg > 0:
+        prior = LogNormalPrior(loc=math.sqrt(2) + 0.5 * math.log(dim), scale=math.sqrt(3))
+        base = InputNoiseRBFKernel(
+            sigma_x=noise_deg_to_unit(config.noise_deg),
+            ard_num_dims=dim,
+            lengthscale_prior=prior,
+            lengthscale_constraint=GreaterThan(2.5e-2, transform=None, initial_value=prior.mode),
+        )
+    return ScaleKernel(base, outputscale_prior=GammaPrior(2.0, 0.15))
+
+
+def fit_gp(X: Tensor, successes: Tensor, trials: Tensor, config: GPConfig, seed: int = 0) -> SingleTaskGP:
+    """Fit a GP to success rates s/n observed at normalized views X (n × 2) by maximizing the marginal likelihood.
+
+    The fit (L-BFGS-B on the MAP objective, BoTorch's ``fit_gpytorch_mll``) is deterministic
+    given the data; ``seed`` seeds the random restarts BoTorch uses if the first fit fails.
+    """
+    X = torch.as_tensor(X, dtype=DTYPE)
+    s = torch.as_tensor(successes, dtype=DTYPE).reshape(-1, 1)
+    n = torch.as_tensor(trials, dtype=DTYPE).reshape(-1, 1)
+    Y = s / n
+    Yvar = binomial_yvar(s, n, config.yvar_floor) if config.noise == "binomial" else None
+    model = SingleTaskGP(
+        X,
+        Y,
+        train_Yvar=Yvar,
+        covar_module=make_covar_module(config, X.shape[-1]),
+        outcome_transform=Standardize(m=1),
+    )
+    mll = ExactMarginalLogLikelihood(model.likelihood, model)
+    with torch.random.fork_rng(), warnings.catch_warnings():
+        torch.manual_seed(seed)
+        warnings.simplefilter("ignore")
+        fit_gpytorch_mll(mll)
+    model.eval()
+    return model
+
+
+def hyperparameters(model: SingleTaskGP) -> dict[str, object]:
+    """Fitted hyperparameters in plain numbers (lengthscales in normalized units and in degrees)."""
+    kernel = model.covar_module
+    base = kernel.base_kernel
+    ls = base.lengthscale.detach().reshape(-1).tolist()
+    out: dict[str, object] = {
+        "lengthscale": ls,
+        "lengthscale_deg": [ls[0] * 180.0, ls[1] * 90.0] if len(ls) == 2 else None,
+        "outputscale": float(kernel.outputscale.detach()),
+    }
+    noise = getattr(model.likelihood, "noise", None)
+    if noise is not None and noise.numel() == 1:
+        out["noise"] = float(noise.detach())
+    if isinstance(base, InputNoiseRBFKernel):
+        out["sigma_x"] = base.sigma_x.tolist()
+    return out
+
+
+def posterior_mean_std(model: SingleTaskGP, X: Tensor) -> tuple[Tensor, Tensor]:
+    """Posterior mean and standard deviation of the latent success f at X (rate units)."""
+    with torch.no_grad():
+        post = model.posterior(torch.as_tensor(X, dtype=DTYPE))
+        return post.mean.reshape(-1), post.variance.clamp_min(0).sqrt().reshape(-1)

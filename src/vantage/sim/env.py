@@ -1,0 +1,268 @@
+"""A robosuite task whose ``agentview`` camera sits at a viewpoint θ, or moves along a path.
+
+:class:`ViewpointEnv` wraps a robosuite 1.5 environment (Panda, BASIC composite controller
+with an OSC_POSE arm) and owns three things robosuite gets wrong for Vantage:
+
+* the camera: a pose written to ``model.cam_pos/cam_quat`` is re-applied after every
+  ``reset()`` (a hard reset rebuilds the model and loses it), and the first observation of
+  an episode is rendered *after* the camera is placed, so it already shows θ;
+* seeding: robosuite's placement samplers keep the generator they were built with, so
+  reseeding ``env.rng`` alone does nothing; :func:`seed_robosuite_env` reseeds them all;
+* speed: images come from :class:`~vantage.sim.render.FastRenderer` (or, for checks,
+  from robosuite's own camera observation with ``renderer="robosuite"``).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterator
+from typing import Any, Literal
+
+import numpy as np
+
+import vantage.sim  # noqa: F401  (selects headless rendering before MuJoCo loads)
+from vantage.errors import VantageError
+from vantage.sim.render import FastRenderer, robosuite_flips_images
+from vantage.sim.tasks import TaskSpec, get_task
+from vantage.viewpoints import DEFAULT_VIEW, CameraPath, CameraPose, Viewpoint
+
+IMAGE_KEY_SUFFIX = "_image"
+RendererName = Literal["fast", "robosuite"]
+
+
+def _quiet_robosuite() -> None:
+    """Keep robosuite's import-time warnings (macros, optional robots) off the console."""
+    logging.getLogger("robosuite_logs").addFilter(lambda record: record.levelno >= logging.ERROR)
+
+
+def make_robosuite_env(task: TaskSpec, *, seed: int, image_size: int | None, hard_reset: bool = False) -> Any:
+    """Build the robosuite environment of ``task``; with ``image_size`` robosuite renders camera obs."""
+    _quiet_robosuite()
+    import robosuite
+    from robosuite.controllers import load_composite_controller_config
+
+    controller = load_composite_controller_config(controller="BASIC", robot=task.robot)
+    camera_kwargs: dict[str, Any] = {"use_camera_obs": False, "has_offscreen_renderer": False}
+    if image_size is not None:
+        camera_kwargs = {
+            "use_camera_obs": True,
+            "has_offscreen_renderer": True,
+            "camera_names": task.camera,
+            "camera_heights": image_size,
+            "camera_widths": image_size,
+        }
+    return robosuite.make(
+        task.env_name,
+        robots=task.robot,
+        controller_configs=controller,
+        has_renderer=False,
+        reward_shaping=False,
+        control_freq=task.control_freq,
+        horizon=task.horizon,
+        ignore_done=True,
+        hard_reset=hard_reset,
+        seed=seed,
+        **camera_kwargs,
+        **task.env_kwargs,
+    )
+
+
+def _samplers(initializer: Any) -> Iterator[Any]:
+    """The placement sampler and, for a composite one, every sampler inside it."""
+    if initializer is None:
+        return
+    yield initializer
+    for child in getattr(initializer, "samplers", {}).values():
+        yield from _samplers(child)
+
+
+def seed_robosuite_env(env: Any, seed: int) -> None:
+    """Seed every generator robosuite 1.5 draws an initial scene from.
+
+    ``env.rng`` feeds robot initialization noise and object choice; the placement
+    initializer and its samplers hold their own reference, taken when the model was built.
+    """
+    env.rng = np.random.default_rng(seed)
+    for sampler in _samplers(getattr(env, "placement_initializer", None)):
+        sampler.rng = env.rng
+
+
+class ViewpointEnv:
+    """A task whose camera observation comes from viewpoint θ, or from a moving camera.
+
+    Args:
+        task: a registered task name or :class:`TaskSpec`.
+        camera: a :class:`Viewpoint` (static) or a :class:`CameraPath` (moves every step).
+        seed: seeds the model (e.g. Lift's cube size) and, unless ``reset`` gets one, the scenes.
+        image_size: square image size of ``obs["agentview_image"]``.
+        renderer: ``"fast"`` (:class:`FastRenderer`) or ``"robosuite"`` (its own camera obs).
+        hard_reset: rebuild the model on every reset (robosuite's default; slow, rarely needed).
+    """
+
+    def __init__(
+        self,
+        task: str | TaskSpec,
+        *,
+        camera: Viewpoint | CameraPath = DEFAULT_VIEW,
+        seed: int = 0,
+        image_size: int = 84,
+        renderer: RendererName = "fast",
+        hard_reset: bool = False,
+    ) -> None:
+        self.task = get_task(task) if isinstance(task, str) else task
+        if renderer not in ("fast", "robosuite"):
+            raise VantageError(f"unknown renderer {renderer!r}: use fast or robosuite")
+        if image_size < 1:
+            raise VantageError(f"image size {image_size} is not positive: give e.g. 84")
+        self.renderer_name = renderer
+        self.image_size = image_size
+        self.image_key = self.task.camera + IMAGE_KEY_SUFFIX
+        self.env = make_robosuite_env(
+            self.task, seed=seed, image_size=image_size if renderer == "robosuite" else None, hard_reset=hard_reset
+        )
+        self._seed = seed
+        self._episode = 0
+        self._renderer: FastRenderer | None = None
+        self._renderer_model: Any = None
+        self._camera: Viewpoint | CameraPath = camera
+        self._pose: CameraPose = self._first_pose()
+        self.steps = 0
+        self._apply_pose(self._pose)
+
+    # ----------------------------------------------------------------- camera
+
+    @property
+    def sim(self) -> Any:
+        return self.env.sim
+
+    @property
+    def camera(self) -> Viewpoint | CameraPath:
+        return self._camera
+
+    @property
+    def camera_pose(self) -> CameraPose:
+        """The pose the simulator's camera has now (read back from the model)."""
+        cid = self._camera_id()
+        model = self.sim.model._model
+        return CameraPose(tuple(float(x) for x in model.cam_pos[cid]), tuple(float(x) for x in model.cam_quat[cid]))
+
+    def set_camera(self, camera: Viewpoint | CameraPath) -> None:
+        """Place the camera at a viewpoint or the start of a path; it stays there across resets."""
+        self._camera = camera
+        self._pose = self._first_pose()
+        self._apply_pose(self._pose)
+
+    def _first_pose(self) -> CameraPose:
+        if isinstance(self._camera, CameraPath):
+            return self._camera.first_pose(self.task.rig)
+        return self.task.rig.pose_for(self._camera)
+
+    def _camera_id(self) -> int:
+        cid = self.sim.model.camera_name2id(self.task.camera)
+        if int(self.sim.model._model.cam_bodyid[cid]) != 0:
+            raise VantageError(f"camera {self.task.camera!r} is attached to a moving body: use a world-fixed camera")
+        return cid
+
+    def _apply_pose(self, pose: CameraPose) -> None:
+        import mujoco
+
+        cid = self._camera_id()
+        model, data = self.sim.model._model, self.sim.data._data
+        model.cam_pos[cid] = pose.pos
+        model.cam_quat[cid] = pose.quat_wxyz
+        mujoco.mj_camlight(model, data)  # cam_xpos/xmat from cam_pos/quat; needs current kinematics
+
+    # ----------------------------------------------------------------- images
+
+    def render(self) -> np.ndarray:
+        """The camera image of the current state, in robosuite's image convention."""
+        if self.renderer_name == "robosuite":
+            self._robosuite_context_current()
+            raw = self.sim.render(camera_name=self.task.camera, width=self.image_size, height=self.image_size)
+            return np.ascontiguousarray(raw if robosuite_flips_images() else raw[::-1])
+        model = self.sim.model._model
+        if self._renderer is None or self._renderer_model is not model:
+            if self._renderer is not None:
+                self._renderer.close()
+            self._renderer = FastRenderer(model, self.task.camera, self.image_size, self.image_size)
+            self._renderer_model = model
+        return self._renderer.render(self.sim.data._data)
+
+    def _robosuite_context_current(self) -> None:
+        """robosuite renders into whichever GL context is current; make it its own."""
+        if self.renderer_name == "robosuite":
+            self.sim._render_context_offscreen.gl_ctx.make_current()
+
+    def _observe(self, obs: dict[str, Any], *, refresh: bool = False) -> dict[str, Any]:
+        """Add the camera image; robosuite's own (re-rendered at the current pose if ``refresh``)."""
+        if self.renderer_name == "robosuite":
+            if refresh:
+                self._robosuite_context_current()
+                obs = self.env._get_observations(force_update=True)
+            return dict(obs)
+        obs = dict(obs)
+        obs[self.image_key] = self.render()
+        return obs
+
+    # ----------------------------------------------------------------- episode
+
+    def reset(self, seed: int | None = None) -> dict[str, Any]:
+        """Start an episode; its scene is drawn from ``seed`` (default: env seed + episode index).
+
+        The camera is placed before the first observation is rendered, so it shows θ.
+        """
+        scene_seed = self._seed + self._episode if seed is None else seed
+        self._episode += 1
+        seed_robosuite_env(self.env, scene_seed)
+        self._robosuite_context_current()
+        obs = self.env.reset()
+        self.sim.forward()
+        self._pose = self._first_pose()
+        self._apply_pose(self._pose)
+        self.steps = 0
+        return self._observe(obs, refresh=True)
+
+    def step(self, action: np.ndarray) -> tuple[dict[str, Any], float, bool, dict[str, Any]]:
+        """One control step; a moving camera advances by its (dv, dh) before the step is taken."""
+        action = np.asarray(action, dtype=float)
+        if action.shape != (self.action_dim,):
+            raise VantageError(f"action has shape {action.shape}: {self.task.name} takes {self.action_dim} numbers")
+        if isinstance(self._camera, CameraPath):
+            self._pose = self._camera.next_pose(self.task.rig, self._pose)
+            self._apply_pose(self._pose)
+        self._robosuite_context_current()
+        obs, reward, done, info = self.env.step(action)
+        self.steps += 1
+        done = bool(done) or self.steps >= self.task.horizon
+        return self._observe(obs), float(reward), done, info
+
+    def is_success(self) -> bool:
+        return bool(self.env._check_success())
+
+    @property
+    def action_dim(self) -> int:
+        return int(self.env.action_dim)
+
+    # ----------------------------------------------------------------- states
+
+    def get_state(self) -> np.ndarray:
+        """The flattened simulator state (robomimic's ``states``)."""
+        return np.asarray(self.sim.get_state().flatten())
+
+    def set_state(self, state: np.ndarray) -> None:
+        """Restore a flattened state and refresh kinematics and the camera."""
+        self.sim.set_state_from_flattened(np.asarray(state))
+        self.sim.forward()
+        self._apply_pose(self._pose)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        self.env.close()
+
+    def __enter__(self) -> ViewpointEnv:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,85 @@
+"""A fast offscreen renderer for one camera, equivalent to robosuite's camera observation.
+
+robosuite renders camera observations through its own ``MjRenderContextOffscreen`` with
+multisampling and reflections; on a CPU (llvmpipe) that costs ~55–67 ms per 84×84 frame.
+:class:`FastRenderer` draws the same scene with ``mujoco.Renderer``, with reflections and
+multisample anti-aliasing off, and only the visual geoms (geom group 0 holds robosuite's
+collision geoms and is hidden, as robosuite hides it). Images follow robosuite's
+``IMAGE_CONVENTION`` (``"opengl"``: rows bottom-up), so they drop into its datasets.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from vantage.errors import VantageError
+
+
+def robosuite_flips_images() -> bool:
+    """True when robosuite stores images bottom-up (its default ``"opengl"`` convention)."""
+    from robosuite import macros
+
+    return macros.IMAGE_CONVENTION == "opengl"
+
+
+def upright(image: np.ndarray, bottom_up: bool | None = None) -> np.ndarray:
+    """An image in robosuite's convention turned top-down, for display."""
+    bottom_up = robosuite_flips_images() if bottom_up is None else bottom_up
+    return np.ascontiguousarray(image[::-1]) if bottom_up else image
+
+
+class FastRenderer:
+    """Render one named camera of a MuJoCo model at a fixed size.
+
+    Args:
+        model: the ``mujoco.MjModel`` to draw (robosuite: ``env.sim.model._model``).
+        camera: camera name in the model.
+        height, width: image size in pixels.
+        bottom_up: return rows bottom-up like robosuite's default convention; None asks robosuite.
+        visual_only: hide geom group 0 (robosuite's collision geoms).
+        fast: turn off reflections and multisampling (the speed-up; a small pixel difference).
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        camera: str = "agentview",
+        height: int = 84,
+        width: int = 84,
+        *,
+        bottom_up: bool | None = None,
+        visual_only: bool = True,
+        fast: bool = True,
+    ) -> None:
+        if height < 1 or width < 1:
+            raise VantageError(f"image size {width}x{height} is empty: give a positive size, e.g. 84")
+        self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        if self.camera_id < 0:
+            raise VantageError(f"camera {camera!r} is not in the model: use one of its cameras, e.g. agentview")
+        self.bottom_up = robosuite_flips_images() if bottom_up is None else bottom_up
+        # The framebuffer must hold the image; multisampling is fixed when the context is made.
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+        saved_samples = model.vis.quality.offsamples
+        if fast:
+            model.vis.quality.offsamples = 0
+        try:
+            self._renderer = mujoco.Renderer(model, height=height, width=width)
+        finally:
+            model.vis.quality.offsamples = saved_samples
+        if fast:
+            self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        self._option = mujoco.MjvOption()
+        if visual_only:
+            self._option.geomgroup[0] = 0
+        self.height, self.width = height, width
+
+    def render(self, data: mujoco.MjData) -> np.ndarray:
+        """The camera image (H, W, 3) uint8 of the current ``data`` (its kinematics must be current)."""
+        self._renderer.update_scene(data, camera=self.camera_id, scene_option=self._option)
+        image = self._renderer.render()
+        return np.ascontiguousarray(image[::-1]) if self.bottom_up else image
+
+    def close(self) -> None:
+        self._renderer.close()
