@@ -153,7 +153,12 @@ class CameraPose:
     quat_wxyz: tuple[float, float, float, float]
 
     def as_dict(self) -> dict[str, list[float]]:
-        return {"pos": [float(x) for x in self.pos], "quat_wxyz": [float(x) for x in self.quat_wxyz]}
+        """JSON-ready; rounded to 1e-12 so that exact zeros print as 0.0, not as 1e-17."""
+        return {"pos": _rounded(self.pos), "quat_wxyz": _rounded(self.quat_wxyz)}
+
+
+def _rounded(values: Iterable[float]) -> list[float]:
+    return [round(float(x), 12) + 0.0 for x in values]
 
 
 def _canonical_quat(quat_wxyz: Iterable[float]) -> tuple[float, float, float, float]:

@@ -1,0 +1,47 @@
+# Vantage: `make demo` runs the main job on a small default, `make test` runs lint and the tests.
+# Each target installs what it needs first (system packages, .venv, torch, the package); a second run skips it.
+
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV   := .venv
+BIN    := $(VENV)/bin
+# torch + torchvision go first, in their own pip call: these builds come from the local wheel cache,
+# and letting the resolver pick torch for the other packages would download gigabytes.
+TORCH  := torch==2.14.1 torchvision==0.29.1
+export MUJOCO_GL ?= egl
+export PYOPENGL_PLATFORM ?= egl
+
+.PHONY: setup test lint demo bench clean-venv
+
+setup: $(VENV)/.vantage-installed
+
+$(VENV)/.system-packages: scripts/install_system_packages.sh
+	@bash scripts/install_system_packages.sh "$(PYTHON)"
+	@$(PYTHON) -m venv $(VENV)
+	@touch $@
+
+$(VENV)/.torch-installed: $(VENV)/.system-packages
+	$(BIN)/pip install --disable-pip-version-check -q $(TORCH)
+	@touch $@
+
+$(VENV)/.vantage-installed: $(VENV)/.torch-installed pyproject.toml
+	$(BIN)/pip install --disable-pip-version-check -q -e '.[dev]'
+	@touch $@
+
+lint: setup
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff format --check src tests benchmarks
+
+test: lint
+	$(BIN)/python -m pytest
+
+demo: setup
+	$(BIN)/vantage views --set grid67
+	$(BIN)/vantage pose --task Lift --view 30,15 --json
+	$(BIN)/vantage snapshot --task Lift --views grid67 --out out/lift_grid67.png
+	@echo "demo: open out/lift_grid67.png: the Lift scene from the 67 reference viewpoints"
+
+bench: setup
+	$(BIN)/python benchmarks/render.py
+
+clean-venv:
+	rm -rf $(VENV)

@@ -1,0 +1,167 @@
+"""The simulator camera: placed at θ, kept across resets, moved along paths; seeding; robosuite parity."""
+
+import numpy as np
+import pytest
+
+from vantage.errors import VantageError
+from vantage.sim.env import ViewpointEnv
+from vantage.sim.tasks import TASKS, get_task
+from vantage.viewpoints import REFERENCE_PATHS, Viewpoint
+
+ZERO = np.zeros(7)
+
+
+def mad(a: np.ndarray, b: np.ndarray) -> float:
+    """Mean absolute pixel difference in 0–255 units."""
+    return float(np.abs(a.astype(float) - b.astype(float)).mean())
+
+
+@pytest.fixture(scope="module")
+def fast_env():
+    with ViewpointEnv("Lift", seed=0) as env:
+        yield env
+
+
+@pytest.fixture(scope="module")
+def robosuite_env():
+    with ViewpointEnv("Lift", seed=0, renderer="robosuite") as env:
+        yield env
+
+
+def assert_camera_at(env: ViewpointEnv, view: Viewpoint) -> None:
+    expected = env.task.rig.pose_for(view)
+    assert np.allclose(env.camera_pose.pos, expected.pos, atol=1e-9)
+    assert np.allclose(env.camera_pose.quat_wxyz, expected.quat_wxyz, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", list(TASKS))
+def test_registry_matches_the_live_default_camera(name):
+    task = get_task(name)
+    with ViewpointEnv(task, seed=0) as env:
+        env.set_camera(Viewpoint(0, 0))
+        raw = env.env.sim.model
+        cid = raw.camera_name2id("agentview")
+        # the live model was built by robosuite, not by us: the registry must describe it
+        assert np.allclose(raw.cam_pos[cid], task.rig.default.pos, atol=1e-6)
+        assert np.allclose(raw.cam_quat[cid], task.rig.default.quat_wxyz, atol=2e-3)
+        obs = env.reset(seed=0)
+        assert obs["agentview_image"].shape == (84, 84, 3)
+        assert env.action_dim == 7
+
+
+def test_fast_image_matches_robosuite_camera_observation(fast_env, robosuite_env):
+    rng = np.random.default_rng(0)
+    fast_env.set_camera(Viewpoint(0, 0))
+    robosuite_env.set_camera(Viewpoint(0, 0))
+    first_fast, first_rs = fast_env.reset(seed=5), robosuite_env.reset(seed=5)
+    diffs = [mad(first_fast["agentview_image"], first_rs["agentview_image"])]
+    for _ in range(8):
+        action = rng.uniform(-1, 1, 7)
+        obs_fast, *_ = fast_env.step(action)
+        obs_rs, *_ = robosuite_env.step(action)
+        assert np.array_equal(fast_env.get_state(), robosuite_env.get_state())
+        diffs.append(mad(obs_fast["agentview_image"], obs_rs["agentview_image"]))
+    assert max(diffs) < 4.0, diffs  # same scene; only anti-aliasing and reflections differ
+    # the tolerance is meaningful: another state or view is far further away than that
+    other = fast_env.reset(seed=6)
+    fast_env.set_camera(Viewpoint(30, 15))
+    assert mad(fast_env.render(), first_rs["agentview_image"]) > 10 * max(diffs)
+    assert mad(other["agentview_image"], first_fast["agentview_image"]) > 0
+
+
+def test_images_at_different_views_differ(fast_env):
+    fast_env.reset(seed=1)
+    images = []
+    for view in [Viewpoint(0, 0), Viewpoint(30, 15), Viewpoint(-60, -30), Viewpoint(0, 45)]:
+        fast_env.set_camera(view)
+        images.append(fast_env.render())
+    for i in range(len(images)):
+        for j in range(i + 1, len(images)):
+            assert mad(images[i], images[j]) > 5.0
+
+
+@pytest.mark.parametrize("renderer", ["fast", "robosuite"])
+def test_camera_survives_reset_and_first_observation_shows_the_view(renderer, fast_env, robosuite_env):
+    env = fast_env if renderer == "fast" else robosuite_env
+    view = Viewpoint(45, 30)
+    env.set_camera(Viewpoint(0, 0))
+    default_first = env.reset(seed=2)["agentview_image"]
+    env.set_camera(view)
+    for _ in range(2):
+        first = env.reset(seed=2)["agentview_image"]
+        assert_camera_at(env, view)
+        assert mad(first, default_first) > 5.0
+        assert mad(first, env.render()) < 1e-9  # the first frame is the camera at θ, not a stale one
+
+
+def test_camera_survives_a_hard_reset_that_rebuilds_the_model():
+    view = Viewpoint(-30, 15)
+    with ViewpointEnv("Lift", seed=0, camera=view, hard_reset=True) as env:
+        model_before = env.sim.model._model
+        first = env.reset(seed=0)["agentview_image"]
+        assert env.sim.model._model is not model_before  # robosuite really rebuilt it
+        assert_camera_at(env, view)
+        assert mad(first, env.render()) < 1e-9
+        env.set_camera(Viewpoint(0, 0))
+        assert mad(first, env.render()) > 5.0
+
+
+def test_dynamic_path_moves_the_camera_every_step(fast_env):
+    path = REFERENCE_PATHS[3]
+    fast_env.set_camera(path)
+    fast_env.reset(seed=0)
+    expected = path.poses(fast_env.task.rig, 6)
+    seen = [fast_env.camera_pose]
+    for _ in range(5):
+        obs, *_ = fast_env.step(ZERO)
+        seen.append(fast_env.camera_pose)
+        assert mad(obs["agentview_image"], fast_env.render()) < 1e-9
+    for got, want in zip(seen, expected, strict=True):
+        assert np.allclose(got.pos, want.pos, atol=1e-9)
+    assert len({tuple(np.round(p.pos, 9)) for p in seen}) == 6
+    # a reset starts the path over
+    fast_env.reset(seed=0)
+    assert np.allclose(fast_env.camera_pose.pos, expected[0].pos, atol=1e-9)
+
+
+def test_seeding_really_seeds_the_scene(fast_env):
+    fast_env.set_camera(Viewpoint(0, 0))
+    states = {}
+    for seed in (0, 1, 0, 1):
+        fast_env.reset(seed=seed)
+        cube = fast_env.env.sim.data.body_xpos[fast_env.env.cube_body_id].copy()
+        if seed in states:
+            assert np.allclose(cube, states[seed], atol=1e-12)
+        states[seed] = cube
+    assert not np.allclose(states[0], states[1])
+    with ViewpointEnv("Lift", seed=0) as twin:
+        twin.reset(seed=1)
+        assert np.array_equal(twin.get_state(), fast_env.get_state())  # a separate env, the same scene
+        assert np.allclose(twin.env.sim.data.body_xpos[twin.env.cube_body_id], states[1], atol=1e-12)
+
+
+def test_episodes_without_a_seed_follow_the_env_seed():
+    with ViewpointEnv("Lift", seed=7) as a, ViewpointEnv("Lift", seed=7) as b:
+        for _ in range(2):
+            assert np.array_equal(a.reset()["object-state"], b.reset()["object-state"])
+
+
+def test_set_state_restores_the_image(fast_env):
+    fast_env.set_camera(Viewpoint(15, 0))
+    fast_env.reset(seed=3)
+    state, image = fast_env.get_state(), fast_env.render()
+    for _ in range(5):
+        fast_env.step(np.array([0, 0, -1, 0, 0, 0, 1.0]))
+    assert mad(fast_env.render(), image) > 0
+    fast_env.set_state(state)
+    assert mad(fast_env.render(), image) < 1e-9
+
+
+def test_bad_inputs(fast_env):
+    with pytest.raises(VantageError, match="unknown task"):
+        ViewpointEnv("Stack")
+    with pytest.raises(VantageError, match="renderer"):
+        ViewpointEnv("Lift", renderer="gpu")
+    fast_env.reset(seed=0)
+    with pytest.raises(VantageError, match="action"):
+        fast_env.step(np.zeros(3))

@@ -1,0 +1,34 @@
+import numpy as np
+
+from vantage.sim.snapshot import contact_sheet, sheet_layout
+from vantage.viewpoints import Viewpoint, grid67, random_views
+
+
+def test_grid67_is_laid_out_as_a_map_of_theta():
+    views = grid67()
+    rows, cols, cells = sheet_layout(views)
+    assert (rows, cols) == (8, 13)
+    assert len(set(cells)) == 67
+    # top row is v = -45 (from above), left column is h = -90
+    assert cells[views.index(Viewpoint(0, -45))] == (0, 6)
+    assert cells[views.index(Viewpoint(-90, 45))] == (7, 0)
+
+
+def test_scattered_views_fall_back_to_a_plain_grid():
+    views = random_views(10, seed=0)
+    rows, cols, cells = sheet_layout(views)
+    assert rows * cols >= 10 and cols == 4
+    assert cells == [divmod(i, 4) for i in range(10)]
+
+
+def test_contact_sheet_places_each_tile():
+    views = [Viewpoint(0, 0), Viewpoint(90, 0)]
+    red = np.zeros((10, 10, 3), np.uint8)
+    red[..., 0] = 255
+    blue = np.zeros((10, 10, 3), np.uint8)
+    blue[..., 2] = 255
+    sheet = np.asarray(contact_sheet([red, blue], views, "t"))
+    reds = np.argwhere((sheet[..., 0] == 255) & (sheet[..., 2] == 0))
+    blues = np.argwhere((sheet[..., 2] == 255) & (sheet[..., 0] == 0))
+    assert len(reds) >= 120 * 120 and len(blues) >= 120 * 120  # upscaled to readable tiles
+    assert reds[:, 1].max() < blues[:, 1].min()  # h = 0 left of h = 90
