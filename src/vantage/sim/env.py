@@ -97,6 +97,8 @@ class ViewpointEnv:
         image_size: square image size of ``obs["agentview_image"]``.
         renderer: ``"fast"`` (:class:`FastRenderer`) or ``"robosuite"`` (its own camera obs).
         hard_reset: rebuild the model on every reset (robosuite's default; slow, rarely needed).
+        images: put the camera image into observations; False for state-only work such as
+            recording demonstrations (``render()`` still works).
     """
 
     def __init__(
@@ -108,13 +110,17 @@ class ViewpointEnv:
         image_size: int = 84,
         renderer: RendererName = "fast",
         hard_reset: bool = False,
+        images: bool = True,
     ) -> None:
         self.task = get_task(task) if isinstance(task, str) else task
         if renderer not in ("fast", "robosuite"):
             raise VantageError(f"unknown renderer {renderer!r}: use fast or robosuite")
+        if renderer == "robosuite" and not images:
+            raise VantageError("renderer='robosuite' draws camera images: use renderer='fast' with images=False")
         if image_size < 1:
             raise VantageError(f"image size {image_size} is not positive: give e.g. 84")
         self.renderer_name = renderer
+        self.images = images
         self.image_size = image_size
         self.image_key = self.task.camera + IMAGE_KEY_SUFFIX
         self.env = make_robosuite_env(
@@ -195,6 +201,8 @@ class ViewpointEnv:
 
     def _observe(self, obs: dict[str, Any], *, refresh: bool = False) -> dict[str, Any]:
         """Add the camera image; robosuite's own (re-rendered at the current pose if ``refresh``)."""
+        if not self.images:
+            return {k: v for k, v in obs.items() if k != self.image_key}
         if self.renderer_name == "robosuite":
             if refresh:
                 self._robosuite_context_current()
