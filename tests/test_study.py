@@ -1,0 +1,280 @@
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import textwrap
+
+import pytest
+import torch
+
+from vantage.errors import VantageError
+from vantage.optim.strategies import StrategyConfig
+from vantage.sim.tasks import get_task
+from vantage.study import RigConfig, Study, StudyConfig
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_torch_thread():
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(previous)
+
+
+def _config(**optimizer) -> StudyConfig:
+    opt = {"q": 2, "n_init": 2, "seed": 0, **optimizer}
+    return StudyConfig(task="Lift", rig=RigConfig.from_rig(get_task("Lift").rig), optimizer=StrategyConfig(**opt))
+
+
+def _dump(path) -> list[str]:
+    conn = sqlite3.connect(path)
+    try:
+        return list(conn.iterdump())
+    finally:
+        conn.close()
+
+
+def _state(path) -> list[tuple]:
+    conn = sqlite3.connect(path)
+    try:
+        rows = conn.execute(
+            "SELECT s.id, s.h, s.v, s.strategy, s.round, s.grp, s.state, o.successes, o.trials "
+            "FROM suggestions s LEFT JOIN observations o ON o.suggestion_id = s.id ORDER BY s.id"
+        ).fetchall()
+        snaps = conn.execute("SELECT round, n_obs, data FROM snapshots ORDER BY id").fetchall()
+        return rows + snaps
+    finally:
+        conn.close()
+
+
+@pytest.fixture
+def store(tmp_path):
+    path = tmp_path / "s.db"
+    Study.create(path, _config()).close()
+    return path
+
+
+def test_create_stores_a_validated_config_and_refuses_to_overwrite(store):
+    with Study.open(store, write=False) as study:
+        assert study.config == _config()
+        assert study.trials() == []
+    with pytest.raises(VantageError, match="already exists"):
+        Study.create(store, _config())
+    conn = sqlite3.connect(store)
+    assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    conn.close()
+
+
+def test_suggest_observe_and_reopen_continue_identically(tmp_path):
+    a, b = tmp_path / "a.db", tmp_path / "b.db"
+    for path in (a, b):
+        Study.create(path, _config()).close()
+    with Study.open(a) as study:  # one session
+        first = study.suggest()
+        for t in first:
+            study.observe(t.id, 10 + t.id, 40)
+        second_a = study.suggest()
+    with Study.open(b) as study:  # the same, with a reopen in between
+        for t in study.suggest():
+            study.observe(t.id, 10 + t.id, 40)
+    with Study.open(b) as study:
+        second_b = study.suggest()
+    assert [t.view for t in first] == [t.view for t in Study.open(b, write=False).trials()[:2]]
+    assert [t.view for t in second_a] == [t.view for t in second_b]
+    assert _state(a) == _state(b)
+    assert len(Study.open(a, write=False).snapshots()) == 1
+
+
+def test_pending_views_make_consecutive_asks_differ(store):
+    with Study.open(store) as study:
+        for t in study.suggest():
+            study.observe(t.id, 5 * t.id, 20)
+        one = study.suggest()
+        two = study.suggest()
+    assert {t.state for t in one + two} == {"pending"}
+    assert not {t.view for t in one} & {t.view for t in two}
+    assert [t.round for t in one + two] == [2, 2, 3, 3]
+
+
+@pytest.mark.parametrize(
+    ("row", "match"),
+    [
+        ({"id": 99, "successes": 1, "trials": 2}, "unknown suggestion id 99"),
+        ({"id": 1, "successes": 3, "trials": 2}, "successes = 3 > trials = 2"),
+        ({"id": 1, "successes": -1, "trials": 2}, "negative"),
+        ({"id": 1, "successes": float("nan"), "trials": 2}, "not a whole number"),
+        ({"id": 1, "successes": "nan", "trials": 2}, "not a whole number"),
+        ({"id": 1, "successes": 1.5, "trials": 2}, "not a whole number"),
+        ({"id": 1, "successes": 0, "trials": 0}, "at least one trial"),
+        ({"view": [100, 0], "successes": 1, "trials": 2}, "outside"),
+        ({"id": 1, "successes": 1, "trials": 2, "extra": 1}, "unknown field"),
+    ],
+)
+def test_bad_observations_write_nothing(store, row, match):
+    with Study.open(store) as study:
+        study.suggest()
+    before = _dump(store)
+    with Study.open(store) as study, pytest.raises(VantageError, match=match):
+        study.observe_many([{"id": 2, "successes": 1, "trials": 2}, row])  # the good row is not written either
+    assert _dump(store) == before
+
+
+def test_repeat_observation_is_idempotent_but_a_change_is_refused(store):
+    with Study.open(store) as study:
+        (t1, _) = study.suggest()
+        study.observe(t1.id, 3, 10)
+        assert study.observe(t1.id, 3, 10) == []
+        before = _dump(store)
+        with pytest.raises(VantageError, match="already has 3/10"):
+            study.observe(t1.id, 4, 10)
+    assert _dump(store) == before
+
+
+def test_fail_manual_view_best_and_stopping(store):
+    with Study.open(store) as study:
+        t1, t2 = study.suggest()
+        study.observe(t1.id, 4, 10)
+        assert study.fail(t2.id).state == "failed"
+        with pytest.raises(VantageError, match="marked failed"):
+            study.observe(t2.id, 1, 10)
+        (manual,) = study.observe_many([{"view": "-30,15", "successes": 9, "trials": 10}])
+        assert manual.strategy == "manual" and manual.state == "done"
+        assert study.best().id == manual.id
+        stop = study.stopping()
+        assert stop.completed_rounds == 1 and not stop.stop
+        assert study.strategy().n_suggested == 2  # manual views are data, not suggestions
+
+
+def test_vr_results_apply_to_the_whole_group(tmp_path):
+    path = tmp_path / "vr.db"
+    with Study.create(path, _config(strategy="vr", vr_views=3)) as study:
+        group = study.suggest()
+        assert len(group) == 3 and len({t.group for t in group}) == 1
+        study.observe(group[1].id, 7, 10)
+        assert {(t.state, t.successes) for t in study.trials()} == {("done", 7)}
+
+
+def test_not_a_study_is_refused_without_writing(tmp_path):
+    junk = tmp_path / "junk.db"
+    junk.write_bytes(b"this is not sqlite at all" * 10)
+    empty = tmp_path / "empty.db"
+    empty.write_bytes(b"")
+    other = tmp_path / "other.db"
+    sqlite3.connect(other).execute("CREATE TABLE t (x)").connection.close()
+    for path in (junk, empty, other):
+        before = path.read_bytes()
+        with pytest.raises(VantageError, match="not a Vantage study"):
+            Study.open(path)
+        assert path.read_bytes() == before
+        assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(path.name)) == [path.name]
+    with pytest.raises(VantageError, match="no study at"):
+        Study.open(tmp_path / "missing.db")
+
+
+def test_export_json_and_csv(store, tmp_path):
+    with Study.open(store) as study:
+        t1, _ = study.suggest()
+        study.observe(t1.id, 4, 10)
+        study.export(tmp_path / "out.json")
+        study.export(tmp_path / "out.csv")
+        with pytest.raises(VantageError, match=r"json or \.csv"):
+            study.export(tmp_path / "out.txt")
+    data = json.loads((tmp_path / "out.json").read_text())
+    assert [t["state"] for t in data["trials"]] == ["done", "pending"]
+    assert data["best"]["id"] == t1.id and data["best"]["success_rate"] == 0.4
+    assert set(data["best"]["camera"]) == {"pos", "quat_wxyz"}
+    lines = (tmp_path / "out.csv").read_text().splitlines()
+    assert lines[0].startswith("id,h,v,state,strategy,round,group,successes,trials,success_rate,pos_x")
+    assert lines[1].split(",")[:4] == [str(t1.id), repr(t1.view.h), repr(t1.view.v), "done"]
+
+
+_HOLDER = textwrap.dedent(
+    """
+    import sys, time
+    from vantage.study import Study
+    study = Study.open(sys.argv[1])
+    print("ready", flush=True)
+    time.sleep(120)
+    """
+)
+
+
+def test_second_writer_is_refused_and_a_killed_writer_leaves_no_stale_lock(store):
+    holder = subprocess.Popen([sys.executable, "-c", _HOLDER, str(store)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "ready"
+        with pytest.raises(VantageError, match=f"open for writing by another process \\(pid {holder.pid}\\)"):
+            Study.open(store)
+        with Study.open(store, write=False) as reader:  # readers are not blocked
+            assert reader.trials() == []
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()
+    with Study.open(store) as study:  # the kernel dropped the dead writer's lock
+        assert len(study.suggest()) == 2
+    with Study.open(store), pytest.raises(VantageError, match="open for writing"):
+        Study.open(store)  # also within one process
+
+
+_DRIVER = textwrap.dedent(
+    """
+    import math, sys
+    import torch
+    torch.set_num_threads(1)
+    from vantage.study import Study
+    path, total = sys.argv[1], int(sys.argv[2])
+    def f(view):
+        return 0.15 + 0.65 * math.exp(-0.5 * (((view.h - 35) / 40) ** 2 + ((view.v - 12) / 22) ** 2))
+    with Study.open(path) as study:
+        while True:
+            trials = study.trials()
+            if sum(t.state == "done" for t in trials) >= total:
+                break
+            pending = [t for t in trials if t.state == "pending"]
+            if pending:
+                t = pending[0]
+                study.observe(t.id, round(50 * f(t.view)), 50)
+                print("observed", t.id, flush=True)
+            else:
+                study.suggest()
+                print("suggested", flush=True)
+    print("finished", flush=True)
+    """
+)
+
+
+def _drive(path, total, kill_after_lines=None):
+    proc = subprocess.Popen([sys.executable, "-c", _DRIVER, str(path), str(total)], stdout=subprocess.PIPE, text=True)
+    lines = []
+    if kill_after_lines is None:
+        out, _ = proc.communicate(timeout=300)
+        assert proc.returncode == 0
+        return out.splitlines()
+    while len(lines) < kill_after_lines:
+        lines.append(proc.stdout.readline().strip())
+    os.kill(proc.pid, signal.SIGKILL)  # right after an observation: the next step is a GP fit + q-UCB
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    return lines
+
+
+@pytest.mark.slow
+def test_sigkill_mid_study_resumes_with_identical_state(tmp_path):
+    ref, killed = tmp_path / "ref.db", tmp_path / "killed.db"
+    for path in (ref, killed):
+        Study.create(path, _config(q=2, n_init=2)).close()
+    assert _drive(ref, 8)[-1] == "finished"
+    # lines: suggested, observed 1, observed 2, suggested, observed 3, observed 4 → kill during the BO step
+    printed = _drive(killed, 8, kill_after_lines=6)
+    observed_ids = [int(line.split()[1]) for line in printed if line.startswith("observed")]
+    assert observed_ids == [1, 2, 3, 4]
+    conn = sqlite3.connect(killed)
+    assert conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+    done = {r[0] for r in conn.execute("SELECT suggestion_id FROM observations")}
+    conn.close()
+    assert set(observed_ids) <= done  # no completed observation is lost
+    assert _drive(killed, 8)[-1] == "finished"
+    assert _state(killed) == _state(ref)
+    assert sum(1 for row in _state(ref) if len(row) == 9 and row[6] == "done") == 8
