@@ -1,0 +1,156 @@
+import json
+import sqlite3
+
+import pytest
+
+from vantage.cli.main import main
+
+
+def _dump(path) -> list[str]:
+    conn = sqlite3.connect(path)
+    try:
+        return list(conn.iterdump())
+    finally:
+        conn.close()
+
+
+def _run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture
+def store(tmp_path, capsys):
+    path = tmp_path / "S.db"
+    code, out, _ = _run(capsys, "study", "create", "--store", str(path), "--task", "Lift", "--q", "2", "--init", "2")
+    assert code == 0 and "created study" in out
+    return path
+
+
+def test_create_suggest_observe_status_best_export(store, tmp_path, capsys):
+    code, out, _ = _run(capsys, "study", "suggest", "--store", str(store), "--json")
+    assert code == 0
+    records = json.loads(out)
+    assert [r["id"] for r in records] == [1, 2]
+    for rec in records:
+        assert set(rec) == {"id", "view", "camera"}
+        assert len(rec["view"]) == 2 and -90 <= rec["view"][0] <= 90 and -45 <= rec["view"][1] <= 45
+        assert set(rec["camera"]) == {"pos", "quat_wxyz"} and len(rec["camera"]["quat_wxyz"]) == 4
+    assert (
+        _run(capsys, "study", "observe", "--store", str(store), "--id", "1", "--successes", "22", "--trials", "50")[0]
+        == 0
+    )
+    results = tmp_path / "results.csv"
+    results.write_text("id,successes,trials\n2,30,50\n")
+    assert _run(capsys, "study", "observe", "--store", str(store), "--from", str(results))[0] == 0
+    code, out, _ = _run(capsys, "study", "suggest", "--store", str(store), "-q", "3", "--json")
+    assert [r["id"] for r in json.loads(out)] == [3, 4, 5]
+    rows = tmp_path / "more.json"
+    rows.write_text(json.dumps([{"id": 3, "successes": 5, "trials": 50}, {"id": 4, "successes": 45, "trials": 50}]))
+    assert _run(capsys, "study", "observe", "--store", str(store), "--from", str(rows))[0] == 0
+    assert _run(capsys, "study", "observe", "--store", str(store), "--id", "5", "--failed")[0] == 0
+
+    code, out, _ = _run(capsys, "study", "status", "--store", str(store), "--json")
+    status = json.loads(out)
+    trials = {t["id"]: t for t in status["trials"]}
+    assert trials[1]["success_rate"] == 0.44 and trials[4]["state"] == "done" and trials[5]["state"] == "failed"
+    assert set(trials[1]) >= {"id", "view", "state", "successes", "trials", "success_rate"}
+    assert status["best"]["id"] == 4
+    assert set(status["stopping"]) >= {"stop", "rule", "message"}
+    code, out, _ = _run(capsys, "study", "status", "--store", str(store))
+    assert code == 0 and "best: id 4" in out and "stopping:" in out
+
+    code, out, _ = _run(capsys, "study", "best", "--store", str(store), "--json")
+    best = json.loads(out)
+    assert best["id"] == 4 and best["successes"] == 45 and "camera" in best
+    assert "best: id 4" in _run(capsys, "study", "best", "--store", str(store))[1]
+
+    for name in ("out.json", "out.csv"):
+        assert _run(capsys, "study", "export", "--store", str(store), "--out", str(tmp_path / name))[0] == 0
+    assert json.loads((tmp_path / "out.json").read_text())["best"]["id"] == 4
+    assert len((tmp_path / "out.csv").read_text().splitlines()) == 6
+
+
+def test_custom_rig_and_negative_values(tmp_path, capsys):
+    path = tmp_path / "rig.db"
+    code, out, _ = _run(
+        capsys, "study", "create", "--store", str(path), "--camera-pos", "0.5,0,1.35",
+        "--camera-quat", "0.653,0.271,0.271,0.653", "--pivot-v", "0,0,0.85", "--pivot-h", "0,0,1.35",
+        "--strategy", "random", "--seed", "3", "--json",
+    )  # fmt: skip
+    assert code == 0 and json.loads(out)["optimizer"]["strategy"] == "random"
+    code, _, _ = _run(capsys, "study", "observe", "--store", str(path), "--view", "-90,-45", "--successes", "1",
+                      "--trials", "4")  # fmt: skip
+    assert code == 0
+    assert json.loads(_run(capsys, "study", "best", "--store", str(path), "--json")[1])["view"] == [-90.0, -45.0]
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["observe", "--id", "9", "--successes", "1", "--trials", "2"],
+        ["observe", "--id", "1", "--successes", "23", "--trials", "50"],  # id 1 already has 22/50
+        ["observe", "--id", "2", "--successes", "3", "--trials", "2"],
+        ["observe", "--id", "2", "--successes", "-1", "--trials", "2"],
+        ["observe", "--id", "2", "--successes", "nan", "--trials", "2"],
+        ["observe", "--id", "2", "--successes", "1", "--trials", "inf"],
+        ["observe", "--view", "100,0", "--successes", "1", "--trials", "2"],
+        ["observe", "--id", "2", "--successes", "1"],
+        ["observe", "--from", "results.csv", "--id", "2"],
+        ["observe", "--from", "bad.csv"],
+        ["observe", "--from", "bad.json"],
+        ["observe", "--from", "nolist.json"],
+        ["suggest", "-q", "0"],
+        ["export", "--out", "x.txt"],
+    ],
+)
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(store, tmp_path, capsys, monkeypatch, argv):
+    monkeypatch.chdir(tmp_path)
+    _run(capsys, "study", "suggest", "--store", str(store))
+    _run(capsys, "study", "observe", "--store", str(store), "--id", "1", "--successes", "22", "--trials", "50")
+    (tmp_path / "results.csv").write_text("id,successes,trials\n2,1,2\n")
+    (tmp_path / "bad.csv").write_text("id,successes,trials\n2,1,2\n9,1,2\n")  # row 2 is bad: nothing is written
+    (tmp_path / "bad.json").write_text("[{")
+    (tmp_path / "nolist.json").write_text('{"id": 2}')
+    before = _dump(store)
+    code, out, err = _run(capsys, "study", argv[0], "--store", str(store), *argv[1:])
+    assert code == 2 and out == ""
+    assert err.startswith("vantage: error: ") and err.count("\n") == 1
+    assert _dump(store) == before
+    assert not (tmp_path / "x.txt").exists()
+
+
+def test_store_problems_exit_2(tmp_path, capsys):
+    junk = tmp_path / "junk.db"
+    junk.write_text("not a database")
+    for argv in (
+        ["study", "status", "--store", str(junk)],
+        ["study", "suggest", "--store", str(junk)],
+        ["study", "best", "--store", str(tmp_path / "missing.db")],
+        ["study", "create", "--store", str(junk), "--task", "Lift"],  # exists
+        ["study", "create", "--store", str(tmp_path / "n.db")],  # no rig
+        ["study", "create", "--store", str(tmp_path / "n.db"), "--task", "Lift", "--camera-pos", "0,0,1"],
+        ["study", "create", "--store", str(tmp_path / "n.db"), "--task", "Nope"],
+        ["study", "create", "--store", str(tmp_path / "n.db"), "--task", "Lift", "--strategy", "grid"],  # no budget
+        ["study", "create", "--store", str(tmp_path / "n.db"), "--task", "Lift", "--q", "0"],
+        ["study", "create", "--store", str(tmp_path / "n.db"), "--camera-pos", "0,0", "--camera-quat", "1,0,0,0"],
+    ):
+        code, _, err = _run(capsys, *argv)
+        assert code == 2, argv
+        assert err.startswith("vantage: error: ") and err.count("\n") == 1, err
+    assert junk.read_text() == "not a database"
+    assert not (tmp_path / "n.db").exists() and not (tmp_path / "missing.db").exists()
+    _run(capsys, "study", "create", "--store", str(tmp_path / "e.db"), "--task", "Lift")
+    code, _, err = _run(capsys, "study", "best", "--store", str(tmp_path / "e.db"))
+    assert code == 2 and "no observations" in err
+
+
+def test_candidates_restrict_suggestions(tmp_path, capsys):
+    path = tmp_path / "c.db"
+    assert _run(capsys, "study", "create", "--store", str(path), "--task", "Lift", "--candidates", "grid67")[0] == 0
+    from vantage.viewpoints import grid67
+
+    allowed = {tuple(v.as_list()) for v in grid67()}
+    views = [tuple(r["view"]) for r in json.loads(_run(capsys, "study", "suggest", "--store", str(path), "--json")[1])]
+    assert len(views) == 4 and set(views) <= allowed
