@@ -1,0 +1,119 @@
+"""Scripted experts: they succeed, stay in the action box, are deterministic, and record replayable episodes."""
+
+import numpy as np
+import pytest
+
+from vantage.errors import VantageError
+from vantage.sim.env import ViewpointEnv
+from vantage.sim.experts import (
+    EXPERTS,
+    LOW_DIM_KEYS,
+    OBJECT_KEY,
+    EpisodeRecord,
+    make_expert,
+    nearest_equivalent,
+    run_expert_episode,
+)
+
+SEEDS = (0, 1, 2)
+
+
+@pytest.fixture(scope="module", params=list(EXPERTS))
+def recorded(request) -> tuple[ViewpointEnv, dict[int, EpisodeRecord]]:
+    """One environment per task and its expert's episodes on a few seeds (shared: episodes cost seconds)."""
+    env = ViewpointEnv(request.param, seed=0, images=False)
+    expert = make_expert(request.param)
+    records = {seed: run_expert_episode(env, expert, seed) for seed in SEEDS}
+    yield env, records
+    env.close()
+
+
+def test_expert_succeeds_within_the_horizon(recorded):
+    env, records = recorded
+    for seed, record in records.items():
+        assert record.success, f"{env.task.name} seed {seed} failed"
+        assert record.num_samples < env.task.horizon
+        env.reset(seed=seed)
+        assert not env.is_success(), "the task must not be solved before the expert acts"
+
+
+def test_actions_stay_in_the_box(recorded):
+    _, records = recorded
+    for record in records.values():
+        assert record.actions.shape[1] == 7
+        assert np.all(np.isfinite(record.actions))
+        assert np.abs(record.actions).max() <= 1.0
+
+
+def test_record_arrays_have_consistent_lengths(recorded):
+    env, records = recorded
+    for record in records.values():
+        t = record.num_samples
+        assert record.states.shape == (t, env.get_state().shape[0])
+        assert record.rewards.shape == (t,) and record.dones.shape == (t,)
+        assert record.dones[-1] == 1 and record.dones[:-1].sum() == 0
+        assert record.rewards[-1] == 1.0, "the episode ends on the step that reaches success"
+        assert set(record.obs) == {*LOW_DIM_KEYS, OBJECT_KEY}
+        for key, values in record.obs.items():
+            assert len(values) == t, key
+        assert record.obs["robot0_eef_pos"].shape == (t, 3)
+        assert record.obs["robot0_eef_quat"].shape == (t, 4)
+        assert record.obs["robot0_gripper_qpos"].shape == (t, 2)
+        assert record.model_xml.lstrip().startswith("<mujoco")
+
+
+def test_recorded_state_and_obs_come_before_each_action(recorded):
+    env, records = recorded
+    record = records[SEEDS[0]]
+    first_obs = env.reset(seed=record.seed)
+    assert np.array_equal(record.states[0], env.get_state())
+    assert np.allclose(record.obs["robot0_eef_pos"][0], first_obs["robot0_eef_pos"])
+    assert np.allclose(record.obs[OBJECT_KEY][0], first_obs["object-state"])
+
+
+def test_same_seed_gives_identical_actions_and_states(recorded):
+    env, records = recorded
+    again = run_expert_episode(env, make_expert(env.task.name), SEEDS[0])
+    first = records[SEEDS[0]]
+    assert np.array_equal(again.actions, first.actions)
+    assert np.array_equal(again.states, first.states)
+
+
+def test_different_seeds_give_different_scenes(recorded):
+    _, records = recorded
+    a, b = records[SEEDS[0]], records[SEEDS[1]]
+    assert not np.allclose(a.obs[OBJECT_KEY][0], b.obs[OBJECT_KEY][0])
+
+
+def test_replaying_actions_from_the_first_state_reproduces_the_states(recorded):
+    """robomimic's playback: restore states[0], step the recorded actions, compare every state."""
+    env, records = recorded
+    record = records[SEEDS[1]]
+    env.reset(seed=record.seed)
+    env.set_state(record.states[0])
+    errors = []
+    for t, action in enumerate(record.actions):
+        errors.append(np.abs(env.get_state() - record.states[t]).max())
+        env.step(action)
+    assert max(errors) < 1e-6
+    assert env.is_success()
+
+
+def test_expert_holds_still_after_success(recorded):
+    env, records = recorded
+    expert = make_expert(env.task.name)
+    record = run_expert_episode(env, expert, SEEDS[2], hold_steps=5)
+    assert record.num_samples == records[SEEDS[2]].num_samples + 5
+    assert np.all(record.actions[-5:, :6] == 0.0)
+    assert env.is_success()
+
+
+def test_unknown_task_is_a_vantage_error():
+    with pytest.raises(VantageError, match="no scripted expert"):
+        make_expert("Stack")
+
+
+def test_nearest_equivalent_picks_the_closest_symmetric_angle():
+    assert nearest_equivalent(0.1, np.pi / 2, np.pi / 2) == pytest.approx(0.1 + np.pi / 2)
+    assert nearest_equivalent(-3.0, 0.0, 2 * np.pi) == pytest.approx(-3.0)
+    assert nearest_equivalent(3.0, -3.0, 2 * np.pi) == pytest.approx(3.0 - 2 * np.pi)
