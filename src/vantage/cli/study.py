@@ -10,11 +10,29 @@ import argparse
 import csv
 import json
 import math
+import os
+import warnings
 from pathlib import Path
+from types import ModuleType
 
 from vantage.errors import VantageError
 
 _STRATEGIES = ("vantage", "random", "grid", "default", "vr")
+
+
+def _load() -> ModuleType:
+    """Import the study store (torch, BoTorch) without their import-time deprecation noise on stderr.
+
+    Also sets torch's thread count (``VANTAGE_TORCH_THREADS``, default 1: a 2-D GP with ~100 points
+    gains nothing from more threads, and the machine is often shared).
+    """
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", category=FutureWarning)
+        import torch
+
+        from vantage import study
+    torch.set_num_threads(max(1, int(os.environ.get("VANTAGE_TORCH_THREADS", "1"))))
+    return study
 
 
 def _floats(text: str, n: int, what: str, example: str) -> tuple[float, ...]:
@@ -95,7 +113,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _rig_config(args: argparse.Namespace):
     from vantage.sim.tasks import get_task
-    from vantage.study import RigConfig
+
+    RigConfig = _load().RigConfig
 
     custom = [args.camera_pos, args.camera_quat]
     if args.task and any(x is not None for x in (*custom, args.pivot_v, args.pivot_h)):
@@ -122,6 +141,7 @@ def _rig_config(args: argparse.Namespace):
 def _optimizer_config(args: argparse.Namespace):
     from pydantic import ValidationError
 
+    _load()
     from vantage.optim.strategies import preset_config
     from vantage.viewpoints import resolve_view_set
 
@@ -156,7 +176,8 @@ def _optimizer_config(args: argparse.Namespace):
 
 
 def run_create(args: argparse.Namespace) -> int:
-    from vantage.study import Study, StudyConfig
+    store = _load()
+    Study, StudyConfig = store.Study, store.StudyConfig
 
     _, rig = _rig_config(args)
     config = StudyConfig(task=args.task, rig=rig, optimizer=_optimizer_config(args))
@@ -177,7 +198,7 @@ def run_create(args: argparse.Namespace) -> int:
 
 
 def run_suggest(args: argparse.Namespace) -> int:
-    from vantage.study import Study
+    Study = _load().Study
 
     with Study.open(args.store) as study:
         trials = study.suggest(args.q)
@@ -230,7 +251,8 @@ def _read_rows(path: str) -> list[dict[str, object]]:
 
 
 def run_observe(args: argparse.Namespace) -> int:
-    from vantage.study import Study, parse_count
+    store = _load()
+    Study, parse_count = store.Study, store.parse_count
 
     single = any(x is not None for x in (args.id, args.view, args.successes, args.trials))
     if args.from_file and (single or args.failed):
@@ -265,7 +287,7 @@ def _fmt_rate(rate: float | None) -> str:
 
 
 def run_status(args: argparse.Namespace) -> int:
-    from vantage.study import Study
+    Study = _load().Study
 
     with Study.open(args.store, write=False) as study:
         summary = study.summary()
@@ -294,7 +316,7 @@ def run_status(args: argparse.Namespace) -> int:
 
 
 def run_best(args: argparse.Namespace) -> int:
-    from vantage.study import Study
+    Study = _load().Study
 
     with Study.open(args.store, write=False) as study:
         best = study.best()
@@ -315,7 +337,7 @@ def run_best(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
-    from vantage.study import Study
+    Study = _load().Study
 
     out = Path(args.out)
     fmt = (args.format or out.suffix.lstrip(".")).lower()

@@ -42,7 +42,9 @@ class AcquisitionConfig(BaseModel):
     maxiter: int = Field(200, ge=1, description="L-BFGS-B iterations per restart")
 
 
-REFERENCE_SETTINGS = AcquisitionConfig(num_restarts=200, raw_samples=512)
+#: The reference code's call: ``optimize_acqf(num_restarts=200, raw_samples=512)`` with BoTorch's default
+#: 512 MC samples for q-UCB (BoTorch's default ``batch_limit`` already optimizes all restarts together).
+REFERENCE_SETTINGS = AcquisitionConfig(num_restarts=200, raw_samples=512, mc_samples=512)
 
 
 def make_qucb(model: Model, beta: float, X_pending: Tensor | None, mc_samples: int, seed: int) -> qUpperConfidenceBound:
