@@ -14,13 +14,11 @@ with an OSC_POSE arm) and owns three things robosuite gets wrong for Vantage:
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Iterator
 from typing import Any, Literal
 
 import numpy as np
 
-import vantage.sim  # noqa: F401  (selects headless rendering before MuJoCo loads)
 from vantage.errors import VantageError
 from vantage.sim.render import FastRenderer, robosuite_flips_images
 from vantage.sim.tasks import TaskSpec, get_task
@@ -30,14 +28,8 @@ IMAGE_KEY_SUFFIX = "_image"
 RendererName = Literal["fast", "robosuite"]
 
 
-def _quiet_robosuite() -> None:
-    """Keep robosuite's import-time warnings (macros, optional robots) off the console."""
-    logging.getLogger("robosuite_logs").addFilter(lambda record: record.levelno >= logging.ERROR)
-
-
 def make_robosuite_env(task: TaskSpec, *, seed: int, image_size: int | None, hard_reset: bool = False) -> Any:
     """Build the robosuite environment of ``task``; with ``image_size`` robosuite renders camera obs."""
-    _quiet_robosuite()
     import robosuite
     from robosuite.controllers import load_composite_controller_config
 
@@ -262,6 +254,26 @@ class ViewpointEnv:
         self.sim.set_state_from_flattened(np.asarray(state))
         self.sim.forward()
         self._apply_pose(self._pose)
+
+    def load_model_xml(self, xml: str) -> None:
+        """Rebuild the simulator from a saved MJCF model (a demo's ``model_file``), camera re-applied.
+
+        Asset paths inside the XML are rewritten to this robosuite install first
+        (robosuite's ``edit_model_xml``), so files recorded on another machine load.
+        """
+        try:
+            self.env.reset_from_xml_string(self.env.edit_model_xml(xml))
+        except Exception as exc:  # MuJoCo raises ValueError/XML errors of several kinds
+            message = str(exc).splitlines()[0][:160] if str(exc) else type(exc).__name__
+            raise VantageError(f"the saved model does not load in this robosuite: {message}") from None
+        self.sim.forward()
+        self._apply_pose(self._pose)
+
+    @property
+    def state_dim(self) -> int:
+        """Length of a flattened state of the current model: time, qpos, qvel."""
+        model = self.sim.model._model
+        return 1 + int(model.nq) + int(model.nv)
 
     def close(self) -> None:
         if self._renderer is not None:

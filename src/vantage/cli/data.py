@@ -1,0 +1,100 @@
+"""``vantage demos``, ``vantage render`` and ``vantage dataset info|merge|import``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from vantage.sim.tasks import TASKS
+from vantage.viewpoints import Viewpoint
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    demos = subparsers.add_parser("demos", help="record scripted demonstrations as a robomimic HDF5 file")
+    demos.add_argument("--task", required=True, help=f"one of {', '.join(TASKS)}")
+    demos.add_argument("--episodes", type=int, default=50, help="episodes to attempt (failures are dropped)")
+    demos.add_argument("--seed", type=int, default=0, help="collection seed: episode i uses scene seed*100000+i")
+    demos.add_argument("--out", required=True, help="HDF5 file to write")
+    demos.add_argument("--workers", type=int, default=1, help="parallel processes")
+    demos.set_defaults(func=run_demos)
+
+    render = subparsers.add_parser("render", help="re-render a dataset's images from a viewpoint")
+    render.add_argument("--dataset", required=True, help="robomimic HDF5 with states and model_file")
+    render.add_argument("--view", required=True, help="h,v in degrees, e.g. 30,15")
+    render.add_argument("--out", required=True, help="HDF5 file to write")
+    render.add_argument("--size", type=int, default=84, help="square image size in pixels")
+    render.add_argument("--workers", type=int, default=1, help="parallel processes")
+    render.set_defaults(func=run_render)
+
+    dataset = subparsers.add_parser("dataset", help="inspect, merge or import datasets")
+    commands = dataset.add_subparsers(dest="dataset_command", metavar="ACTION", parser_class=type(dataset))
+    commands.required = True
+    info = commands.add_parser("info", help="demos, steps, observation keys, views, task")
+    info.add_argument("file")
+    info.add_argument("--json", action="store_true", help="print JSON")
+    info.set_defaults(func=run_info)
+    merge = commands.add_parser("merge", help="D0 ∪ Dθ (∪ …) into one training file")
+    merge.add_argument("files", nargs="+", help="two or more datasets of one task")
+    merge.add_argument("--out", required=True, help="HDF5 file to write")
+    merge.set_defaults(func=run_merge)
+    imp = commands.add_parser("import", help="bring a robomimic dataset (robosuite ≤1.4 or 1.5) into Vantage")
+    imp.add_argument("file")
+    imp.add_argument("--out", required=True, help="HDF5 file to write")
+    imp.set_defaults(func=run_import)
+
+
+def run_demos(args: argparse.Namespace) -> int:
+    from vantage.data.collect import collect_demos
+
+    path, attempted, kept = collect_demos(args.task, args.episodes, args.seed, args.out, workers=args.workers)
+    print(f"wrote {path}: {kept} of {attempted} episodes kept ({100 * kept / attempted:.0f}% success)")
+    return 0
+
+
+def run_render(args: argparse.Namespace) -> int:
+    from vantage.data.render import render_dataset
+
+    view = Viewpoint.parse(args.view)
+    result = render_dataset(args.dataset, view, args.out, size=args.size, workers=args.workers)
+    verb = "found existing" if result.reused else "wrote"
+    print(f"{verb} {result.path}: {result.demos} demos, {result.frames} frames from view ({view})")
+    return 0
+
+
+def run_info(args: argparse.Namespace) -> int:
+    from vantage.data.hdf5 import info
+
+    summary = info(args.file)
+    if args.json:
+        print(json.dumps(summary.as_dict()))
+        return 0
+    print(f"{summary.path}")
+    print(f"  task      {summary.task} (robosuite {summary.robosuite_version or 'unknown'})")
+    kept = f" (kept {summary.kept} of {summary.attempted} attempted)" if summary.attempted is not None else ""
+    print(f"  demos     {summary.demos}{kept}")
+    print(f"  steps     {summary.steps} ({summary.steps / summary.demos:.1f} per demo)")
+    print(f"  masks     {', '.join(f'{k}: {v}' for k, v in summary.masks.items()) or 'none'}")
+    views = "; ".join(f"{h:g},{v:g}" for h, v in summary.views) or "none rendered"
+    print(f"  views     {views}")
+    for key, shape in summary.obs.items():
+        print(f"  obs       {key} {tuple(shape)}")
+    return 0
+
+
+def run_merge(args: argparse.Namespace) -> int:
+    from vantage.data.hdf5 import info
+    from vantage.data.merge import merge_datasets
+
+    path = merge_datasets(args.files, args.out)
+    summary = info(path)
+    print(f"wrote {path}: {summary.demos} demos from {len(args.files)} datasets, masks {summary.masks}")
+    return 0
+
+
+def run_import(args: argparse.Namespace) -> int:
+    from vantage.data.legacy import import_dataset
+
+    path, converted = import_dataset(args.file, args.out)
+    note = "robosuite ≤1.4 controller config converted to 1.5" if converted else "metadata already robosuite 1.5"
+    print(f"wrote {path} ({note})")
+    return 0

@@ -1,0 +1,93 @@
+"""Collect scripted demonstrations in parallel: `vantage demos`.
+
+Episode i of a collection with seed s starts from the scene of seed ``s * 100_000 + i``, so
+the result is the same for any number of workers, and collections with different seeds
+do not share scenes. Every worker builds its environment once (with the collection seed, so
+every demo shares one model) and records many episodes in it.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from pathlib import Path
+
+from tqdm import tqdm
+
+from vantage.data.demos import Episode, record_episode, write_demos
+from vantage.errors import VantageError
+from vantage.sim.tasks import get_task
+
+SEED_STRIDE = 100_000
+
+
+def episode_seed(seed: int, index: int) -> int:
+    """The scene seed of episode ``index`` of a collection seeded ``seed``."""
+    return seed * SEED_STRIDE + index
+
+
+class _Collector:
+    """One simulator and the task's expert, reused for every episode a process records."""
+
+    def __init__(self, task: str, seed: int) -> None:
+        from vantage.sim.env import ViewpointEnv
+        from vantage.sim.experts import make_expert
+
+        self.env = ViewpointEnv(task, seed=seed, images=False)
+        self.expert = make_expert(task)
+        self.seed = seed
+
+    def record(self, index: int) -> Episode:
+        return record_episode(self.env, self.expert, episode_seed(self.seed, index))
+
+
+_worker: dict[str, _Collector] = {}  # per worker process
+
+
+def _init_worker(task: str, seed: int) -> None:
+    _worker["collector"] = _Collector(task, seed)
+
+
+def _record(index: int) -> tuple[int, Episode]:
+    return index, _worker["collector"].record(index)
+
+
+def collect_demos(
+    task_name: str,
+    episodes: int,
+    seed: int,
+    out: str | os.PathLike[str],
+    *,
+    workers: int = 1,
+    progress: bool = True,
+) -> tuple[Path, int, int]:
+    """Record ``episodes`` expert episodes, keep the successful ones; returns (path, attempted, kept)."""
+    task = get_task(task_name)
+    if episodes < 1:
+        raise VantageError(f"--episodes {episodes}: give at least 1")
+    if workers < 1:
+        raise VantageError(f"--workers {workers}: give at least 1")
+    if seed < 0:
+        raise VantageError(f"--seed {seed}: give a non-negative seed")
+    results: dict[int, Episode] = {}
+    bar = tqdm(total=episodes, desc=f"demos {task.name}", unit="ep", disable=not progress)
+    if workers == 1:
+        collector = _Collector(task.name, seed)
+        try:
+            for index in range(episodes):
+                results[index] = collector.record(index)
+                bar.update(1)
+                bar.set_postfix(kept=sum(ep.success for ep in results.values()))
+        finally:
+            collector.env.close()
+    else:
+        context = multiprocessing.get_context("spawn")
+        with context.Pool(min(workers, episodes), initializer=_init_worker, initargs=(task.name, seed)) as pool:
+            for index, episode in pool.imap_unordered(_record, range(episodes)):
+                results[index] = episode
+                bar.update(1)
+                bar.set_postfix(kept=sum(ep.success for ep in results.values()))
+    bar.close()
+    ordered = [results[i] for i in range(episodes)]
+    path = write_demos(out, task, ordered, attempted=episodes, seed=seed)
+    return path, episodes, sum(ep.success for ep in ordered)

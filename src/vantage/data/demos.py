@@ -1,0 +1,153 @@
+"""Record demonstrations as simulator states and write them as a robomimic HDF5 file.
+
+Only states, actions and low-dim observations are recorded; camera images are rendered later
+from any viewpoint (:mod:`vantage.data.render`). Only successful episodes are kept, and the file
+records how many were attempted and kept.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import h5py
+import numpy as np
+
+from vantage.data.hdf5 import FORMAT_VERSION, LOW_DIM_KEYS, ROBOSUITE_ENV_TYPE, train_valid_split, write_masks
+from vantage.fileio import atomic_path
+from vantage.sim.tasks import TaskSpec
+
+# robosuite's observation name for each dataset key that differs
+_OBS_SOURCE = {"object": "object-state"}
+
+
+@dataclass
+class Episode:
+    """One recorded rollout: T actions and the T states they were taken from (robomimic convention)."""
+
+    seed: int
+    states: np.ndarray  # (T, D)
+    actions: np.ndarray  # (T, A)
+    rewards: np.ndarray  # (T,)
+    dones: np.ndarray  # (T,)
+    obs: dict[str, np.ndarray]  # key -> (T, ...), the observation each action was chosen from
+    model_xml: str
+    success: bool
+
+    def __len__(self) -> int:
+        return len(self.actions)
+
+
+def low_dim(obs: dict[str, Any]) -> dict[str, np.ndarray]:
+    """The dataset's low-dim keys from a robosuite observation."""
+    return {key: np.asarray(obs[_OBS_SOURCE.get(key, key)], dtype=np.float64) for key in LOW_DIM_KEYS}
+
+
+class Demonstrator(Protocol):
+    """Anything that acts from simulator state: the scripted experts, or a test's random policy."""
+
+    def reset(self, env: Any) -> None: ...
+
+    def act(self, env: Any, obs: dict[str, Any]) -> np.ndarray: ...
+
+
+def record_episode(env: Any, policy: Demonstrator, seed: int, *, hold: int = 0) -> Episode:
+    """Roll out ``policy`` in a :class:`~vantage.sim.env.ViewpointEnv` from the scene of ``seed``.
+
+    The episode ends at success (after ``hold`` more steps, so the success is stable in the
+    data) or at the task horizon.
+    """
+    obs = env.reset(seed=seed)
+    policy.reset(env)
+    xml = env.sim.model.get_xml()
+    states, actions, rewards, dones, observed = [], [], [], [], []
+    success, after = False, 0
+    for _ in range(env.task.horizon):
+        action = np.asarray(policy.act(env, obs), dtype=np.float64)
+        states.append(env.get_state())
+        observed.append(low_dim(obs))
+        obs, reward, done, _ = env.step(action)
+        actions.append(action)
+        rewards.append(reward)
+        success = success or env.is_success()
+        after += int(success)
+        finished = done or (success and after > hold)
+        dones.append(float(finished))
+        if finished:
+            break
+    return Episode(
+        seed=seed,
+        states=np.asarray(states),
+        actions=np.asarray(actions),
+        rewards=np.asarray(rewards, dtype=np.float64),
+        dones=np.asarray(dones, dtype=np.float64),
+        obs={key: np.asarray([o[key] for o in observed]) for key in LOW_DIM_KEYS},
+        model_xml=xml,
+        success=success,
+    )
+
+
+def env_args_for(task: TaskSpec) -> dict[str, Any]:
+    """robomimic's ``env_args``: what a reader needs to rebuild the environment."""
+    import robosuite
+    from robosuite.controllers import load_composite_controller_config
+
+    return {
+        "env_name": task.env_name,
+        "type": ROBOSUITE_ENV_TYPE,
+        "env_type": ROBOSUITE_ENV_TYPE,
+        "env_version": robosuite.__version__,
+        "env_kwargs": {
+            "robots": [task.robot],
+            "controller_configs": load_composite_controller_config(controller="BASIC", robot=task.robot),
+            "control_freq": task.control_freq,
+            "reward_shaping": False,
+            "ignore_done": True,
+            "use_object_obs": True,
+            "camera_names": [task.camera],
+            **task.env_kwargs,
+        },
+    }
+
+
+def write_demos(
+    path: str | os.PathLike[str],
+    task: TaskSpec,
+    episodes: Sequence[Episode],
+    *,
+    attempted: int,
+    seed: int,
+    valid_fraction: float = 0.1,
+) -> Path:
+    """Write successful ``episodes`` as demo_0 … demo_{n-1}, atomically (temporary path, rename)."""
+    kept = [ep for ep in episodes if ep.success]
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        data = f.create_group("data")
+        names = []
+        for index, ep in enumerate(kept):
+            name = f"demo_{index}"
+            names.append(name)
+            group = data.create_group(name)
+            group.create_dataset("states", data=ep.states)
+            group.create_dataset("actions", data=ep.actions)
+            group.create_dataset("rewards", data=ep.rewards)
+            group.create_dataset("dones", data=ep.dones)
+            for key, values in ep.obs.items():
+                group.create_dataset(f"obs/{key}", data=values)
+            group.attrs["num_samples"] = len(ep)
+            group.attrs["model_file"] = ep.model_xml
+            group.attrs["vantage_seed"] = ep.seed
+        data.attrs["total"] = int(sum(len(ep) for ep in kept))
+        data.attrs["env_args"] = json.dumps(env_args_for(task))
+        data.attrs["vantage_task"] = task.name
+        data.attrs["vantage_attempted"] = attempted
+        data.attrs["vantage_kept"] = len(kept)
+        data.attrs["vantage_seed"] = seed
+        data.attrs["vantage_format"] = FORMAT_VERSION
+        data.attrs["vantage_views"] = "[]"
+        write_masks(f, train_valid_split(names, valid_fraction, seed))
+    return Path(path)

@@ -1,0 +1,206 @@
+"""Re-render a dataset's image observations from viewpoint θ (robomimic's ``dataset_states_to_obs``).
+
+Demonstrations are recorded once as simulator states; the camera images a policy trains on are
+rendered afterwards from any camera. Each demo's model is rebuilt from its saved XML first (Lift
+draws its cube size into the model, not the state), then every state is restored and drawn.
+Rendering is a pure function of (model XML, state, view, size), so the result is identical for
+any number of workers, and a repeated call with the same inputs finds the file it wrote before.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import mujoco
+import numpy as np
+from tqdm import tqdm
+
+from vantage.data.hdf5 import FORMAT_VERSION, IMAGE_KEY, demo_names, env_args, open_dataset, validate
+from vantage.errors import VantageError
+from vantage.fileio import atomic_path
+from vantage.sim.render import FastRenderer
+from vantage.sim.tasks import get_task
+from vantage.viewpoints import Viewpoint
+
+
+@dataclass(frozen=True)
+class RenderResult:
+    path: Path
+    reused: bool
+    demos: int
+    frames: int
+
+
+def file_digest(path: str | os.PathLike[str]) -> str:
+    """SHA-256 of a file's bytes (the identity of a dataset for caching)."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def render_key(source_digest: str, view: Viewpoint, size: int) -> str:
+    payload = json.dumps({"source": source_digest, "view": view.as_list(), "size": size, "format": FORMAT_VERSION})
+    return hashlib.sha256(payload.encode()).hexdigest()[:24]
+
+
+def _existing_key(path: Path) -> str | None:
+    try:
+        with h5py.File(path, "r") as f:
+            return str(f["data"].attrs.get("vantage_render_key", "")) or None
+    except (OSError, KeyError):
+        return None
+
+
+def load_saved_model(xml: str) -> mujoco.MjModel:
+    """A demo's saved MJCF model, with asset paths rewritten to this robosuite install.
+
+    The model is loaded into MuJoCo directly, not into a robosuite environment, so models saved
+    by other robosuite versions (whose body and site names robosuite 1.5 would not find) render too.
+    """
+    from robosuite.environments.base import MujocoEnv
+
+    try:
+        # edit_model_xml only rewrites <mesh>/<texture> file paths; it reads nothing from the instance
+        return mujoco.MjModel.from_xml_string(MujocoEnv.edit_model_xml(None, xml))
+    except Exception as exc:  # XML parse errors and MuJoCo compile errors come in several types
+        message = str(exc).splitlines()[0][:160] if str(exc) else type(exc).__name__
+        raise VantageError(f"the saved model does not load: {message}") from None
+
+
+class DemoRenderer:
+    """Renders demos of one task from one view, each in its own saved model.
+
+    Compiling a model (~1.6 s here) and making a GL context (~0.8 s) cost far more than the
+    frames of a demo, so the last model and its renderer are kept for the next demo with the
+    same XML (all demos recorded by one environment share it).
+    """
+
+    def __init__(self, task: str, view: Viewpoint, size: int) -> None:
+        self.task = get_task(task)
+        self.pose = self.task.rig.pose_for(view)
+        self.size = size
+        self._xml: str | None = None
+        self._model: mujoco.MjModel | None = None
+        self._renderer: FastRenderer | None = None
+
+    def _load(self, xml: str) -> tuple[mujoco.MjModel, FastRenderer]:
+        if xml != self._xml or self._model is None or self._renderer is None:
+            self.close()
+            model = load_saved_model(xml)
+            renderer = FastRenderer(model, self.task.camera, self.size, self.size)
+            model.cam_pos[renderer.camera_id] = self.pose.pos
+            model.cam_quat[renderer.camera_id] = self.pose.quat_wxyz
+            self._xml, self._model, self._renderer = xml, model, renderer
+        return self._model, self._renderer
+
+    def render(self, name: str, xml: str, states: np.ndarray) -> np.ndarray:
+        """Images (T, size, size, 3) uint8 of a demo's states."""
+        model, renderer = self._load(xml)
+        nq, nv = int(model.nq), int(model.nv)
+        if states.ndim != 2 or states.shape[1] != 1 + nq + nv:
+            raise VantageError(
+                f"data/{name}: states have shape {states.shape} but the saved model needs (T, {1 + nq + nv}): "
+                "the states do not fit the model"
+            )
+        data = mujoco.MjData(model)
+        frames = np.empty((len(states), self.size, self.size, 3), dtype=np.uint8)
+        for t, state in enumerate(states):
+            data.time, data.qpos[:], data.qvel[:] = state[0], state[1 : 1 + nq], state[1 + nq :]
+            mujoco.mj_forward(model, data)
+            frames[t] = renderer.render(data)
+        return frames
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+        self._xml = self._model = self._renderer = None
+
+
+_worker: dict[str, object] = {}  # per worker process: its DemoRenderer and source path
+
+
+def _init_worker(task: str, view: Viewpoint, size: int, source: str) -> None:
+    _worker["renderer"] = DemoRenderer(task, view, size)
+    _worker["source"] = source
+
+
+def _read_demo(source: str, name: str) -> tuple[str, np.ndarray]:
+    with h5py.File(source, "r") as f:
+        group = f["data"][name]
+        return str(group.attrs["model_file"]), group["states"][()]
+
+
+def _render_one(name: str) -> tuple[str, np.ndarray]:
+    renderer = _worker["renderer"]
+    assert isinstance(renderer, DemoRenderer)
+    xml, states = _read_demo(str(_worker["source"]), name)
+    return name, renderer.render(name, xml, states)
+
+
+def render_dataset(
+    source: str | os.PathLike[str],
+    view: Viewpoint,
+    out: str | os.PathLike[str],
+    *,
+    size: int = 84,
+    workers: int = 1,
+    progress: bool = True,
+) -> RenderResult:
+    """Write a copy of ``source`` whose demos hold ``obs/agentview_image`` rendered from ``view``."""
+    source, out = Path(source), Path(out)
+    if size < 8:
+        raise VantageError(f"image size {size} is too small: give at least 8, e.g. 84")
+    if workers < 1:
+        raise VantageError(f"--workers {workers}: give at least 1")
+    with open_dataset(source) as f:
+        validate(f, source)
+        task = env_args(f)["env_name"]
+        names = demo_names(f)
+        frames = int(sum(f["data"][n]["states"].shape[0] for n in names))
+    key = render_key(file_digest(source), view, size)
+    if out.exists() and _existing_key(out) == key:
+        return RenderResult(out, reused=True, demos=len(names), frames=frames)
+
+    images: dict[str, np.ndarray] = {}
+    bar = tqdm(total=len(names), desc=f"render {view}", unit="demo", disable=not progress)
+    if workers == 1 or len(names) == 1:
+        renderer = DemoRenderer(task, view, size)
+        try:
+            for name in names:
+                images[name] = renderer.render(name, *_read_demo(str(source), name))
+                bar.update(1)
+        finally:
+            renderer.close()
+    else:
+        context = multiprocessing.get_context("spawn")  # no GL context or robosuite state crosses a fork
+        init = (task, view, size, str(source))
+        with context.Pool(min(workers, len(names)), initializer=_init_worker, initargs=init) as pool:
+            for name, frames in pool.imap_unordered(_render_one, names):
+                images[name] = frames
+                bar.update(1)
+    bar.close()
+
+    with atomic_path(out) as tmp, open_dataset(source) as src, h5py.File(tmp, "w") as dst:
+        for name in src:
+            src.copy(src[name], dst, name=name)
+        for name in names:
+            obs = dst["data"][name].require_group("obs")
+            if IMAGE_KEY in obs:
+                del obs[IMAGE_KEY]
+            obs.create_dataset(IMAGE_KEY, data=images[name], compression="lzf", chunks=(1, size, size, 3))
+            dst["data"][name].attrs["vantage_view"] = view.as_list()
+        data = dst["data"]
+        data.attrs["vantage_views"] = json.dumps([view.as_list()])
+        data.attrs["vantage_render_key"] = key
+        data.attrs["vantage_image_size"] = size
+        data.attrs["vantage_source"] = source.name
+        dst.flush()
+    return RenderResult(out, reused=False, demos=len(names), frames=frames)
