@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from typing import Any, Literal
 
+import mujoco
 import numpy as np
 
 from vantage.errors import VantageError
@@ -162,8 +163,6 @@ class ViewpointEnv:
         return cid
 
     def _apply_pose(self, pose: CameraPose) -> None:
-        import mujoco
-
         cid = self._camera_id()
         model, data = self.sim.model._model, self.sim.data._data
         model.cam_pos[cid] = pose.pos
@@ -184,7 +183,12 @@ class ViewpointEnv:
                 self._renderer.close()
             self._renderer = FastRenderer(model, self.task.camera, self.image_size, self.image_size)
             self._renderer_model = model
-        return self._renderer.render(self.sim.data._data)
+        data = self.sim.data._data
+        # After mj_step the kinematics describe the state before the last substep; bring them up to
+        # the current qpos so the image is the one a re-render of this state gives.
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_camlight(model, data)
+        return self._renderer.render(data)
 
     def _robosuite_context_current(self) -> None:
         """robosuite renders into whichever GL context is current; make it its own."""

@@ -73,6 +73,9 @@ class FastRenderer:
         self._option = mujoco.MjvOption()
         if visual_only:
             self._option.geomgroup[0] = 0
+            # Sites are markers, not scenery: robosuite hides them by zeroing their alpha at reset,
+            # which a model rebuilt from a demo's saved XML does not do.
+            self._option.sitegroup[:] = 0
         self.height, self.width = height, width
 
     def render(self, data: mujoco.MjData) -> np.ndarray:
@@ -82,4 +85,8 @@ class FastRenderer:
         return np.ascontiguousarray(image[::-1]) if self.bottom_up else image
 
     def close(self) -> None:
-        self._renderer.close()
+        """Free the GL context now (idempotent)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+

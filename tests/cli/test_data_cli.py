@@ -1,0 +1,89 @@
+"""`vantage demos`, `vantage render`, `vantage dataset …` as a user runs them."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import pytest
+
+
+def vantage(*args: str, check: bool = False) -> subprocess.CompletedProcess:
+    result = subprocess.run([sys.executable, "-m", "vantage.cli.main", *args], capture_output=True, text=True)
+    if check:
+        assert result.returncode == 0, result.stderr
+    return result
+
+
+def assert_one_line_error(result: subprocess.CompletedProcess, needle: str) -> None:
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], result.stderr
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("cli") / "demos.hdf5"
+    result = vantage("demos", "--task", "Lift", "--episodes", "2", "--seed", "3", "--out", str(out), check=True)
+    assert "2 of 2 episodes kept" in result.stdout
+    return out
+
+
+def test_demos_render_merge_info(demos: Path):
+    folder = demos.parent
+
+    def render(view: str, name: str) -> subprocess.CompletedProcess:
+        return vantage("render", "--dataset", str(demos), "--view", view, "--out", str(folder / name), "--size", "32")
+
+    first = render("-30,15", "v.hdf5")
+    assert first.returncode == 0 and first.stdout.startswith("wrote"), first.stderr
+    assert render("-30,15", "v.hdf5").stdout.startswith("found existing")
+    assert render("0,0", "d0.hdf5").returncode == 0
+    merged = folder / "merged.hdf5"
+    vantage("dataset", "merge", str(folder / "d0.hdf5"), str(folder / "v.hdf5"), "--out", str(merged), check=True)
+    summary = json.loads(vantage("dataset", "info", str(merged), "--json", check=True).stdout)
+    assert summary["task"] == "Lift" and summary["demos"] == 4
+    assert summary["views"] == [[0.0, 0.0], [-30.0, 15.0]]
+    assert summary["obs"]["agentview_image"] == [32, 32, 3]
+    text = vantage("dataset", "info", str(demos), check=True).stdout
+    assert "kept 2 of 2 attempted" in text and "none rendered" in text
+
+
+def test_bad_datasets_give_one_line_and_exit_2(demos: Path, tmp_path: Path):
+    missing_key = tmp_path / "missing.hdf5"
+    with h5py.File(demos) as src, h5py.File(missing_key, "w") as dst:
+        src.copy(src["data"], dst, name="data")
+        del dst["data/demo_1/actions"]
+    assert_one_line_error(vantage("dataset", "info", str(missing_key)), "has no 'actions'")
+
+    corrupt = tmp_path / "corrupt.hdf5"
+    corrupt.write_bytes(demos.read_bytes()[:4096])
+    assert_one_line_error(vantage("dataset", "info", str(corrupt)), "truncated or corrupt")
+
+    not_hdf5 = tmp_path / "notes.hdf5"
+    not_hdf5.write_text("hello")
+    out = tmp_path / "out.hdf5"
+    assert_one_line_error(vantage("render", "--dataset", str(not_hdf5), "--view", "0,0", "--out", str(out)), "HDF5")
+    assert_one_line_error(vantage("render", "--dataset", str(demos), "--view", "0,99", "--out", str(out)), "outside")
+    assert_one_line_error(vantage("dataset", "info", str(tmp_path / "nope.hdf5")), "no such file")
+    assert not out.exists()
+
+
+def test_an_interrupted_demos_run_leaves_no_complete_looking_file(tmp_path: Path):
+    out = tmp_path / "demos.hdf5"
+    cmd = [sys.executable, "-m", "vantage.cli.main", "demos", "--task", "PickPlaceCan", "--episodes", "50"]
+    proc = subprocess.Popen([*cmd, "--out", str(out)], stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:  # wait until it is recording (the progress bar has started)
+        line = proc.stderr.readline()
+        if "demos PickPlaceCan" in line:
+            break
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=60)
+    assert proc.returncode != 0
+    assert not out.exists()
+    assert [p for p in tmp_path.iterdir() if p.suffix == ".hdf5"] == []
