@@ -46,7 +46,7 @@ def test_normalization_matches_design_formula():
 
 @pytest.mark.parametrize("h,v", [(-90.5, 0), (91, 0), (0, 45.01), (0, -46), (float("nan"), 0), (0, float("inf"))])
 def test_views_outside_theta_are_refused(h, v):
-    with pytest.raises(VantageError, match="outside|finite"):
+    with pytest.raises(VantageError, match=r"outside|finite"):
         Viewpoint(h, v)
 
 

@@ -40,4 +40,4 @@ def test_robomimic_sequence_dataset_draws_an_image_batch(lift_default, lift_view
     # robomimic's own processing turns it into the CHW floats its encoders take
     processed = ObsUtils.process_obs(image.float(), obs_key="agentview_image")
     assert tuple(processed.shape) == (4, 10, 3, 48, 48)
-    assert 0.0 <= float(processed.min()) and float(processed.max()) <= 1.0 and float(processed.std()) > 0
+    assert float(processed.min()) >= 0.0 and float(processed.max()) <= 1.0 and float(processed.std()) > 0

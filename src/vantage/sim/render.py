@@ -89,4 +89,3 @@ class FastRenderer:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-
