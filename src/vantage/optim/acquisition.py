@@ -35,7 +35,7 @@ class AcquisitionConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    beta: float = Field(0.3, gt=0, description="q-UCB exploration weight β")
+    beta: float = Field(1.0, gt=0, description="q-UCB exploration weight β (the reference code: 0.3)")
     num_restarts: int = Field(8, ge=1)
     raw_samples: int = Field(256, ge=1)
     mc_samples: int = Field(256, ge=16, description="quasi-MC base samples of q-UCB")

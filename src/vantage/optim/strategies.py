@@ -294,8 +294,7 @@ class VantageStrategy(Strategy):
             candidates = views_to_unit(self._candidates)
         X, value = optimize_qucb(model, q, self.config.acquisition, seed, X_pending=X_pending, candidates=candidates)
         self.last_fit = snapshot(model, len(self.observations), value)
-        views = unit_to_views(X.numpy())
-        return self._snap(views) if self._candidates is not None else views
+        return unit_to_views(X.numpy())  # with candidates, X already is a subset of them
 
 
 def snapshot(model, n_obs: int, acq_value: float | None, n_h: int = 19, n_v: int = 10) -> dict[str, object]:
