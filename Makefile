@@ -34,14 +34,19 @@ lint: setup
 test: lint
 	$(BIN)/python -m pytest
 
+DEMO := out/demo
 demo: setup
-	$(BIN)/vantage views --set grid67
-	$(BIN)/vantage pose --task Lift --view 30,15 --json
-	$(BIN)/vantage snapshot --task Lift --views grid67 --out out/lift_grid67.png
-	@echo "demo: open out/lift_grid67.png: the Lift scene from the 67 reference viewpoints"
+	$(BIN)/vantage snapshot --task Lift --views grid67 --out $(DEMO)/lift_grid67.png
+	$(BIN)/vantage demos --task Lift --episodes 10 --seed 0 --workers 2 --out $(DEMO)/lift_demos.hdf5
+	$(BIN)/vantage render --dataset $(DEMO)/lift_demos.hdf5 --view 0,0 --out $(DEMO)/lift_view_0_0.hdf5
+	$(BIN)/vantage render --dataset $(DEMO)/lift_demos.hdf5 --view 30,15 --out $(DEMO)/lift_view_30_15.hdf5
+	$(BIN)/vantage dataset merge $(DEMO)/lift_view_0_0.hdf5 $(DEMO)/lift_view_30_15.hdf5 --out $(DEMO)/lift_train_30_15.hdf5
+	$(BIN)/vantage dataset info $(DEMO)/lift_train_30_15.hdf5
+	@echo "demo: see $(DEMO)/: the Lift scene over the 67 reference views, and a D0 ∪ D(30,15) training set"
 
 bench: setup
 	$(BIN)/python benchmarks/render.py
+	$(BIN)/python benchmarks/data.py
 
 clean-venv:
 	rm -rf $(VENV)
