@@ -172,11 +172,11 @@ class ViewpointEnv:
     # ----------------------------------------------------------------- images
 
     def render(self) -> np.ndarray:
-        """The camera image of the current state, in robosuite's image convention."""
+        """The upright camera image (H, W, 3) uint8 of the current state."""
         if self.renderer_name == "robosuite":
             self._robosuite_context_current()
             raw = self.sim.render(camera_name=self.task.camera, width=self.image_size, height=self.image_size)
-            return np.ascontiguousarray(raw if robosuite_flips_images() else raw[::-1])
+            return np.ascontiguousarray(raw[::-1])  # the GL buffer is bottom-up
         model = self.sim.model._model
         if self._renderer is None or self._renderer_model is not model:
             if self._renderer is not None:
@@ -203,7 +203,10 @@ class ViewpointEnv:
             if refresh:
                 self._robosuite_context_current()
                 obs = self.env._get_observations(force_update=True)
-            return dict(obs)
+            obs = dict(obs)
+            if robosuite_flips_images():
+                obs[self.image_key] = np.ascontiguousarray(obs[self.image_key][::-1])
+            return obs
         obs = dict(obs)
         obs[self.image_key] = self.render()
         return obs

@@ -5,7 +5,8 @@ multisampling and reflections; on a CPU (llvmpipe) that costs ~55–67 ms per 84
 :class:`FastRenderer` draws the same scene with ``mujoco.Renderer``, with reflections and
 multisample anti-aliasing off, and only the visual geoms (geom group 0 holds robosuite's
 collision geoms and is hidden, as robosuite hides it). Images follow robosuite's
-``IMAGE_CONVENTION`` (``"opengl"``: rows bottom-up), so they drop into its datasets.
+images are upright (row 0 at the top), the convention of robomimic's datasets, whose
+environment wrapper flips robosuite's bottom-up ``"opengl"`` images the same way.
 """
 
 from __future__ import annotations
@@ -17,16 +18,10 @@ from vantage.errors import VantageError
 
 
 def robosuite_flips_images() -> bool:
-    """True when robosuite stores images bottom-up (its default ``"opengl"`` convention)."""
+    """True when robosuite's camera observations are bottom-up (its default ``"opengl"`` convention)."""
     from robosuite import macros
 
     return macros.IMAGE_CONVENTION == "opengl"
-
-
-def upright(image: np.ndarray, bottom_up: bool | None = None) -> np.ndarray:
-    """An image in robosuite's convention turned top-down, for display."""
-    bottom_up = robosuite_flips_images() if bottom_up is None else bottom_up
-    return np.ascontiguousarray(image[::-1]) if bottom_up else image
 
 
 class FastRenderer:
@@ -36,7 +31,6 @@ class FastRenderer:
         model: the ``mujoco.MjModel`` to draw (robosuite: ``env.sim.model._model``).
         camera: camera name in the model.
         height, width: image size in pixels.
-        bottom_up: return rows bottom-up like robosuite's default convention; None asks robosuite.
         visual_only: hide geom group 0 (robosuite's collision geoms).
         fast: turn off reflections and multisampling (the speed-up; a small pixel difference).
     """
@@ -48,7 +42,6 @@ class FastRenderer:
         height: int = 84,
         width: int = 84,
         *,
-        bottom_up: bool | None = None,
         visual_only: bool = True,
         fast: bool = True,
     ) -> None:
@@ -57,7 +50,6 @@ class FastRenderer:
         self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
         if self.camera_id < 0:
             raise VantageError(f"camera {camera!r} is not in the model: use one of its cameras, e.g. agentview")
-        self.bottom_up = robosuite_flips_images() if bottom_up is None else bottom_up
         # The framebuffer must hold the image; multisampling is fixed when the context is made.
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, height)
@@ -79,10 +71,9 @@ class FastRenderer:
         self.height, self.width = height, width
 
     def render(self, data: mujoco.MjData) -> np.ndarray:
-        """The camera image (H, W, 3) uint8 of the current ``data`` (its kinematics must be current)."""
+        """The upright camera image (H, W, 3) uint8 of ``data`` (its kinematics must be current)."""
         self._renderer.update_scene(data, camera=self.camera_id, scene_option=self._option)
-        image = self._renderer.render()
-        return np.ascontiguousarray(image[::-1]) if self.bottom_up else image
+        return self._renderer.render()
 
     def close(self) -> None:
         """Free the GL context now (idempotent)."""

@@ -16,7 +16,6 @@ from PIL import Image, ImageDraw, ImageFont
 
 from vantage.fileio import atomic_path
 from vantage.sim.env import ViewpointEnv
-from vantage.sim.render import upright
 from vantage.sim.tasks import TaskSpec
 from vantage.viewpoints import Viewpoint
 
@@ -26,13 +25,13 @@ _MIN_TILE = 120  # tiles are upscaled (nearest) to at least this many pixels
 
 
 def images_over_views(task: TaskSpec, views: Sequence[Viewpoint], *, seed: int, size: int) -> list[np.ndarray]:
-    """Upright images of the scene of ``reset(seed)`` from each view, in order."""
+    """Images of the scene of ``reset(seed)`` from each view, in order."""
     with ViewpointEnv(task, seed=seed, image_size=size) as env:
         env.reset(seed=seed)
         images = []
         for view in views:
             env.set_camera(view)
-            images.append(upright(env.render()))
+            images.append(env.render())
     return images
 
 
