@@ -1,0 +1,132 @@
+"""One interface for every policy family: train on robomimic batches, act on one observation.
+
+A family is a :class:`Policy` subclass plus a typed config whose presets (``cpu``, ``paper``)
+are plain dictionaries of overrides. The training loop (:mod:`vantage.training`) is shared:
+it draws batches from robomimic's ``SequenceDataset`` with the family's ``frame_stack`` and
+``seq_length`` and calls :meth:`Policy.train_step`; nothing else in Vantage knows which family
+it runs.
+
+Batches (from ``torch.utils.data.DataLoader`` over ``SequenceDataset``)::
+
+    batch["obs"][image_key]   (B, frame_stack - 1 + seq_length, H, W, 3) uint8, upright
+    batch["obs"][low_dim_key] (B, frame_stack - 1 + seq_length, d) float
+    batch["actions"]          (B, seq_length, action_dim) float in [-1, 1]
+
+Observations given to :meth:`Policy.act` are one environment step of the same keys, without
+the batch and time axes (image (H, W, 3) uint8).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+from pydantic import BaseModel, ConfigDict, Field
+
+from vantage.errors import VantageError
+
+LOW_DIM_KEYS = ("robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos")
+
+
+@dataclass(frozen=True)
+class ObsSpec:
+    """What a policy sees and does; a checkpoint refuses an environment with another spec."""
+
+    image_key: str = "agentview_image"
+    image_size: int = 84
+    low_dim: tuple[tuple[str, int], ...] = (("robot0_eef_pos", 3), ("robot0_eef_quat", 4), ("robot0_gripper_qpos", 2))
+    action_dim: int = 7
+
+    @property
+    def low_dim_keys(self) -> tuple[str, ...]:
+        return tuple(key for key, _ in self.low_dim)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "image_key": self.image_key,
+            "image_size": self.image_size,
+            "low_dim": [list(item) for item in self.low_dim],
+            "action_dim": self.action_dim,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ObsSpec:
+        return cls(
+            image_key=data["image_key"],
+            image_size=int(data["image_size"]),
+            low_dim=tuple((str(k), int(d)) for k, d in data["low_dim"]),
+            action_dim=int(data["action_dim"]),
+        )
+
+
+class PolicyConfig(BaseModel):
+    """Settings every family has; families subclass it. Unknown keys are errors (locked config)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    batch_size: int = Field(16, ge=1)
+    learning_rate: float = Field(1e-4, gt=0)
+    epochs: int = Field(10, ge=1, description="passes over the training demos (used when steps is None)")
+    steps: int | None = Field(None, ge=1, description="gradient steps; overrides epochs")
+    frame_stack: int = Field(1, ge=1, description="observations per sample (history)")
+    seq_length: int = Field(1, ge=1, description="actions per sample (chunk / prediction horizon)")
+    num_workers: int = Field(0, ge=0, description="DataLoader worker processes")
+
+
+class Policy(ABC):
+    """A trainable visuomotor policy. Subclasses set ``family`` and ``config_class``."""
+
+    family: ClassVar[str]
+    config_class: ClassVar[type[PolicyConfig]] = PolicyConfig
+
+    def __init__(self, config: PolicyConfig, spec: ObsSpec, device: str = "cpu") -> None:
+        self.config = config
+        self.spec = spec
+        self.device = torch.device(device)
+
+    @abstractmethod
+    def train_step(self, batch: dict[str, Any]) -> float:
+        """One gradient step on a batch; returns the training loss before the step."""
+
+    @abstractmethod
+    def loss(self, batch: dict[str, Any]) -> float:
+        """The training loss on a batch without updating anything (eval mode, deterministic)."""
+
+    @abstractmethod
+    def reset(self) -> None:
+        """Start an episode: clear frame stacks, action chunks, recurrent state."""
+
+    @abstractmethod
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """The action (action_dim,) in [-1, 1] for one environment observation."""
+
+    @abstractmethod
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to restore the weights (and EMA / normalization) with load_state_dict."""
+
+    @abstractmethod
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+
+@dataclass(frozen=True)
+class Family:
+    """A registered policy family: its class and its named presets (config overrides)."""
+
+    name: str
+    policy_class: type[Policy]
+    presets: dict[str, dict[str, Any]]
+
+    def config(self, preset: str, overrides: dict[str, Any] | None = None) -> PolicyConfig:
+        """The family's config for a preset, with optional overrides; typos are one-line errors."""
+        if preset not in self.presets:
+            raise VantageError(f"unknown preset {preset!r} for {self.name}: choose one of {', '.join(self.presets)}")
+        values = {**self.presets[preset], **(overrides or {})}
+        try:
+            return self.policy_class.config_class(**values)
+        except ValueError as exc:  # pydantic.ValidationError
+            first = exc.errors()[0] if hasattr(exc, "errors") else {"loc": ("?",), "msg": str(exc)}
+            key = ".".join(str(p) for p in first["loc"])
+            raise VantageError(f"{self.name} config: {key}: {first['msg']}") from None
