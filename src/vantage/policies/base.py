@@ -8,9 +8,13 @@ it runs.
 
 Batches (from ``torch.utils.data.DataLoader`` over ``SequenceDataset``)::
 
-    batch["obs"][image_key]   (B, frame_stack - 1 + seq_length, H, W, 3) uint8, upright
-    batch["obs"][low_dim_key] (B, frame_stack - 1 + seq_length, d) float
-    batch["actions"]          (B, seq_length, action_dim) float in [-1, 1]
+    batch["obs"][image_key]   (B, L, H, W, 3) uint8, upright        L = frame_stack - 1 + seq_length
+    batch["obs"][low_dim_key] (B, L, d) float64
+    batch["actions"]          (B, L, action_dim) float64 in [-1, 1]
+
+Index ``t`` of the time axis is one step: ``actions[:, t]`` was taken at ``obs[:, t]``. The current
+step is ``t = frame_stack - 1``; earlier indices are history (padded by repeating the first
+frame at an episode's start), later ones the future actions to predict (padded at its end).
 
 Observations given to :meth:`Policy.act` are one environment step of the same keys, without
 the batch and time axes (image (H, W, 3) uint8).
@@ -27,8 +31,6 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field
 
 from vantage.errors import VantageError
-
-LOW_DIM_KEYS = ("robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos")
 
 
 @dataclass(frozen=True)

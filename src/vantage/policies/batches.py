@@ -1,0 +1,120 @@
+"""Training batches for every family, from robomimic's own ``SequenceDataset``.
+
+Several datasets (D0 and one or more Dθ) are concatenated without copying; each is checked
+for the policy's observation keys first, so a missing image key is a one-line error.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import h5py
+import torch
+from torch.utils.data import ConcatDataset, DataLoader, Dataset
+
+from vantage.data.hdf5 import demo_names, open_dataset, read_mask, validate
+from vantage.errors import VantageError
+from vantage.policies.base import ObsSpec
+
+
+@contextlib.contextmanager
+def quiet_stdout():
+    """Silence robomimic's prints (stdout only; warnings and errors still show)."""
+    with open(os.devnull, "w") as sink, contextlib.redirect_stdout(sink):
+        yield
+
+
+def init_robomimic_obs(spec: ObsSpec) -> None:
+    """Tell robomimic which keys are images and which low-dim (it keeps this in module state)."""
+    import robomimic.utils.obs_utils as ObsUtils
+
+    ObsUtils.initialize_obs_utils_with_obs_specs({"obs": {"low_dim": list(spec.low_dim_keys), "rgb": [spec.image_key]}})
+
+
+def spec_of_dataset(path: str | os.PathLike[str], image_key: str = "agentview_image") -> ObsSpec:
+    """The observation spec a dataset supports (image size, low-dim sizes, action size)."""
+    base = ObsSpec(image_key=image_key)
+    with open_dataset(path) as f:
+        validate(f, path)
+        demo = f["data"][demo_names(f)[0]]
+        obs = demo.get("obs", {})
+        if image_key not in obs:
+            raise VantageError(f"{path}: no obs/{image_key}: render the dataset at a view first (`vantage render`)")
+        size = int(obs[image_key].shape[1])
+        missing = [key for key in base.low_dim_keys if key not in obs]
+        if missing:
+            raise VantageError(f"{path}: no obs/{missing[0]}: record demos with `vantage demos`")
+        low_dim = tuple((key, int(obs[key].shape[1])) for key in base.low_dim_keys)
+        return ObsSpec(image_key, size, low_dim, int(demo["actions"].shape[1]))
+
+
+def check_compatible(path: str | os.PathLike[str], spec: ObsSpec) -> None:
+    got = spec_of_dataset(path, spec.image_key)
+    if got != spec:
+        raise VantageError(
+            f"{path}: observations {got.image_size}px / actions {got.action_dim} do not match the policy's "
+            f"{spec.image_size}px / {spec.action_dim}: render the dataset at --size {spec.image_size}"
+        )
+
+
+def _has_split(path: Path, split: str) -> bool:
+    with h5py.File(path, "r") as f:
+        return bool(read_mask(f, split))
+
+
+def training_dataset(
+    paths: Sequence[str | os.PathLike[str]], spec: ObsSpec, *, frame_stack: int, seq_length: int, split: str = "train"
+) -> Dataset:
+    """The union of ``paths``' demos in ``split`` (all demos where a file has no such mask)."""
+    from robomimic.utils.dataset import SequenceDataset
+
+    if not paths:
+        raise VantageError("no dataset given: pass at least one --dataset")
+    parts = []
+    for path in map(Path, paths):
+        check_compatible(path, spec)
+    with quiet_stdout():  # robomimic prints its set-up and a loading bar per file
+        init_robomimic_obs(spec)
+        for path in map(Path, paths):
+            parts.append(
+                SequenceDataset(
+                    hdf5_path=str(path),
+                    obs_keys=(spec.image_key, *spec.low_dim_keys),
+                    dataset_keys=("actions",),
+                    load_next_obs=False,
+                    frame_stack=frame_stack,
+                    seq_length=seq_length,
+                    pad_frame_stack=True,
+                    pad_seq_length=True,
+                    get_pad_mask=False,
+                    goal_mode=None,
+                    hdf5_cache_mode="low_dim",
+                    hdf5_use_swmr=True,
+                    hdf5_normalize_obs=False,
+                    filter_by_attribute=split if _has_split(path, split) else None,
+                )
+            )
+    return parts[0] if len(parts) == 1 else ConcatDataset(parts)
+
+
+def batch_loader(dataset: Dataset, batch_size: int, seed: int, num_workers: int = 0) -> DataLoader:
+    """A shuffled loader whose order depends only on ``seed``."""
+    generator = torch.Generator().manual_seed(seed)
+    return DataLoader(
+        dataset,
+        batch_size=batch_size,
+        shuffle=True,
+        generator=generator,
+        num_workers=num_workers,
+        drop_last=len(dataset) >= batch_size,
+        persistent_workers=num_workers > 0,
+    )
+
+
+def infinite_batches(loader: DataLoader):
+    """Batches forever, epoch after epoch (the loader reshuffles each epoch from its generator)."""
+    while True:
+        yield from loader
