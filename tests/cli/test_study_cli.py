@@ -154,3 +154,21 @@ def test_candidates_restrict_suggestions(tmp_path, capsys):
     allowed = {tuple(v.as_list()) for v in grid67()}
     views = [tuple(r["view"]) for r in json.loads(_run(capsys, "study", "suggest", "--store", str(path), "--json")[1])]
     assert len(views) == 4 and set(views) <= allowed
+
+
+def test_presets_and_overrides(tmp_path, capsys):
+    code, out, _ = _run(capsys, "study", "create", "--store", str(tmp_path / "p.db"), "--task", "Lift", "--preset",
+                        "paper", "--json")  # fmt: skip
+    opt = json.loads(out)["optimizer"]
+    assert code == 0
+    assert (opt["init"], opt["n_init"], opt["q"], opt["acquisition"]["beta"], opt["gp"]["noise"]) == (
+        "random", 4, 4, 0.3, "learned",
+    )  # fmt: skip
+    code, out, _ = _run(capsys, "study", "create", "--store", str(tmp_path / "d.db"), "--task", "Lift", "--beta", "2",
+                        "--noise-deg", "3", "--json")  # fmt: skip
+    opt = json.loads(out)["optimizer"]
+    assert (opt["init"], opt["acquisition"]["beta"], opt["gp"]["noise"], opt["gp"]["noise_deg"]) == (
+        "sobol", 2.0, "binomial", 3.0,
+    )  # fmt: skip
+    code, _, err = _run(capsys, "study", "create", "--store", str(tmp_path / "x.db"), "--task", "Lift", "--preset", "x")
+    assert code == 2 and "unknown preset" in err and not (tmp_path / "x.db").exists()

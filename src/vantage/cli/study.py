@@ -10,7 +10,6 @@ import argparse
 import csv
 import json
 import math
-import os
 import warnings
 from pathlib import Path
 from types import ModuleType
@@ -21,17 +20,10 @@ _STRATEGIES = ("vantage", "random", "grid", "default", "vr")
 
 
 def _load() -> ModuleType:
-    """Import the study store (torch, BoTorch) without their import-time deprecation noise on stderr.
-
-    Also sets torch's thread count (``VANTAGE_TORCH_THREADS``, default 1: a 2-D GP with ~100 points
-    gains nothing from more threads, and the machine is often shared).
-    """
+    """Import the study store (torch, BoTorch) without their import-time deprecation noise on stderr."""
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", category=FutureWarning)
-        import torch
-
         from vantage import study
-    torch.set_num_threads(max(1, int(os.environ.get("VANTAGE_TORCH_THREADS", "1"))))
     return study
 
 

@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Literal
 
@@ -55,6 +56,9 @@ class StrategyConfig(BaseModel):
     gp: GPConfig = GPConfig()
     acquisition: AcquisitionConfig = AcquisitionConfig()
     stopping: StoppingConfig = StoppingConfig()
+    torch_threads: int | None = Field(
+        1, ge=1, description="torch threads while fitting and optimizing (None: leave torch's setting)"
+    )
 
     @field_validator("candidates")
     @classmethod
@@ -93,6 +97,24 @@ def preset_config(name: str, **overrides: object) -> StrategyConfig:
         else:
             merged[key] = value
     return StrategyConfig.model_validate(merged)
+
+
+@contextmanager
+def torch_threads(n: int | None) -> Iterator[None]:
+    """Run a block with ``n`` torch threads and restore the previous count after it.
+
+    A 2-D GP with ~100 points gains nothing from more threads, and on a shared 2-core machine two
+    threads made one BO step 7x slower than one (``benchmarks/bo_step.py --threads 2``).
+    """
+    if n is None:
+        yield
+        return
+    previous = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
 
 
 @dataclass(frozen=True)
@@ -211,7 +233,8 @@ class Strategy(ABC):
         if q < 1:
             raise VantageError(f"q = {q} asks for no views: give q ≥ 1")
         seed = derived_seed(self.config.seed, self.n_suggested)
-        views = [round_view(v) for v in self._propose(q, seed)]
+        with torch_threads(self.config.torch_threads):
+            views = [round_view(v) for v in self._propose(q, seed)]
         self.pending.extend(views)
         self.n_suggested += len(views)
         return views
@@ -283,7 +306,8 @@ class VantageStrategy(Strategy):
         X = views_to_unit([o.view for o in self.observations])
         s = torch.tensor([o.successes for o in self.observations], dtype=torch.double)
         n = torch.tensor([o.trials for o in self.observations], dtype=torch.double)
-        return fit_gp(X, s, n, self.config.gp, seed=seed)
+        with torch_threads(self.config.torch_threads):
+            return fit_gp(X, s, n, self.config.gp, seed=seed)
 
     def _bo_batch(self, q: int, seed: int, extra_pending: Sequence[Viewpoint]) -> list[Viewpoint]:
         model = self.fit_model(seed)
