@@ -66,7 +66,13 @@ def _has_split(path: Path, split: str) -> bool:
 
 
 def training_dataset(
-    paths: Sequence[str | os.PathLike[str]], spec: ObsSpec, *, frame_stack: int, seq_length: int, split: str = "train"
+    paths: Sequence[str | os.PathLike[str]],
+    spec: ObsSpec,
+    *,
+    frame_stack: int,
+    seq_length: int,
+    split: str = "train",
+    dataset_keys: tuple[str, ...] = ("actions",),
 ) -> Dataset:
     """The union of ``paths``' demos in ``split`` (all demos where a file has no such mask)."""
     from robomimic.utils.dataset import SequenceDataset
@@ -83,7 +89,7 @@ def training_dataset(
                 SequenceDataset(
                     hdf5_path=str(path),
                     obs_keys=(spec.image_key, *spec.low_dim_keys),
-                    dataset_keys=("actions",),
+                    dataset_keys=dataset_keys,
                     load_next_obs=False,
                     frame_stack=frame_stack,
                     seq_length=seq_length,

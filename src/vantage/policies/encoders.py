@@ -1,0 +1,251 @@
+"""Image and observation encoders shared by the Diffusion Policy and ACT families.
+
+Two conv trunks map an upright uint8 image (..., H, W, 3) to a feature map (..., C, h, w):
+
+* ``small_conv``: four 3×3 conv + GroupNorm + ReLU layers (CPU presets);
+* ``resnet18_gn``: torchvision's ResNet-18 without weights, every BatchNorm replaced by
+  GroupNorm(C/16, C) (Chi et al., 2023, §IV-B: BatchNorm with EMA weights is unstable), the
+  average pool and classifier removed.
+
+A head turns the map into a vector: spatial softmax (Levine et al., 2016, the expected image
+coordinates of K learned keypoints, 2K numbers) or global average pooling.
+:class:`ObsEncoder` concatenates that vector with the normalized low-dim observations.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from vantage.policies.base import ObsSpec
+
+EncoderName = Literal["small_conv", "resnet18_gn"]
+PoolName = Literal["spatial_softmax", "avg"]
+
+
+def to_float_chw(images: torch.Tensor) -> torch.Tensor:
+    """(..., H, W, 3) uint8 -> (..., 3, H, W) float in [0, 1]."""
+    return images.movedim(-1, -3).float() / 255.0
+
+
+class SmallConv(nn.Module):
+    """A four-layer conv net (stride 2, 2, 1, 1): 84 px -> 21×21 maps of ``channels`` features."""
+
+    def __init__(self, channels: int = 32) -> None:
+        super().__init__()
+        layers: list[nn.Module] = []
+        in_ch = 3
+        for stride in (2, 2, 1, 1):
+            layers += [nn.Conv2d(in_ch, channels, 3, stride, 1), nn.GroupNorm(max(1, channels // 16), channels), nn.ReLU()]
+            in_ch = channels
+        self.net = nn.Sequential(*layers)
+        self.out_channels = channels
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x)
+
+
+class ResNet18GN(nn.Module):
+    """ResNet-18 (He et al., 2016) with GroupNorm, no pretrained weights: 84 px -> 3×3 maps of 512."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        from torchvision.models import resnet18
+
+        net = resnet18(weights=None, norm_layer=lambda c: nn.GroupNorm(c // 16, c))
+        self.net = nn.Sequential(*list(net.children())[:-2])  # drop avgpool and fc
+        self.out_channels = 512
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x)
+
+
+def make_backbone(name: EncoderName, channels: int = 32) -> nn.Module:
+    """The conv trunk called ``name`` (``channels`` only sizes ``small_conv``)."""
+    if name == "small_conv":
+        return SmallConv(channels)
+    if name == "resnet18_gn":
+        return ResNet18GN()
+    raise ValueError(f"unknown image encoder {name!r}")
+
+
+class SpatialSoftmax(nn.Module):
+    """Keypoints of a feature map: softmax over each channel's positions, then expected (x, y).
+
+    ``a = conv1x1(f)`` gives K maps; ``p_k = softmax(a_k / τ)`` over the h·w positions;
+    the output is ``(Σ p_k x, Σ p_k y)`` for each k, with x, y in [-1, 1] (2K numbers).
+    """
+
+    def __init__(self, in_channels: int, num_keypoints: int = 32, temperature: float = 1.0) -> None:
+        super().__init__()
+        self.proj = nn.Conv2d(in_channels, num_keypoints, 1)
+        self.temperature = temperature
+        self.out_dim = 2 * num_keypoints
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        maps = self.proj(features)
+        b, k, h, w = maps.shape
+        attn = F.softmax(maps.reshape(b, k, h * w) / self.temperature, dim=-1)
+        ys, xs = torch.meshgrid(
+            torch.linspace(-1, 1, h, device=maps.device), torch.linspace(-1, 1, w, device=maps.device), indexing="ij"
+        )
+        grid = torch.stack([xs.reshape(-1), ys.reshape(-1)], dim=-1)  # (h*w, 2)
+        return (attn @ grid).reshape(b, 2 * k)
+
+
+class ImageEncoder(nn.Module):
+    """uint8 image (N, H, W, 3) -> feature vector (N, out_dim): trunk, pool head, linear layer.
+
+    In training mode a random ``crop``-sized window is taken (Chi et al.'s augmentation), in
+    eval mode the centre one, so a crop never changes eval outputs.
+    """
+
+    def __init__(
+        self,
+        image_size: int,
+        backbone: EncoderName = "small_conv",
+        pool: PoolName = "spatial_softmax",
+        out_dim: int = 64,
+        crop_fraction: float = 1.0,
+        channels: int = 32,
+        num_keypoints: int = 32,
+    ) -> None:
+        super().__init__()
+        self.crop = max(8, round(image_size * crop_fraction))
+        self.image_size = image_size
+        self.backbone = make_backbone(backbone, channels)
+        c = self.backbone.out_channels
+        if pool == "spatial_softmax":
+            self.pool: nn.Module = SpatialSoftmax(c, num_keypoints)
+            pooled = self.pool.out_dim
+        else:
+            self.pool = nn.Sequential(nn.AdaptiveAvgPool2d(1), nn.Flatten())
+            pooled = c
+        self.fc = nn.Linear(pooled, out_dim)
+        self.out_dim = out_dim
+
+    def crop_images(self, x: torch.Tensor) -> torch.Tensor:
+        """(N, 3, H, W) -> (N, 3, crop, crop): random per image in training, centred in eval."""
+        if self.crop >= x.shape[-1]:
+            return x
+        n, size = x.shape[0], x.shape[-1]
+        if not self.training:
+            top = (size - self.crop) // 2
+            return x[..., top : top + self.crop, top : top + self.crop]
+        offsets = torch.randint(0, size - self.crop + 1, (n, 2), device=x.device)
+        rows = offsets[:, :1] + torch.arange(self.crop, device=x.device)  # (N, crop)
+        cols = offsets[:, 1:] + torch.arange(self.crop, device=x.device)
+        idx = torch.arange(n, device=x.device)[:, None, None]
+        return x.permute(0, 2, 3, 1)[idx, rows[:, :, None], cols[:, None, :]].permute(0, 3, 1, 2)
+
+    def feature_map(self, images: torch.Tensor) -> torch.Tensor:
+        """uint8 (N, H, W, 3) -> trunk features (N, C, h, w) (ACT uses these as tokens)."""
+        return self.backbone(self.crop_images(to_float_chw(images)))
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        return self.fc(self.pool(self.feature_map(images)))
+
+
+class LowDimNormalizer(nn.Module):
+    """Per-key standardization ``(x - μ) / max(σ, σ_min)`` of low-dim observations.
+
+    The statistics are accumulated over the first ``fit_batches`` training batches (all time
+    steps; Chan et al.'s parallel variance update), then frozen; they are buffers, so they are
+    saved and restored with the weights. Before any batch it is the identity.
+    """
+
+    def __init__(self, spec: ObsSpec, fit_batches: int = 8, min_std: float = 1e-2) -> None:
+        super().__init__()
+        self.keys = spec.low_dim_keys
+        dim = sum(d for _, d in spec.low_dim)
+        self.sizes = [d for _, d in spec.low_dim]
+        self.fit_batches = fit_batches
+        self.min_std = min_std
+        self.register_buffer("count", torch.zeros((), dtype=torch.float64))
+        self.register_buffer("batches", torch.zeros((), dtype=torch.long))
+        self.register_buffer("mean", torch.zeros(dim, dtype=torch.float64))
+        self.register_buffer("m2", torch.zeros(dim, dtype=torch.float64))
+        self.dim = dim
+
+    def concat(self, obs: dict[str, Any]) -> torch.Tensor:
+        """The low-dim keys of ``obs`` concatenated on the last axis (float64)."""
+        return torch.cat([torch.as_tensor(obs[k]).to(self.mean.device, torch.float64) for k in self.keys], dim=-1)
+
+    @torch.no_grad()
+    def observe(self, obs: dict[str, Any]) -> None:
+        """Add a training batch to the statistics (a no-op once ``fit_batches`` were seen)."""
+        if int(self.batches) >= self.fit_batches:
+            return
+        x = self.concat(obs).reshape(-1, self.dim)
+        n_b, mean_b = x.shape[0], x.mean(0)
+        m2_b = ((x - mean_b) ** 2).sum(0)
+        n_a = self.count.clone()
+        total = n_a + n_b
+        delta = mean_b - self.mean
+        self.mean += delta * n_b / total
+        self.m2 += m2_b + delta**2 * n_a * n_b / total
+        self.count.copy_(total)
+        self.batches += 1
+
+    def forward(self, obs: dict[str, Any]) -> torch.Tensor:
+        """Normalized concatenated low-dim obs, float32, shape (..., dim)."""
+        x = self.concat(obs)
+        if float(self.count) > 0:
+            std = (self.m2 / self.count).sqrt().clamp_min(self.min_std)
+            x = (x - self.mean) / std
+        return x.float()
+
+
+class ObsEncoder(nn.Module):
+    """Observation dict with leading axes (..., ) -> (..., image_dim + low_dim) features."""
+
+    def __init__(self, spec: ObsSpec, image: ImageEncoder) -> None:
+        super().__init__()
+        self.spec = spec
+        self.image = image
+        self.low_dim = LowDimNormalizer(spec)
+        self.out_dim = image.out_dim + self.low_dim.dim
+
+    def forward(self, obs: dict[str, Any]) -> torch.Tensor:
+        images = torch.as_tensor(obs[self.spec.image_key]).to(self.low_dim.mean.device)
+        lead = images.shape[:-3]
+        feats = self.image(images.reshape(-1, *images.shape[-3:])).reshape(*lead, -1)
+        return torch.cat([feats, self.low_dim(obs)], dim=-1)
+
+
+def batch_to_device(batch: dict[str, Any], device: torch.device) -> dict[str, Any]:
+    """A robomimic batch with its obs and actions as tensors on ``device`` (actions float32)."""
+    obs = {k: torch.as_tensor(v).to(device) for k, v in batch["obs"].items()}
+    out: dict[str, Any] = {"obs": obs}
+    if "actions" in batch:
+        out["actions"] = torch.as_tensor(batch["actions"]).to(device, torch.float32)
+    return out
+
+
+class EMA:
+    """Exponential moving average of a module's weights (Polyak averaging).
+
+    ``θ_ema ← d θ_ema + (1 - d) θ`` with the warm-up ``d = min(decay, 1 - (1 + step)^-0.75)``
+    used by Diffusion Policy (diffusers' ``EMAModel`` with power 0.75); buffers are copied.
+    """
+
+    def __init__(self, model: nn.Module, averaged: nn.Module, decay: float, power: float = 0.75) -> None:
+        self.model, self.averaged, self.decay, self.power = model, averaged, decay, power
+        self.averaged.load_state_dict(model.state_dict())
+        self.averaged.requires_grad_(False)
+        self.step = 0
+
+    def current_decay(self) -> float:
+        return max(0.0, min(self.decay, 1.0 - (1.0 + self.step) ** -self.power))
+
+    @torch.no_grad()
+    def update(self) -> None:
+        d = self.current_decay()
+        for ema_p, p in zip(self.averaged.parameters(), self.model.parameters(), strict=True):
+            ema_p.lerp_(p.detach(), 1.0 - d)
+        for ema_b, b in zip(self.averaged.buffers(), self.model.buffers(), strict=True):
+            ema_b.copy_(b)
+        self.step += 1

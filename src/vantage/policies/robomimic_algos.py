@@ -1,0 +1,304 @@
+"""BC, BC-RNN, BCQ and BC-Transformer through robomimic 0.3.0's own algorithms (not re-implemented).
+
+robomimic builds the networks (``algo_factory``), trains them (``process_batch_for_training``,
+``postprocess_batch_for_training``, ``train_on_batch``) and acts (``RolloutPolicy``); this module
+maps a typed Vantage config onto robomimic's config, feeds it robomimic batches, and keeps the
+per-episode state robomimic's environment wrappers would keep (BC-Transformer's frame stack).
+
+Presets: ``cpu`` (robomimic's ShallowConv encoder, small heads; minutes here) and ``paper``
+(robomimic's published image settings: ResNet-18 conv + spatial softmax with 32 keypoints,
+64-d features, 76×76 random crops of 84×84 images, learning rate 1e-4, batch 16).
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import os
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+import torch
+from pydantic import Field, model_validator
+
+from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig
+
+
+class RobomimicConfig(PolicyConfig):
+    """Image encoder and head settings shared by the robomimic families."""
+
+    encoder: Literal["shallow_conv", "resnet18"] = "shallow_conv"
+    feature_dim: int = Field(64, ge=1)
+    keypoints: int = Field(32, ge=1, description="spatial-softmax keypoints")
+    crop: int | None = Field(None, ge=8, description="random-crop size during training (robomimic CropRandomizer)")
+    actor_layers: tuple[int, ...] = (256, 256)
+
+
+class BCConfig(RobomimicConfig):
+    gmm: bool = False
+
+
+class BCRNNConfig(RobomimicConfig):
+    seq_length: int = Field(10, ge=2, description="RNN horizon")
+    rnn_hidden: int = Field(400, ge=1)
+    rnn_layers: int = Field(2, ge=1)
+    gmm: bool = False
+
+
+class BCTransformerConfig(RobomimicConfig):
+    frame_stack: int = Field(10, ge=2, description="transformer context length")
+    embed_dim: int = Field(128, ge=8)
+    layers: int = Field(2, ge=1)
+    heads: int = Field(4, ge=1)
+    gmm: bool = False
+
+
+class BCQConfig(RobomimicConfig):
+    seq_length: int = Field(2, description="2: the step and the next one (for the critic target)")
+    critic_layers: tuple[int, ...] = (256, 256)
+    discount: float = Field(0.99, gt=0, le=1)
+
+    @model_validator(mode="after")
+    def _two_steps(self) -> BCQConfig:
+        if self.seq_length != 2:
+            raise ValueError("bcq reads (s, a, r, s') pairs: seq_length must be 2")
+        return self
+
+
+@contextlib.contextmanager
+def _quiet():
+    with open(os.devnull, "w") as sink, contextlib.redirect_stdout(sink):
+        yield
+
+
+def robomimic_config(algo: str, cfg: RobomimicConfig, spec: ObsSpec):
+    """A robomimic config for ``algo`` with Vantage's settings written in."""
+    from robomimic.config import config_factory
+
+    config = config_factory(algo)
+    with config.values_unlocked():
+        obs = config.observation
+        obs.modalities.obs.low_dim = list(spec.low_dim_keys)
+        obs.modalities.obs.rgb = [spec.image_key]
+        backbone = "ShallowConv" if cfg.encoder == "shallow_conv" else "ResNet18Conv"
+        backbone_kwargs = {} if backbone == "ShallowConv" else {"pretrained": False, "input_coord_conv": False}
+        obs.encoder.rgb.core_class = "VisualCore"
+        obs.encoder.rgb.core_kwargs = {
+            "feature_dimension": cfg.feature_dim,
+            "backbone_class": backbone,
+            "backbone_kwargs": backbone_kwargs,
+            "pool_class": "SpatialSoftmax",
+            "pool_kwargs": {"num_kp": cfg.keypoints, "learnable_temperature": False, "temperature": 1.0},
+        }
+        if cfg.crop is not None:
+            obs.encoder.rgb.obs_randomizer_class = "CropRandomizer"
+            obs.encoder.rgb.obs_randomizer_kwargs = {
+                "crop_height": cfg.crop,
+                "crop_width": cfg.crop,
+                "num_crops": 1,
+                "pos_enc": False,
+            }
+        config.train.batch_size = cfg.batch_size
+        config.train.seq_length = cfg.seq_length
+        config.train.frame_stack = cfg.frame_stack
+        algo_cfg = config.algo
+        if algo == "bcq":
+            algo_cfg.optim_params.critic.learning_rate.initial = cfg.learning_rate
+            algo_cfg.optim_params.actor.learning_rate.initial = cfg.learning_rate
+            algo_cfg.optim_params.action_sampler.learning_rate.initial = cfg.learning_rate
+            algo_cfg.critic.layer_dims = list(cfg.critic_layers)
+            algo_cfg.actor.layer_dims = list(cfg.actor_layers)
+            algo_cfg.action_sampler.vae.encoder_layer_dims = list(cfg.actor_layers)
+            algo_cfg.action_sampler.vae.decoder_layer_dims = list(cfg.actor_layers)
+            algo_cfg.discount = cfg.discount
+        else:
+            algo_cfg.optim_params.policy.learning_rate.initial = cfg.learning_rate
+            algo_cfg.actor_layer_dims = list(cfg.actor_layers)
+            algo_cfg.gmm.enabled = bool(getattr(cfg, "gmm", False))
+        if isinstance(cfg, BCRNNConfig):
+            algo_cfg.rnn.enabled = True
+            algo_cfg.rnn.horizon = cfg.seq_length
+            algo_cfg.rnn.hidden_dim = cfg.rnn_hidden
+            algo_cfg.rnn.num_layers = cfg.rnn_layers
+            algo_cfg.actor_layer_dims = []
+        if isinstance(cfg, BCTransformerConfig):
+            algo_cfg.transformer.enabled = True
+            algo_cfg.transformer.context_length = cfg.frame_stack
+            algo_cfg.transformer.embed_dim = cfg.embed_dim
+            algo_cfg.transformer.num_layers = cfg.layers
+            algo_cfg.transformer.num_heads = cfg.heads
+            algo_cfg.actor_layer_dims = []
+    return config
+
+
+class RobomimicPolicy(Policy):
+    """A robomimic algorithm behind Vantage's Policy interface."""
+
+    algo_name: ClassVar[str]
+    dataset_keys: ClassVar[tuple[str, ...]] = ("actions",)
+
+    def __init__(self, config: RobomimicConfig, spec: ObsSpec, device: str = "cpu") -> None:
+        super().__init__(config, spec, device)
+        with _quiet():  # robomimic prints a macro-file notice on import
+            import robomimic.utils.obs_utils as ObsUtils
+            from robomimic.algo import RolloutPolicy, algo_factory
+
+        self._rm_config = robomimic_config(self.algo_name, config, spec)
+        with _quiet():
+            ObsUtils.initialize_obs_utils_with_config(self._rm_config)
+        shapes = {spec.image_key: [3, spec.image_size, spec.image_size], **{k: [d] for k, d in spec.low_dim}}
+        self.algo = algo_factory(
+            algo_name=self.algo_name,
+            config=self._rm_config,
+            obs_key_shapes=shapes,
+            ac_dim=spec.action_dim,
+            device=self.device,
+        )
+        self._rollout = RolloutPolicy(self.algo)
+        self._history: collections.deque[dict[str, np.ndarray]] = collections.deque(maxlen=config.frame_stack)
+        self._epoch = 0
+
+    # ----------------------------------------------------------------- training
+
+    def _robomimic_batch(self, batch: dict[str, Any]) -> dict[str, Any]:
+        batch = dict(batch)
+        batch["obs"] = {k: v.float() for k, v in batch["obs"].items()}
+        batch = self.algo.process_batch_for_training(batch)
+        return self.algo.postprocess_batch_for_training(batch, obs_normalization_stats=None)
+
+    def train_step(self, batch: dict[str, Any]) -> float:
+        self.algo.set_train()
+        info = self.algo.train_on_batch(self._robomimic_batch(batch), self._epoch, validate=False)
+        return self._loss_of(info)
+
+    def loss(self, batch: dict[str, Any]) -> float:
+        self.algo.set_eval()
+        with torch.random.fork_rng():
+            torch.manual_seed(0)  # samplers inside some losses (BCQ's VAE) draw noise
+            info = self.algo.train_on_batch(self._robomimic_batch(batch), self._epoch, validate=True)
+        return self._loss_of(info)
+
+    def _loss_of(self, info: dict[str, Any]) -> float:
+        log = self.algo.log_info(info)
+        if "Loss" in log:
+            return float(log["Loss"])
+        return float(sum(v for k, v in log.items() if k.endswith("Loss") or k.endswith("/loss")))
+
+    # ----------------------------------------------------------------- acting
+
+    def reset(self) -> None:
+        self._rollout.start_episode()
+        self._history.clear()
+
+    def _processed(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        import robomimic.utils.obs_utils as ObsUtils
+
+        out = {
+            self.spec.image_key: ObsUtils.process_obs(np.asarray(obs[self.spec.image_key]), obs_key=self.spec.image_key)
+        }
+        for key in self.spec.low_dim_keys:
+            out[key] = np.asarray(obs[key], dtype=np.float32)
+        return out
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        current = self._processed(obs)
+        if self.config.frame_stack > 1:
+            if not self._history:
+                self._history.extend([current] * self.config.frame_stack)  # pad like the dataset does
+            self._history.append(current)
+            current = {k: np.stack([frame[k] for frame in self._history]) for k in current}
+        with torch.no_grad():
+            action = self._rollout(ob=current)
+        return np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+
+    # ----------------------------------------------------------------- weights
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"robomimic": self.algo.serialize(), "epoch": self._epoch}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.algo.deserialize(state["robomimic"])
+        self._epoch = int(state.get("epoch", 0))
+
+
+class BCPolicy(RobomimicPolicy):
+    family = "bc"
+    algo_name = "bc"
+    config_class = BCConfig
+
+
+class BCRNNPolicy(RobomimicPolicy):
+    family = "bc_rnn"
+    algo_name = "bc"
+    config_class = BCRNNConfig
+
+
+class BCTransformerPolicy(RobomimicPolicy):
+    family = "bc_transformer"
+    algo_name = "bc"
+    config_class = BCTransformerConfig
+
+
+class BCQPolicy(RobomimicPolicy):
+    family = "bcq"
+    algo_name = "bcq"
+    config_class = BCQConfig
+    dataset_keys = ("actions", "rewards", "dones")
+
+    def _robomimic_batch(self, batch: dict[str, Any]) -> dict[str, Any]:
+        # (s, a, r, s'): the dataset gives two consecutive steps; the second is the next observation.
+        batch = dict(batch)
+        batch["next_obs"] = {k: v[:, 1:] for k, v in batch["obs"].items()}
+        batch["obs"] = {k: v[:, :1] for k, v in batch["obs"].items()}
+        for key in ("actions", "rewards", "dones"):
+            batch[key] = batch[key][:, :1]
+        batch["next_obs"] = {k: v.float() for k, v in batch["next_obs"].items()}
+        return super()._robomimic_batch(batch)
+
+
+_PAPER_ENCODER = {"encoder": "resnet18", "feature_dim": 64, "keypoints": 32, "crop": 76, "learning_rate": 1e-4}
+_CPU_ENCODER = {"encoder": "shallow_conv", "feature_dim": 64, "keypoints": 32, "crop": None, "learning_rate": 1e-4}
+
+FAMILIES: dict[str, Family] = {
+    "bc": Family(
+        "bc",
+        BCPolicy,
+        {
+            "cpu": {**_CPU_ENCODER, "batch_size": 32, "epochs": 30, "actor_layers": (256, 256)},
+            "paper": {**_PAPER_ENCODER, "batch_size": 16, "epochs": 600, "actor_layers": (1024, 1024)},
+        },
+    ),
+    "bc_rnn": Family(
+        "bc_rnn",
+        BCRNNPolicy,
+        {
+            "cpu": {**_CPU_ENCODER, "batch_size": 16, "epochs": 20, "seq_length": 10, "rnn_hidden": 200},
+            "paper": {**_PAPER_ENCODER, "batch_size": 16, "epochs": 600, "seq_length": 10, "rnn_hidden": 1000},
+        },
+    ),
+    "bc_transformer": Family(
+        "bc_transformer",
+        BCTransformerPolicy,
+        {
+            "cpu": {**_CPU_ENCODER, "batch_size": 16, "epochs": 10, "frame_stack": 4, "embed_dim": 64, "layers": 2},
+            "paper": {
+                **_PAPER_ENCODER,
+                "batch_size": 16,
+                "epochs": 600,
+                "frame_stack": 10,
+                "embed_dim": 512,
+                "layers": 6,
+                "heads": 8,
+                "gmm": True,
+            },
+        },
+    ),
+    "bcq": Family(
+        "bcq",
+        BCQPolicy,
+        {
+            "cpu": {**_CPU_ENCODER, "batch_size": 16, "epochs": 10, "actor_layers": (128, 128)},
+            "paper": {**_PAPER_ENCODER, "batch_size": 16, "epochs": 600, "actor_layers": (300, 400)},
+        },
+    ),
+}
