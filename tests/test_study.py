@@ -278,3 +278,16 @@ def test_sigkill_mid_study_resumes_with_identical_state(tmp_path):
     assert _drive(killed, 8)[-1] == "finished"
     assert _state(killed) == _state(ref)
     assert sum(1 for row in _state(ref) if len(row) == 9 and row[6] == "done") == 8
+
+
+def test_read_only_study_is_refused_for_writing_but_readable(store):
+    os.chmod(store, 0o444)
+    try:
+        if os.access(store, os.W_OK):  # running as root: permissions do not apply
+            pytest.skip("file permissions are not enforced for this user")
+        with pytest.raises(VantageError, match="read-only"):
+            Study.open(store)
+        with Study.open(store, write=False) as study:
+            assert study.trials() == []
+    finally:
+        os.chmod(store, 0o644)

@@ -174,7 +174,12 @@ class StudyLock:
         self._fd: int | None = None
 
     def acquire(self) -> None:
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise VantageError(
+                f"cannot create the lock file {self.path.name} ({exc.strerror}): make the study's folder writable"
+            ) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -258,6 +263,8 @@ class Study:
         config = _read_config(path)  # validates before anything is written (not even a lock file)
         lock = None
         if write:
+            if not os.access(path, os.W_OK):
+                raise VantageError(f"{path} is read-only: make it writable, or use status/best/export to read it")
             lock = StudyLock(path)
             lock.acquire()
         try:
