@@ -73,6 +73,7 @@ class PolicyConfig(BaseModel):
     learning_rate: float = Field(1e-4, gt=0)
     epochs: int = Field(10, ge=1, description="passes over the training demos (used when steps is None)")
     steps: int | None = Field(None, ge=1, description="gradient steps; overrides epochs")
+    finetune_epochs: int = Field(5, ge=1, description="epochs of a fine-tune from π0 on D0 ∪ Dθ")
     frame_stack: int = Field(1, ge=1, description="observations per sample (history)")
     seq_length: int = Field(1, ge=1, description="actions per sample (chunk / prediction horizon)")
     num_workers: int = Field(0, ge=0, description="DataLoader worker processes")

@@ -1,0 +1,279 @@
+"""Pretrain π0 and fine-tune from it; checkpoints addressed by what produced them.
+
+A checkpoint is a folder::
+
+    policy.json   family, preset, config, obs spec, seed, datasets (name + SHA-256), base, key, loss
+    weights.pt    the family's state_dict (torch.save)
+
+Its ``key`` hashes (family, config, dataset digests, seed, base key), so asking for a run that
+exists already returns it instead of training again. A fine-tune always restarts from π0's
+weights (the paper's protocol: it keeps the BO objective stationary); fine-tuning from a
+fine-tune is refused. The folder is written under a temporary name and renamed at the end.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import math
+import os
+import random
+import shutil
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from vantage.data.render import file_digest
+from vantage.errors import VantageError
+from vantage.fileio import write_json
+from vantage.policies import get_family
+from vantage.policies.base import ObsSpec, Policy
+from vantage.policies.batches import batch_loader, infinite_batches, spec_of_dataset, training_dataset
+
+META = "policy.json"
+WEIGHTS = "weights.pt"
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    path: Path
+    meta: dict[str, Any]
+    reused: bool = False
+
+    @property
+    def key(self) -> str:
+        return self.meta["key"]
+
+
+def seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+def resolve_device(device: str) -> str:
+    if device not in ("cpu", "cuda", "auto"):
+        raise VantageError(f"unknown device {device!r}: use cpu, cuda or auto")
+    if device == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    if device == "cuda" and not torch.cuda.is_available():
+        raise VantageError("--device cuda but no CUDA device is visible: use --device cpu")
+    return device
+
+
+def read_checkpoint(path: str | os.PathLike[str]) -> Checkpoint:
+    path = Path(path)
+    meta_path = path / META
+    if not meta_path.is_file() or not (path / WEIGHTS).is_file():
+        raise VantageError(f"{path}: not a Vantage policy checkpoint (no {META} and {WEIGHTS}): train one first")
+    try:
+        meta = json.loads(meta_path.read_text())
+        if not {"family", "key", "config", "spec"} <= set(meta):
+            raise KeyError("fields")
+    except (ValueError, KeyError):
+        raise VantageError(f"{meta_path}: damaged checkpoint metadata: retrain") from None
+    return Checkpoint(path, meta)
+
+
+def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> tuple[Policy, Checkpoint]:
+    """A checkpoint's policy with its weights, ready to act."""
+    checkpoint = read_checkpoint(path)
+    meta = checkpoint.meta
+    family = get_family(meta["family"])
+    config = family.policy_class.config_class(**meta["config"])
+    policy = family.policy_class(config, ObsSpec.from_dict(meta["spec"]), resolve_device(device))
+    # robomimic state dicts hold numpy arrays, which weights_only loading refuses
+    state = torch.load(checkpoint.path / WEIGHTS, map_location=policy.device, weights_only=False)
+    try:
+        policy.load_state_dict(state)
+    except (RuntimeError, KeyError) as exc:
+        message = str(exc).splitlines()[0][:120]
+        raise VantageError(f"{path}: weights do not fit a {meta['family']} policy ({message}): retrain") from None
+    return policy, checkpoint
+
+
+def _key(payload: dict[str, Any]) -> str:
+    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:24]
+
+
+def _write_checkpoint(out: Path, policy: Policy, meta: dict[str, Any]) -> None:
+    meta = {**meta, "weights_sha256": weights_digest(policy)}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        torch.save(policy.state_dict(), tmp / WEIGHTS)
+        write_json(tmp / META, meta)
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
+            os.replace(out, old / out.name)
+            os.replace(tmp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _existing(out: Path, key: str) -> Checkpoint | None:
+    """The checkpoint at ``out`` if it is this very run; an error if ``out`` holds another run."""
+    if not out.exists():
+        return None
+    checkpoint = None
+    with contextlib.suppress(VantageError):
+        checkpoint = read_checkpoint(out)
+    if checkpoint is None:
+        if any(out.iterdir()):
+            raise VantageError(f"{out}: exists and is not a checkpoint: choose another --out")
+        return None
+    if checkpoint.key != key:
+        raise VantageError(
+            f"{out}: holds another run ({checkpoint.meta['family']}, key {checkpoint.key}): "
+            "choose another --out or remove it"
+        )
+    return Checkpoint(checkpoint.path, checkpoint.meta, reused=True)
+
+
+def weights_digest(policy: Policy) -> str:
+    """SHA-256 over a policy's tensors, to show which weights a run started from."""
+    digest = hashlib.sha256()
+
+    def visit(value: Any) -> None:
+        if isinstance(value, dict):
+            for k in sorted(value, key=str):
+                digest.update(str(k).encode())
+                visit(value[k])
+        elif isinstance(value, torch.Tensor):
+            digest.update(value.detach().cpu().contiguous().numpy().tobytes())
+        elif isinstance(value, np.ndarray):
+            digest.update(np.ascontiguousarray(value).tobytes())
+        elif isinstance(value, list | tuple):
+            for item in value:
+                visit(item)
+        else:
+            digest.update(repr(value).encode())
+
+    visit(policy.state_dict())
+    return digest.hexdigest()[:24]
+
+
+def _fit(
+    policy: Policy, datasets: Sequence[Path], steps: int | None, epochs: int, seed: int, progress: bool, label: str
+):
+    cfg = policy.config
+    data = training_dataset(
+        datasets,
+        policy.spec,
+        frame_stack=cfg.frame_stack,
+        seq_length=cfg.seq_length,
+        dataset_keys=getattr(policy, "dataset_keys", ("actions",)),
+    )
+    total = steps if steps is not None else epochs * max(1, math.ceil(len(data) / cfg.batch_size))
+    loader = batch_loader(data, cfg.batch_size, seed, cfg.num_workers)
+    losses: list[float] = []
+    bar = tqdm(total=total, desc=label, unit="step", disable=not progress)
+    for _, batch in zip(range(total), infinite_batches(loader), strict=False):
+        losses.append(policy.train_step(batch))
+        bar.update(1)
+        if len(losses) % 10 == 0:
+            bar.set_postfix(loss=f"{np.mean(losses[-10:]):.4f}")
+    bar.close()
+    return {"steps": total, "samples": len(data), "first_loss": losses[0], "final_loss": float(np.mean(losses[-10:]))}
+
+
+def _datasets_record(datasets: Sequence[Path]) -> list[dict[str, str]]:
+    return [{"name": p.name, "sha256": file_digest(p)} for p in datasets]
+
+
+def train(
+    family_name: str,
+    preset: str,
+    datasets: Sequence[str | os.PathLike[str]],
+    out: str | os.PathLike[str],
+    *,
+    seed: int = 0,
+    device: str = "cpu",
+    overrides: dict[str, Any] | None = None,
+    progress: bool = True,
+) -> Checkpoint:
+    """Train π0 of ``family_name`` with ``preset`` on ``datasets`` (or find it trained already)."""
+    family = get_family(family_name)
+    config = family.config(preset, overrides)
+    paths = [Path(p) for p in datasets]
+    if not paths:
+        raise VantageError("no dataset given: pass --dataset D0.hdf5")
+    spec = spec_of_dataset(paths[0])
+    record = _datasets_record(paths)
+    key = _key({"family": family.name, "config": config.model_dump(), "datasets": record, "seed": seed, "base": None})
+    if found := _existing(Path(out), key):
+        return found
+    seed_everything(seed)
+    policy = family.policy_class(config, spec, resolve_device(device))
+    fit = _fit(policy, paths, config.steps, config.epochs, seed, progress, f"train {family.name}")
+    meta = {
+        "family": family.name,
+        "preset": preset,
+        "config": config.model_dump(mode="json"),
+        "spec": spec.as_dict(),
+        "seed": seed,
+        "datasets": record,
+        "base": None,
+        "key": key,
+        **fit,
+    }
+    _write_checkpoint(Path(out), policy, meta)
+    return Checkpoint(Path(out), meta)
+
+
+def finetune(
+    base: str | os.PathLike[str],
+    datasets: Sequence[str | os.PathLike[str]],
+    out: str | os.PathLike[str],
+    *,
+    seed: int = 0,
+    epochs: int | None = None,
+    steps: int | None = None,
+    device: str = "cpu",
+    progress: bool = True,
+) -> Checkpoint:
+    """Fine-tune from π0's exact weights on ``datasets`` (e.g. D0 ∪ Dθ) for ``epochs`` or ``steps``."""
+    policy, base_ckpt = load_policy(base, resolve_device(device))
+    if base_ckpt.meta.get("base") is not None:
+        raise VantageError(
+            f"{base}: this is a fine-tune of {base_ckpt.meta['base']['path']}: fine-tune from π0 itself, "
+            "never from an earlier fine-tune"
+        )
+    paths = [Path(p) for p in datasets]
+    if not paths:
+        raise VantageError("no dataset given: pass --dataset D0.hdf5 --dataset Dθ.hdf5")
+    config = policy.config
+    epochs = epochs if epochs is not None else getattr(config, "finetune_epochs", None) or config.epochs
+    record = _datasets_record(paths)
+    payload = {"base": base_ckpt.key, "datasets": record, "seed": seed, "epochs": epochs, "steps": steps}
+    key = _key(payload)
+    if found := _existing(Path(out), key):
+        return found
+    seed_everything(seed)
+    start = weights_digest(policy)
+    if start != base_ckpt.meta.get("weights_sha256", start):
+        raise VantageError(f"{base}: {WEIGHTS} changed since it was trained: retrain π0")
+    fit = _fit(policy, paths, steps, epochs, seed, progress, f"finetune {base_ckpt.meta['family']}")
+    meta = {
+        **{k: base_ckpt.meta[k] for k in ("family", "preset", "config", "spec")},
+        "seed": seed,
+        "datasets": record,
+        "base": {"path": str(base_ckpt.path), "key": base_ckpt.key},
+        "finetune": {"epochs": epochs, "steps": steps},
+        "initial_weights_sha256": start,
+        "key": key,
+        **fit,
+    }
+    _write_checkpoint(Path(out), policy, meta)
+    return Checkpoint(Path(out), meta)
