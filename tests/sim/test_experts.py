@@ -108,6 +108,21 @@ def test_expert_holds_still_after_success(recorded):
     assert env.is_success()
 
 
+def test_an_empty_grasp_goes_back_to_approach(recorded):
+    """Closing on nothing (here: in the air, far above the object) must not carry on to lift."""
+    env, _ = recorded
+    expert = make_expert(env.task.name)
+    obs = env.reset(seed=SEEDS[0])
+    expert.reset(env)
+    expert._goto("grasp")
+    phases = []
+    for _ in range(expert.grasp_steps + 1):
+        obs, *_ = env.step(expert.act(env, obs))
+        phases.append(expert.phase)
+    assert phases[-1] == "approach"
+    assert "lift" not in phases
+
+
 def test_unknown_task_is_a_vantage_error():
     with pytest.raises(VantageError, match="no scripted expert"):
         make_expert("Stack")
