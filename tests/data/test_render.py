@@ -42,6 +42,8 @@ def test_views_give_different_images_and_keep_the_rest(lift_raw, lift_default, l
 def test_rendering_is_deterministic_for_any_number_of_workers(lift_raw, lift_view, tmp_path):
     again = render_dataset(lift_raw, Viewpoint(30, 15), tmp_path / "again.hdf5", size=48, workers=2, progress=False)
     assert not again.reused
+    with h5py.File(lift_raw) as f:
+        assert again.frames == sum(f["data"][n]["states"].shape[0] for n in demo_names(f))
     with h5py.File(lift_view) as a, h5py.File(again.path) as b:
         for name in demo_names(a):
             assert np.array_equal(a["data"][name]["obs"][IMAGE_KEY][()], b["data"][name]["obs"][IMAGE_KEY][()])

@@ -164,10 +164,10 @@ def render_dataset(
         validate(f, source)
         task = env_args(f)["env_name"]
         names = demo_names(f)
-        frames = int(sum(f["data"][n]["states"].shape[0] for n in names))
+        frame_count = int(sum(f["data"][n]["states"].shape[0] for n in names))
     key = render_key(file_digest(source), view, size)
     if out.exists() and _existing_key(out) == key:
-        return RenderResult(out, reused=True, demos=len(names), frames=frames)
+        return RenderResult(out, reused=True, demos=len(names), frames=frame_count)
 
     images: dict[str, np.ndarray] = {}
     bar = tqdm(total=len(names), desc=f"render {view}", unit="demo", disable=not progress)
@@ -183,8 +183,8 @@ def render_dataset(
         context = multiprocessing.get_context("spawn")  # no GL context or robosuite state crosses a fork
         init = (task, view, size, str(source))
         with context.Pool(min(workers, len(names)), initializer=_init_worker, initargs=init) as pool:
-            for name, frames in pool.imap_unordered(_render_one, names):
-                images[name] = frames
+            for name, demo_images in pool.imap_unordered(_render_one, names):
+                images[name] = demo_images
                 bar.update(1)
     bar.close()
 
@@ -203,4 +203,4 @@ def render_dataset(
         data.attrs["vantage_image_size"] = size
         data.attrs["vantage_source"] = source.name
         dst.flush()
-    return RenderResult(out, reused=False, demos=len(names), frames=frames)
+    return RenderResult(out, reused=False, demos=len(names), frames=frame_count)
