@@ -199,9 +199,11 @@ class _PhaseExpert:
     ) -> tuple[np.ndarray, float, float]:
         """The action towards a grip-site pose, at most ``speed`` m and ``rot_speed`` rad per step.
 
-        With ``z_speed`` the vertical motion has its own limit, so that a slow descent does not
-        slow down the horizontal alignment. Returns the action and the remaining position (m) and
-        orientation (rad) errors.
+        The commanded step is ``gain`` × the position error minus ``damping`` × the hand's velocity
+        (brakes before the target instead of overshooting it), and ``rot_gain`` × the orientation
+        error. With ``z_speed`` the vertical motion has its own limit, so that a slow descent does
+        not slow down the horizontal alignment. Returns the action and the remaining position (m)
+        and orientation (rad) errors.
         """
         pos, rot = self._grip_site(env)
         delta = np.asarray(target_pos, dtype=float) - pos
