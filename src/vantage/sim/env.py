@@ -14,6 +14,7 @@ with an OSC_POSE arm) and owns three things robosuite gets wrong for Vantage:
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from typing import Any, Literal
 
@@ -121,6 +122,7 @@ class ViewpointEnv:
         )
         self._seed = seed
         self._episode = 0
+        self.timing: dict[str, float] = {}  # seconds spent rendering observations, for cost splits
         self._renderer: FastRenderer | None = None
         self._renderer_model: Any = None
         self._camera: Viewpoint | CameraPath = camera
@@ -208,7 +210,9 @@ class ViewpointEnv:
                 obs[self.image_key] = np.ascontiguousarray(obs[self.image_key][::-1])
             return obs
         obs = dict(obs)
+        start = time.perf_counter()
         obs[self.image_key] = self.render()
+        self.timing["render"] = self.timing.get("render", 0.0) + time.perf_counter() - start
         return obs
 
     # ----------------------------------------------------------------- episode

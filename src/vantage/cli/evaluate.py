@@ -1,0 +1,62 @@
+"""``vantage evaluate``: success over a view set, under the moving-camera paths, with placement noise."""
+
+from __future__ import annotations
+
+import argparse
+
+from vantage.sim.tasks import TASKS
+from vantage.viewpoints import VIEW_SET_HELP
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    ev = subparsers.add_parser("evaluate", help="success rates by rollouts over views and moving cameras")
+    ev.add_argument("--policy", required=True, help="checkpoint folder, or 'expert' for the scripted expert")
+    ev.add_argument("--task", required=True, help=f"one of {', '.join(TASKS)}")
+    ev.add_argument("--views", default="grid67", help=VIEW_SET_HELP)
+    ev.add_argument("--rollouts", type=int, default=2, help="rollouts per view (and per path)")
+    ev.add_argument("--workers", type=int, default=1, help="parallel processes (results do not depend on it)")
+    ev.add_argument("--seed", type=int, default=0, help="evaluation seed: fixes every initial scene")
+    ev.add_argument("--dynamic", action="store_true", help="also the six moving-camera reference paths")
+    ev.add_argument("--path", action="append", default=[], help="custom moving camera dv,dh[@h,v]; repeatable")
+    ev.add_argument("--noise-deg", type=float, default=0.0, help="placement noise on (h, v), degrees")
+    ev.add_argument("--noise", default="gaussian", help="gaussian (σ = --noise-deg) or uniform (±)")
+    ev.add_argument("--horizon", type=int, help="steps per rollout (default: the task's)")
+    ev.add_argument("--size", type=int, default=84, help="image size the policy was trained on")
+    ev.add_argument("--device", default="cpu", help="cpu or cuda")
+    ev.add_argument("--video", help="folder for mp4s of the first rollout of each view")
+    ev.add_argument("--json", help="write the results here")
+    ev.set_defaults(func=run_evaluate)
+
+
+def run_evaluate(args: argparse.Namespace) -> int:
+    from vantage.evaluation import CheckpointPolicy, ExpertPolicy, PlacementNoise, evaluate
+    from vantage.fileio import write_json
+    from vantage.training import read_checkpoint
+    from vantage.viewpoints import REFERENCE_PATHS, parse_path, resolve_view_set
+
+    if args.policy == "expert":
+        source = ExpertPolicy(args.task)
+    else:
+        read_checkpoint(args.policy)  # a clear error before any worker starts
+        source = CheckpointPolicy(args.policy, args.device)
+    views = resolve_view_set(args.views, seed=args.seed)
+    noise = PlacementNoise(args.noise_deg, args.noise) if args.noise_deg else None
+    common = {
+        "rollouts": args.rollouts,
+        "seed": args.seed,
+        "workers": args.workers,
+        "horizon": args.horizon,
+        "image_size": args.size,
+    }
+    static = evaluate(source, args.task, views, noise=noise, video_dir=args.video, label="views", **common)
+    report = {"views": static.as_dict()}
+    print(f"success over {len(views)} views: {static.mean:.3f} ± {static.stderr:.3f} (binomial s.e.)")
+    paths = ([*REFERENCE_PATHS] if args.dynamic else []) + [parse_path(p) for p in args.path]
+    if paths:
+        moving = evaluate(source, args.task, paths, label="paths", **common)
+        report["dynamic"] = moving.as_dict()
+        print(f"success under {len(paths)} moving cameras: {moving.mean:.3f} ± {moving.stderr:.3f}")
+    if args.json:
+        write_json(args.json, report)
+        print(f"wrote {args.json}")
+    return 0
