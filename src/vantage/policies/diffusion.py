@@ -15,7 +15,9 @@ policy re-plans (receding horizon). Acting and :meth:`loss` use EMA weights.
 from __future__ import annotations
 
 import copy
+import itertools
 import math
+import sys
 from collections import deque
 from typing import Any
 
@@ -27,6 +29,20 @@ from torch import nn
 
 from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig
 from vantage.policies.encoders import EMA, EncoderName, ImageEncoder, ObsEncoder, PoolName, batch_to_device
+
+
+def _schedulers() -> tuple[type, type]:
+    """diffusers' DDPM and DDIM schedulers.
+
+    diffusers imports ``torch._dynamo``, which imports Triton; loading Triton's LLVM after a Mesa
+    (EGL / OSMesa) GL context was made crashes the process. When PyOpenGL is already loaded and
+    Triton is not, Triton is marked unavailable first (only ``torch.compile``'s GPU kernels need it).
+    """
+    if "triton" not in sys.modules and any(name == "OpenGL" or name.startswith("OpenGL.") for name in sys.modules):
+        sys.modules["triton"] = None  # type: ignore[assignment]  # `import triton` now raises ImportError
+    from diffusers import DDIMScheduler, DDPMScheduler
+
+    return DDPMScheduler, DDIMScheduler
 
 
 class DiffusionConfig(PolicyConfig):
@@ -79,7 +95,9 @@ class Conv1dBlock(nn.Sequential):
     """Conv1d -> GroupNorm -> Mish."""
 
     def __init__(self, in_ch: int, out_ch: int, kernel_size: int, n_groups: int) -> None:
-        super().__init__(nn.Conv1d(in_ch, out_ch, kernel_size, padding=kernel_size // 2), nn.GroupNorm(n_groups, out_ch), nn.Mish())
+        super().__init__(
+            nn.Conv1d(in_ch, out_ch, kernel_size, padding=kernel_size // 2), nn.GroupNorm(n_groups, out_ch), nn.Mish()
+        )
 
 
 class FiLMResBlock1D(nn.Module):
@@ -119,7 +137,7 @@ class ConditionalUnet1D(nn.Module):
         )
         cdim = step_embed_dim + cond_dim
         dims = [action_dim, *down_dims]
-        pairs = list(zip(dims[:-1], dims[1:], strict=True))
+        pairs = list(itertools.pairwise(dims))
 
         def res(i: int, o: int) -> FiLMResBlock1D:
             return FiLMResBlock1D(i, o, cdim, kernel_size, n_groups)
@@ -132,10 +150,8 @@ class ConditionalUnet1D(nn.Module):
         mid = down_dims[-1]
         self.mid = nn.ModuleList([res(mid, mid), res(mid, mid)])
         self.up = nn.ModuleList()
-        for idx, (i, o) in enumerate(reversed(pairs[1:])):
-            last = idx == len(pairs) - 2
-            up = nn.ConvTranspose1d(i, i, 4, 2, 1) if not last else nn.Identity()
-            self.up.append(nn.ModuleList([res(2 * o, i), res(i, i), up]))
+        for i, o in reversed(pairs[1:]):  # every level but the deepest was downsampled once
+            self.up.append(nn.ModuleList([res(2 * o, i), res(i, i), nn.ConvTranspose1d(i, i, 4, 2, 1)]))
         start = down_dims[0]
         self.final = nn.Sequential(Conv1dBlock(start, start, kernel_size, n_groups), nn.Conv1d(start, action_dim, 1))
 
@@ -193,8 +209,7 @@ class DiffusionPolicy(Policy):
 
     def __init__(self, config: DiffusionConfig, spec: ObsSpec, device: str = "cpu") -> None:
         super().__init__(config, spec, device)
-        from diffusers import DDIMScheduler, DDPMScheduler
-
+        DDPMScheduler, DDIMScheduler = _schedulers()
         self.model = DiffusionModel(config, spec).to(self.device)
         self.ema_model = copy.deepcopy(self.model).eval()
         self.ema = EMA(self.model, self.ema_model, config.ema_decay)

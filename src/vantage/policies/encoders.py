@@ -39,7 +39,11 @@ class SmallConv(nn.Module):
         layers: list[nn.Module] = []
         in_ch = 3
         for stride in (2, 2, 1, 1):
-            layers += [nn.Conv2d(in_ch, channels, 3, stride, 1), nn.GroupNorm(max(1, channels // 16), channels), nn.ReLU()]
+            layers += [
+                nn.Conv2d(in_ch, channels, 3, stride, 1),
+                nn.GroupNorm(max(1, channels // 16), channels),
+                nn.ReLU(),
+            ]
             in_ch = channels
         self.net = nn.Sequential(*layers)
         self.out_channels = channels
@@ -96,6 +100,27 @@ class SpatialSoftmax(nn.Module):
         return (attn @ grid).reshape(b, 2 * k)
 
 
+class Crop(nn.Module):
+    """(N, 3, H, W) -> (N, 3, size, size): a random window per image in training, the centre in eval."""
+
+    def __init__(self, image_size: int, fraction: float) -> None:
+        super().__init__()
+        self.size = min(image_size, max(8, round(image_size * fraction)))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        n, full = x.shape[0], x.shape[-1]
+        if self.size >= full:
+            return x
+        if not self.training:
+            top = (full - self.size) // 2
+            return x[..., top : top + self.size, top : top + self.size]
+        offsets = torch.randint(0, full - self.size + 1, (n, 2), device=x.device)
+        rows = offsets[:, :1] + torch.arange(self.size, device=x.device)  # (N, size)
+        cols = offsets[:, 1:] + torch.arange(self.size, device=x.device)
+        idx = torch.arange(n, device=x.device)[:, None, None]
+        return x.permute(0, 2, 3, 1)[idx, rows[:, :, None], cols[:, None, :]].permute(0, 3, 1, 2)
+
+
 class ImageEncoder(nn.Module):
     """uint8 image (N, H, W, 3) -> feature vector (N, out_dim): trunk, pool head, linear layer.
 
@@ -114,8 +139,7 @@ class ImageEncoder(nn.Module):
         num_keypoints: int = 32,
     ) -> None:
         super().__init__()
-        self.crop = max(8, round(image_size * crop_fraction))
-        self.image_size = image_size
+        self.crop = Crop(image_size, crop_fraction)
         self.backbone = make_backbone(backbone, channels)
         c = self.backbone.out_channels
         if pool == "spatial_softmax":
@@ -127,23 +151,9 @@ class ImageEncoder(nn.Module):
         self.fc = nn.Linear(pooled, out_dim)
         self.out_dim = out_dim
 
-    def crop_images(self, x: torch.Tensor) -> torch.Tensor:
-        """(N, 3, H, W) -> (N, 3, crop, crop): random per image in training, centred in eval."""
-        if self.crop >= x.shape[-1]:
-            return x
-        n, size = x.shape[0], x.shape[-1]
-        if not self.training:
-            top = (size - self.crop) // 2
-            return x[..., top : top + self.crop, top : top + self.crop]
-        offsets = torch.randint(0, size - self.crop + 1, (n, 2), device=x.device)
-        rows = offsets[:, :1] + torch.arange(self.crop, device=x.device)  # (N, crop)
-        cols = offsets[:, 1:] + torch.arange(self.crop, device=x.device)
-        idx = torch.arange(n, device=x.device)[:, None, None]
-        return x.permute(0, 2, 3, 1)[idx, rows[:, :, None], cols[:, None, :]].permute(0, 3, 1, 2)
-
     def feature_map(self, images: torch.Tensor) -> torch.Tensor:
         """uint8 (N, H, W, 3) -> trunk features (N, C, h, w) (ACT uses these as tokens)."""
-        return self.backbone(self.crop_images(to_float_chw(images)))
+        return self.backbone(self.crop(to_float_chw(images)))
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
         return self.fc(self.pool(self.feature_map(images)))
