@@ -103,7 +103,8 @@ def _key(payload: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:24]
 
 
-def _write_checkpoint(out: Path, policy: Policy, meta: dict[str, Any]) -> None:
+def _write_checkpoint(out: Path, policy: Policy, meta: dict[str, Any]) -> Checkpoint:
+    """Write weights and metadata (with the weights' digest) under a temporary name, then rename."""
     meta = {**meta, "weights_sha256": weights_digest(policy)}
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
@@ -120,6 +121,7 @@ def _write_checkpoint(out: Path, policy: Policy, meta: dict[str, Any]) -> None:
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
+    return Checkpoint(out, meta)
 
 
 def _existing(out: Path, key: str) -> Checkpoint | None:
@@ -228,8 +230,7 @@ def train(
         "key": key,
         **fit,
     }
-    _write_checkpoint(Path(out), policy, meta)
-    return Checkpoint(Path(out), meta)
+    return _write_checkpoint(Path(out), policy, meta)
 
 
 def finetune(
@@ -275,5 +276,4 @@ def finetune(
         "key": key,
         **fit,
     }
-    _write_checkpoint(Path(out), policy, meta)
-    return Checkpoint(Path(out), meta)
+    return _write_checkpoint(Path(out), policy, meta)

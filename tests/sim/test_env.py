@@ -165,3 +165,22 @@ def test_bad_inputs(fast_env):
     fast_env.reset(seed=0)
     with pytest.raises(VantageError, match="action"):
         fast_env.step(np.zeros(3))
+
+
+def test_torchvision_imports_after_rendering():
+    """Mesa's llvmpipe and triton's LLVM clash unless triton loads first (a segfault otherwise)."""
+    import subprocess
+    import sys
+
+    script = (
+        "import vantage, mujoco\n"
+        "from vantage.sim.render import FastRenderer\n"
+        "m = mujoco.MjModel.from_xml_string(\"<mujoco><worldbody><camera name='agentview' pos='0 0 1'/>"
+        "<geom size='1 1 0.1' type='box'/></worldbody></mujoco>\")\n"
+        "r = FastRenderer(m, height=16, width=16); d = mujoco.MjData(m); mujoco.mj_forward(m, d)\n"
+        "r.render(d); r.close()\n"
+        "import torchvision.models\n"
+        "print('ok')\n"
+    )
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0 and result.stdout.strip() == "ok", result.stderr[-500:]

@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from vantage.errors import VantageError
-from vantage.sim.render import FastRenderer, robosuite_flips_images
+from vantage.sim.render import FastRenderer, load_triton_before_gl, robosuite_flips_images
 from vantage.sim.tasks import TaskSpec, get_task
 from vantage.viewpoints import DEFAULT_VIEW, CameraPath, CameraPose, Viewpoint
 
@@ -117,6 +117,8 @@ class ViewpointEnv:
         self.images = images
         self.image_size = image_size
         self.image_key = self.task.camera + IMAGE_KEY_SUFFIX
+        if renderer == "robosuite":
+            load_triton_before_gl()  # robosuite makes its GL context while building the env
         self.env = make_robosuite_env(
             self.task, seed=seed, image_size=image_size if renderer == "robosuite" else None, hard_reset=hard_reset
         )

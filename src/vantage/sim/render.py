@@ -11,10 +11,25 @@ environment wrapper flips robosuite's bottom-up ``"opengl"`` images the same way
 
 from __future__ import annotations
 
+import functools
+import importlib.util
+
 import mujoco
 import numpy as np
 
 from vantage.errors import VantageError
+
+
+@functools.cache
+def load_triton_before_gl() -> None:
+    """Import triton, if installed, before the first GL context of the process is made.
+
+    Triton (torch's GPU compiler, bundled with CUDA builds of torch) ships its own LLVM. Loaded
+    after Mesa's llvmpipe has started, the two clash and the process dies with a segmentation
+    fault on ``import torchvision`` (seen here: torch 2.14.1, Mesa 22.3). In this order both work.
+    """
+    if importlib.util.find_spec("triton") is not None:
+        importlib.import_module("triton")
 
 
 def robosuite_flips_images() -> bool:
@@ -47,6 +62,7 @@ class FastRenderer:
     ) -> None:
         if height < 1 or width < 1:
             raise VantageError(f"image size {width}x{height} is empty: give a positive size, e.g. 84")
+        load_triton_before_gl()
         self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
         if self.camera_id < 0:
             raise VantageError(f"camera {camera!r} is not in the model: use one of its cameras, e.g. agentview")

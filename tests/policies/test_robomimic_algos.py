@@ -1,0 +1,92 @@
+"""BC, BC-RNN, BC-Transformer and BCQ through robomimic: they learn, save, reload and act."""
+
+import numpy as np
+import pytest
+import torch
+
+from vantage.errors import VantageError
+from vantage.policies import FAMILY_NAMES, get_family
+from vantage.policies.batches import batch_loader, spec_of_dataset, training_dataset
+
+TINY = {"batch_size": 8, "feature_dim": 16, "keypoints": 8, "actor_layers": (32, 32), "learning_rate": 1e-3}
+FAMILY_TINY = {
+    "bc": {},
+    "bc_rnn": {"seq_length": 4, "rnn_hidden": 32, "rnn_layers": 1},
+    "bc_transformer": {"frame_stack": 3, "embed_dim": 32, "layers": 1, "heads": 2},
+    "bcq": {"critic_layers": (32, 32)},
+}
+
+
+def make(name: str, dataset):
+    torch.manual_seed(0)
+    family = get_family(name)
+    config = family.config("cpu", {**TINY, **FAMILY_TINY[name]})
+    spec = spec_of_dataset(dataset)
+    policy = family.policy_class(config, spec)
+    data = training_dataset(
+        [dataset], spec, frame_stack=config.frame_stack, seq_length=config.seq_length, dataset_keys=policy.dataset_keys
+    )
+    batch = next(iter(batch_loader(data, config.batch_size, seed=0)))
+    return family, policy, batch
+
+
+def observations(batch, policy, steps: int = 4):
+    """A short sequence of single-step observations taken from a batch."""
+    t = policy.config.frame_stack - 1
+    return [{k: v[i, t].numpy() for k, v in batch["obs"].items()} for i in range(steps)]
+
+
+@pytest.mark.parametrize("name", ["bc", "bc_rnn", "bc_transformer", "bcq"])
+def test_loss_goes_down_on_a_fixed_batch(name, lift_default):
+    _, policy, batch = make(name, lift_default)
+    before = policy.loss(batch)
+    assert policy.loss(batch) == pytest.approx(before)  # loss() is deterministic and changes nothing
+    for _ in range(50):
+        policy.train_step(batch)
+    after = policy.loss(batch)
+    assert after < 0.9 * before, (before, after)
+
+
+@pytest.mark.parametrize("name", ["bc", "bc_rnn", "bc_transformer", "bcq"])
+def test_state_dict_round_trip_gives_identical_actions(name, lift_default):
+    family, policy, batch = make(name, lift_default)
+    for _ in range(3):
+        policy.train_step(batch)
+    twin = family.policy_class(policy.config, policy.spec)
+    twin.load_state_dict(policy.state_dict())
+    obs = observations(batch, policy)
+    for actor in (policy, twin):
+        actor.reset()
+    for t, ob in enumerate(obs):
+        torch.manual_seed(t)  # BCQ samples candidate actions: give both the same draws
+        a = policy.act(ob)
+        torch.manual_seed(t)
+        b = twin.act(ob)
+        assert a.shape == (7,) and np.all(np.abs(a) <= 1.0)
+        assert np.array_equal(a, b)
+
+
+def test_bc_transformer_keeps_its_own_frame_stack(lift_default):
+    _, policy, batch = make("bc_transformer", lift_default)
+    obs = observations(batch, policy, steps=3)
+    policy.reset()
+    first = [policy.act(ob) for ob in obs]
+    policy.reset()  # a reset forgets the history: the same sequence gives the same actions again
+    assert all(np.array_equal(a, b) for a, b in zip(first, [policy.act(ob) for ob in obs], strict=True))
+    assert len(policy._history) == policy.config.frame_stack
+
+
+def test_configs_are_locked_and_presets_named():
+    family = get_family("bc")
+    with pytest.raises(VantageError, match="actor_layerz"):
+        family.config("cpu", {"actor_layerz": (8,)})
+    with pytest.raises(VantageError, match="unknown preset"):
+        family.config("gpu")
+    with pytest.raises(VantageError, match="seq_length"):
+        get_family("bcq").config("cpu", {"seq_length": 3})
+    with pytest.raises(VantageError, match="unknown policy family"):
+        get_family("gail")
+    for name in FAMILY_NAMES:
+        assert {"cpu", "paper"} <= set(get_family(name).presets)
+    paper = get_family("bc").config("paper")
+    assert paper.encoder == "resnet18" and paper.crop == 76 and paper.batch_size == 16

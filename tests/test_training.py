@@ -1,0 +1,95 @@
+"""Pretraining π0, fine-tuning from π0, content-addressed checkpoints, and their CLI."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from vantage.errors import VantageError
+from vantage.training import finetune, load_policy, read_checkpoint, train, weights_digest
+
+TINY = {"batch_size": 8, "feature_dim": 16, "keypoints": 8, "actor_layers": (32, 32), "steps": 4}
+
+
+@pytest.fixture(scope="module")
+def pi0(lift_default, tmp_path_factory):
+    return train("bc", "cpu", [lift_default], tmp_path_factory.mktemp("runs") / "bc0", overrides=TINY, progress=False)
+
+
+def test_checkpoint_records_what_produced_it(pi0, lift_default):
+    meta = json.loads((pi0.path / "policy.json").read_text())
+    assert meta["family"] == "bc" and meta["preset"] == "cpu" and meta["seed"] == 0 and meta["base"] is None
+    assert meta["datasets"][0]["name"] == lift_default.name and len(meta["datasets"][0]["sha256"]) == 64
+    assert meta["steps"] == 4 and meta["spec"]["image_size"] == 48
+
+
+def test_reloaded_policy_acts_identically(pi0, lift_default):
+    import h5py
+
+    a, _ = load_policy(pi0.path)
+    b, _ = load_policy(pi0.path)
+    with h5py.File(lift_default) as f:
+        demo = f["data/demo_0/obs"]
+        obs = [{k: demo[k][t] for k in demo} for t in range(5)]
+    a.reset()
+    b.reset()
+    for ob in obs:
+        assert np.array_equal(a.act(ob), b.act(ob))
+
+
+def test_a_repeated_run_is_found_not_recomputed(pi0, lift_default):
+    before = (pi0.path / "weights.pt").stat().st_mtime_ns
+    again = train("bc", "cpu", [lift_default], pi0.path, overrides=TINY, progress=False)
+    assert again.reused and again.key == pi0.key
+    assert (pi0.path / "weights.pt").stat().st_mtime_ns == before
+    with pytest.raises(VantageError, match="holds another run"):
+        train("bc", "cpu", [lift_default], pi0.path, overrides={**TINY, "steps": 5}, seed=1, progress=False)
+
+
+def test_finetune_starts_from_exactly_pi0_and_never_from_a_finetune(pi0, lift_default, lift_view, tmp_path):
+    tuned = finetune(pi0.path, [lift_default, lift_view], tmp_path / "ft", steps=3, progress=False)
+    assert tuned.meta["initial_weights_sha256"] == pi0.meta["weights_sha256"]
+    base_policy, _ = load_policy(pi0.path)
+    assert weights_digest(base_policy) == pi0.meta["weights_sha256"]
+    assert tuned.meta["weights_sha256"] != pi0.meta["weights_sha256"]  # it did train
+    assert tuned.meta["base"]["key"] == pi0.key and tuned.meta["samples"] > pi0.meta["samples"]
+    again = finetune(pi0.path, [lift_default, lift_view], tmp_path / "ft", steps=3, progress=False)
+    assert again.reused
+    with pytest.raises(VantageError, match="never from an earlier fine-tune"):
+        finetune(tuned.path, [lift_default], tmp_path / "ft2", steps=1, progress=False)
+
+
+def test_bad_inputs(lift_raw, lift_default, tmp_path):
+    with pytest.raises(VantageError, match="no obs/agentview_image"):
+        train("bc", "cpu", [lift_raw], tmp_path / "x", overrides=TINY, progress=False)
+    with pytest.raises(VantageError, match="not a Vantage policy checkpoint"):
+        read_checkpoint(tmp_path)
+    with pytest.raises(VantageError, match="unknown device"):
+        train("bc", "cpu", [lift_default], tmp_path / "x", device="tpu", overrides=TINY, progress=False)
+    assert not (tmp_path / "x").exists()
+
+
+def test_cli_train_and_finetune(lift_default, lift_view, tmp_path):
+    def vantage(*args):
+        return subprocess.run([sys.executable, "-m", "vantage.cli.main", *args], capture_output=True, text=True)
+
+    out = tmp_path / "bc0"
+    ok = vantage("train", "--policy", "bc", "--dataset", str(lift_default), "--out", str(out), "--steps", "2")
+    assert ok.returncode == 0 and ok.stdout.startswith("trained"), ok.stderr
+    tuned = vantage(
+        "finetune", "--base", str(out), "--dataset", str(lift_default), "--dataset", str(lift_view),
+        "--out", str(tmp_path / "ft"), "--steps", "2",
+    )  # fmt: skip
+    assert tuned.returncode == 0 and tuned.stdout.startswith("fine-tuned"), tuned.stderr
+    for args, needle in [
+        (("train", "--policy", "gail", "--dataset", str(lift_default), "--out", str(tmp_path / "y")), "unknown policy"),
+        (
+            ("train", "--policy", "bc", "--preset", "gpu", "--dataset", str(lift_default), "--out", "y"),
+            "unknown preset",
+        ),
+        (("finetune", "--base", str(tmp_path), "--dataset", str(lift_default), "--out", "z"), "not a Vantage policy"),
+    ]:
+        bad = vantage(*args)
+        assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and needle in bad.stderr
