@@ -256,6 +256,8 @@ class ACTPolicy(Policy):
         self.model.load_state_dict(state["model"])
 
 
+# cpu: ~150 samples/s at 84 px with one torch thread here: 50 Lift demos (~2,600 samples) × 15 epochs ≈ 4–5 min
+# (two threads on this busy shared machine were ~25× slower). paper: the paper's settings, for GPUs.
 PRESETS: dict[str, dict[str, Any]] = {
     "cpu": {
         "encoder": "small_conv",
@@ -271,7 +273,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "kl_weight": 10.0,
         "batch_size": 32,
         "learning_rate": 1e-4,
-        "epochs": 20,
+        "epochs": 15,
     },
     "paper": {
         "encoder": "resnet18_gn",
