@@ -35,8 +35,9 @@ def _schedulers() -> tuple[type, type]:
     """diffusers' DDPM and DDIM schedulers.
 
     diffusers imports ``torch._dynamo``, which imports Triton; loading Triton's LLVM after a Mesa
-    (EGL / OSMesa) GL context was made crashes the process. When PyOpenGL is already loaded and
-    Triton is not, Triton is marked unavailable first (only ``torch.compile``'s GPU kernels need it).
+    (EGL / OSMesa) GL context was made crashes the process. :mod:`vantage.sim.render` loads Triton
+    before its GL contexts; as a fallback for contexts made elsewhere, when PyOpenGL is loaded and
+    Triton is not, Triton is marked unavailable (only ``torch.compile``'s GPU kernels need it).
     """
     if "triton" not in sys.modules and any(name == "OpenGL" or name.startswith("OpenGL.") for name in sys.modules):
         sys.modules["triton"] = None  # type: ignore[assignment]  # `import triton` now raises ImportError
@@ -298,12 +299,14 @@ class DiffusionPolicy(Policy):
 
     # ----------------------------------------------------------------- checkpoints
     def state_dict(self) -> dict[str, Any]:
-        return {"model": self.model.state_dict(), "ema": self.ema_model.state_dict(), "ema_step": self.ema.step}
+        """Online and EMA weights (with the low-dim statistics); like the optimizer, the EMA step is not kept."""
+        return {"model": self.model.state_dict(), "ema": self.ema_model.state_dict()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore both weight sets; further training (a fine-tune) restarts the EMA warm-up from the online ones."""
         self.model.load_state_dict(state["model"])
         self.ema_model.load_state_dict(state["ema"])
-        self.ema.step = int(state["ema_step"])
+        self.ema.step = 0
 
 
 # cpu: ~190 samples/s at 84 px with one torch thread here: 50 Lift demos (~2,600 samples) × 20 epochs ≈ 4–5 min
