@@ -166,6 +166,7 @@ class Evaluation:
     cameras: list[CameraResult]
     settings: dict[str, Any]
     step_seconds: dict[str, float]
+    rollouts: list[dict[str, Any]] = field(default_factory=list)  # per rollout: camera, index, success, steps
 
     @property
     def mean(self) -> float:
@@ -183,6 +184,7 @@ class Evaluation:
             "cameras": [c.as_dict() for c in self.cameras],
             "settings": self.settings,
             "step_seconds": self.step_seconds,
+            "rollouts": self.rollouts,
         }
 
 
@@ -336,7 +338,12 @@ def evaluate(
         )
     steps = sum(r.steps for r in results)
     split = {k: sum(r.seconds[k] for r in results) / steps * 1000 for k in ("physics", "render", "policy")}
-    return Evaluation(per_camera, {**settings, "workers": workers}, {f"{k}_ms": v for k, v in split.items()})
+    records = [
+        {"camera": r.camera_index, "rollout": r.rollout, "success": r.success, "steps": r.steps, "executed": r.executed}
+        for r in sorted(results, key=lambda r: (r.camera_index, r.rollout))
+    ]
+    timing = {f"{k}_ms": v for k, v in split.items()}
+    return Evaluation(per_camera, {**settings, "workers": workers}, timing, records)
 
 
 def write_video(frames: Sequence[np.ndarray], path: str | os.PathLike[str], fps: int = 20) -> Path:
