@@ -298,7 +298,7 @@ def evaluate(
         "horizon": horizon or task.horizon,
         "image_size": image_size,
         "noise": asdict(noise) if noise else None,
-        "torch_threads": 1 if workers > 1 else max(1, (os.cpu_count() or 1)),
+        "torch_threads": 1,  # per process; more threads were measured slower on a shared CPU
         "video_dir": str(video_dir) if video_dir else None,
         "video_rollouts": video_rollouts,
     }

@@ -21,6 +21,7 @@ import os
 import random
 import shutil
 import tempfile
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,6 +51,14 @@ class Checkpoint:
     @property
     def key(self) -> str:
         return self.meta["key"]
+
+
+def set_threads(threads: int) -> None:
+    """Torch CPU threads. One is the default: on a shared 2-core machine two threads were measured
+    up to 25× slower than one (both cores contend with rendering and other processes)."""
+    if threads < 1:
+        raise VantageError(f"--threads {threads}: give at least 1")
+    torch.set_num_threads(threads)
 
 
 def seed_everything(seed: int) -> None:
@@ -180,6 +189,7 @@ def _fit(
     total = steps if steps is not None else epochs * max(1, math.ceil(len(data) / cfg.batch_size))
     loader = batch_loader(data, cfg.batch_size, seed, cfg.num_workers)
     losses: list[float] = []
+    started = time.perf_counter()
     bar = tqdm(total=total, desc=label, unit="step", disable=not progress)
     for _, batch in zip(range(total), infinite_batches(loader), strict=False):
         losses.append(policy.train_step(batch))
@@ -187,7 +197,15 @@ def _fit(
         if len(losses) % 10 == 0:
             bar.set_postfix(loss=f"{np.mean(losses[-10:]):.4f}")
     bar.close()
-    return {"steps": total, "samples": len(data), "first_loss": losses[0], "final_loss": float(np.mean(losses[-10:]))}
+    seconds = time.perf_counter() - started
+    return {
+        "steps": total,
+        "samples": len(data),
+        "first_loss": losses[0],
+        "final_loss": float(np.mean(losses[-10:])),
+        "train_seconds": round(seconds, 2),
+        "samples_per_s": round(total * cfg.batch_size / seconds, 2),
+    }
 
 
 def _datasets_record(datasets: Sequence[Path]) -> list[dict[str, str]]:
@@ -203,6 +221,7 @@ def train(
     seed: int = 0,
     device: str = "cpu",
     overrides: dict[str, Any] | None = None,
+    threads: int = 1,
     progress: bool = True,
 ) -> Checkpoint:
     """Train π0 of ``family_name`` with ``preset`` on ``datasets`` (or find it trained already)."""
@@ -216,6 +235,7 @@ def train(
     key = _key({"family": family.name, "config": config.model_dump(), "datasets": record, "seed": seed, "base": None})
     if found := _existing(Path(out), key):
         return found
+    set_threads(threads)
     seed_everything(seed)
     policy = family.policy_class(config, spec, resolve_device(device))
     fit = _fit(policy, paths, config.steps, config.epochs, seed, progress, f"train {family.name}")
@@ -242,6 +262,7 @@ def finetune(
     epochs: int | None = None,
     steps: int | None = None,
     device: str = "cpu",
+    threads: int = 1,
     progress: bool = True,
 ) -> Checkpoint:
     """Fine-tune from π0's exact weights on ``datasets`` (e.g. D0 ∪ Dθ) for ``epochs`` or ``steps``."""
@@ -261,6 +282,7 @@ def finetune(
     key = _key(payload)
     if found := _existing(Path(out), key):
         return found
+    set_threads(threads)
     seed_everything(seed)
     start = weights_digest(policy)
     if start != base_ckpt.meta.get("weights_sha256", start):

@@ -17,6 +17,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--epochs", type=int, help="override the preset's epochs")
     train.add_argument("--steps", type=int, help="gradient steps instead of epochs")
     train.add_argument("--device", default="auto", help="cpu, cuda or auto")
+    train.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 is fastest on a shared CPU)")
     train.set_defaults(func=run_train)
 
     tune = subparsers.add_parser("finetune", help="fine-tune from π0 (never from a fine-tune)")
@@ -27,6 +28,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tune.add_argument("--epochs", type=int, help="default: the preset's finetune_epochs")
     tune.add_argument("--steps", type=int, help="gradient steps instead of epochs")
     tune.add_argument("--device", default="auto", help="cpu, cuda or auto")
+    tune.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     tune.set_defaults(func=run_finetune)
 
 
@@ -46,7 +48,14 @@ def run_train(args: argparse.Namespace) -> int:
 
     overrides = {k: v for k, v in (("epochs", args.epochs), ("steps", args.steps)) if v is not None}
     checkpoint = train(
-        args.policy, args.preset, args.dataset, args.out, seed=args.seed, device=args.device, overrides=overrides
+        args.policy,
+        args.preset,
+        args.dataset,
+        args.out,
+        seed=args.seed,
+        device=args.device,
+        overrides=overrides,
+        threads=args.threads,
     )
     _report("trained", checkpoint)
     return 0
@@ -56,7 +65,14 @@ def run_finetune(args: argparse.Namespace) -> int:
     from vantage.training import finetune
 
     checkpoint = finetune(
-        args.base, args.dataset, args.out, seed=args.seed, epochs=args.epochs, steps=args.steps, device=args.device
+        args.base,
+        args.dataset,
+        args.out,
+        seed=args.seed,
+        epochs=args.epochs,
+        steps=args.steps,
+        device=args.device,
+        threads=args.threads,
     )
     _report("fine-tuned", checkpoint)
     return 0

@@ -1,0 +1,137 @@
+"""Policy capability and speed: BC (cpu preset) on scripted Lift demos, and every family's training speed.
+
+1. Capability: 50 scripted Lift demonstrations (collection seed 0) rendered at (0, 0), BC with the
+   ``cpu`` preset trained on them (π0), evaluated at (0, 0) over N seeded rollouts.
+2. Speed: every family, ``cpu`` preset, trained for a fixed number of gradient steps on the same
+   data (one torch thread); samples/s, and the full preset's training time estimated from it.
+
+Artifacts are content-addressed, so a rerun reuses the demos, renders and π0 it finds under
+``data/lift`` and ``runs/lift_bc0``.
+
+    .venv/bin/python benchmarks/policies.py [--rollouts 50] [--speed-steps 30] [--families bc,...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import tempfile
+import time
+from pathlib import Path
+
+from _report import RESULTS, ROOT, machine, update_section
+from vantage.data.collect import collect_demos
+from vantage.data.render import render_dataset
+from vantage.evaluation import CheckpointPolicy, evaluate
+from vantage.fileio import write_json
+from vantage.policies import FAMILY_NAMES, get_family
+from vantage.training import train
+from vantage.viewpoints import Viewpoint
+
+LIBRARY = {
+    "bc": "robomimic 0.3.0 BC",
+    "bc_rnn": "robomimic 0.3.0 BC-RNN",
+    "bcq": "robomimic 0.3.0 BCQ",
+    "bc_transformer": "robomimic 0.3.0 BC-Transformer",
+    "diffusion": "Vantage (diffusers schedulers)",
+    "act": "Vantage",
+}
+
+
+def lift_default_dataset(folder: Path) -> Path:
+    demos = folder / "demos.hdf5"
+    if not demos.exists():
+        collect_demos("Lift", 50, 0, demos, workers=2, progress=False)
+    return render_dataset(demos, Viewpoint(0, 0), folder / "view_0_0.hdf5", workers=2, progress=False).path
+
+
+def capability(dataset: Path, rollouts: int) -> dict:
+    start = time.perf_counter()
+    checkpoint = train("bc", "cpu", [dataset], ROOT / "runs" / "lift_bc0", seed=0, progress=False)
+    train_wall = time.perf_counter() - start
+    result = evaluate(CheckpointPolicy(str(checkpoint.path)), "Lift", [Viewpoint(0, 0)], rollouts=rollouts, workers=2)
+    view = result.cameras[0]
+    return {
+        "policy": "bc (cpu preset)",
+        "train_steps": checkpoint.meta["steps"],
+        "train_seconds": checkpoint.meta.get("train_seconds"),
+        "train_samples_per_s": checkpoint.meta.get("samples_per_s"),
+        "reused_checkpoint": checkpoint.reused,
+        "wall_seconds_this_run": round(train_wall, 1),
+        "rollouts": view.trials,
+        "successes": view.successes,
+        "success_rate": view.rate,
+        "stderr": result.stderr,
+    }
+
+
+def family_speed(name: str, dataset: Path, steps: int, folder: Path) -> dict:
+    family = get_family(name)
+    config = family.config("cpu")
+    checkpoint = train(name, "cpu", [dataset], folder / name, overrides={"steps": steps}, progress=False)
+    meta = checkpoint.meta
+    samples_per_epoch = meta["samples"]
+    full_steps = config.epochs * max(1, math.ceil(samples_per_epoch / config.batch_size))
+    return {
+        "family": name,
+        "library": LIBRARY[name],
+        "batch_size": config.batch_size,
+        "steps": steps,
+        "samples_per_s": meta["samples_per_s"],
+        "cpu_preset_epochs": config.epochs,
+        "cpu_preset_minutes_estimated": round(full_steps * config.batch_size / meta["samples_per_s"] / 60, 1),
+    }
+
+
+def markdown(result: dict, command: str) -> str:
+    cap = result["capability"]
+    rows = "\n".join(
+        f"| `{r['family']}` | {r['library']} | {r['batch_size']} | {r['samples_per_s']:.0f} |"
+        f" {r['cpu_preset_epochs']} | {r['cpu_preset_minutes_estimated']:.0f} |"
+        for r in result["speed"]
+    )
+    trained = (
+        f"{cap['train_steps']} steps in {cap['train_seconds'] / 60:.1f} min, {cap['train_samples_per_s']:.0f} samples/s"
+        if cap.get("train_seconds")
+        else f"{cap['train_steps']} steps"
+    )
+    return f"""## Policies: capability and training speed
+
+**Capability** — BC, `cpu` preset, trained on 50 scripted Lift demonstrations rendered at (0, 0)
+({trained}), evaluated at (0, 0) over {cap["rollouts"]} seeded rollouts (evaluation seeds, never a
+demonstration's scene): **{cap["successes"]}/{cap["rollouts"]} = {100 * cap["success_rate"]:.0f}% success**
+(binomial s.e. {100 * cap["stderr"]:.0f} points). Target: ≥ 80%.
+
+**Training speed** — each family, `cpu` preset, {result["speed_steps"]} gradient steps on the same data
+(84×84 images, one torch thread, 2 shared cores); the full preset's time is estimated from that speed
+for the 50-demo Lift dataset.
+
+| family | implementation | batch | samples/s | cpu-preset epochs | est. minutes for the cpu preset |
+|---|---|---:|---:|---:|---:|
+{rows}
+
+Reproduce: `{command}` (writes `benchmarks/results/policies.json`).
+"""
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rollouts", type=int, default=50)
+    parser.add_argument("--speed-steps", type=int, default=30)
+    parser.add_argument("--families", default=",".join(FAMILY_NAMES))
+    args = parser.parse_args()
+    dataset = lift_default_dataset(ROOT / "data" / "lift")
+    cap = capability(dataset, args.rollouts)
+    with tempfile.TemporaryDirectory() as tmp:
+        speed = [family_speed(n, dataset, args.speed_steps, Path(tmp)) for n in args.families.split(",")]
+    result = {"capability": cap, "speed": speed, "speed_steps": args.speed_steps, "machine": machine()}
+    write_json(RESULTS / "policies.json", result)
+    command = ".venv/bin/python benchmarks/policies.py" + "".join(
+        f" --{key.replace('_', '-')} {value}" for key, value in vars(args).items() if value != parser.get_default(key)
+    )
+    update_section("policies", markdown(result, command))
+    print(markdown(result, command))
+
+
+if __name__ == "__main__":
+    main()
