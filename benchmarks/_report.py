@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 import platform
 import re
@@ -22,6 +23,13 @@ def machine() -> dict[str, object]:
         "python": platform.python_version(),
         "mujoco_gl": os.environ.get("MUJOCO_GL", ""),
     }
+
+
+def reproduce_command(script: str, parser: argparse.ArgumentParser, args: argparse.Namespace) -> str:
+    """The command line that reproduces a run: the script and every option not at its default."""
+    return f".venv/bin/python benchmarks/{script}" + "".join(
+        f" --{key.replace('_', '-')} {value}" for key, value in vars(args).items() if value != parser.get_default(key)
+    )
 
 
 def update_section(name: str, markdown: str) -> None:

@@ -18,7 +18,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from _report import RESULTS, machine, update_section
+from _report import RESULTS, machine, reproduce_command, update_section
 from vantage.data.collect import collect_demos
 from vantage.data.hdf5 import demo_names
 from vantage.data.render import render_dataset
@@ -107,9 +107,7 @@ def main() -> None:
         r.pop("path")
     result = {"episodes": args.episodes, "experts": experts, "render": render, "machine": machine()}
     write_json(RESULTS / "data.json", result)
-    command = ".venv/bin/python benchmarks/data.py" + "".join(
-        f" --{key} {value}" for key, value in vars(args).items() if value != parser.get_default(key)
-    )
+    command = reproduce_command("data.py", parser, args)
     update_section("data", markdown(result, command))
     print(markdown(result, command))
 

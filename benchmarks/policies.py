@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from _report import RESULTS, ROOT, machine, update_section
+from _report import RESULTS, ROOT, machine, reproduce_command, update_section
 from vantage.data.collect import collect_demos
 from vantage.data.render import render_dataset
 from vantage.evaluation import CheckpointPolicy, evaluate
@@ -126,9 +126,7 @@ def main() -> None:
         speed = [family_speed(n, dataset, args.speed_steps, Path(tmp)) for n in args.families.split(",")]
     result = {"capability": cap, "speed": speed, "speed_steps": args.speed_steps, "machine": machine()}
     write_json(RESULTS / "policies.json", result)
-    command = ".venv/bin/python benchmarks/policies.py" + "".join(
-        f" --{key.replace('_', '-')} {value}" for key, value in vars(args).items() if value != parser.get_default(key)
-    )
+    command = reproduce_command("policies.py", parser, args)
     update_section("policies", markdown(result, command))
     print(markdown(result, command))
 

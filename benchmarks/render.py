@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from _report import RESULTS, machine, update_section
+from _report import RESULTS, machine, reproduce_command, update_section
 from vantage.fileio import write_json
 from vantage.sim.env import ViewpointEnv
 from vantage.viewpoints import Viewpoint
@@ -104,9 +104,7 @@ def main() -> None:
     args = parser.parse_args()
     result = measure(args.task, args.steps, args.rounds, args.size, Viewpoint(0, 0))
     write_json(RESULTS / "render.json", result)
-    command = ".venv/bin/python benchmarks/render.py" + "".join(
-        f" --{key} {value}" for key, value in vars(args).items() if value != parser.get_default(key)
-    )
+    command = reproduce_command("render.py", parser, args)
     update_section("render", markdown(result, command))
     print(markdown(result, command))
 

@@ -3,27 +3,23 @@
 import numpy as np
 import pytest
 
+from vantage.data.demos import Episode, record_episode
+from vantage.data.hdf5 import LOW_DIM_KEYS
 from vantage.errors import VantageError
 from vantage.sim.env import ViewpointEnv
-from vantage.sim.experts import (
-    EXPERTS,
-    LOW_DIM_KEYS,
-    OBJECT_KEY,
-    EpisodeRecord,
-    make_expert,
-    nearest_equivalent,
-    run_expert_episode,
-)
+from vantage.sim.experts import EXPERTS, make_expert, nearest_equivalent
+
+OBJECT_KEY = "object"
 
 SEEDS = (0, 1, 2)
 
 
 @pytest.fixture(scope="module", params=list(EXPERTS))
-def recorded(request) -> tuple[ViewpointEnv, dict[int, EpisodeRecord]]:
+def recorded(request) -> tuple[ViewpointEnv, dict[int, Episode]]:
     """One environment per task and its expert's episodes on a few seeds (shared: episodes cost seconds)."""
     env = ViewpointEnv(request.param, seed=0, images=False)
     expert = make_expert(request.param)
-    records = {seed: run_expert_episode(env, expert, seed) for seed in SEEDS}
+    records = {seed: record_episode(env, expert, seed) for seed in SEEDS}
     yield env, records
     env.close()
 
@@ -32,7 +28,7 @@ def test_expert_succeeds_within_the_horizon(recorded):
     env, records = recorded
     for seed, record in records.items():
         assert record.success, f"{env.task.name} seed {seed} failed"
-        assert record.num_samples < env.task.horizon
+        assert len(record) < env.task.horizon
         env.reset(seed=seed)
         assert not env.is_success(), "the task must not be solved before the expert acts"
 
@@ -48,12 +44,12 @@ def test_actions_stay_in_the_box(recorded):
 def test_record_arrays_have_consistent_lengths(recorded):
     env, records = recorded
     for record in records.values():
-        t = record.num_samples
+        t = len(record)
         assert record.states.shape == (t, env.get_state().shape[0])
         assert record.rewards.shape == (t,) and record.dones.shape == (t,)
         assert record.dones[-1] == 1 and record.dones[:-1].sum() == 0
         assert record.rewards[-1] == 1.0, "the episode ends on the step that reaches success"
-        assert set(record.obs) == {*LOW_DIM_KEYS, OBJECT_KEY}
+        assert set(record.obs) == set(LOW_DIM_KEYS)
         for key, values in record.obs.items():
             assert len(values) == t, key
         assert record.obs["robot0_eef_pos"].shape == (t, 3)
@@ -73,7 +69,7 @@ def test_recorded_state_and_obs_come_before_each_action(recorded):
 
 def test_same_seed_gives_identical_actions_and_states(recorded):
     env, records = recorded
-    again = run_expert_episode(env, make_expert(env.task.name), SEEDS[0])
+    again = record_episode(env, make_expert(env.task.name), SEEDS[0])
     first = records[SEEDS[0]]
     assert np.array_equal(again.actions, first.actions)
     assert np.array_equal(again.states, first.states)
@@ -102,8 +98,8 @@ def test_replaying_actions_from_the_first_state_reproduces_the_states(recorded):
 def test_expert_holds_still_after_success(recorded):
     env, records = recorded
     expert = make_expert(env.task.name)
-    record = run_expert_episode(env, expert, SEEDS[2], hold_steps=5)
-    assert record.num_samples == records[SEEDS[2]].num_samples + 5
+    record = record_episode(env, expert, SEEDS[2], hold=5)
+    assert len(record) == len(records[SEEDS[2]]) + 5
     assert np.all(record.actions[-5:, :6] == 0.0)
     assert env.is_success()
 

@@ -10,14 +10,13 @@ Each expert is a small state machine whose phases have readable names (``approac
 speed limit, so trajectories are short, smooth and deterministic: the same scene gives the same
 actions. Once the task succeeds the expert holds still.
 
-:func:`run_expert_episode` records one episode in robomimic's convention (the simulator state
-*before* each action, so T states for T actions) as an :class:`EpisodeRecord`.
+Episodes are recorded by :func:`vantage.data.demos.record_episode` (robomimic's convention: the
+simulator state *before* each action, so T states for T actions).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
@@ -30,8 +29,6 @@ POS_SCALE = 0.05  # metres per unit of position action
 ROT_SCALE = 0.5  # radians per unit of rotation action
 OPEN, CLOSE = -1.0, 1.0
 EMPTY_HAND = 0.01  # m between the Panda's fingers below which a closed hand holds nothing
-LOW_DIM_KEYS = ("robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos")
-OBJECT_KEY = "object"
 
 
 class ScriptedExpert(Protocol):
@@ -403,59 +400,3 @@ def make_expert(task_name: str) -> ScriptedExpert:
         return EXPERTS[task_name]()
     except KeyError:
         raise VantageError(f"no scripted expert for task {task_name!r}: choose one of {', '.join(EXPERTS)}") from None
-
-
-@dataclass
-class EpisodeRecord:
-    """One recorded episode, robomimic-style: ``states[t]`` and ``obs[k][t]`` are seen before ``actions[t]``."""
-
-    seed: int
-    states: np.ndarray  # (T, state_dim) flattened simulator states
-    actions: np.ndarray  # (T, 7)
-    rewards: np.ndarray  # (T,)
-    dones: np.ndarray  # (T,) 1 at the last step
-    success: bool
-    obs: dict[str, np.ndarray] = field(default_factory=dict)  # (T, ...) per key of LOW_DIM_KEYS and "object"
-    model_xml: str = ""
-
-    @property
-    def num_samples(self) -> int:
-        return len(self.actions)
-
-
-def run_expert_episode(
-    env: ViewpointEnv, expert: ScriptedExpert, seed: int, *, hold_steps: int = 0, max_steps: int | None = None
-) -> EpisodeRecord:
-    """Reset ``env`` to scene ``seed`` and let ``expert`` act until success (+ ``hold_steps``) or the horizon."""
-    horizon = env.task.horizon if max_steps is None else max_steps
-    obs = env.reset(seed=seed)
-    expert.reset(env)
-    states, actions, rewards = [], [], []
-    low_dim: dict[str, list[np.ndarray]] = {k: [] for k in (*LOW_DIM_KEYS, OBJECT_KEY)}
-    success, after_success = False, 0
-    for _ in range(horizon):
-        states.append(env.get_state())
-        for key in LOW_DIM_KEYS:
-            low_dim[key].append(np.array(obs[key], dtype=float))
-        low_dim[OBJECT_KEY].append(np.array(obs["object-state"], dtype=float))
-        action = np.asarray(expert.act(env, obs), dtype=float)
-        obs, reward, _done, _info = env.step(action)
-        actions.append(action)
-        rewards.append(reward)
-        success = success or env.is_success()
-        if success:
-            after_success += 1
-            if after_success > hold_steps:
-                break
-    dones = np.zeros(len(actions))
-    dones[-1] = 1.0
-    return EpisodeRecord(
-        seed=seed,
-        states=np.array(states),
-        actions=np.array(actions),
-        rewards=np.array(rewards, dtype=float),
-        dones=dones,
-        success=success,
-        obs={k: np.array(v) for k, v in low_dim.items()},
-        model_xml=env.env.sim.model.get_xml(),
-    )
