@@ -29,6 +29,7 @@ POS_SCALE = 0.05  # metres per unit of position action
 ROT_SCALE = 0.5  # radians per unit of rotation action
 OPEN, CLOSE = -1.0, 1.0
 EMPTY_HAND = 0.01  # m between the Panda's fingers below which a closed hand holds nothing
+FINGERS_STILL = 2e-4  # m of finger travel in one step below which closing fingers have stopped
 
 
 class ScriptedExpert(Protocol):
@@ -93,7 +94,7 @@ class _PhaseExpert:
 
     hover = 0.08  # m above the grasp point before descending
     descend_speed = 0.02  # m per step
-    grasp_steps = 10  # steps the fingers get to close
+    grasp_steps = 15  # at most this many steps for the fingers to close
     after_grasp = "lift"  # the phase that follows a good grasp
     done_gripper = CLOSE  # the gripper command while holding still after success
     carrying: frozenset[str] = frozenset({"lift"})  # phases in which the object must be in the hand
@@ -101,6 +102,7 @@ class _PhaseExpert:
     def __init__(self) -> None:
         self.phase = "approach"
         self.phase_steps = 0
+        self.last_width = 0.0
         self.rot = down_rotation(math.pi / 2)  # the Panda's home: fingers close along world y
 
     # -- interface
@@ -142,7 +144,12 @@ class _PhaseExpert:
         return action
 
     def _grasp(self, env: ViewpointEnv) -> np.ndarray:
-        if self.phase_steps >= self.grasp_steps:
+        # Move on as soon as the fingers have stopped on the object, not after a fixed wait: a
+        # policy can see the closed fingers but not a timer, so a fixed wait is unlearnable.
+        width = self._finger_width(env)
+        stalled = self.phase_steps > 0 and abs(width - self.last_width) < FINGERS_STILL
+        self.last_width = width
+        if (stalled and width > EMPTY_HAND) or self.phase_steps >= self.grasp_steps:
             if self._holding(env):
                 self.grasped_at = self._grip_site(env)[0]
                 self._goto(self.after_grasp)
@@ -174,11 +181,14 @@ class _PhaseExpert:
     def _hand_speed(self, env: ViewpointEnv) -> float:
         return float(np.linalg.norm(self._hand_velocity(env)))
 
-    def _holding(self, env: ViewpointEnv) -> bool:
-        """Whether the closed fingers stopped on something (an empty hand closes to ~1 mm)."""
+    def _finger_width(self, env: ViewpointEnv) -> float:
         robot = env.env.robots[0]
         fingers = env.sim.data.qpos[robot._ref_gripper_joint_pos_indexes["right"]]
-        return float(fingers[0] - fingers[1]) > EMPTY_HAND
+        return float(fingers[0] - fingers[1])
+
+    def _holding(self, env: ViewpointEnv) -> bool:
+        """Whether the closed fingers stopped on something (an empty hand closes to ~1 mm)."""
+        return self._finger_width(env) > EMPTY_HAND
 
     def _servo(
         self,
