@@ -17,7 +17,6 @@ from __future__ import annotations
 import copy
 import itertools
 import math
-import sys
 from collections import deque
 from typing import Any
 
@@ -32,15 +31,12 @@ from vantage.policies.encoders import EMA, EncoderName, ImageEncoder, ObsEncoder
 
 
 def _schedulers() -> tuple[type, type]:
-    """diffusers' DDPM and DDIM schedulers.
+    """diffusers' DDPM and DDIM schedulers (imported on first use: diffusers is heavy).
 
-    diffusers imports ``torch._dynamo``, which imports Triton; loading Triton's LLVM after a Mesa
-    (EGL / OSMesa) GL context was made crashes the process. :mod:`vantage.sim.render` loads Triton
-    before its GL contexts; as a fallback for contexts made elsewhere, when PyOpenGL is loaded and
-    Triton is not, Triton is marked unavailable (only ``torch.compile``'s GPU kernels need it).
+    diffusers imports ``torch._dynamo``, which loads Triton; Vantage loads Triton before any GL
+    context it makes (:func:`vantage.sim.render.load_triton_before_gl`), since Triton's LLVM
+    loaded after Mesa's llvmpipe crashes the process.
     """
-    if "triton" not in sys.modules and any(name == "OpenGL" or name.startswith("OpenGL.") for name in sys.modules):
-        sys.modules["triton"] = None  # type: ignore[assignment]  # `import triton` now raises ImportError
     from diffusers import DDIMScheduler, DDPMScheduler
 
     return DDPMScheduler, DDIMScheduler
