@@ -72,7 +72,7 @@ with 1 worker, {t["rollouts_per_s"]["2"]:.2f} with 2 workers, ratio {t["ratio"]:
 Per control step with 1 worker: physics {split["physics_ms"]:.1f} ms, render {split["render_ms"]:.1f} ms,
 policy {split["policy_ms"]:.1f} ms.
 
-**Base column** (π0 = `{result["policy"]}`: BC, `cpu` preset, 50 scripted demos at (0, 0);
+**Base column** (π0 = `{result["policy"]}`: BC, `cpu` preset, the capability run above;
 95% intervals from the binomial standard error):
 
 | camera | this machine | rollouts |

@@ -1,12 +1,12 @@
 """Policy capability and speed: BC (cpu preset) on scripted Lift demos, and every family's training speed.
 
-1. Capability: 50 scripted Lift demonstrations (collection seed 0) rendered at (0, 0), BC with the
+1. Capability: 200 scripted Lift demonstrations (collection seed 0) rendered at (0, 0), BC with the
    ``cpu`` preset trained on them (π0), evaluated at (0, 0) over N seeded rollouts.
 2. Speed: every family, ``cpu`` preset, trained for a fixed number of gradient steps on the same
    data (one torch thread); samples/s, and the full preset's training time estimated from it.
 
 Artifacts are content-addressed, so a rerun reuses the demos, renders and π0 it finds under
-``data/lift`` and ``runs/lift_bc0``.
+``data/lift200`` and ``runs/lift_bc0``.
 
     .venv/bin/python benchmarks/policies.py [--rollouts 50] [--speed-steps 30] [--families bc,...]
 """
@@ -38,10 +38,10 @@ LIBRARY = {
 }
 
 
-def lift_default_dataset(folder: Path) -> Path:
+def lift_default_dataset(folder: Path, episodes: int) -> Path:
     demos = folder / "demos.hdf5"
     if not demos.exists():
-        collect_demos("Lift", 50, 0, demos, workers=2, progress=False)
+        collect_demos("Lift", episodes, 0, demos, workers=2, progress=False)
     return render_dataset(demos, Viewpoint(0, 0), folder / "view_0_0.hdf5", workers=2, progress=False).path
 
 
@@ -97,14 +97,14 @@ def markdown(result: dict, command: str) -> str:
     )
     return f"""## Policies: capability and training speed
 
-**Capability** — BC, `cpu` preset, trained on 50 scripted Lift demonstrations rendered at (0, 0)
+**Capability** — BC, `cpu` preset, trained on {cap["demos"]} scripted Lift demonstrations rendered at (0, 0)
 ({trained}), evaluated at (0, 0) over {cap["rollouts"]} seeded rollouts (evaluation seeds, never a
 demonstration's scene): **{cap["successes"]}/{cap["rollouts"]} = {100 * cap["success_rate"]:.0f}% success**
 (binomial s.e. {100 * cap["stderr"]:.0f} points). Target: ≥ 80%.
 
 **Training speed** — each family, `cpu` preset, {result["speed_steps"]} gradient steps on the same data
 (84×84 images, one torch thread, 2 shared cores); the full preset's time is estimated from that speed
-for the 50-demo Lift dataset.
+for the {cap["demos"]}-demo Lift dataset.
 
 | family | implementation | batch | samples/s | cpu-preset epochs | est. minutes for the cpu preset |
 |---|---|---:|---:|---:|---:|
@@ -117,13 +117,15 @@ Reproduce: `{command}` (writes `benchmarks/results/policies.json`).
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rollouts", type=int, default=50)
+    parser.add_argument("--demos", type=int, default=200, help="scripted Lift demonstrations (collection seed 0)")
     parser.add_argument("--speed-steps", type=int, default=30)
     parser.add_argument("--families", default=",".join(FAMILY_NAMES))
     args = parser.parse_args()
-    dataset = lift_default_dataset(ROOT / "data" / "lift")
+    dataset = lift_default_dataset(ROOT / "data" / f"lift{args.demos}", args.demos)
     cap = capability(dataset, args.rollouts)
     with tempfile.TemporaryDirectory() as tmp:
         speed = [family_speed(n, dataset, args.speed_steps, Path(tmp)) for n in args.families.split(",")]
+    cap["demos"] = args.demos
     result = {"capability": cap, "speed": speed, "speed_steps": args.speed_steps, "machine": machine()}
     write_json(RESULTS / "policies.json", result)
     command = reproduce_command("policies.py", parser, args)
