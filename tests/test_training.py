@@ -10,7 +10,7 @@ import pytest
 from vantage.errors import VantageError
 from vantage.training import finetune, load_policy, read_checkpoint, train, weights_digest
 
-TINY = {"batch_size": 8, "feature_dim": 16, "keypoints": 8, "actor_layers": (32, 32), "steps": 4}
+TINY = {"batch_size": 8, "feature_dim": 16, "keypoints": 8, "actor_layers": (32, 32), "steps": 4, "crop": None}
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +76,8 @@ def test_cli_train_and_finetune(lift_default, lift_view, tmp_path):
         return subprocess.run([sys.executable, "-m", "vantage.cli.main", *args], capture_output=True, text=True)
 
     out = tmp_path / "bc0"
-    ok = vantage("train", "--policy", "bc", "--dataset", str(lift_default), "--out", str(out), "--steps", "2")
+    # bc_rnn: its cpu preset has no crop, so it fits the 48 px test images (bc's crops 76 px)
+    ok = vantage("train", "--policy", "bc_rnn", "--dataset", str(lift_default), "--out", str(out), "--steps", "2")
     assert ok.returncode == 0 and ok.stdout.startswith("trained"), ok.stderr
     tuned = vantage(
         "finetune", "--base", str(out), "--dataset", str(lift_default), "--dataset", str(lift_view),

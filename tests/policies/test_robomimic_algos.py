@@ -8,7 +8,7 @@ from vantage.errors import VantageError
 from vantage.policies import FAMILY_NAMES, get_family
 from vantage.policies.batches import batch_loader, spec_of_dataset, training_dataset
 
-TINY = {"batch_size": 8, "feature_dim": 16, "keypoints": 8, "actor_layers": (32, 32), "learning_rate": 1e-3}
+TINY = {"batch_size": 8, "feature_dim": 16, "keypoints": 8, "actor_layers": (32, 32), "learning_rate": 1e-3, "crop": 40}
 FAMILY_TINY = {
     "bc": {},
     "bc_rnn": {"seq_length": 4, "rnn_hidden": 32, "rnn_layers": 1},
@@ -90,3 +90,10 @@ def test_configs_are_locked_and_presets_named():
         assert {"cpu", "paper"} <= set(get_family(name).presets)
     paper = get_family("bc").config("paper")
     assert paper.encoder == "resnet18" and paper.crop == 76 and paper.batch_size == 16
+
+
+def test_a_crop_larger_than_the_images_is_refused(lift_default):
+    family = get_family("bc")
+    spec = spec_of_dataset(lift_default)  # 48 px images
+    with pytest.raises(VantageError, match="crop 76 px does not fit 48 px"):
+        family.policy_class(family.config("cpu"), spec)

@@ -21,6 +21,7 @@ import numpy as np
 import torch
 from pydantic import Field, model_validator
 
+from vantage.errors import VantageError
 from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig
 
 
@@ -139,6 +140,11 @@ class RobomimicPolicy(Policy):
 
     def __init__(self, config: RobomimicConfig, spec: ObsSpec, device: str = "cpu") -> None:
         super().__init__(config, spec, device)
+        if config.crop is not None and config.crop >= spec.image_size:
+            raise VantageError(
+                f"{self.family}: crop {config.crop} px does not fit {spec.image_size} px images: "
+                f"render the data at a larger --size or use a smaller crop"
+            )
         with _quiet():  # robomimic prints a macro-file notice on import
             import robomimic.utils.obs_utils as ObsUtils
             from robomimic.algo import RolloutPolicy, algo_factory
@@ -264,7 +270,9 @@ FAMILIES: dict[str, Family] = {
         "bc",
         BCPolicy,
         {
-            "cpu": {**_CPU_ENCODER, "batch_size": 32, "epochs": 30, "actor_layers": (256, 256)},
+            # measured on 200 scripted Lift demos: lr 1e-3 and 76 px crops reach 8/10 at (0, 0) in 10 epochs,
+            # where lr 1e-4 for 30 epochs on 50 demos reached 0/20 (BENCHMARKS.md)
+            "cpu": {**_CPU_ENCODER, "batch_size": 32, "epochs": 10, "learning_rate": 1e-3, "crop": 76},
             "paper": {**_PAPER_ENCODER, "batch_size": 16, "epochs": 600, "actor_layers": (1024, 1024)},
         },
     ),
