@@ -95,6 +95,7 @@ class _PhaseExpert:
     hover = 0.08  # m above the grasp point before descending
     descend_speed = 0.02  # m per step
     grasp_steps = 15  # at most this many steps for the fingers to close
+    release_steps = 10  # steps the fingers get to open before retreating
     after_grasp = "lift"  # the phase that follows a good grasp
     done_gripper = CLOSE  # the gripper command while holding still after success
     carrying: frozenset[str] = frozenset({"lift"})  # phases in which the object must be in the hand
@@ -156,6 +157,12 @@ class _PhaseExpert:
             else:
                 self._regrasp(env)
         return self._hold(CLOSE)
+
+    def _release(self, env: ViewpointEnv) -> np.ndarray:
+        """Open the fingers in place for ``release_steps``, then ``retreat`` (place-and-leave tasks)."""
+        if self.phase_steps >= self.release_steps:
+            self._goto("retreat")
+        return self._hold(OPEN)
 
     def _done(self, env: ViewpointEnv) -> np.ndarray:
         return self._hold(self.done_gripper)
@@ -297,11 +304,6 @@ class PickPlaceCanExpert(_PhaseExpert):
             self._goto("release")
         return action
 
-    def _release(self, env: ViewpointEnv) -> np.ndarray:
-        if self.phase_steps >= 10:
-            self._goto("retreat")
-        return self._hold(OPEN)
-
     def _retreat(self, env: ViewpointEnv) -> np.ndarray:
         action, _, _ = self._servo(env, [*self.target[:2], self.carry_z], self.rot, OPEN, speed=0.02)
         return action
@@ -383,11 +385,6 @@ class NutAssemblySquareExpert(_PhaseExpert):
         if nut_pos[2] < self.release_nut_z or self.phase_steps > 80:
             self._goto("release")
         return action
-
-    def _release(self, env: ViewpointEnv) -> np.ndarray:
-        if self.phase_steps >= 10:
-            self._goto("retreat")
-        return self._hold(OPEN)
 
     def _retreat(self, env: ViewpointEnv) -> np.ndarray:
         pos, rot = self._grip_site(env)
