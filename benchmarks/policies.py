@@ -106,9 +106,13 @@ demonstration's scene): **{cap["successes"]}/{cap["rollouts"]} = {100 * cap["suc
 (84×84 images, one torch thread, 2 shared cores); the full preset's time is estimated from that speed
 for the {cap["demos"]}-demo Lift dataset.
 
-| family | implementation | batch | samples/s | cpu-preset epochs | est. minutes for the cpu preset |
+| family | implementation | batch | samples/s (a sample is one training window) | cpu-preset epochs | est. minutes for the cpu preset |
 |---|---|---:|---:|---:|---:|
 {rows}
+
+A sample is one training window: one frame for `bc` and `bcq` (BCQ also runs its critic and VAE), a
+10-step sequence for `bc_rnn`, a 4-frame context for `bc_transformer`, 2 frames + 16 actions for
+`diffusion`, a 20-action chunk for `act`.
 
 Reproduce: `{command}` (writes `benchmarks/results/policies.json`).
 """

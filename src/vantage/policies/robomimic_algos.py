@@ -280,7 +280,8 @@ FAMILIES: dict[str, Family] = {
         "bc_rnn",
         BCRNNPolicy,
         {
-            "cpu": {**_CPU_ENCODER, "batch_size": 16, "epochs": 20, "seq_length": 10, "rnn_hidden": 200},
+            # a sample is a 10-step sequence, so one epoch sees every frame ten times
+            "cpu": {**_CPU_ENCODER, "batch_size": 16, "epochs": 3, "seq_length": 10, "rnn_hidden": 200},
             "paper": {**_PAPER_ENCODER, "batch_size": 16, "epochs": 600, "seq_length": 10, "rnn_hidden": 1000},
         },
     ),
@@ -305,7 +306,7 @@ FAMILIES: dict[str, Family] = {
         "bcq",
         BCQPolicy,
         {
-            "cpu": {**_CPU_ENCODER, "batch_size": 16, "epochs": 10, "actor_layers": (128, 128)},
+            "cpu": {**_CPU_ENCODER, "batch_size": 16, "epochs": 2, "actor_layers": (128, 128)},
             "paper": {**_PAPER_ENCODER, "batch_size": 16, "epochs": 600, "actor_layers": (300, 400)},
         },
     ),
