@@ -106,7 +106,7 @@ demonstration's scene): **{cap["successes"]}/{cap["rollouts"]} = {100 * cap["suc
 (84×84 images, one torch thread, 2 shared cores); the full preset's time is estimated from that speed
 for the {cap["demos"]}-demo Lift dataset.
 
-| family | implementation | batch | samples/s (a sample is one training window) | cpu-preset epochs | est. minutes for the cpu preset |
+| family | implementation | batch | samples/s | cpu-preset epochs | est. minutes, cpu preset |
 |---|---|---:|---:|---:|---:|
 {rows}
 
