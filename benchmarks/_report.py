@@ -27,9 +27,12 @@ def machine() -> dict[str, object]:
 
 def reproduce_command(script: str, parser: argparse.ArgumentParser, args: argparse.Namespace) -> str:
     """The command line that reproduces a run: the script and every option not at its default."""
-    return f".venv/bin/python benchmarks/{script}" + "".join(
-        f" --{key.replace('_', '-')} {value}" for key, value in vars(args).items() if value != parser.get_default(key)
-    )
+    options = []
+    for key, value in vars(args).items():
+        if value != parser.get_default(key):
+            flag = f"--{key.replace('_', '-')}"
+            options.append(flag if value is True else f"{flag} {value}")
+    return " ".join([f".venv/bin/python benchmarks/{script}", *options])
 
 
 def update_section(name: str, markdown: str) -> None:

@@ -23,7 +23,7 @@ THROUGHPUT_VIEWS = [Viewpoint(0, 0), Viewpoint(30, 15), Viewpoint(-45, -30), Vie
 
 
 def throughput(source: CheckpointPolicy, rollouts: int, horizon: int, repeats: int) -> dict:
-    rates: dict[int, list[float]] = {1: [], 2: []}
+    rates: dict[int, list[float]] = {1: [], 2: []}  # worker start-up (imports, policy load) included
     split = None
     for _ in range(repeats):
         for workers in (1, 2):
@@ -67,7 +67,7 @@ def markdown(result: dict, command: str) -> str:
     return f"""## Evaluation: throughput and the Base column of Table 1 (Lift, BC cpu preset)
 
 **Throughput** — π0 on {len(t["views"])} views × {t["rollouts_per_view"]} rollouts of {t["horizon"]} steps,
-1 and 2 worker processes run alternately (best of the repeats): **{t["rollouts_per_s"]["1"]:.2f} rollouts/s
+1 and 2 worker processes (start-up included): **{t["rollouts_per_s"]["1"]:.2f} rollouts/s
 with 1 worker, {t["rollouts_per_s"]["2"]:.2f} with 2 workers, ratio {t["ratio"]:.2f}×** (target ≥ 1.7×).
 Per control step with 1 worker: physics {split["physics_ms"]:.1f} ms, render {split["render_ms"]:.1f} ms,
 policy {split["policy_ms"]:.1f} ms.
@@ -94,16 +94,22 @@ def main() -> None:
     parser.add_argument("--default-rollouts", type=int, default=50)
     parser.add_argument("--grid-rollouts", type=int, default=2)
     parser.add_argument("--path-rollouts", type=int, default=5)
-    parser.add_argument("--throughput-rollouts", type=int, default=3)
-    parser.add_argument("--throughput-horizon", type=int, default=60)
+    parser.add_argument("--throughput-rollouts", type=int, default=8)
+    parser.add_argument("--throughput-horizon", type=int, default=100)
+    parser.add_argument("--keep-base", action="store_true", help="reuse the Base column of the last results file")
     args = parser.parse_args()
     source = CheckpointPolicy(str(ROOT / args.policy))
+    previous = json.loads((RESULTS / "evaluation.json").read_text()) if args.keep_base else None
+    if previous is not None and previous["policy"] != args.policy:
+        raise SystemExit(f"--keep-base: the saved Base column is of {previous['policy']}, not {args.policy}")
     result = {
         "policy": args.policy,
-        "grid_rollouts": args.grid_rollouts,
-        "path_rollouts": args.path_rollouts,
-        "throughput": throughput(source, args.throughput_rollouts, args.throughput_horizon, repeats=2),
-        "base": base_column(source, args.default_rollouts, args.grid_rollouts, args.path_rollouts),
+        "grid_rollouts": previous["grid_rollouts"] if previous else args.grid_rollouts,
+        "path_rollouts": previous["path_rollouts"] if previous else args.path_rollouts,
+        "throughput": throughput(source, args.throughput_rollouts, args.throughput_horizon, repeats=1),
+        "base": previous["base"]
+        if previous
+        else base_column(source, args.default_rollouts, args.grid_rollouts, args.path_rollouts),
         "machine": machine(),
     }
     write_json(RESULTS / "evaluation.json", result)

@@ -255,6 +255,8 @@ _worker: dict[str, _Evaluator] = {}
 
 
 def _init_worker(source: PolicySource, task: str, cameras: list[Camera], settings: dict[str, Any]) -> None:
+    # Each worker process renders on one llvmpipe thread: N workers on N cores, not N × N threads.
+    os.environ.setdefault("LP_NUM_THREADS", "1")
     _worker["evaluator"] = _Evaluator(source, task, cameras, settings)
 
 

@@ -128,6 +128,7 @@ _worker: dict[str, object] = {}  # per worker process: its DemoRenderer and sour
 
 
 def _init_worker(task: str, view: Viewpoint, size: int, source: str) -> None:
+    os.environ.setdefault("LP_NUM_THREADS", "1")  # one llvmpipe thread per worker process
     _worker["renderer"] = DemoRenderer(task, view, size)
     _worker["source"] = source
 
