@@ -100,3 +100,14 @@ def test_bad_settings():
         PlacementNoise(-1.0)
     with pytest.raises(VantageError, match="unknown task"):
         evaluate(ExpertPolicy("Lift"), "Stack", VIEWS, rollouts=1, progress=False)
+
+
+def test_write_video_leaves_only_the_video(tmp_path):
+    import imageio.v2 as imageio
+
+    from vantage.evaluation import write_video
+
+    frames = [np.full((16, 16, 3), 40 * i, np.uint8) for i in range(5)]
+    path = write_video(frames, tmp_path / "v" / "clip.mp4")
+    assert [p.name for p in path.parent.iterdir()] == ["clip.mp4"]
+    assert len(imageio.mimread(path)) == 5

@@ -20,7 +20,6 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
-import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -352,15 +351,10 @@ def write_video(frames: Sequence[np.ndarray], path: str | os.PathLike[str], fps:
     """An mp4 (or a gif, by suffix) of a rollout's frames; written to a temporary name, then renamed."""
     import imageio.v2 as imageio
 
+    from vantage.fileio import atomic_path
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        options = {} if path.suffix == ".gif" else {"macro_block_size": 1}
-        imageio.mimwrite(tmp_name, list(frames), fps=fps, **options)
-        os.replace(tmp_name, path)
-    finally:
-        if os.path.exists(tmp_name):
-            os.unlink(tmp_name)
+    options = {} if path.suffix == ".gif" else {"macro_block_size": 1}
+    with atomic_path(path, suffix=path.suffix) as tmp:
+        imageio.mimwrite(tmp, list(frames), fps=fps, **options)
     return path

@@ -31,9 +31,8 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from vantage.data.render import file_digest
 from vantage.errors import VantageError
-from vantage.fileio import write_json
+from vantage.fileio import file_digest, write_json
 from vantage.policies import get_family
 from vantage.policies.base import ObsSpec, Policy
 from vantage.policies.batches import batch_loader, infinite_batches, spec_of_dataset, training_dataset

@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from vantage.data.hdf5 import FORMAT_VERSION, IMAGE_KEY, demo_names, env_args, open_dataset, validate
 from vantage.errors import VantageError
-from vantage.fileio import atomic_path
+from vantage.fileio import atomic_path, file_digest
 from vantage.sim.render import FastRenderer
 from vantage.sim.tasks import get_task
 from vantage.viewpoints import Viewpoint
@@ -35,15 +35,6 @@ class RenderResult:
     reused: bool
     demos: int
     frames: int
-
-
-def file_digest(path: str | os.PathLike[str]) -> str:
-    """SHA-256 of a file's bytes (the identity of a dataset for caching)."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def render_key(source_digest: str, view: Viewpoint, size: int) -> str:

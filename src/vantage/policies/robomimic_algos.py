@@ -13,8 +13,6 @@ Presets: ``cpu`` (robomimic's ShallowConv encoder, small heads; minutes here) an
 from __future__ import annotations
 
 import collections
-import contextlib
-import os
 from typing import Any, ClassVar, Literal
 
 import numpy as np
@@ -23,6 +21,7 @@ from pydantic import Field, model_validator
 
 from vantage.errors import VantageError
 from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig
+from vantage.policies.batches import quiet_stdout
 
 
 class RobomimicConfig(PolicyConfig):
@@ -64,12 +63,6 @@ class BCQConfig(RobomimicConfig):
         if self.seq_length != 2:
             raise ValueError("bcq reads (s, a, r, s') pairs: seq_length must be 2")
         return self
-
-
-@contextlib.contextmanager
-def _quiet():
-    with open(os.devnull, "w") as sink, contextlib.redirect_stdout(sink):
-        yield
 
 
 def robomimic_config(algo: str, cfg: RobomimicConfig, spec: ObsSpec):
@@ -145,12 +138,12 @@ class RobomimicPolicy(Policy):
                 f"{self.family}: crop {config.crop} px does not fit {spec.image_size} px images: "
                 f"render the data at a larger --size or use a smaller crop"
             )
-        with _quiet():  # robomimic prints a macro-file notice on import
+        with quiet_stdout():  # robomimic prints a macro-file notice on import
             import robomimic.utils.obs_utils as ObsUtils
             from robomimic.algo import RolloutPolicy, algo_factory
 
         self._rm_config = robomimic_config(self.algo_name, config, spec)
-        with _quiet():
+        with quiet_stdout():
             ObsUtils.initialize_obs_utils_with_config(self._rm_config)
         shapes = {spec.image_key: [3, spec.image_size, spec.image_size], **{k: [d] for k, d in spec.low_dim}}
         self.algo = algo_factory(

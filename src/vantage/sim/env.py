@@ -268,26 +268,6 @@ class ViewpointEnv:
         self.sim.forward()
         self._apply_pose(self._pose)
 
-    def load_model_xml(self, xml: str) -> None:
-        """Rebuild the simulator from a saved MJCF model (a demo's ``model_file``), camera re-applied.
-
-        Asset paths inside the XML are rewritten to this robosuite install first
-        (robosuite's ``edit_model_xml``), so files recorded on another machine load.
-        """
-        try:
-            self.env.reset_from_xml_string(self.env.edit_model_xml(xml))
-        except Exception as exc:  # MuJoCo raises ValueError/XML errors of several kinds
-            message = str(exc).splitlines()[0][:160] if str(exc) else type(exc).__name__
-            raise VantageError(f"the saved model does not load in this robosuite: {message}") from None
-        self.sim.forward()
-        self._apply_pose(self._pose)
-
-    @property
-    def state_dim(self) -> int:
-        """Length of a flattened state of the current model: time, qpos, qvel."""
-        model = self.sim.model._model
-        return 1 + int(model.nq) + int(model.nv)
-
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
