@@ -1,0 +1,107 @@
+"""The quickstart end to end: wall time and peak memory of ``vantage run configs/quickstart.yaml``.
+
+Runs the command in a fresh run folder as a subprocess (what ``make demo`` does) and samples the
+resident memory of its whole process tree (the run, its worker processes and their children)
+every half second; peak = the largest sum seen. Targets (issue #7): ≤ 20 minutes, ≤ 8 GB.
+
+    .venv/bin/python benchmarks/quickstart.py [--config configs/quickstart.yaml] [--keep DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import psutil
+
+from _report import RESULTS, ROOT, machine, reproduce_command, update_section
+from vantage.fileio import write_json
+
+WALL_TARGET_MIN = 20.0
+MEMORY_TARGET_GB = 8.0
+
+
+def tree_rss(proc: psutil.Process) -> int:
+    """Resident bytes of a process and all its descendants (processes that vanish are skipped)."""
+    total = 0
+    for p in [proc, *proc.children(recursive=True)]:
+        with contextlib.suppress(psutil.Error):
+            total += p.memory_info().rss
+    return total
+
+
+def measure(config: Path, out: Path) -> dict[str, object]:
+    command = [sys.executable, "-m", "vantage.cli.main", "run", str(config), "--out", str(out)]
+    started = time.perf_counter()
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    watched = psutil.Process(proc.pid)
+    peak = 0
+    while proc.poll() is None:
+        peak = max(peak, tree_rss(watched))
+        time.sleep(0.5)
+    wall = time.perf_counter() - started
+    output = proc.stdout.read() if proc.stdout else ""
+    if proc.returncode != 0:
+        raise SystemExit(f"vantage run failed ({proc.returncode}):\n{output[-3000:]}")
+    results = json.loads((out / "results.json").read_text())
+    return {"wall_s": round(wall, 1), "peak_rss_gb": round(peak / 1e9, 2), "results": results}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default="configs/quickstart.yaml")
+    parser.add_argument("--keep", help="run folder to keep (default: a temporary one)")
+    args = parser.parse_args()
+    config = ROOT / args.config
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(args.keep) if args.keep else Path(tmp) / "run"
+        m = measure(config, out)
+    results = m.pop("results")
+    strategy = results["strategies"][0]
+    base, best = results["base"]["final"], strategy["final"]
+    record = {
+        **m,
+        "config": args.config,
+        "work": results["work"],
+        "fine_tunes": len(strategy["trials"]),
+        "base_over_views": base["views"]["mean"],
+        "selected_over_views": best["views"]["mean"] if best else None,
+        "selected_view": strategy["best"]["views"] if strategy["best"] else None,
+        "machine": machine(),
+    }
+    write_json(RESULTS / "quickstart.json", record)
+    work = ", ".join(f"{k} {v['count']}× {v['seconds'] / 60:.1f} min" for k, v in results["work"].items())
+    wall_min = m["wall_s"] / 60
+    ok_wall = "meets" if wall_min <= WALL_TARGET_MIN else "misses"
+    ok_mem = "meets" if m["peak_rss_gb"] <= MEMORY_TARGET_GB else "misses"
+    selected = f"{record['selected_over_views'] or 0:.1%} at {record['selected_view']}"
+    cells = [
+        f"{wall_min:.1f} min ({ok_wall} ≤ {WALL_TARGET_MIN:g} min)",
+        f"{m['peak_rss_gb']:.2f} GB ({ok_mem} ≤ {MEMORY_TARGET_GB:g} GB)",
+        str(record["fine_tunes"]),
+        f"{base['views']['mean']:.1%}",
+        selected,
+    ]
+    markdown = f"""## Quickstart end to end (`make demo`)
+
+`{reproduce_command("quickstart.py", parser, args)}` runs `vantage run {args.config}` in a fresh folder
+({record["machine"]["cpu_count"]} shared CPU cores, no GPU) and samples the memory of its whole process tree.
+
+| wall time | peak memory (process tree RSS) | fine-tunes | base π0 over the objective views | selected policy |
+|---|---|---|---|---|
+| {" | ".join(cells)} |
+
+Work done (summed over worker processes, which run side by side): {work}.
+"""
+    update_section("quickstart", markdown)
+    print(markdown)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,70 @@
+"""``vantage run`` (the end-to-end study from one YAML config) and ``vantage report``."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    run = subparsers.add_parser("run", help="the whole study from one YAML config: demos, π0, search, report")
+    run.add_argument("config", help="YAML run config, e.g. configs/quickstart.yaml")
+    run.add_argument("--out", help="run folder (default: runs/<config name>)")
+    run.add_argument("--resume", action="store_true", help="continue the run in --out, reusing finished work")
+    run.add_argument("--executor", choices=["local", "ray"], help="override execution.executor")
+    run.add_argument("--workers", type=int, help="override execution.workers (jobs in parallel)")
+    run.add_argument("--ray-address", help="join this Ray cluster (e.g. auto or ray://head:10001)")
+    run.add_argument("--check", action="store_true", help="validate the config, print the plan and stop")
+    run.set_defaults(func=run_run)
+
+    report = subparsers.add_parser("report", help="(re)write RUN_DIR/report/report.html from a run's results")
+    report.add_argument("run_dir", help="a folder written by vantage run")
+    report.set_defaults(func=run_report)
+
+
+def _with_execution(cfg, args: argparse.Namespace):
+    from vantage.errors import VantageError
+    from vantage.execution import ExecutionConfig
+
+    changes = {
+        k: v
+        for k, v in {"executor": args.executor, "workers": args.workers, "ray_address": args.ray_address}.items()
+        if v is not None
+    }
+    if not changes:
+        return cfg
+    if args.workers is not None and args.workers < 1:
+        raise VantageError(f"--workers {args.workers}: give at least 1")
+    execution = ExecutionConfig.model_validate({**cfg.execution.model_dump(), **changes})
+    return cfg.model_copy(update={"execution": execution})
+
+
+def run_run(args: argparse.Namespace) -> int:
+    from vantage.pipeline.config import load_config
+
+    cfg = _with_execution(load_config(args.config), args)
+    out = args.out or f"runs/{cfg.name}"
+    entries = cfg.entries()
+    plan = ", ".join(f"{e.name} ({e.strategy}, {cfg.rounds_of(e)} round(s))" for e in entries)
+    print(f"{cfg.name}: {cfg.task}, {cfg.policy.family}/{cfg.policy.preset}, budget {cfg.study.budget}: {plan}")
+    if args.check:
+        return 0
+    from vantage.pipeline.run import run_pipeline
+
+    results = run_pipeline(cfg, out, resume=args.resume)
+    for table in ("table1", "table2"):
+        if results["tables"].get(table):
+            from vantage.report import tables_markdown
+
+            print(tables_markdown(results))
+            break
+    print(f"wrote {out}/results.json and {out}/report/report.html in {results['wall_seconds'] / 60:.1f} min")
+    return 0
+
+
+def run_report(args: argparse.Namespace) -> int:
+    from vantage.report import load_results, write_report
+
+    results = load_results(args.run_dir)
+    path = write_report(results, args.run_dir)
+    print(f"wrote {path}")
+    return 0

@@ -1,0 +1,127 @@
+"""Where a run keeps its artifacts, and the keys that address them by what produced them.
+
+A run folder::
+
+    config.yaml            the config the run was started with (checked on --resume)
+    run.json               state of the run (phase, started, finished)
+    data/<demos key>/      demos.hdf5 and one view_<h>_<v>.hdf5 per rendered view
+    policies/pi0-<key>/    π0 checkpoint
+    policies/ft-<key>/     one fine-tune per candidate (views), restarted from π0
+    evals/<key>.json       one camera's evaluation of one policy (static view or moving path)
+    studies/<name>-<key>.sqlite   one study store per strategy
+    work.jsonl             one line per piece of work actually done (never for a reuse)
+    results.json, report/  the summary and the report
+
+Every key hashes the inputs of its artifact, chained (a fine-tune's key includes π0's key and
+its views), so a resume or a rerun with a larger budget finds every finished artifact, and a
+changed input (another seed, more epochs) gets a new one instead of a stale one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from vantage.viewpoints import CameraPath, Viewpoint
+
+Camera = Viewpoint | CameraPath
+
+
+def content_key(*parts: Any) -> str:
+    """A 16-hex-digit SHA-256 of JSON-encoded ``parts`` (stable across runs and machines)."""
+    text = json.dumps(parts, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def view_name(view: Viewpoint) -> str:
+    return f"view_{view.h:g}_{view.v:g}".replace("-", "m")
+
+
+def camera_spec(camera: Camera) -> dict[str, Any]:
+    """What identifies a camera in a key: the static view, or the path's start and step."""
+    if isinstance(camera, Viewpoint):
+        return {"view": camera.as_list()}
+    return {"path": [camera.dv, camera.dh], "start": camera.start.as_list(), "name": camera.label()}
+
+
+class RunDir:
+    """Paths inside one run folder (nothing here does work)."""
+
+    def __init__(self, root: str | os.PathLike[str]) -> None:
+        self.root = Path(root).resolve()
+
+    @property
+    def config(self) -> Path:
+        return self.root / "config.yaml"
+
+    @property
+    def state(self) -> Path:
+        return self.root / "run.json"
+
+    @property
+    def results(self) -> Path:
+        return self.root / "results.json"
+
+    @property
+    def report(self) -> Path:
+        return self.root / "report"
+
+    @property
+    def work_log(self) -> Path:
+        return self.root / "work.jsonl"
+
+    def data(self, demos_key: str) -> Path:
+        return self.root / "data" / demos_key
+
+    def demos(self, demos_key: str) -> Path:
+        return self.data(demos_key) / "demos.hdf5"
+
+    def render(self, demos_key: str, view: Viewpoint) -> Path:
+        return self.data(demos_key) / f"{view_name(view)}.hdf5"
+
+    def policy(self, kind: str, key: str) -> Path:
+        return self.root / "policies" / f"{kind}-{key}"
+
+    def evaluation(self, key: str) -> Path:
+        return self.root / "evals" / f"{key}.json"
+
+    def study(self, name: str, key: str) -> Path:
+        return self.root / "studies" / f"{name}-{key}.sqlite"
+
+    def relative(self, path: str | os.PathLike[str]) -> str:
+        return os.path.relpath(Path(path), self.root)
+
+    def log_work(self, kind: str, key: str, seconds: float, **extra: Any) -> None:
+        """Append one line to the work log: one ``write`` of an ``O_APPEND`` file, so lines of
+        concurrent jobs never interleave."""
+        line = json.dumps({"kind": kind, "key": key, "seconds": round(seconds, 2), "pid": os.getpid(), **extra})
+        self.root.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.work_log, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            os.write(fd, (line + "\n").encode())
+        finally:
+            os.close(fd)
+
+    def work(self) -> list[dict[str, Any]]:
+        """Every logged piece of work, oldest first."""
+        if not self.work_log.exists():
+            return []
+        return [json.loads(line) for line in self.work_log.read_text().splitlines() if line.strip()]
+
+
+@contextmanager
+def timed_work(run: RunDir, kind: str, key: str, **extra: Any) -> Iterator[None]:
+    """Log ``kind``/``key`` to the work log once the block has finished without an exception."""
+    started = time.perf_counter()
+    yield
+    run.log_work(kind, key, time.perf_counter() - started, **extra)
+
+
+def sorted_views(views: Sequence[Viewpoint]) -> list[Viewpoint]:
+    return sorted(set(views), key=lambda v: (v.h, v.v))

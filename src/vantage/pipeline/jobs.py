@@ -1,0 +1,214 @@
+"""The units of work of a run, each a small picklable dataclass with ``run()``.
+
+A job finds its artifact by key before doing anything, so running a finished job again costs a
+file lookup; every job that does real work logs it to ``work.jsonl`` (a resume test counts these).
+Jobs run in whatever process the executor gives them (a local worker or a Ray task) and take one
+torch thread: several jobs side by side use the cores better than one job with several threads.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from vantage.errors import VantageError
+from vantage.fileio import file_digest, write_json
+from vantage.pipeline.artifacts import Camera, RunDir, camera_spec, content_key, sorted_views, timed_work
+from vantage.pipeline.config import RunConfig
+from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
+
+
+def execute(job: Any) -> Any:
+    """The one function executors run: ``job.run()`` (module level, so it pickles by reference)."""
+    return job.run()
+
+
+def demos_key(cfg: RunConfig) -> str:
+    """Key of the demonstrations: the expert settings, or the imported file's SHA-256."""
+    if cfg.demos.source:
+        return content_key("import", file_digest(cfg.demos.source))
+    return content_key("expert", cfg.task, cfg.demos.episodes, cfg.demos.seed)
+
+
+def base_key(cfg: RunConfig) -> str:
+    p = cfg.policy
+    if p.checkpoint:
+        return content_key("checkpoint", str(Path(p.checkpoint).resolve()))
+    return content_key(demos_key(cfg), cfg.image_size, p.family, p.preset, p.overrides, p.epochs, p.steps, cfg.seed)
+
+
+def finetune_key(cfg: RunConfig, views: list[Viewpoint]) -> str:
+    views = sorted_views(views)
+    ft = cfg.finetune
+    return content_key(base_key(cfg), [v.as_list() for v in views], ft.epochs, ft.steps, cfg.seed)
+
+
+def evaluation_key(cfg: RunConfig, policy_key: str, camera: Camera, rollouts: int) -> str:
+    ev = cfg.evaluation
+    return content_key(policy_key, camera_spec(camera), rollouts, ev.seed, ev.horizon, cfg.image_size)
+
+
+@dataclass(frozen=True)
+class DemosJob:
+    """Record (or import) the demonstrations and render D0 at the default view; returns D0's path."""
+
+    cfg: RunConfig
+    run_dir: str
+    workers: int = 1
+
+    def run(self) -> str:
+        from vantage.data.collect import collect_demos
+        from vantage.data.legacy import import_dataset
+
+        run, cfg = RunDir(self.run_dir), self.cfg
+        key = demos_key(cfg)
+        demos = run.demos(key)
+        if not demos.exists():
+            with timed_work(run, "demos", key):
+                demos.parent.mkdir(parents=True, exist_ok=True)
+                if cfg.demos.source:
+                    import_dataset(cfg.demos.source, demos)
+                    _check_task(demos, cfg.task, cfg.demos.source)
+                else:
+                    _, attempted, kept = collect_demos(
+                        cfg.task, cfg.demos.episodes, cfg.demos.seed, demos, workers=self.workers, progress=False
+                    )
+                    if kept == 0:
+                        demos.unlink()
+                        raise VantageError(f"the {cfg.task} expert kept 0 of {attempted} demos: check the task")
+        return str(render_view(run, key, demos, DEFAULT_VIEW, cfg.image_size, self.workers))
+
+
+def _check_task(path: Path, task: str, source: str) -> None:
+    from vantage.data.hdf5 import env_args, open_dataset
+
+    with open_dataset(path) as f:
+        found = env_args(f)["env_name"]
+    if found != task:
+        path.unlink()
+        raise VantageError(f"demos.source {source} holds {found} demos, not {task}: set task: {found}")
+
+
+def render_view(run: RunDir, key: str, demos: Path, view: Viewpoint, size: int, workers: int = 1) -> Path:
+    """Dθ: the demos re-rendered from ``view`` (found by its render key when done already)."""
+    from vantage.data.render import render_dataset
+
+    out = run.render(key, view)
+    started = time.perf_counter()
+    result = render_dataset(demos, view, out, size=size, workers=workers, progress=False)
+    if not result.reused:
+        run.log_work("render", f"{key}/{out.name}", time.perf_counter() - started)
+    return result.path
+
+
+@dataclass(frozen=True)
+class BaseJob:
+    """π0: trained on D0 (or a checkpoint given in the config, checked); returns its folder."""
+
+    cfg: RunConfig
+    run_dir: str
+    d0: str
+
+    def run(self) -> str:
+        from vantage.training import read_checkpoint, train
+
+        cfg, run = self.cfg, RunDir(self.run_dir)
+        if cfg.policy.checkpoint:
+            ckpt = read_checkpoint(cfg.policy.checkpoint)
+            if ckpt.meta.get("base") is not None:
+                raise VantageError(f"policy.checkpoint {cfg.policy.checkpoint} is a fine-tune: give π0 itself")
+            return str(ckpt.path)
+        key = base_key(cfg)
+        out = run.policy("pi0", key)
+        if (out / "policy.json").exists():
+            return str(out)
+        p = cfg.policy
+        overrides = {
+            **p.overrides,
+            **({"epochs": p.epochs} if p.epochs else {}),
+            **({"steps": p.steps} if p.steps else {}),
+        }
+        with timed_work(run, "train", key):
+            train(
+                p.family, p.preset, [self.d0], out, seed=cfg.seed, device=p.device, overrides=overrides, progress=False
+            )
+        return str(out)
+
+
+@dataclass(frozen=True)
+class CandidateJob:
+    """One BO evaluation: render Dθ for each view, fine-tune π0 on D0 ∪ Dθ…, evaluate the objective.
+
+    Returns ``{"policy", "successes", "trials", "per_view"}`` where successes/trials are summed over
+    the objective's views × rollouts (the binomial observation the study stores).
+    """
+
+    cfg: RunConfig
+    run_dir: str
+    base: str
+    d0: str
+    views: tuple[Viewpoint, ...]
+
+    def run(self) -> dict[str, Any]:
+        from vantage.training import finetune
+
+        cfg, run = self.cfg, RunDir(self.run_dir)
+        key = demos_key(cfg)
+        demos = run.demos(key)
+        parts = [Path(self.d0)] + [render_view(run, key, demos, v, cfg.image_size) for v in sorted_views(self.views)]
+        ft_key = finetune_key(cfg, list(self.views))
+        out = run.policy("ft", ft_key)
+        if not (out / "policy.json").exists():
+            with timed_work(run, "finetune", ft_key, views=[v.as_list() for v in self.views]):
+                # D0 ∪ Dθ: the trainer takes the union of the files' train masks (what `dataset merge` writes),
+                # without a copy of D0 per candidate on disk
+                finetune(
+                    self.base, parts, out, seed=cfg.seed, epochs=cfg.finetune.epochs, steps=cfg.finetune.steps,
+                    device=cfg.policy.device, progress=False,
+                )  # fmt: skip
+        cameras = cfg.evaluation.objective_views()
+        results = EvaluationJob(cfg, self.run_dir, str(out), tuple(cameras), cfg.evaluation.rollouts).run()
+        return {
+            "policy": str(out),
+            "successes": sum(r["successes"] for r in results),
+            "trials": sum(r["trials"] for r in results),
+            "per_view": results,
+        }
+
+
+@dataclass(frozen=True)
+class EvaluationJob:
+    """Success of one policy from each of ``cameras``; one cached result file per camera."""
+
+    cfg: RunConfig
+    run_dir: str
+    policy: str
+    cameras: tuple[Camera, ...]
+    rollouts: int
+
+    def run(self) -> list[dict[str, Any]]:
+        from vantage.evaluation import CheckpointPolicy, evaluate
+        from vantage.training import read_checkpoint
+
+        cfg, run = self.cfg, RunDir(self.run_dir)
+        policy_key = read_checkpoint(self.policy).key
+        paths = [run.evaluation(evaluation_key(cfg, policy_key, c, self.rollouts)) for c in self.cameras]
+        todo = [i for i, p in enumerate(paths) if not p.exists()]
+        if todo:
+            missing = [self.cameras[i] for i in todo]
+            # logged once every camera's file is written: a job killed half-way is not counted as done
+            with timed_work(run, "evaluate", content_key([paths[i].stem for i in todo]), cameras=len(todo)):
+                ev = evaluate(
+                    CheckpointPolicy(self.policy, cfg.policy.device), cfg.task, missing,
+                    rollouts=self.rollouts, seed=cfg.evaluation.seed, horizon=cfg.evaluation.horizon,
+                    image_size=cfg.image_size, workers=1, progress=False,
+                )  # fmt: skip
+                for j, i in enumerate(todo):
+                    record = ev.cameras[j].as_dict()
+                    record["rollouts"] = [r for r in ev.rollouts if r["camera"] == j]
+                    record["spec"] = camera_spec(self.cameras[i])
+                    write_json(paths[i], record)
+        return [json.loads(p.read_text()) for p in paths]

@@ -1,0 +1,327 @@
+"""``vantage run``: the paper's pipeline from one config, resumable after a kill at any point.
+
+Data flows one way: demos → D0 → π0 → for each strategy, rounds of {θ → Dθ → π_θ → success over
+the objective's views} told to that strategy's study store → best observed π_θ per strategy →
+final evaluation (default view, final views, moving paths) of π0 and of each selection → results
+and report. The q jobs of a round (of every strategy at once) go to the executor together.
+
+Durability: the study stores hold every suggestion and observation (SQLite, one transaction per
+change) and every job's artifact is found by its key, so ``--resume`` after ``kill -9`` re-runs
+only the jobs whose artifacts are missing.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Sequence
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import yaml
+from tqdm import tqdm
+
+from vantage.errors import VantageError
+from vantage.execution import Executor, make_executor
+from vantage.fileio import atomic_path, write_json
+from vantage.pipeline import results as res
+from vantage.pipeline.artifacts import Camera, RunDir, camera_spec, content_key
+from vantage.pipeline.config import RunConfig, StrategyEntry
+from vantage.pipeline.jobs import BaseJob, CandidateJob, DemosJob, EvaluationJob, base_key, execute, finetune_key
+from vantage.sim.tasks import get_task
+from vantage.study import RigConfig, Study, StudyConfig, Trial
+from vantage.viewpoints import DEFAULT_VIEW, REFERENCE_PATHS, Viewpoint
+
+
+def run_pipeline(cfg: RunConfig, run_dir: str | Path, *, resume: bool = False, progress: bool = True) -> dict:
+    """Run (or resume) the study of ``cfg`` in ``run_dir``; returns the results dict (also written)."""
+    run = RunDir(run_dir)
+    preflight(cfg)
+    started_at = _start(run, cfg, resume)
+    t0 = time.perf_counter()
+    with make_executor(cfg.execution) as executor:
+        workers = cfg.execution.workers if cfg.execution.executor == "local" else 1
+        d0 = _single(executor, DemosJob(cfg, str(run.root), workers=workers), "demonstrations + D0", progress)
+        base = _single(executor, BaseJob(cfg, str(run.root), d0), "π0", progress)
+        studies = {e.name: _open_study(run, cfg, e) for e in cfg.entries()}
+        try:
+            _search(executor, cfg, run, studies, base, d0, progress)
+            finals = _final_evaluation(executor, cfg, run, studies, base, progress)
+            results = _results(cfg, run, studies, base, finals, started_at)
+        finally:
+            for study in studies.values():
+                study.close()
+    results["wall_seconds"] = round(time.perf_counter() - t0, 1)
+    write_json(run.results, results)
+    from vantage.report import write_report
+
+    report = write_report(results, run.root)
+    write_json(run.state, {"state": "finished", "started": started_at, "finished": _now(), "report": str(report)})
+    return results
+
+
+# ---------------------------------------------------------------------------------------------- set-up
+
+
+def _now() -> str:
+    return datetime.now(UTC).isoformat(timespec="seconds")
+
+
+def preflight(cfg: RunConfig) -> None:
+    """Checks that need the file system, before any work starts."""
+    if cfg.demos.source and not Path(cfg.demos.source).is_file():
+        raise VantageError(f"demos.source {cfg.demos.source}: no such file: give a robomimic HDF5 dataset")
+    if cfg.policy.checkpoint:
+        from vantage.training import read_checkpoint
+
+        read_checkpoint(cfg.policy.checkpoint)
+
+
+def _start(run: RunDir, cfg: RunConfig, resume: bool) -> str:
+    """Claim ``run`` for this config: a new folder, or (with ``resume``) a run started before."""
+    if run.state.exists() and not resume:
+        raise VantageError(f"{run.root} holds a run already: pass --resume to continue it, or choose another --out")
+    if not run.state.exists() and run.root.exists() and any(run.root.iterdir()):
+        raise VantageError(f"{run.root} is not empty and holds no run: choose an empty or new --out folder")
+    run.root.mkdir(parents=True, exist_ok=True)
+    started = _now()
+    if run.state.exists():
+        import json
+
+        started = json.loads(run.state.read_text()).get("started", started)
+        if run.config.exists() and yaml.safe_load(run.config.read_text()) != cfg.model_dump(mode="json"):
+            print(f"note: the config differs from {run.config.name}: finished work with the same inputs is reused",
+                  file=sys.stderr)  # fmt: skip
+    with atomic_path(run.config) as tmp:
+        tmp.write_text(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False))
+    write_json(run.state, {"state": "running", "started": started})
+    return started
+
+
+def _single(executor: Executor, job: Any, label: str, progress: bool) -> Any:
+    bar = tqdm(total=1, desc=label, unit="job", disable=not progress)
+    (outcome,) = list(executor.run(execute, [job]))
+    bar.update(1)
+    bar.close()
+    if not outcome.ok:
+        raise VantageError(f"{label} failed: {outcome.error}")
+    return outcome.value
+
+
+def _open_study(run: RunDir, cfg: RunConfig, entry: StrategyEntry) -> Study:
+    """The strategy's store; its key covers everything its observations depend on (not the round count)."""
+    optimizer = cfg.strategy_config(entry)
+    ev = cfg.evaluation
+    objective = ([v.as_list() for v in ev.objective_views()], ev.rollouts, ev.seed, ev.horizon)
+    key = content_key(optimizer.model_dump(mode="json"), base_key(cfg), objective, cfg.finetune.model_dump())
+    path = run.study(entry.name, key)
+    if path.exists():
+        return Study.open(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rig = get_task(cfg.task).rig
+    return Study.create(path, StudyConfig(task=cfg.task, rig=RigConfig.from_rig(rig), optimizer=optimizer))
+
+
+# ---------------------------------------------------------------------------------------------- search
+
+
+def groups_of(trials: Sequence[Trial], state: str | None = None) -> dict[int, list[Trial]]:
+    """Trials by fine-tune group (one view each, except VR), optionally only those in ``state``."""
+    out: dict[int, list[Trial]] = {}
+    for t in trials:
+        if state is None or t.state == state:
+            out.setdefault(t.group, []).append(t)
+    return out
+
+
+def _rounds_started(study: Study) -> int:
+    return len({t.round for t in study.trials() if t.round > 0})
+
+
+def _next_batch(cfg: RunConfig, entry: StrategyEntry, study: Study) -> dict[int, list[Trial]]:
+    """Pending fine-tunes of a strategy: left over from a killed run, or a new round's suggestions."""
+    pending = groups_of(study.trials(), "pending")
+    started = _rounds_started(study)
+    if not pending and started < cfg.rounds_of(entry):
+        study.suggest(cfg.batch_size(entry, started))
+        pending = groups_of(study.trials(), "pending")
+    return pending
+
+
+def _search(
+    executor: Executor, cfg: RunConfig, run: RunDir, studies: dict[str, Study], base: str, d0: str, progress: bool
+) -> None:
+    """Rounds until every strategy has used its budget; each round's jobs of all strategies run together."""
+    round_no = 0
+    while True:
+        batch = {name: _next_batch(cfg, entry, studies[name]) for name, entry in _by_name(cfg).items()}
+        jobs: dict[str, CandidateJob] = {}
+        owners: dict[str, list[tuple[str, int]]] = {}  # one fine-tune may serve two strategies' trials
+        for name, groups in batch.items():
+            for members in groups.values():
+                views = tuple(t.view for t in members)
+                key = finetune_key(cfg, list(views))
+                jobs.setdefault(key, CandidateJob(cfg, str(run.root), base, d0, views))
+                owners.setdefault(key, []).append((name, members[0].id))
+        if not jobs:
+            return
+        round_no += 1
+        keys = list(jobs)
+        bar = tqdm(total=len(keys), desc=f"round {round_no}: fine-tune + evaluate", unit="job", disable=not progress)
+        errors = []
+        for outcome in executor.run(execute, [jobs[k] for k in keys]):
+            for name, trial_id in owners[keys[outcome.index]]:
+                if outcome.ok:
+                    studies[name].observe(trial_id, outcome.value["successes"], outcome.value["trials"])
+                else:
+                    studies[name].fail(trial_id)
+            if not outcome.ok:
+                errors.append(outcome.error)
+                tqdm.write(f"warning: a fine-tune failed and is marked failed: {outcome.error}", file=sys.stderr)
+            bar.update(1)
+            bar.set_postfix(best=_best_label(studies))
+        bar.close()
+        if len(errors) == len(keys):
+            raise VantageError(f"every job of round {round_no} failed; the first: {errors[0]}")
+
+
+def _by_name(cfg: RunConfig) -> dict[str, StrategyEntry]:
+    return {e.name: e for e in cfg.entries()}
+
+
+def _best_label(studies: dict[str, Study]) -> str:
+    parts = []
+    for name, study in studies.items():
+        best = study.best()
+        if best is not None:
+            parts.append(f"{name} {best.success_rate:.2f}")
+    return ", ".join(parts)
+
+
+# ---------------------------------------------------------------------------------------------- final
+
+
+def final_cameras(cfg: RunConfig) -> list[Camera]:
+    """Default view, the final views and (if configured) the six moving paths, without repeats."""
+    cameras: list[Camera] = [DEFAULT_VIEW, *cfg.evaluation.final_view_list()]
+    if cfg.evaluation.dynamic:
+        cameras += list(REFERENCE_PATHS)
+    seen: set[str] = set()
+    unique = []
+    for camera in cameras:
+        spec = str(camera_spec(camera))
+        if spec not in seen:
+            seen.add(spec)
+            unique.append(camera)
+    return unique
+
+
+def selected_policy(cfg: RunConfig, run: RunDir, study: Study) -> str | None:
+    """The fine-tune with the best observed success (the paper's final selection), or None."""
+    best = study.best()
+    if best is None:
+        return None
+    views = [t.view for t in groups_of(study.trials())[best.group]]
+    return str(run.policy("ft", finetune_key(cfg, views)))
+
+
+def _final_evaluation(
+    executor: Executor, cfg: RunConfig, run: RunDir, studies: dict[str, Study], base: str, progress: bool
+) -> dict[str, dict[str, Any] | None]:
+    """Evaluate π0 and each strategy's selection on every final camera, spread over the executor."""
+    cameras = final_cameras(cfg)
+    rollouts = cfg.evaluation.final_rollout_count()
+    policies: dict[str, str | None] = {"base": base}
+    policies.update({name: selected_policy(cfg, run, study) for name, study in studies.items()})
+    distinct = sorted({p for p in policies.values() if p is not None})
+    chunk = max(1, math.ceil(len(cameras) / max(1, cfg.execution.workers)))
+    jobs = [
+        EvaluationJob(cfg, str(run.root), policy, tuple(cameras[i : i + chunk]), rollouts)
+        for policy in distinct
+        for i in range(0, len(cameras), chunk)
+    ]
+    records: dict[str, dict[str, dict]] = {p: {} for p in distinct}
+    bar = tqdm(total=len(jobs), desc="final evaluation", unit="job", disable=not progress)
+    for outcome in executor.run(execute, jobs):
+        if not outcome.ok:
+            raise VantageError(f"final evaluation failed: {outcome.error}")
+        job = jobs[outcome.index]
+        for camera, record in zip(job.cameras, outcome.value, strict=True):
+            records[job.policy][str(camera_spec(camera))] = record
+        bar.update(1)
+    bar.close()
+    finals: dict[str, dict[str, Any] | None] = {}
+    for name, policy in policies.items():
+        if policy is None:
+            finals[name] = None
+            continue
+        by_camera = records[policy]
+        views = [by_camera[str(camera_spec(v))] for v in cfg.evaluation.final_view_list()]
+        paths = [by_camera[str(camera_spec(p))] for p in cameras if not isinstance(p, Viewpoint)]
+        finals[name] = res.final_summary(by_camera[str(camera_spec(DEFAULT_VIEW))], views, paths)
+    return finals
+
+
+def _results(
+    cfg: RunConfig,
+    run: RunDir,
+    studies: dict[str, Study],
+    base: str,
+    finals: dict[str, dict[str, Any] | None],
+    started_at: str,
+) -> dict[str, Any]:
+    strategies = []
+    for name, entry in _by_name(cfg).items():
+        study = studies[name]
+        trials = study.trials()
+        policies = {
+            group: run.relative(run.policy("ft", finetune_key(cfg, [t.view for t in members])))
+            for group, members in groups_of(trials).items()
+        }
+        records = res.trial_record(trials, policies)
+        best = study.best()
+        strategies.append(
+            {
+                "name": name,
+                "strategy": entry.strategy,
+                "store": run.relative(study.path),
+                "trials": records,
+                "best": next((r for r in records if best and r["id"] == groups_of(trials)[best.group][0].id), None),
+                "final": finals.get(name),
+                "snapshots": study.snapshots(),
+            }
+        )
+    ev = cfg.evaluation
+    return {
+        "format": res.FORMAT,
+        "version": res.VERSION,
+        "name": cfg.name,
+        "task": cfg.task,
+        "created": started_at,
+        "finished": _now(),
+        "config": cfg.model_dump(mode="json"),
+        "evaluation": {
+            "views": [v.as_list() for v in ev.objective_views()],
+            "rollouts": ev.rollouts,
+            "final_views": [v.as_list() for v in ev.final_view_list()],
+            "final_rollouts": ev.final_rollout_count(),
+            "paths": [p.label() for p in REFERENCE_PATHS] if ev.dynamic else [],
+            "seed": ev.seed,
+        },
+        "base": {"label": "base", "policy": run.relative(base), "final": finals.get("base")},
+        "strategies": strategies,
+        "tables": res.tables(finals.get("base"), strategies),
+        "work": _work_summary(run),
+    }
+
+
+def _work_summary(run: RunDir) -> dict[str, Any]:
+    """Jobs actually done (not reused) by kind, with their summed seconds."""
+    out: dict[str, Any] = {}
+    for line in run.work():
+        entry = out.setdefault(line["kind"], {"count": 0, "seconds": 0.0})
+        entry["count"] += 1
+        entry["seconds"] = round(entry["seconds"] + line["seconds"], 1)
+    return out

@@ -1,0 +1,122 @@
+"""Run configs: locked keys, impossible budgets, one-line errors that name the key."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from vantage.cli.main import main
+from vantage.errors import VantageError
+from vantage.pipeline.config import config_from_dict, load_config
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _error(data: dict) -> str:
+    with pytest.raises(VantageError) as info:
+        config_from_dict(data)
+    message = str(info.value)
+    assert "\n" not in message
+    return message
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "configs").rglob("*.yaml")), ids=lambda p: p.name)
+def test_shipped_configs_validate(path: Path) -> None:
+    cfg = load_config(path)
+    assert cfg.study.budget >= 1
+    assert cfg.entries()
+
+
+def test_quickstart_budget_and_views() -> None:
+    cfg = load_config(ROOT / "configs" / "quickstart.yaml")
+    (entry,) = cfg.entries()
+    assert entry.strategy == "vantage"
+    assert cfg.rounds_of(entry) == 1 + cfg.study.rounds
+    assert [cfg.batch_size(entry, r) for r in range(cfg.rounds_of(entry))] == [3, 3]
+    assert len(cfg.evaluation.objective_views()) == 8
+
+
+def test_paper_configs_carry_the_papers_settings() -> None:
+    cfg = load_config(ROOT / "configs" / "paper" / "lift_bc.yaml")
+    assert len(cfg.evaluation.objective_views()) == 67 and cfg.evaluation.rollouts == 10
+    assert (cfg.study.q, cfg.study.rounds, cfg.finetune.epochs) == (8, 4, 50)
+    vantage = next(e for e in cfg.entries() if e.name == "vantage")
+    assert cfg.strategy_config(vantage).acquisition.beta == pytest.approx(0.3)
+    assert {e.strategy for e in cfg.entries()} == {"grid", "random", "vantage", "vr"}
+
+
+def test_unknown_keys_are_named() -> None:
+    assert "unknown key 'stdy'" in _error({"stdy": {}})
+    assert "unknown key 'evaluation.rolouts'" in _error({"evaluation": {"rolouts": 2}})
+    assert "unknown key 'compare.0.stratgy'" in _error({"compare": [{"name": "a", "stratgy": "grid"}]})
+
+
+def test_wrong_types_and_values() -> None:
+    assert "evaluation.rollouts" in _error({"evaluation": {"rollouts": "many"}})
+    assert "study.strategy" in _error({"study": {"strategy": "greedy"}})
+    assert "unknown task 'Stack'" in _error({"task": "Stack"})
+    assert "execution.workers" in _error({"execution": {"workers": 0}})
+
+
+def test_impossible_budgets_and_names() -> None:
+    assert "exceeds the budget" in _error({"study": {"n_init": 1, "rounds": 0, "q": 4}})
+    assert "share a name" in _error({"compare": [{"name": "a", "strategy": "grid"}, {"name": "a", "strategy": "vr"}]})
+    assert "'base'" in _error({"compare": [{"name": "base", "strategy": "grid"}]})
+
+
+def test_optimizer_and_policy_overrides_are_checked_up_front() -> None:
+    assert "strategy vantage" in _error({"study": {"optimizer": {"acquisiton": {"beta": 1}}}})
+    with pytest.raises(VantageError, match="family"):
+        config_from_dict({"policy": {"family": "gpt"}})
+    with pytest.raises(VantageError):
+        config_from_dict({"policy": {"overrides": {"learning_rat": 1e-3}}})
+
+
+def test_view_sets_resolve() -> None:
+    cfg = config_from_dict({"evaluation": {"views": [[0, 0], [30, 15]], "final_views": "grid:3x2"}})
+    assert [v.as_list() for v in cfg.evaluation.objective_views()] == [[0.0, 0.0], [30.0, 15.0]]
+    assert len(cfg.evaluation.final_view_list()) == 6
+    with pytest.raises(VantageError, match="outside"):
+        config_from_dict({"evaluation": {"views": [[0, 80]]}})
+
+
+def test_grid_and_vr_get_their_budget() -> None:
+    cfg = config_from_dict(
+        {
+            "study": {"n_init": 2, "rounds": 1, "q": 3},
+            "compare": [{"name": "g", "strategy": "grid"}, {"name": "vr1", "strategy": "vr", "vr_views": 1}],
+        }
+    )
+    grid, vr = cfg.entries()
+    assert cfg.strategy_config(grid).budget == 5
+    assert cfg.strategy_config(vr).vr_views == 1 and cfg.rounds_of(vr) == 1
+
+
+def test_load_config_file_errors(tmp_path: Path) -> None:
+    with pytest.raises(VantageError, match="no such config file"):
+        load_config(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("task: [Lift\n")
+    with pytest.raises(VantageError, match="not valid YAML at line"):
+        load_config(bad)
+    listed = tmp_path / "list.yaml"
+    listed.write_text("- 1\n- 2\n")
+    with pytest.raises(VantageError, match="mapping"):
+        load_config(listed)
+
+
+def test_cli_reports_one_line_and_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "typo.yaml"
+    path.write_text(yaml.safe_dump({"task": "Lift", "polcy": {}}))
+    assert main(["run", str(path), "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "unknown key 'polcy'" in err
+    assert not (tmp_path / "run").exists()
+
+
+def test_cli_check_prints_the_plan(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", str(ROOT / "configs" / "paper" / "lift_bc.yaml"), "--check", "--workers", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "budget 40" in out and "vr8 (vr, 1 round(s))" in out

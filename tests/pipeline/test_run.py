@@ -1,0 +1,142 @@
+"""A tiny full study end to end (real robosuite, robomimic BC, BoTorch), through both executors, and a
+``vantage run`` killed with SIGKILL that ``--resume`` completes without redoing finished work."""
+
+from __future__ import annotations
+
+import collections
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from vantage.errors import VantageError
+from vantage.pipeline.artifacts import RunDir
+from vantage.pipeline.config import config_from_dict
+from vantage.pipeline.run import run_pipeline
+
+pytestmark = pytest.mark.slow
+
+TINY = {
+    "name": "tiny",
+    "task": "Lift",
+    "image_size": 32,
+    "demos": {"episodes": 2, "seed": 0},
+    "policy": {"family": "bc", "preset": "cpu", "steps": 4, "overrides": {"crop": None}},
+    "finetune": {"steps": 3},
+    "evaluation": {"views": [[0, 0], [45, 15]], "rollouts": 1, "horizon": 8, "dynamic": True},
+    "study": {"strategy": "vantage", "n_init": 2, "rounds": 1, "q": 1},
+    "execution": {"executor": "local", "workers": 2},
+}
+
+
+def _observed(results: dict) -> list[tuple]:
+    """What a study observed, in suggestion order: (views, successes, trials) per fine-tune."""
+    return [
+        (tuple(map(tuple, t["views"])), t["successes"], t["trials"], t["state"])
+        for s in results["strategies"]
+        for t in s["trials"]
+    ]
+
+
+def _finals(results: dict) -> list:
+    return [results["base"]["final"], *[s["final"] for s in results["strategies"]]]
+
+
+def _done_work(run_dir: Path) -> collections.Counter:
+    return collections.Counter((w["kind"], w["key"]) for w in RunDir(run_dir).work())
+
+
+@pytest.fixture(scope="module")
+def local_run(tmp_path_factory) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp("local") / "run"
+    return out, run_pipeline(config_from_dict(TINY), out, progress=False)
+
+
+def test_local_run_writes_results_and_report(local_run) -> None:
+    out, results = local_run
+    (vantage,) = results["strategies"]
+    assert len(vantage["trials"]) == 3 and all(t["state"] == "done" for t in vantage["trials"])
+    assert [t["round"] for t in vantage["trials"]] == [1, 1, 2]
+    assert all(t["trials"] == 2 for t in vantage["trials"])  # 2 objective views x 1 rollout
+    assert len(vantage["snapshots"]) == 1  # the BO round fitted a GP on the two initial views
+    for final in _finals(results):
+        assert final["default"]["trials"] == 1
+        assert final["views"]["trials"] == 2 and len(final["per_view"]) == 2
+        assert final["dynamic"]["trials"] == 6 and len(final["per_path"]) == 6
+    assert results["tables"]["table1"]["columns"] == ["base", "vantage"]
+    best = vantage["best"]
+    assert best["rate"] == max(t["rate"] for t in vantage["trials"])
+    assert (out / best["policy"] / "policy.json").exists()
+    assert json.loads((out / "results.json").read_text())["strategies"][0]["trials"] == vantage["trials"]
+    assert (out / "report" / "report.html").exists()
+    work = _done_work(out)
+    assert max(work.values()) == 1, "a piece of work was done twice"
+    kinds = collections.Counter(kind for kind, _ in work)
+    assert kinds["finetune"] == 3 and kinds["train"] == 1 and kinds["demos"] == 1
+
+
+def test_rerun_without_resume_is_refused_and_resume_redoes_nothing(local_run) -> None:
+    out, results = local_run
+    with pytest.raises(VantageError, match="--resume"):
+        run_pipeline(config_from_dict(TINY), out, progress=False)
+    before = RunDir(out).work()
+    again = run_pipeline(config_from_dict(TINY), out, resume=True, progress=False)
+    assert RunDir(out).work() == before
+    assert _observed(again) == _observed(results) and _finals(again) == _finals(results)
+
+
+def test_larger_budget_reuses_every_finished_job(local_run, tmp_path: Path) -> None:
+    out, results = local_run
+    copy = tmp_path / "run"
+    shutil.copytree(out, copy)
+    bigger = {**TINY, "study": {**TINY["study"], "rounds": 2}}
+    more = run_pipeline(config_from_dict(bigger), copy, resume=True, progress=False)
+    assert _observed(more)[:3] == _observed(results) and len(_observed(more)) == 4
+    work = _done_work(copy)
+    assert max(work.values()) == 1
+    kinds = collections.Counter(kind for kind, _ in work)
+    assert kinds["finetune"] == 4 and kinds["train"] == 1 and kinds["demos"] == 1
+
+
+def test_ray_executor_gives_the_same_study(local_run, tmp_path: Path) -> None:
+    _, results = local_run
+    cfg = config_from_dict({**TINY, "execution": {"executor": "ray", "workers": 2}})
+    ray_results = run_pipeline(cfg, tmp_path / "run", progress=False)
+    assert _observed(ray_results) == _observed(results)
+    assert _finals(ray_results) == _finals(results)
+
+
+def test_sigkill_then_resume_completes_without_redoing_work(local_run, tmp_path: Path) -> None:
+    _, results = local_run
+    config = tmp_path / "tiny.yaml"
+    config.write_text(yaml.safe_dump(TINY))
+    out = tmp_path / "run"
+    command = [sys.executable, "-m", "vantage.cli.main", "run", str(config), "--out", str(out)]
+    proc = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 600
+    while not any(kind == "finetune" for kind, _ in _done_work(out)):
+        assert proc.poll() is None, proc.stderr.read().decode()
+        assert time.monotonic() < deadline
+        time.sleep(0.2)
+    assert proc.poll() is None, "the run ended before it could be killed"
+    os.killpg(proc.pid, signal.SIGKILL)  # the run and its worker processes
+    proc.wait()
+    assert not (out / "results.json").exists()
+    before = _done_work(out)
+    assert 1 <= sum(kind == "finetune" for kind, _ in before) < 3
+
+    resumed = subprocess.run([*command, "--resume"], capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    after = _done_work(out)
+    assert max(after.values()) == 1, "resume redid finished work"
+    assert all(after[k] == 1 for k in before)
+    assert sum(kind == "finetune" for kind, _ in after) == 3
+    final = json.loads((out / "results.json").read_text())
+    assert _observed(final) == _observed(results) and _finals(final) == _finals(results)
