@@ -1,0 +1,312 @@
+"""The job-execution layer: local processes and a local Ray instance give the same outcomes.
+
+Job functions are module-level so workers import them by reference: spawned processes get this
+process's ``sys.path`` (which has tests/ in it); the Ray fixture puts tests/ on its workers' path.
+"""
+
+import json
+import multiprocessing
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from pydantic import ValidationError
+
+from vantage.execution import ExecutionConfig, JobOutcome, LocalExecutor, RayExecutor, make_executor
+
+TESTS_DIR = Path(__file__).resolve().parent
+JOBS = [3, 1, 4, 1, 5, 9, 2, 6]
+
+
+def square(x: int) -> int:
+    return x * x
+
+
+def fail_on_three(x: int) -> int:
+    if x == 3:
+        raise ValueError("three is not allowed\nsecond line of the message")
+    return x
+
+
+def getenv(name: str) -> str | None:
+    return os.environ.get(name)
+
+
+def getpid(_: object) -> int:
+    return os.getpid()
+
+
+def run_own_pool(n: int) -> tuple[bool, list[int]]:
+    """What an evaluation job does: start rollout workers of its own."""
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        return multiprocessing.current_process().daemon, pool.map(abs, range(-n, 0))
+
+
+def count_running(job: tuple[str, int]) -> int:
+    """Mark this job running, count the jobs running now, hold on a moment, then unmark."""
+    running, index = Path(job[0]), job[1]
+    mark = running / str(index)
+    mark.touch()
+    try:
+        time.sleep(0.3)
+        return len(list(running.iterdir()))
+    finally:
+        mark.unlink()
+
+
+def exit_worker(code: int) -> None:
+    os._exit(code)
+
+
+def write_pid_and_sleep(path: str) -> None:
+    if not path:
+        return
+    Path(path).write_text(str(os.getpid()))
+    time.sleep(60)
+
+
+class UnpicklableJob:
+    """Pickles fine here; unpickling it on a worker raises ValueError."""
+
+    def __reduce__(self) -> tuple[type, tuple[str]]:
+        return int, ("not a number",)
+
+
+def by_index(outcomes: list[JobOutcome]) -> dict[int, JobOutcome]:
+    indices = [o.index for o in outcomes]
+    assert len(set(indices)) == len(indices), "each job yields exactly one outcome"
+    return {o.index: o for o in outcomes}
+
+
+def values(outcomes: list[JobOutcome]) -> dict[int, object]:
+    assert all(o.ok for o in outcomes), [o.error for o in outcomes]
+    return {i: o.value for i, o in by_index(outcomes).items()}
+
+
+def wait_for(condition, what: str) -> None:
+    for _ in range(300):
+        if condition():
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"gave up waiting for {what}")
+
+
+def process_gone(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ")[1].startswith("Z")  # a zombie is dead
+    except (FileNotFoundError, IndexError):
+        return True
+
+
+# Local
+
+
+def test_local_serial_and_parallel_give_each_job_its_result() -> None:
+    expected = {i: x * x for i, x in enumerate(JOBS)}
+    with LocalExecutor(workers=1) as serial, LocalExecutor(workers=2) as parallel:
+        assert values(list(serial.run(square, JOBS))) == expected
+        assert values(list(parallel.run(square, JOBS))) == expected
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_local_failing_job_is_a_one_line_error_and_the_others_succeed(workers: int) -> None:
+    with LocalExecutor(workers) as executor:
+        outcomes = by_index(list(executor.run(fail_on_three, [1, 2, 3, 4])))
+    failed = outcomes.pop(2)
+    assert not failed.ok and failed.value is None
+    assert failed.error == "ValueError: three is not allowed"
+    assert "Traceback" in failed.detail and "second line of the message" in failed.detail
+    assert {i: o.value for i, o in outcomes.items()} == {0: 1, 1: 2, 3: 4}
+
+
+def test_local_worker_is_not_daemonic_and_runs_its_own_spawn_pool() -> None:
+    with LocalExecutor(workers=2) as executor:
+        [outcome] = executor.run(run_own_pool, [3])
+    assert outcome.error is None, outcome.detail
+    assert outcome.value == (False, [3, 2, 1])
+
+
+def test_local_workers_get_the_thread_defaults_and_env() -> None:
+    names = ["LP_NUM_THREADS", "OMP_NUM_THREADS", "VANTAGE_TEST_VAR", "MUJOCO_GL"]
+    with LocalExecutor(workers=2, env={"VANTAGE_TEST_VAR": "hello"}) as executor:
+        got = values(list(executor.run(getenv, names)))
+    assert got == {0: "1", 1: "1", 2: "hello", 3: os.environ.get("MUJOCO_GL", "egl")}
+
+
+def test_local_in_process_applies_env_around_each_job_only() -> None:
+    assert "VANTAGE_TEST_VAR" not in os.environ
+    with LocalExecutor(workers=1, env={"VANTAGE_TEST_VAR": "hello"}) as executor:
+        [outcome] = executor.run(getenv, ["VANTAGE_TEST_VAR"])
+    assert outcome.value == "hello"
+    assert "VANTAGE_TEST_VAR" not in os.environ
+
+
+def test_local_pool_is_reused_across_runs() -> None:
+    with LocalExecutor(workers=2) as executor:
+        first = set(values(list(executor.run(getpid, range(4)))).values())
+        second = set(values(list(executor.run(getpid, range(4)))).values())
+    assert os.getpid() not in first
+    assert len(first | second) <= 2
+
+
+def test_local_crashed_worker_fails_its_job_and_the_next_run_gets_fresh_workers() -> None:
+    with LocalExecutor(workers=2) as executor:
+        [crashed] = executor.run(exit_worker, [3])
+        assert crashed.error.startswith("BrokenProcessPool: ")
+        assert values(list(executor.run(square, [2, 3]))) == {0: 4, 1: 9}
+
+
+def test_local_interrupt_kills_running_jobs(tmp_path: Path) -> None:
+    pid_file = tmp_path / "pid"
+    executor = LocalExecutor(workers=2)
+    outcomes = executor.run(write_pid_and_sleep, ["", str(pid_file)])
+    assert next(outcomes).index == 0
+    wait_for(pid_file.exists, "the long job to start")
+    with pytest.raises(KeyboardInterrupt):
+        outcomes.throw(KeyboardInterrupt)  # as if Ctrl-C arrived while run() waits
+    pid = int(pid_file.read_text())
+    wait_for(lambda: process_gone(pid), f"worker {pid} to be killed")
+    executor.close()
+
+
+# Config
+
+
+def test_importing_the_module_does_not_import_ray() -> None:
+    code = "import sys, vantage.execution; print('ray' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout == "False\n"
+
+
+def test_make_executor_from_config() -> None:
+    executor = make_executor(ExecutionConfig(workers=3, env={"A": "b"}))
+    assert isinstance(executor, LocalExecutor)
+    assert (executor.name, executor.workers, executor.env) == ("local", 3, {"A": "b"})
+    executor.close()
+
+
+def test_config_rejects_unknown_keys_and_bad_values() -> None:
+    with pytest.raises(ValidationError, match="extra"):
+        ExecutionConfig(executer="ray")
+    with pytest.raises(ValidationError):
+        ExecutionConfig(workers=0)
+    with pytest.raises(ValidationError):
+        ExecutionConfig(executor="slurm")
+    config = ExecutionConfig.model_validate({"executor": "ray", "ray_address": "auto", "gpus_per_job": 0.5})
+    assert (config.executor, config.ray_address, config.gpus_per_job, config.workers) == ("ray", "auto", 0.5, 2)
+    with pytest.raises(ValidationError):
+        config.workers = 4
+
+
+# Ray
+
+# In a fresh interpreter, so it does not depend on whether this module's Ray fixture is up.
+OWN_RAY_INSTANCE = """
+import json, math, ray
+from vantage.errors import VantageError
+from vantage.execution import RayExecutor
+report = {}
+try:
+    RayExecutor(address="auto")
+except VantageError as exc:
+    report["auto"] = str(exc)
+try:
+    RayExecutor(gpus_per_job=1, num_cpus=1)
+except VantageError as exc:
+    report["gpu"] = str(exc)
+report["after_gpu_error"] = ray.is_initialized()
+with RayExecutor(workers=1) as executor:
+    report["during"] = ray.is_initialized()
+    report["values"] = sorted(o.value for o in executor.run(math.factorial, [3, 4]))
+report["after_close"] = ray.is_initialized()
+print(json.dumps(report))
+"""
+
+
+def test_ray_executor_stops_the_instance_it_started_and_reports_bad_requests() -> None:
+    env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
+    done = subprocess.run([sys.executable, "-c", OWN_RAY_INSTANCE], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-3000:]
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    assert report["auto"].startswith("cannot join the Ray cluster at 'auto' (ConnectionError: ")
+    assert "ray start --head" in report["auto"] and "\n" not in report["auto"]
+    assert report["gpu"].startswith("gpus_per_job=1 but the local Ray instance has 0 GPUs")
+    assert report["after_gpu_error"] is False
+    assert report["during"] is True
+    assert report["values"] == [6, 24]
+    assert report["after_close"] is False
+
+
+@pytest.fixture(scope="module")
+def ray_instance():
+    """A local Ray instance started by the caller (this test module), as a notebook or script would."""
+    import ray
+
+    ray.init(
+        num_cpus=2,
+        include_dashboard=False,
+        log_to_driver=False,
+        object_store_memory=100 * 2**20,
+        runtime_env={"env_vars": {"PYTHONPATH": str(TESTS_DIR)}},
+    )
+    yield ray
+    ray.shutdown()
+
+
+def test_ray_gives_the_same_results_as_local(ray_instance) -> None:
+    with RayExecutor(workers=2) as executor:
+        assert values(list(executor.run(square, JOBS))) == {i: x * x for i, x in enumerate(JOBS)}
+
+
+def test_ray_failing_jobs_are_one_line_errors(ray_instance) -> None:
+    with RayExecutor(workers=2) as executor:
+        outcomes = by_index(list(executor.run(fail_on_three, [1, 3, 4])))
+        [unpicklable] = executor.run(fail_on_three, [UnpicklableJob()])
+    assert outcomes[1].error == "ValueError: three is not allowed"
+    assert "second line of the message" in outcomes[1].detail
+    assert (outcomes[0].value, outcomes[2].value) == (1, 4)
+    assert unpicklable.error == "ValueError: invalid literal for int() with base 10: 'not a number'"
+
+
+def test_ray_keeps_at_most_workers_jobs_in_flight(ray_instance, tmp_path: Path) -> None:
+    running = tmp_path / "running"
+    running.mkdir()
+    # Half a CPU each: Ray alone would run 4 of them at once on its 2 CPUs.
+    with RayExecutor(workers=2, cpus_per_job=0.5) as executor:
+        counts = values(list(executor.run(count_running, [(str(running), i) for i in range(6)])))
+    assert sorted(counts) == list(range(6))
+    assert 1 <= max(counts.values()) <= 2
+
+
+def test_ray_workers_get_the_thread_defaults_and_env(ray_instance) -> None:
+    names = ["LP_NUM_THREADS", "OMP_NUM_THREADS", "VANTAGE_TEST_VAR", "MUJOCO_GL", "PYTHONPATH"]
+    with RayExecutor(workers=2, env={"VANTAGE_TEST_VAR": "hello"}) as executor:
+        got = values(list(executor.run(getenv, names)))
+    assert got == {0: "1", 1: "1", 2: "hello", 3: os.environ.get("MUJOCO_GL", "egl"), 4: str(TESTS_DIR)}
+
+
+@pytest.mark.parametrize("stop", ["leave the loop", "close the executor"])
+def test_ray_stopping_early_cancels_running_jobs(ray_instance, tmp_path: Path, stop: str) -> None:
+    pid_file = tmp_path / "pid"
+    executor = RayExecutor(workers=2)
+    outcomes = executor.run(write_pid_and_sleep, ["", str(pid_file)])
+    assert next(outcomes).index == 0
+    wait_for(pid_file.exists, "the long job to start")
+    if stop == "leave the loop":
+        outcomes.close()  # what a `break` out of the for loop does
+    else:
+        executor.close()
+    pid = int(pid_file.read_text())
+    wait_for(lambda: process_gone(pid), f"Ray worker {pid} to be stopped")
+    executor.close()
+
+
+def test_ray_close_leaves_the_callers_instance_running(ray_instance) -> None:
+    executor = make_executor(ExecutionConfig(executor="ray", workers=2))
+    assert isinstance(executor, RayExecutor) and executor.name == "ray"
+    executor.close()
+    assert ray_instance.is_initialized()
+    with RayExecutor(workers=1) as again:
+        assert values(list(again.run(square, [7]))) == {0: 49}
