@@ -34,15 +34,10 @@ lint: setup
 test: lint
 	$(BIN)/python -m pytest
 
-DEMO := out/demo
+DEMO := out/quickstart
 demo: setup
-	$(BIN)/vantage snapshot --task Lift --views grid67 --out $(DEMO)/lift_grid67.png
-	$(BIN)/vantage demos --task Lift --episodes 10 --seed 0 --workers 2 --out $(DEMO)/lift_demos.hdf5
-	$(BIN)/vantage render --dataset $(DEMO)/lift_demos.hdf5 --view 0,0 --out $(DEMO)/lift_view_0_0.hdf5
-	$(BIN)/vantage render --dataset $(DEMO)/lift_demos.hdf5 --view 30,15 --out $(DEMO)/lift_view_30_15.hdf5
-	$(BIN)/vantage dataset merge $(DEMO)/lift_view_0_0.hdf5 $(DEMO)/lift_view_30_15.hdf5 --out $(DEMO)/lift_train_30_15.hdf5
-	$(BIN)/vantage dataset info $(DEMO)/lift_train_30_15.hdf5
-	@echo "demo: see $(DEMO)/: the Lift scene over the 67 reference views, and a D0 ∪ D(30,15) training set"
+	$(BIN)/vantage run configs/quickstart.yaml --out $(DEMO) --resume
+	@echo "demo: open $(DEMO)/report/report.html (results in $(DEMO)/results.json)"
 
 bench: setup
 	$(BIN)/python benchmarks/render.py

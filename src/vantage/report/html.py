@@ -107,8 +107,12 @@ def _best_columns(row: Sequence[Record | None]) -> set[int]:
 
 
 def format_views(views: Sequence[Sequence[float]] | None) -> str:
-    """Views as "(30, 15)" or "(30, 15), (−45, 0)"."""
-    return ", ".join(f"({float(h):g}, {float(v):g})" for h, v in views or []) or "—"
+    """Views as "(30, 15)" or "(30, 15), (−45, 0.5)": at most one decimal, enough for a camera mount."""
+    return ", ".join(f"({_degrees(h)}, {_degrees(v)})" for h, v in views or []) or "—"
+
+
+def _degrees(value: float) -> str:
+    return f"{round(float(value), 1):g}"
 
 
 def format_duration(seconds: float | None) -> str:

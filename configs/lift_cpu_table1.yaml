@@ -1,0 +1,39 @@
+# The paper's Table 1 (base, grid, standard, vantage) and Table 2 (VR with 1 and 8 views) for Lift with
+# BC at CPU scale (BENCHMARKS.md, "Lift at CPU scale"). Every strategy gets the same budget (4 initial
+# views + 2 rounds of 4), the same π0, demonstrations and evaluation seeds. To keep the cost within a
+# few CPU hours, the search runs over a finite set of 21 camera mounts (a cell-centred 7 × 3 grid of Θ);
+# benchmarks/lift_landscape.py records all 21 in the same run folder, reusing what this run did.
+name: lift_cpu_table1
+task: Lift
+seed: 0
+image_size: 84
+demos:
+  episodes: 100
+  seed: 0
+policy:
+  family: bc
+  preset: cpu
+finetune:
+  steps: 500
+evaluation:
+  # a documented 26-view subset of grid67: h ∈ {±90, ±45, 0} on the v = -30, 0, 15, 30 rows,
+  # h ∈ {±90, ±30, 0} on the v = -15 row, and the overhead view (0, -45); 2 rollouts each
+  views: "-90,-30;-45,-30;0,-30;45,-30;90,-30;-90,-15;-30,-15;0,-15;30,-15;90,-15;-90,0;-45,0;0,0;45,0;90,0;-90,15;-45,15;0,15;45,15;90,15;-90,30;-45,30;0,30;45,30;90,30;0,-45"
+  rollouts: 2
+  dynamic: true
+  seed: 0
+study:
+  n_init: 4
+  rounds: 2
+  q: 4
+  optimizer:
+    candidates: [[-77.14, -30], [-51.43, -30], [-25.71, -30], [0, -30], [25.71, -30], [51.43, -30], [77.14, -30], [-77.14, 0], [-51.43, 0], [-25.71, 0], [0, 0], [25.71, 0], [51.43, 0], [77.14, 0], [-77.14, 30], [-51.43, 30], [-25.71, 30], [0, 30], [25.71, 30], [51.43, 30], [77.14, 30]]
+compare:
+  - {name: grid, strategy: grid}
+  - {name: standard, strategy: random}
+  - {name: vantage, strategy: vantage}
+  - {name: vr1, strategy: vr, vr_views: 1}
+  - {name: vr8, strategy: vr, vr_views: 8}
+execution:
+  executor: local
+  workers: 2
