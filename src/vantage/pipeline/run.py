@@ -43,8 +43,8 @@ def run_pipeline(cfg: RunConfig, run_dir: str | Path, *, resume: bool = False, p
     t0 = time.perf_counter()
     with make_executor(cfg.execution) as executor:
         workers = cfg.execution.workers if cfg.execution.executor == "local" else 1
-        d0 = _single(executor, DemosJob(cfg, str(run.root), workers=workers), "demonstrations + D0", progress)
-        base = _single(executor, BaseJob(cfg, str(run.root), d0), "π0", progress)
+        d0 = run_single(executor, DemosJob(cfg, str(run.root), workers=workers), "demonstrations + D0", progress)
+        base = run_single(executor, BaseJob(cfg, str(run.root), d0), "π0", progress)
         studies = {e.name: _open_study(run, cfg, e) for e in cfg.entries()}
         try:
             _search(executor, cfg, run, studies, base, d0, progress)
@@ -100,7 +100,8 @@ def _start(run: RunDir, cfg: RunConfig, resume: bool) -> str:
     return started
 
 
-def _single(executor: Executor, job: Any, label: str, progress: bool) -> Any:
+def run_single(executor: Executor, job: Any, label: str, progress: bool = True) -> Any:
+    """Run one job through the executor; its failure is a VantageError naming ``label``."""
     bar = tqdm(total=1, desc=label, unit="job", disable=not progress)
     (outcome,) = list(executor.run(execute, [job]))
     bar.update(1)

@@ -263,9 +263,9 @@ FAMILIES: dict[str, Family] = {
         "bc",
         BCPolicy,
         {
-            # measured on 200 scripted Lift demos: lr 1e-3 and 76 px crops reach 8/10 at (0, 0) in 10 epochs,
-            # where lr 1e-4 for 30 epochs on 50 demos reached 0/20 (BENCHMARKS.md)
-            "cpu": {**_CPU_ENCODER, "batch_size": 32, "epochs": 10, "learning_rate": 1e-3, "crop": 76},
+            # measured on 200 scripted Lift demos at (0, 0) (BENCHMARKS.md): lr 1e-3 with 76 px crops reaches
+            # 29/50 in 10 epochs and 47/50 in 30; lr 1e-4 for 30 epochs on 50 demos reached 0/20
+            "cpu": {**_CPU_ENCODER, "batch_size": 32, "epochs": 30, "learning_rate": 1e-3, "crop": 76},
             "paper": {**_PAPER_ENCODER, "batch_size": 16, "epochs": 600, "actor_layers": (1024, 1024)},
         },
     ),

@@ -1,0 +1,79 @@
+"""Record a real success landscape: fine-tune π0 on every candidate view once and evaluate each.
+
+Uses a run config with a finite candidate set (``study.optimizer.candidates``) and the run folder
+``vantage run`` wrote for it: every candidate θ gets the run's own candidate job (render Dθ,
+fine-tune from π0 on D0 ∪ Dθ, success over the objective's views), so what the run did already is
+reused by key and the rest is filled in. The result, view → (successes, trials), goes to
+``benchmarks/landscapes/<name>.json`` for ``benchmarks/landscape_replay.py``.
+
+    .venv/bin/python benchmarks/lift_landscape.py [--config configs/lift_cpu_table1.yaml] [--out runs/lift_cpu_table1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from tqdm import tqdm
+
+from _report import ROOT, machine, reproduce_command
+from vantage.execution import make_executor
+from vantage.fileio import write_json
+from vantage.pipeline.config import load_config
+from vantage.pipeline.jobs import BaseJob, CandidateJob, DemosJob, execute
+from vantage.pipeline.run import run_single
+from vantage.viewpoints import Viewpoint
+
+LANDSCAPES = ROOT / "benchmarks" / "landscapes"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default="configs/lift_cpu_table1.yaml")
+    parser.add_argument("--out", default="runs/lift_cpu_table1", help="the run folder of `vantage run`")
+    parser.add_argument("--name", default="lift_bc_cpu")
+    args = parser.parse_args()
+    cfg = load_config(ROOT / args.config)
+    candidates = cfg.study.optimizer.get("candidates")
+    if not candidates:
+        raise SystemExit(f"{args.config}: study.optimizer.candidates is empty: the landscape needs a finite view set")
+    run_dir = str((ROOT / args.out).resolve())
+    started = time.perf_counter()
+    with make_executor(cfg.execution) as executor:
+        d0 = run_single(executor, DemosJob(cfg, run_dir, cfg.execution.workers), "demonstrations + D0")
+        base = run_single(executor, BaseJob(cfg, run_dir, d0), "π0")
+        views = [Viewpoint(h, v) for h, v in candidates]
+        jobs = [CandidateJob(cfg, run_dir, base, d0, (view,)) for view in views]
+        records: list[dict | None] = [None] * len(jobs)
+        for outcome in tqdm(executor.run(execute, jobs), total=len(jobs), desc="landscape", unit="view"):
+            if not outcome.ok:
+                raise SystemExit(f"view {views[outcome.index]}: {outcome.error}")
+            value = outcome.value
+            records[outcome.index] = {
+                "view": views[outcome.index].as_list(),
+                "successes": value["successes"],
+                "trials": value["trials"],
+            }
+    ev = cfg.evaluation
+    landscape = {
+        "format": "vantage-landscape",
+        "version": 1,
+        "name": args.name,
+        "task": cfg.task,
+        "policy": {"family": cfg.policy.family, "preset": cfg.policy.preset, "demos": cfg.demos.episodes},
+        "finetune": cfg.finetune.model_dump(),
+        "objective": {"views": [v.as_list() for v in ev.objective_views()], "rollouts": ev.rollouts, "seed": ev.seed},
+        "config": args.config,
+        "command": reproduce_command("lift_landscape.py", parser, args),
+        "wall_s": round(time.perf_counter() - started, 1),
+        "machine": machine(),
+        "views": records,
+    }
+    path = write_json(LANDSCAPES / f"{args.name}.json", landscape)
+    best = max(records, key=lambda r: r["successes"] / r["trials"])
+    top = f"{best['view']} {best['successes']}/{best['trials']}"
+    print(f"wrote {path.relative_to(ROOT)}: {len(records)} views, best {top}")
+
+
+if __name__ == "__main__":
+    main()
