@@ -1,5 +1,5 @@
 # The paper's Table 1 (base, grid, standard, vantage) and Table 2 (VR with 1 and 8 views) for Lift with
-# BC at CPU scale (BENCHMARKS.md, "Lift at CPU scale"). Every strategy gets the same budget (4 initial
+# BC at CPU scale (BENCHMARKS.md, "Lift at CPU scale"), 200 scripted demos. Every strategy gets the same budget (4 initial
 # views + 2 rounds of 4), the same π0, demonstrations and evaluation seeds. To keep the cost within a
 # few CPU hours, the search runs over a finite set of 21 camera mounts (a cell-centred 7 × 3 grid of Θ);
 # benchmarks/lift_landscape.py records all 21 in the same run folder, reusing what this run did.
@@ -8,7 +8,7 @@ task: Lift
 seed: 0
 image_size: 84
 demos:
-  episodes: 100
+  episodes: 200
   seed: 0
 policy:
   family: bc

@@ -413,7 +413,10 @@ def bo_progression_grid(strategies: Sequence[Record], path: PathLike, title: str
         label = str(strat.get("name", "?")) + (f" ({n_views} views per fine-tune)" if n_views > 1 else "")
         _draw_progression(ax, trials, label, strat.get("best"), ylabel=i % 2 == 0)
     _rate_colourbar(fig, axes)
-    fig.suptitle(title or "Views evaluated per strategy: colour = success rate, size = round", fontsize=12)
+    default = "Views evaluated: colour = success, size = round"
+    if len(strategies) > 1:
+        default = "Views evaluated per strategy: colour = success rate, size = round"
+    fig.suptitle(title or default, fontsize=12)
     return _save(fig, path)
 
 

@@ -1,0 +1,114 @@
+"""The paper's Lift results at CPU scale: Table 1 (base, grid, standard, vantage) and Table 2 (VR-1, VR-8).
+
+Runs (or resumes: the study stores and content-addressed artifacts make it safe to stop and rerun)
+``vantage run configs/lift_cpu_table1.yaml`` in ``runs/lift_cpu_table1``, then writes the tables next
+to the paper's Lift/BC numbers into BENCHMARKS.md, the results into benchmarks/results/, and the
+report's figures into docs/lift_cpu/.
+
+    .venv/bin/python benchmarks/lift_table1.py [--config configs/lift_cpu_table1.yaml] [--out runs/lift_cpu_table1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import time
+
+from _report import RESULTS, ROOT, machine, reproduce_command, update_section
+from vantage.fileio import write_json
+from vantage.pipeline.artifacts import RunDir
+from vantage.pipeline.config import load_config
+from vantage.pipeline.run import run_pipeline
+from vantage.report import tables_markdown
+
+DOCS = ROOT / "docs" / "lift_cpu"
+
+#: The paper's Table 1, Lift with BC (success %, robomimic datasets, 67 views x 10 rollouts, GPU scale).
+PAPER_LIFT_BC = {
+    "default view": {"base": 100.0, "grid": 100.0, "standard": 100.0, "vantage": 100.0},
+    "over Θ": {"base": 6.90, "grid": 9.18, "standard": 23.15, "vantage": 23.50},
+    "dynamic": {"base": 91.66, "grid": 93.33, "standard": 100.0, "vantage": 100.0},
+}
+
+
+def paper_table() -> str:
+    cols = ["base", "grid", "standard", "vantage"]
+    lines = ["| paper, Lift BC | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
+    for row, cells in PAPER_LIFT_BC.items():
+        lines.append(f"| {row} | " + " | ".join(f"{cells[c]:.1f}" for c in cols) + " |")
+    return "\n".join(lines)
+
+
+def compute_minutes(run: RunDir) -> dict[str, float]:
+    """Minutes of work by kind, summed over processes (they run side by side), over every sitting."""
+    out: dict[str, float] = {}
+    for line in run.work():
+        out[line["kind"]] = out.get(line["kind"], 0.0) + line["seconds"] / 60
+    return {k: round(v, 1) for k, v in out.items()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default="configs/lift_cpu_table1.yaml")
+    parser.add_argument("--out", default="runs/lift_cpu_table1")
+    args = parser.parse_args()
+    cfg = load_config(ROOT / args.config)
+    run = RunDir(ROOT / args.out)
+    started = time.perf_counter()
+    results = run_pipeline(cfg, run.root, resume=True)
+    wall_min = (time.perf_counter() - started) / 60
+    minutes = compute_minutes(run)
+    DOCS.mkdir(parents=True, exist_ok=True)
+    figures = sorted(run.report.glob("*.png"))
+    for png in figures:
+        shutil.copyfile(png, DOCS / png.name)
+    summary = {
+        "config": args.config,
+        "tables": results["tables"],
+        "selected": {s["name"]: s["best"] for s in results["strategies"]},
+        "last_sitting_wall_min": round(wall_min, 1),
+        "compute_min_by_kind": minutes,
+        "started": results["created"],
+        "finished": results["finished"],
+        "machine": machine(),
+    }
+    write_json(RESULTS / "lift_table1.json", summary)
+    selected = "; ".join(
+        f"{s['name']}: {s['best']['views']} ({s['best']['successes']}/{s['best']['trials']})"
+        for s in results["strategies"]
+        if s["best"]
+    )
+    work = ", ".join(f"{k} {v:.0f} min" for k, v in minutes.items())
+    ev = results["evaluation"]
+    markdown = f"""## Lift at CPU scale: the paper's Table 1 and Table 2 (BC, `cpu` preset)
+
+`{reproduce_command("lift_table1.py", parser, args)}` = `vantage run {args.config} --out {args.out} --resume`:
+{cfg.demos.episodes} scripted demos, π0 = BC `cpu` preset on D0, every fine-tune {cfg.finetune.steps} steps from π0 on
+D0 ∪ Dθ; budget {cfg.study.n_init} initial views + {cfg.study.rounds} rounds of {cfg.study.q} for grid, standard and
+vantage, over the config's 21 candidate mounts; VR-1 and VR-8 are one fine-tune each on 1 or 8 random
+mounts. Every strategy shares π0, the demonstrations and the evaluation seeds. Objective and "over Θ":
+{len(ev["final_views"])} views of grid67 (listed in the config) × {ev["final_rollouts"]} rollouts; "dynamic": the six
+moving-camera paths × {ev["final_rollouts"]}; "default view": (0, 0) × {ev["final_rollouts"]}. Cells: success % ± the
+half-width of the 95% interval. Run {results["created"]} → {results["finished"]}; last sitting {wall_min:.0f} min
+wall; work summed over worker processes: {work}.
+
+{tables_markdown(results)}
+
+Selected views (best observed): {selected}.
+
+{paper_table()}
+
+The paper measures on robomimic's human datasets with 67 views × 10 rollouts and 50 fine-tune epochs on a
+GPU; these numbers are from scripted demonstrations and a small CPU budget, so compare the ordering of
+the columns, not the values.
+
+![success over Θ](docs/lift_cpu/success_map.png)
+![views chosen](docs/lift_cpu/bo_progression.png)
+![convergence](docs/lift_cpu/convergence.png)
+"""
+    update_section("lift_table1", markdown)
+    print(markdown)
+
+
+if __name__ == "__main__":
+    main()
