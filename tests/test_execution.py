@@ -68,6 +68,14 @@ def write_pid_and_sleep(path: str) -> None:
     time.sleep(60)
 
 
+def write_pid_sleep_then_mark_done(path: str) -> None:
+    if not path:
+        return
+    Path(path).write_text(str(os.getpid()))
+    time.sleep(20)
+    Path(path + ".done").write_text("finished")
+
+
 class UnpicklableJob:
     """Pickles fine here; unpickling it on a worker raises ValueError."""
 
@@ -170,6 +178,20 @@ def test_local_interrupt_kills_running_jobs(tmp_path: Path) -> None:
     pid = int(pid_file.read_text())
     wait_for(lambda: process_gone(pid), f"worker {pid} to be killed")
     executor.close()
+
+
+def test_local_interrupt_in_the_callers_loop_stops_running_jobs_on_exit(tmp_path: Path) -> None:
+    """Ctrl-C while the caller handles an outcome unwinds through ``with``: the executor must not wait
+    for the jobs still running (a fine-tune can take minutes)."""
+    pid_file = tmp_path / "pid"
+    with pytest.raises(KeyboardInterrupt), LocalExecutor(workers=2) as executor:
+        for outcome in executor.run(write_pid_sleep_then_mark_done, ["", str(pid_file)]):
+            assert outcome.index == 0
+            wait_for(pid_file.exists, "the long job to start")
+            raise KeyboardInterrupt
+    assert not Path(f"{pid_file}.done").exists(), "the executor waited for the running job to finish"
+    pid = int(pid_file.read_text())
+    wait_for(lambda: process_gone(pid), f"worker {pid} to be killed")
 
 
 # Config

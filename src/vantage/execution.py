@@ -125,11 +125,20 @@ class Executor(ABC):
     def close(self) -> None:
         """Cancel what is pending and release the workers."""
 
+    def abort(self) -> None:
+        """Stop now: drop queued jobs and stop running ones (their artifacts are written atomically, so
+        nothing half-done survives). The default is :meth:`close`."""
+        self.close()
+
     def __enter__(self) -> Self:
         return self
 
-    def __exit__(self, *exc_info: object) -> None:
-        self.close()
+    def __exit__(self, exc_type: type[BaseException] | None, *exc_info: object) -> None:
+        # Ctrl-C (or a kill turned into an exception) means "stop", not "finish the running jobs first"
+        if exc_type is not None and not issubclass(exc_type, Exception):
+            self.abort()
+        else:
+            self.close()
 
 
 class LocalExecutor(Executor):
@@ -201,6 +210,9 @@ class LocalExecutor(Executor):
         pool, self._pool = self._pool, None
         if pool is not None:
             pool.shutdown(cancel_futures=True)
+
+    def abort(self) -> None:
+        self._terminate()
 
 
 class RayExecutor(Executor):

@@ -83,7 +83,7 @@ def test_an_interrupted_demos_run_leaves_no_complete_looking_file(tmp_path: Path
         if "demos PickPlaceCan" in line:
             break
     proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=60)
+    proc.communicate(timeout=180)  # keep draining stderr: a full pipe would block the child's last message
     assert proc.returncode != 0
     assert not out.exists()
     assert [p for p in tmp_path.iterdir() if p.suffix == ".hdf5"] == []

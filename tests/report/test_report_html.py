@@ -206,7 +206,14 @@ def test_tables_markdown(results) -> None:
 
 def test_tables_markdown_without_tables(results) -> None:
     results["tables"] = {"table1": None, "table2": None}
-    assert tables_markdown(results) == "*Table 1: not in the results yet.*\n\n*Table 2: not in the results yet.*\n"
+    pending = "is not in the results yet (it is built once the final evaluations are done)."
+    assert tables_markdown(results) == f"*Table 1 {pending}*\n\n*Table 2 {pending}*\n"
+
+
+def test_a_table_without_its_strategies_says_what_to_add(results) -> None:
+    results["strategies"] = [s for s in results["strategies"] if s["strategy"] != "vr"]
+    results["tables"] = {"table1": results["tables"]["table1"], "table2": None}
+    assert "*Table 2 needs a vr strategy in the run (add one to `compare`).*" in tables_markdown(results)
 
 
 def test_load_results_round_trip(results, tmp_path: Path) -> None:

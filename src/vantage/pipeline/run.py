@@ -12,6 +12,7 @@ only the jobs whose artifacts are missing.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
@@ -55,7 +56,7 @@ def run_pipeline(cfg: RunConfig, run_dir: str | Path, *, resume: bool = False, p
                 study.close()
     results["wall_seconds"] = round(time.perf_counter() - t0, 1)
     write_json(run.results, results)
-    from vantage.report import write_report
+    from vantage.report import write_report  # matplotlib only where a report is written
 
     report = write_report(results, run.root)
     write_json(run.state, {"state": "finished", "started": started_at, "finished": _now(), "report": str(report)})
@@ -88,8 +89,6 @@ def _start(run: RunDir, cfg: RunConfig, resume: bool) -> str:
     run.root.mkdir(parents=True, exist_ok=True)
     started = _now()
     if run.state.exists():
-        import json
-
         started = json.loads(run.state.read_text()).get("started", started)
         if run.config.exists() and yaml.safe_load(run.config.read_text()) != cfg.model_dump(mode="json"):
             print(f"note: the config differs from {run.config.name}: finished work with the same inputs is reused",

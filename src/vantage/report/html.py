@@ -140,6 +140,20 @@ def _counts(trial: Record) -> str:
 # --------------------------------------------------------------------------- what is missing
 
 
+#: The strategies each table compares; without any of them in the run, the table is not expected.
+_TABLE_STRATEGIES = {"table1": ("grid", "random", "vantage"), "table2": ("vr",)}
+
+
+def table_absence(results: Record, key: str) -> str:
+    """Why a table is missing: the run has none of its strategies, or it is not finished yet."""
+    label = "Table 1" if key == "table1" else "Table 2"
+    kinds = {s.get("strategy") for s in results.get("strategies") or []}
+    if results.get("strategies") and not kinds & set(_TABLE_STRATEGIES[key]):
+        wanted = " / ".join(_TABLE_STRATEGIES[key])
+        return f"{label} needs a {wanted} strategy in the run (add one to `compare`)."
+    return f"{label} is not in the results yet (it is built once the final evaluations are done)."
+
+
 def missing_parts(results: Record) -> list[str]:
     """One sentence per part of a full report that these results do not (yet) have."""
     notes: list[str] = []
@@ -150,9 +164,9 @@ def missing_parts(results: Record) -> list[str]:
     for strat in results.get("strategies") or []:
         notes += _strategy_gaps(strat)
     tables = results.get("tables") or {}
-    for key, label in (("table1", "Table 1"), ("table2", "Table 2")):
+    for key in ("table1", "table2"):
         if not tables.get(key):
-            notes.append(f"{label} is not in the results yet (it is built once the final evaluations are done).")
+            notes.append(table_absence(results, key))
     if not results.get("strategies"):
         notes.append("The results hold no strategies: no trials, progression or convergence to show.")
     elif not any(s.get("strategy") == "vantage" or _usable_snapshots(s) for s in results["strategies"]):
@@ -323,7 +337,7 @@ def _tables_section(results: Record) -> str:
     for key, label in (("table1", "Table 1"), ("table2", "Table 2")):
         table = tables.get(key)
         if not table:
-            parts.append(f'<h3>{label}</h3><p class="missing">{label} is not in the results yet.</p>')
+            parts.append(f'<h3>{label}</h3><p class="missing">{_e(table_absence(results, key))}</p>')
             continue
         parts.append(f"<h3>{label}: {_e(table.get('title', ''))}</h3>{_result_table(table)}")
     return "\n".join(parts)
@@ -548,7 +562,7 @@ def tables_markdown(results: Record) -> str:
     for key, label in (("table1", "Table 1"), ("table2", "Table 2")):
         table = tables.get(key)
         if not table:
-            out += [f"*{label}: not in the results yet.*", ""]
+            out += [f"*{table_absence(results, key)}*", ""]
             continue
         out += [
             f"**{label}.** {_md(table.get('title', ''))} (success %, mean ± 95% CI)",
