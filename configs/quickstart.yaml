@@ -13,7 +13,9 @@ policy:
 finetune:
   steps: 300              # each fine-tune restarts from π0 on D0 ∪ Dθ
 evaluation:
-  views: grid:4x2         # the BO objective: success over these 8 views
+  # the BO objective: success over these 8 views (the default view and moderate ones around it;
+  # grid:NxM would include Θ's edges: overhead and table-level views)
+  views: "0,0;-60,0;60,0;-30,-20;30,-20;-30,20;30,20;0,40"
   rollouts: 2
   dynamic: true           # the final evaluation adds the six moving-camera paths
   seed: 0
