@@ -173,3 +173,20 @@ def test_strategy_colours_are_distinct() -> None:
     colours = figures.strategy_colours(strategies)
     assert colours[0] == "tab:red" and colours[2] == "tab:blue"
     assert len(set(colours)) == 4
+
+
+def _share_of_colour(path: Path, rgb: tuple[int, int, int], tol: int = 30) -> float:
+    pixels = np.asarray(Image.open(path).convert("RGB")).astype(int)
+    return float((np.abs(pixels - np.array(rgb)).max(axis=2) <= tol).mean())
+
+
+def test_success_map_fills_a_map_where_every_view_succeeds(tmp_path: Path) -> None:
+    """All-success views must be coloured in, not left as bare dots (contour levels end at 1)."""
+    views = [[h, v] for h in (-60, 0, 60) for v in (-20, 0, 20)]
+    ones = [{"view": view, "successes": 2, "trials": 2} for view in views]
+    zeros = [{"view": view, "successes": 0, "trials": 2} for view in views]
+    top, bottom = (253, 231, 37), (68, 1, 84)  # viridis at 1 and at 0
+    full = figures.success_map({"all succeed": ones}, tmp_path / "ones.png")
+    empty = figures.success_map({"all fail": zeros}, tmp_path / "zeros.png")
+    assert _share_of_colour(full, top) > 0.05
+    assert _share_of_colour(empty, bottom) > 0.05

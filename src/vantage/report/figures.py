@@ -292,7 +292,9 @@ def _draw_success(ax: Axes, per_view: Sequence[Record], title: str) -> None:
     if _spans_plane(points):
         z = np.bincount(which, weights=rates) / np.bincount(which)
         tri = Triangulation(points[:, 0], points[:, 1])
-        ax.tricontourf(tri, z, levels=np.linspace(0, 1, 21), **_RATE_SCALE, zorder=1)
+        # the top level sits just above 1 so that a view with every rollout successful is filled too
+        levels = np.append(np.linspace(0, 1, 21)[:-1], 1 + 1e-9)
+        ax.tricontourf(tri, z, levels=levels, **_RATE_SCALE, zorder=1)
     ax.scatter(x, y, c=rates, **_RATE_SCALE, s=26, edgecolors="black", linewidths=0.6, zorder=5)
     mean = float(rates.mean())
     ax.text(
