@@ -52,16 +52,19 @@ T = TypeVar("T")
 # --------------------------------------------------------------------------- data helpers
 
 
-def trial_rate(trial: Record) -> float | None:
-    """The success rate of a done trial (``rate``, else successes/trials); None while unknown."""
-    if trial.get("state") != "done":
-        return None
-    rate = trial.get("rate")
-    if rate is None and trial.get("trials"):
-        rate = (trial.get("successes") or 0) / trial["trials"]
+def stored_rate(record: Record, key: str) -> float | None:
+    """``record[key]`` as a finite rate, else successes/trials; None when neither is there."""
+    rate = record.get(key)
+    if rate is None and record.get("trials"):
+        rate = (record.get("successes") or 0) / record["trials"]
     if rate is None or not math.isfinite(float(rate)):
         return None
     return float(rate)
+
+
+def trial_rate(trial: Record) -> float | None:
+    """The success rate of a done trial (``rate``, else successes/trials); None while unknown."""
+    return stored_rate(trial, "rate") if trial.get("state") == "done" else None
 
 
 def trial_views(trial: Record) -> list[tuple[float, float]]:

@@ -76,14 +76,7 @@ def _e(text: object) -> str:
 
 def cell_mean(cell: Record | None) -> float | None:
     """A CELL's mean success in [0, 1] (``mean``, else successes/trials); None when missing."""
-    if not cell:
-        return None
-    mean = cell.get("mean")
-    if mean is None and cell.get("trials"):
-        mean = (cell.get("successes") or 0) / cell["trials"]
-    if mean is None or not math.isfinite(float(mean)):
-        return None
-    return float(mean)
+    return figures.stored_rate(cell, "mean") if cell else None
 
 
 def format_cell(cell: Record | None) -> str:
