@@ -5,6 +5,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -76,14 +77,24 @@ def test_bad_datasets_give_one_line_and_exit_2(demos: Path, tmp_path: Path):
 def test_an_interrupted_demos_run_leaves_no_complete_looking_file(tmp_path: Path):
     out = tmp_path / "demos.hdf5"
     cmd = [sys.executable, "-m", "vantage.cli.main", "demos", "--task", "PickPlaceCan", "--episodes", "50"]
-    proc = subprocess.Popen([*cmd, "--out", str(out)], stderr=subprocess.PIPE, text=True, env=os.environ.copy())
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:  # wait until it is recording (the progress bar has started)
-        line = proc.stderr.readline()
-        if "demos PickPlaceCan" in line:
-            break
+    proc = subprocess.Popen([*cmd, "--out", str(out)], stderr=subprocess.PIPE, env=os.environ.copy())
+    # Drain stderr in raw chunks on a thread: the progress bar redraws with "\r", never "\n", so a line
+    # reader would wait for the end of the run, and an undrained pipe would block the child.
+    chunks: list[bytes] = []
+
+    def drain() -> None:
+        while chunk := os.read(proc.stderr.fileno(), 4096):
+            chunks.append(chunk)
+
+    reader = threading.Thread(target=drain)
+    reader.start()
+    deadline = time.monotonic() + 180
+    while b"demos PickPlaceCan" not in b"".join(chunks):  # recording has started: the bar is drawn
+        assert proc.poll() is None and time.monotonic() < deadline, b"".join(chunks).decode()[-2000:]
+        time.sleep(0.1)
     proc.send_signal(signal.SIGINT)
-    proc.communicate(timeout=180)  # keep draining stderr: a full pipe would block the child's last message
+    proc.wait(timeout=180)
+    reader.join(timeout=60)
     assert proc.returncode != 0
     assert not out.exists()
     assert [p for p in tmp_path.iterdir() if p.suffix == ".hdf5"] == []
