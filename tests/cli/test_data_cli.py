@@ -77,7 +77,14 @@ def test_bad_datasets_give_one_line_and_exit_2(demos: Path, tmp_path: Path):
 def test_an_interrupted_demos_run_leaves_no_complete_looking_file(tmp_path: Path):
     out = tmp_path / "demos.hdf5"
     cmd = [sys.executable, "-m", "vantage.cli.main", "demos", "--task", "PickPlaceCan", "--episodes", "50"]
-    proc = subprocess.Popen([*cmd, "--out", str(out)], stderr=subprocess.PIPE, env=os.environ.copy())
+    proc = subprocess.Popen(
+        [*cmd, "--out", str(out)],
+        stderr=subprocess.PIPE,
+        env=os.environ.copy(),
+        # a shell's background job (e.g. CI started with `&`) ignores SIGINT, and Python keeps an inherited
+        # SIG_IGN: give the child the default disposition so that Ctrl-C reaches it as it would a user's run
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     # Drain stderr in raw chunks on a thread: the progress bar redraws with "\r", never "\n", so a line
     # reader would wait for the end of the run, and an undrained pipe would block the child.
     chunks: list[bytes] = []
