@@ -46,6 +46,11 @@ def finetune_key(cfg: RunConfig, views: list[Viewpoint]) -> str:
     return content_key(base_key(cfg), [v.as_list() for v in views], ft.epochs, ft.steps, cfg.seed)
 
 
+def finetune_dir(run: RunDir, cfg: RunConfig, views: list[Viewpoint]) -> Path:
+    """Where the fine-tune from π0 on D0 ∪ D(views) lives in ``run``."""
+    return run.policy("ft", finetune_key(cfg, views))
+
+
 def evaluation_key(cfg: RunConfig, policy_key: str, camera: Camera, rollouts: int) -> str:
     ev = cfg.evaluation
     return content_key(policy_key, camera_spec(camera), rollouts, ev.seed, ev.horizon, cfg.image_size)
@@ -160,7 +165,7 @@ class CandidateJob:
         demos = run.demos(key)
         parts = [Path(self.d0)] + [render_view(run, key, demos, v, cfg.image_size) for v in sorted_views(self.views)]
         ft_key = finetune_key(cfg, list(self.views))
-        out = run.policy("ft", ft_key)
+        out = run.policy("ft", ft_key)  # = finetune_dir(run, cfg, views); the key also names the logged work
         if not (out / "policy.json").exists():
             with timed_work(run, "finetune", ft_key, views=[v.as_list() for v in self.views]):
                 # D0 ∪ Dθ: the trainer takes the union of the files' train masks (what `dataset merge` writes),

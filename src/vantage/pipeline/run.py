@@ -30,7 +30,16 @@ from vantage.fileio import atomic_path, write_json
 from vantage.pipeline import results as res
 from vantage.pipeline.artifacts import Camera, RunDir, camera_spec, content_key
 from vantage.pipeline.config import RunConfig, StrategyEntry
-from vantage.pipeline.jobs import BaseJob, CandidateJob, DemosJob, EvaluationJob, base_key, execute, finetune_key
+from vantage.pipeline.jobs import (
+    BaseJob,
+    CandidateJob,
+    DemosJob,
+    EvaluationJob,
+    base_key,
+    execute,
+    finetune_dir,
+    finetune_key,
+)
 from vantage.sim.tasks import get_task
 from vantage.study import RigConfig, Study, StudyConfig, Trial
 from vantage.viewpoints import DEFAULT_VIEW, REFERENCE_PATHS, Viewpoint
@@ -223,8 +232,7 @@ def selected_policy(cfg: RunConfig, run: RunDir, study: Study) -> str | None:
     best = study.best()
     if best is None:
         return None
-    views = [t.view for t in groups_of(study.trials())[best.group]]
-    return str(run.policy("ft", finetune_key(cfg, views)))
+    return str(finetune_dir(run, cfg, [t.view for t in groups_of(study.trials())[best.group]]))
 
 
 def _final_evaluation(
@@ -276,19 +284,18 @@ def _results(
     for name, entry in _by_name(cfg).items():
         study = studies[name]
         trials = study.trials()
-        policies = {
-            group: run.relative(run.policy("ft", finetune_key(cfg, [t.view for t in members])))
-            for group, members in groups_of(trials).items()
-        }
+        groups = groups_of(trials)
+        policies = {g: run.relative(finetune_dir(run, cfg, [t.view for t in ms])) for g, ms in groups.items()}
         records = res.trial_record(trials, policies)
         best = study.best()
+        best_id = groups[best.group][0].id if best else None  # a group's record carries its first trial's id
         strategies.append(
             {
                 "name": name,
                 "strategy": entry.strategy,
                 "store": run.relative(study.path),
                 "trials": records,
-                "best": next((r for r in records if best and r["id"] == groups_of(trials)[best.group][0].id), None),
+                "best": next((r for r in records if r["id"] == best_id), None),
                 "final": finals.get(name),
                 "snapshots": study.snapshots(),
             }
