@@ -47,6 +47,14 @@ def compute_minutes(run: RunDir) -> dict[str, float]:
     return {k: round(v, 1) for k, v in out.items()}
 
 
+def reused_note(minutes: dict[str, float]) -> str:
+    """Say which inputs the run found by key instead of making (so their cost is not in the sum)."""
+    missing = [name for kind, name in (("demos", "the demonstrations"), ("train", "π0")) if kind not in minutes]
+    if not missing:
+        return ""
+    return f" {' and '.join(missing).capitalize()} were found by key, made earlier by the same job (see Policies)."
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", default="configs/lift_cpu_table1.yaml")
@@ -88,9 +96,11 @@ D0 ∪ Dθ; budget {cfg.study.n_init} initial views + {cfg.study.rounds} rounds 
 vantage, over the config's 21 candidate mounts; VR-1 and VR-8 are one fine-tune each on 1 or 8 random
 mounts. Every strategy shares π0, the demonstrations and the evaluation seeds. Objective and "over Θ":
 {len(ev["final_views"])} views of grid67 (listed in the config) × {ev["final_rollouts"]} rollouts; "dynamic": the six
-moving-camera paths × {ev["final_rollouts"]}; "default view": (0, 0) × {ev["final_rollouts"]}. Cells: success % ± the
-half-width of the 95% interval. Run {results["created"]} → {results["finished"]}; last sitting {wall_min:.0f} min
-wall; work summed over worker processes: {work}.
+moving-camera paths × {ev["final_rollouts"]}; "default view": (0, 0) × {ev["final_rollouts"]}.
+Cells: success % (mean over cameras) [95% Wilson interval]; the default-view cell is
+{ev["final_rollouts"]} rollouts, so its interval is wide. Run {results["created"]} → {results["finished"]},
+over several sittings (the last {wall_min:.0f} min wall); work done in this run folder,
+summed over worker processes: {work}.{reused_note(minutes)}
 
 {tables_markdown(results)}
 

@@ -86,6 +86,22 @@ def test_restore_reproduces_the_next_ask():
     assert rebuilt.ask() == live.ask()
 
 
+@pytest.mark.parametrize("strategy", ["vantage", "random"])
+def test_candidates_are_not_repeated_until_all_are_used(strategy: str):
+    cands = [(-60.0, 0.0), (-30.0, 15.0), (0.0, 0.0), (30.0, 15.0), (60.0, 0.0), (0.0, -30.0), (45.0, 30.0)]
+    strat = make_strategy(StrategyConfig(strategy=strategy, seed=1, q=2, n_init=2, candidates=cands))
+    seen = []
+    for _ in range(3):
+        views = strat.ask()
+        seen += views
+        # one view succeeds far more than the rest: plain q-UCB would come back to it
+        for view in views:
+            strat.tell(view, 19 if view == Viewpoint(0.0, 0.0) else 1, 20)
+    assert len(seen) == 6 and len(set(seen)) == 6
+    last = strat.ask(2)  # one unused candidate left: it comes first, then the set is open again
+    assert len(last) >= 1 and last[0] not in seen
+
+
 def test_candidates_restrict_every_view():
     cands = [(-60.0, 0.0), (-30.0, 15.0), (0.0, 0.0), (30.0, 15.0), (60.0, 0.0), (0.0, -30.0), (45.0, 30.0)]
     allowed = {Viewpoint(h, v) for h, v in cands}

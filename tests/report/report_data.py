@@ -6,16 +6,17 @@ import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from vantage.pipeline.results import wilson_interval
+
 View = tuple[float, float]
 SMALL_VIEWS: list[View] = [(0, 0), (30, 15), (-45, 0), (60, -30), (-90, 45), (90, 45), (0, -45), (-60, -15)]
 
 
-def cell(successes: int, trials: int, ci95: float | None = None) -> dict[str, Any]:
-    """A CELL; ci95 defaults to the normal-approximation half-width."""
+def cell(successes: int, trials: int) -> dict[str, Any]:
+    """A CELL as ``vantage run`` writes it: the rate with its 95% Wilson interval."""
     mean = successes / trials
-    if ci95 is None:
-        ci95 = 1.96 * math.sqrt(mean * (1 - mean) / trials)
-    return {"successes": successes, "trials": trials, "mean": mean, "ci95": ci95}
+    low, high = wilson_interval(mean, trials)
+    return {"successes": successes, "trials": trials, "mean": mean, "low": low, "high": high}
 
 
 def trial(
@@ -126,7 +127,7 @@ def make_results(final_views: Sequence[View] = SMALL_VIEWS, name: str = "lift-bc
         "columns": ["Base", "Grid", "Vantage"],
         "rows": ["Default", "Θ", "Dynamic"],
         "cells": [
-            [cell(10, 10, 0.0), cell(10, 10, 0.0), cell(10, 10, 0.0)],
+            [cell(10, 10), cell(10, 10), cell(10, 10)],
             [{"successes": 29, "trials": 50, "mean": 0.58, "ci95": 0.137}, cell(31, 50), cell(40, 50)],
             [cell(3, 15), cell(5, 15), None],
         ],

@@ -81,12 +81,12 @@ def test_table_cells_are_percent_mean_and_ci(full_report) -> None:
     _, page = full_report
     rows = _table_rows(page, "<h3>Table 1: Lift, BC: success by camera setting</h3>")
     assert list(rows) == ["Default", "Θ", "Dynamic"]
-    assert rows["Θ"] == ["58.0 ± 13.7", "62.0 ± 13.5", "80.0 ± 11.1"]
-    assert rows["Dynamic"] == ["20.0 ± 20.2", "33.3 ± 23.9", "—"]
-    assert "<strong>80.0 ± 11.1</strong>" in page  # best of the Θ row
+    assert rows["Θ"] == ["58.0 ± 13.7", "62.0 [48.2, 74.1]", "80.0 [67.0, 88.8]"]  # an old cell: ± half-width
+    assert rows["Dynamic"] == ["20.0 [7.0, 45.2]", "33.3 [15.2, 58.3]", "—"]
+    assert "<strong>80.0 [67.0, 88.8]</strong>" in page  # best of the Θ row
     assert "<strong>58.0 ± 13.7</strong>" not in page
     assert 'title="29/50 successes"' in page
-    assert _table_rows(page, "<h3>Table 2: Augmentation strategies</h3>") == {"Lift (BC)": ["—", "80.0 ± 11.1"]}
+    assert _table_rows(page, "<h3>Table 2: Augmentation strategies</h3>") == {"Lift (BC)": ["—", "80.0 [67.0, 88.8]"]}
 
 
 def test_trials_tables_list_every_trial(full_report) -> None:
@@ -110,6 +110,8 @@ def test_report_names_what_is_incomplete(full_report) -> None:
     [
         ({"successes": 29, "trials": 50, "mean": 0.58, "ci95": 0.137}, "58.0 ± 13.7"),
         ({"successes": 1, "trials": 1, "mean": 1.0, "ci95": 0.0}, "100.0 ± 0.0"),
+        ({"successes": 2, "trials": 2, "mean": 1.0, "low": 0.3424, "high": 1.0}, "100.0 [34.2, 100.0]"),
+        ({"successes": 2, "trials": 2, "mean": 1.0, "low": None, "high": 1.0, "ci95": 0.0}, "100.0 ± 0.0"),
         ({"successes": 1, "trials": 4}, "25.0"),
         (None, "—"),
         ({"mean": float("nan"), "ci95": 0.1}, "—"),
@@ -196,11 +198,11 @@ def test_tables_markdown(results) -> None:
     assert lines[start - 2].startswith("**Table 1.** Lift, BC: success by camera setting")
     assert lines[start + 1] == "|---|---:|---:|---:|"
     assert lines[start + 2 : start + 5] == [
-        "| Default | **100.0 ± 0.0** | **100.0 ± 0.0** | **100.0 ± 0.0** |",
-        "| Θ | 58.0 ± 13.7 | 62.0 ± 13.5 | **80.0 ± 11.1** |",
-        "| Dynamic \\| moving | 20.0 ± 20.2 | **33.3 ± 23.9** | — |",
+        "| Default | **100.0 [72.2, 100.0]** | **100.0 [72.2, 100.0]** | **100.0 [72.2, 100.0]** |",
+        "| Θ | 58.0 ± 13.7 | 62.0 [48.2, 74.1] | **80.0 [67.0, 88.8]** |",
+        "| Dynamic \\| moving | 20.0 [7.0, 45.2] | **33.3 [15.2, 58.3]** | — |",
     ]
-    assert "| Lift (BC) | — | 80.0 ± 11.1 |" in lines
+    assert "| Lift (BC) | — | 80.0 [67.0, 88.8] |" in lines
     assert "|  | VR (2 views) | Vantage (1 view) |" in lines
 
 

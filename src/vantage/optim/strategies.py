@@ -250,11 +250,23 @@ class Strategy(ABC):
             return None
         return max(self.observations, key=lambda o: (o.rate, o.trials, -self.observations.index(o)))
 
+    def _unused_candidates(self, extra: Sequence[Viewpoint] = ()) -> list[Viewpoint]:
+        """The candidates not yet observed or pending (all of them once every one has been used).
+
+        A repeated candidate would spend budget on a view already known: in a run, the same
+        fine-tune and the same evaluation seeds, so the same result.
+        """
+        assert self._candidates is not None
+        used = set(self.pending) | {o.view for o in self.observations} | set(extra)
+        unused = [c for c in self._candidates if c not in used]
+        return unused or list(self._candidates)
+
     def _random_views(self, start: int, q: int) -> list[Viewpoint]:
         if self._candidates is not None:
+            pool = self._unused_candidates()
             rng = np.random.default_rng(derived_seed(self.config.seed, 1, start))
-            idx = rng.choice(len(self._candidates), size=min(q, len(self._candidates)), replace=False)
-            return [self._candidates[i] for i in idx]
+            idx = rng.choice(len(pool), size=min(q, len(pool)), replace=False)
+            return [pool[i] for i in idx]
         return unit_to_views(design_points("random", start + q, self.config.seed)[start:])
 
     def _snap(self, views: Sequence[Viewpoint]) -> list[Viewpoint]:
@@ -315,7 +327,7 @@ class VantageStrategy(Strategy):
         X_pending = views_to_unit(pending) if pending else None
         candidates = None
         if self._candidates is not None:
-            candidates = views_to_unit(self._candidates)
+            candidates = views_to_unit(self._unused_candidates(extra_pending))
         X, value = optimize_qucb(model, q, self.config.acquisition, seed, X_pending=X_pending, candidates=candidates)
         self.last_fit = snapshot(model, len(self.observations), value)
         return unit_to_views(X.numpy())  # with candidates, X already is a subset of them

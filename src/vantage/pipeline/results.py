@@ -1,8 +1,11 @@
 """The results of a run as one JSON-able dict: trials per strategy, final evaluations, the tables.
 
-A table cell is the mean over cameras of each camera's success rate with the half-width of its
-95% interval, 1.96·√(Σ_k p_k(1−p_k)/n_k)/K (binomial per camera, cameras independent) — the
-same estimate ``vantage evaluate`` prints.
+A table cell is the mean over cameras of each camera's success rate, p̂ = (1/K) Σ_k s_k/n_k, with
+its 95% Wilson score interval for n = Σ_k n_k trials (Wilson, 1927; Brown, Cai & DasGupta, 2001).
+With equal rollouts per camera, p̂ is the pooled rate, and the pooled binomial variance p(1−p)/n
+bounds the variance of the mean over these cameras, Σ_k p_k(1−p_k)/(K² n_k), from above, so the
+interval is conservative. Unlike the normal-approximation half-width it does not collapse to zero
+at 0% or 100%: 2/2 successes give [34%, 100%], not "100 ± 0".
 """
 
 from __future__ import annotations
@@ -19,17 +22,39 @@ TABLE1_STRATEGIES = ("grid", "random", "vantage")
 TABLE_ROWS = ("default view", "over Θ", "dynamic")
 
 
+#: The two-sided 95% normal quantile.
+Z95 = 1.959963984540054
+
+
+def wilson_interval(rate: float, trials: int, z: float = Z95) -> tuple[float, float]:
+    """The Wilson score interval of a binomial rate observed over ``trials``.
+
+    (p̂ + z²/2n ± z·√(p̂(1−p̂)/n + z²/4n²)) / (1 + z²/n).
+    """
+    if trials < 1:
+        raise ValueError(f"trials must be at least 1, got {trials}")
+    z2n = z * z / trials
+    centre = (rate + z2n / 2) / (1 + z2n)
+    half = z * math.sqrt(rate * (1 - rate) / trials + z2n / (4 * trials)) / (1 + z2n)
+    low = 0.0 if rate <= 0 else max(0.0, centre - half)  # exact at the edges (no rounding residue)
+    high = 1.0 if rate >= 1 else min(1.0, centre + half)
+    return low, high
+
+
 def cell(records: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
-    """Mean success over cameras, with its 95% half-width; None without records."""
+    """Mean success over cameras, with its 95% Wilson interval (``low``, ``high``); None without records."""
     if not records:
         return None
     rates = [r["successes"] / r["trials"] for r in records]
-    variance = sum(p * (1 - p) / r["trials"] for p, r in zip(rates, records, strict=True))
+    trials = int(sum(r["trials"] for r in records))
+    mean = float(sum(rates) / len(rates))
+    low, high = wilson_interval(mean, trials)
     return {
         "successes": int(sum(r["successes"] for r in records)),
-        "trials": int(sum(r["trials"] for r in records)),
-        "mean": float(sum(rates) / len(rates)),
-        "ci95": float(1.96 * math.sqrt(variance) / len(records)),
+        "trials": trials,
+        "mean": mean,
+        "low": low,
+        "high": high,
     }
 
 

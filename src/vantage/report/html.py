@@ -80,10 +80,17 @@ def cell_mean(cell: Record | None) -> float | None:
 
 
 def format_cell(cell: Record | None) -> str:
-    """A table cell as percent "mean ± ci95" with one decimal, e.g. "58.0 ± 13.7"; "—" when missing."""
+    """A table cell in percent with one decimal: "mean [low, high]" (the 95% interval), e.g. "25.0 [15.2, 38.2]".
+
+    Results written before the Wilson interval carry a half-width ``ci95`` instead: "58.0 ± 13.7".
+    "—" when missing.
+    """
     mean = cell_mean(cell)
     if mean is None:
         return "—"
+    bounds = [cell.get(k) for k in ("low", "high")] if cell else [None, None]
+    if all(b is not None and math.isfinite(float(b)) for b in bounds):
+        return f"{100 * mean:.1f} [{100 * float(bounds[0]):.1f}, {100 * float(bounds[1]):.1f}]"
     ci = cell.get("ci95") if cell else None
     if ci is None or not math.isfinite(float(ci)):
         return f"{100 * mean:.1f}"
@@ -304,7 +311,7 @@ def _table(header: Sequence[object], rows: Sequence[Sequence[object]], cls: str 
 
 
 def _result_table(table: Record) -> str:
-    """Table 1 / 2: cells "mean ± ci95" in percent, the best of each row in bold, counts in the tooltip."""
+    """Table 1 / 2: cells "mean [95% interval]" in percent, the best of each row in bold, counts in the tooltip."""
     rows = []
     for label, cells in zip(table.get("rows") or [], table.get("cells") or [], strict=False):
         best = _best_columns(cells)
@@ -324,7 +331,7 @@ def _result_table(table: Record) -> str:
 def _tables_section(results: Record) -> str:
     parts = [
         "<h2>Tables</h2>",
-        '<p class="hint">Success rate in %, mean ± half-width of the 95% interval; bold: best of the row.</p>',
+        '<p class="hint">Success rate in %, mean over cameras [95% Wilson interval]; bold: best of the row.</p>',
     ]
     tables = results.get("tables") or {}
     for key, label in (("table1", "Table 1"), ("table2", "Table 2")):
@@ -549,7 +556,7 @@ def _markdown_table(table: Record) -> list[str]:
 
 
 def tables_markdown(results: Record) -> str:
-    """Tables 1 and 2 as GitHub markdown (success %, mean ± 95% half-width, best of a row in bold)."""
+    """Tables 1 and 2 as GitHub markdown (success %, mean [95% interval], best of a row in bold)."""
     tables = results.get("tables") or {}
     out: list[str] = []
     for key, label in (("table1", "Table 1"), ("table2", "Table 2")):
@@ -558,7 +565,7 @@ def tables_markdown(results: Record) -> str:
             out += [f"*{table_absence(results, key)}*", ""]
             continue
         out += [
-            f"**{label}.** {_md(table.get('title', ''))} (success %, mean ± 95% CI)",
+            f"**{label}.** {_md(table.get('title', ''))} (success %, mean [95% Wilson interval])",
             "",
             *_markdown_table(table),
             "",
