@@ -26,6 +26,7 @@ from _report import RESULTS, ROOT, reproduce_command, update_section
 from sample_efficiency import ARMS, run_study, summarize
 from vantage.errors import VantageError
 from vantage.fileio import atomic_path, write_json
+from vantage.optim.strategies import StrategyConfig
 from vantage.viewpoints import Viewpoint
 
 
@@ -72,12 +73,32 @@ def median_reach(reach: list[int | None], budget: int) -> str:
     return f"> {budget}" if med > budget else f"{med:g}"
 
 
-def replay(landscape: RecordedLandscape, arms: list[str], seeds: int, budget: int, q: int) -> dict:
-    results: dict = {"optimum": landscape.optimum, "trials": landscape.trials, "arms": {}}
+def arm_config(arm: str, seed: int, budget: int, q: int, mounts: list[Viewpoint] | None) -> StrategyConfig:
+    """The strategy config of ``arm``; with ``mounts`` it searches only those views (a finite candidate set)."""
+    config = ARMS[arm](seed, budget, q)
+    if mounts is None:
+        return config
+    return StrategyConfig.model_validate({**config.model_dump(), "candidates": [v.as_list() for v in mounts]})
+
+
+def replay(
+    landscape: RecordedLandscape, arms: list[str], seeds: int, budget: int, q: int, mounts: bool = False
+) -> dict:
+    """Best-so-far curves of each arm over ``seeds`` replays; ``mounts``: search only the recorded views.
+
+    Over all of Θ (the default) every ask is answered by its nearest recorded view; with ``mounts``
+    the strategies choose among the recorded views themselves, as ``vantage run`` does with
+    ``study.optimizer.candidates``.
+    """
+    results: dict = {"optimum": landscape.optimum, "trials": landscape.trials, "mounts": mounts, "arms": {}}
     target = 0.95 * landscape.optimum
+    views = landscape.views if mounts else None
     for arm in arms:
         curves = np.array(
-            [run_study(landscape, ARMS[arm](s, budget, q), budget, landscape.trials, s) for s in range(seeds)]
+            [
+                run_study(landscape, arm_config(arm, s, budget, q, views), budget, landscape.trials, s)
+                for s in range(seeds)
+            ]
         )
         reach = evaluations_to_reach(curves, target)
         results["arms"][arm] = {
@@ -89,25 +110,49 @@ def replay(landscape: RecordedLandscape, arms: list[str], seeds: int, budget: in
     return results
 
 
-def plot(results: dict, path: Path, title: str) -> None:
+SPACES = {False: "all of Θ, nearest recorded view", True: "the recorded views as candidate mounts"}
+
+
+def plot(runs: list[dict], path: Path, title: str) -> None:
+    """One panel per search space: median best-so-far (interquartile band) against fine-tunes."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(5.6, 3.6))
-    ax = fig.add_subplot()
-    x = np.arange(1, results["budget"] + 1)
-    for arm, stats in results["arms"].items():
-        (line,) = ax.step(x, stats["median"], where="post", label=f"{arm} (95% at {stats['median_reach_95']})")
-        ax.fill_between(x, stats["q25"], stats["q75"], step="post", color=line.get_color(), alpha=0.15)
-    ax.axhline(results["optimum"], color="k", lw=0.8, ls="--", label="landscape best")
-    ax.axhline(0.95 * results["optimum"], color="k", lw=0.6, ls=":")
-    ax.set_xlabel("fine-tunes (evaluations)")
-    ax.set_ylabel("recorded success of best-observed view")
-    ax.set_title(title, fontsize=10)
-    ax.set_ylim(0, min(1.0, results["optimum"] * 1.25 + 0.05))
-    ax.legend(fontsize=8, loc="lower right")
+    fig = Figure(figsize=(5.0 * len(runs), 3.8))
+    axes = fig.subplots(1, len(runs), squeeze=False)[0]
+    for ax, results in zip(axes, runs, strict=True):
+        x = np.arange(1, results["budget"] + 1)
+        for arm, stats in results["arms"].items():
+            label = f"{arm} (95% at {stats['median_reach_95']})"
+            (line,) = ax.step(x, stats["median"], where="post", label=label)
+            ax.fill_between(x, stats["q25"], stats["q75"], step="post", color=line.get_color(), alpha=0.15)
+        ax.axhline(results["optimum"], color="k", lw=0.8, ls="--", label="landscape best")
+        ax.axhline(0.95 * results["optimum"], color="k", lw=0.6, ls=":")
+        ax.set_xlabel("fine-tunes (evaluations)")
+        ax.set_ylabel("recorded success of best-observed view")
+        ax.set_title(f"search over {SPACES[results['mounts']]}", fontsize=9)
+        ax.set_ylim(0, min(1.0, results["optimum"] * 1.25 + 0.05))
+        ax.legend(fontsize=7, loc="lower right")
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=120, format="png")
+
+
+def summary_table(runs: list[dict], checkpoints: list[int]) -> str:
+    """Median best-so-far at ``checkpoints`` and evaluations to 95% of the best, per space and arm."""
+    head = " | ".join(f"after {k}" for k in checkpoints)
+    lines = [
+        f"| search over | strategy | {head} | median evaluations to 95% of best | seeds reaching it |",
+        "|---|---|" + "---:|" * len(checkpoints) + "---:|---:|",
+    ]
+    for results in runs:
+        for arm, stats in results["arms"].items():
+            cells = " | ".join(f"{stats['median'][k - 1]:.3f}" for k in checkpoints)
+            lines.append(
+                f"| {SPACES[results['mounts']]} | {arm} | {cells} | {stats['median_reach_95']} "
+                f"| {stats['reached']}/{results['seeds']} |"
+            )
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -122,35 +167,28 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     landscape = RecordedLandscape.load(ROOT / args.landscape)
-    results = replay(landscape, args.arms.split(","), args.seeds, args.budget, args.q)
-    results.update(seeds=args.seeds, budget=args.budget, q=args.q, landscape=args.landscape)
-    rows = [
-        f"| {arm} | {s['median'][3]:.3f} | {s['median'][7]:.3f} | {s['median'][-1]:.3f} | {s['median_reach_95']} "
-        f"| {s['reached']}/{args.seeds} |"
-        for arm, s in results["arms"].items()
-    ]
-    table = "\n".join(
-        [
-            f"| strategy | best after 4 | after 8 | after {args.budget} | median evaluations to 95% of best "
-            "| seeds reaching it |",
-            "|---|---|---|---|---|---|",
-            *rows,
-        ]
-    )
+    runs = []
+    for mounts in (False, True):
+        results = replay(landscape, args.arms.split(","), args.seeds, args.budget, args.q, mounts=mounts)
+        results.update(seeds=args.seeds, budget=args.budget, q=args.q, landscape=args.landscape)
+        runs.append(results)
+    checkpoints = sorted({k for k in (args.q, 2 * args.q, 3 * args.q, args.budget) if k <= args.budget})
+    table = summary_table(runs, checkpoints)
     print(table)
     if args.no_record:
         return 0
-    write_json(RESULTS / "landscape_replay.json", results)
-    plot(results, ROOT / args.png, f"replay on {Path(args.landscape).name}, median of {args.seeds} seeds")
+    write_json(RESULTS / "landscape_replay.json", {"runs": runs})
+    plot(runs, ROOT / args.png, f"replay on {Path(args.landscape).name}, median of {args.seeds} seeds")
     best = landscape.views[int(np.argmax(landscape.rates))]
     update_section(
         "landscape_replay",
         f"""## Replay on the recorded Lift landscape
 
 `{reproduce_command("landscape_replay.py", parser, args)}`: {len(landscape.views)} recorded views (best
-{best} at {landscape.optimum:.3f}, {landscape.trials} trials each); each ask is answered by the nearest
-recorded view with a fresh binomial draw; q = {args.q}; {args.seeds} seeds. Score: recorded success of the
-best-observed view (median over seeds); target 95% of the landscape's best.
+{best} at {landscape.optimum:.3f}, {landscape.trials} trials each); every evaluation is a fresh
+Binomial({landscape.trials}, p) draw with p the recorded rate of the view asked for (over all of Θ: of
+its nearest recorded view); q = {args.q}; {args.seeds} seeds. Score after k fine-tunes: the recorded
+success of the best-*observed* view (median over seeds); target: 95% of the landscape's best.
 
 {table}
 

@@ -47,6 +47,14 @@ def compute_minutes(run: RunDir) -> dict[str, float]:
     return {k: round(v, 1) for k, v in out.items()}
 
 
+def held_out(ev: dict) -> str:
+    """How the final evaluation's scenes relate to the objective's."""
+    seed = ev.get("final_seed", ev["seed"])
+    if seed == ev["seed"]:
+        return f"the objective's own scenes (seed {seed}: a selection's over-Θ cell is its search score)"
+    return f"held-out scenes (seed {seed})"
+
+
 def reused_note(minutes: dict[str, float]) -> str:
     """Say which inputs the run found by key instead of making (so their cost is not in the sum)."""
     missing = [name for kind, name in (("demos", "the demonstrations"), ("train", "π0")) if kind not in minutes]
@@ -94,13 +102,14 @@ def main() -> None:
 {cfg.demos.episodes} scripted demos, π0 = BC `cpu` preset on D0, every fine-tune {cfg.finetune.steps} steps from π0 on
 D0 ∪ Dθ; budget {cfg.study.n_init} initial views + {cfg.study.rounds} rounds of {cfg.study.q} for grid, standard and
 vantage, over the config's 21 candidate mounts; VR-1 and VR-8 are one fine-tune each on 1 or 8 random
-mounts. Every strategy shares π0, the demonstrations and the evaluation seeds. Objective and "over Θ":
-{len(ev["final_views"])} views of grid67 (listed in the config) × {ev["final_rollouts"]} rollouts; "dynamic": the six
-moving-camera paths × {ev["final_rollouts"]}; "default view": (0, 0) × {ev["final_rollouts"]}.
-Cells: success % (mean over cameras) [95% Wilson interval]; the default-view cell is
-{ev["final_rollouts"]} rollouts, so its interval is wide. Run {results["created"]} → {results["finished"]},
-over several sittings (the last {wall_min:.0f} min wall); work done in this run folder,
-summed over worker processes: {work}.{reused_note(minutes)}
+mounts. Every strategy shares π0, the demonstrations and the evaluation seeds. Objective (what the search
+maximizes): {len(ev["views"])} views of grid67 (listed in the config) × {ev["rollouts"]} rollouts, scene seed
+{ev["seed"]}. The tables re-evaluate π0 and each selection on {held_out(ev)}: "over Θ" = the same
+{len(ev["final_views"])} views × {ev["final_rollouts"]} rollouts, "dynamic" = the six moving-camera paths ×
+{ev["final_rollouts"]}, "default view" = (0, 0) × {ev["final_rollouts"]}. Cells: success % (mean over cameras)
+[95% Wilson interval]; the default-view cell is {ev["final_rollouts"]} rollouts, so its interval is wide.
+Run {results["created"]} → {results["finished"]}, over several sittings (the last {wall_min:.0f} min wall);
+work done in this run folder, summed over worker processes: {work}.{reused_note(minutes)}
 
 {tables_markdown(results)}
 

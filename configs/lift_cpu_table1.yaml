@@ -20,6 +20,10 @@ evaluation:
   # h ∈ {±90, ±30, 0} on the v = -15 row, and the overhead view (0, -45); 2 rollouts each
   views: "-90,-30;-45,-30;0,-30;45,-30;90,-30;-90,-15;-30,-15;0,-15;30,-15;90,-15;-90,0;-45,0;0,0;45,0;90,0;-90,15;-45,15;0,15;45,15;90,15;-90,30;-45,30;0,30;45,30;90,30;0,-45"
   rollouts: 2
+  # the tables: π0 and every selection re-evaluated on held-out scenes (seed 1), 4 rollouts per view,
+  # at the default view and under the six moving-camera paths
+  final_rollouts: 4
+  final_seed: 1
   dynamic: true
   seed: 0
 study:

@@ -105,6 +105,24 @@ def test_larger_budget_reuses_every_finished_job(local_run, tmp_path: Path) -> N
     assert kinds["finetune"] == 4 and kinds["train"] == 1 and kinds["demos"] == 1
 
 
+def test_final_seed_reevaluates_on_held_out_scenes_only(local_run, tmp_path: Path) -> None:
+    out, results = local_run
+    copy = tmp_path / "run"
+    shutil.copytree(out, copy)
+    before = _done_work(copy)
+    held_out = {**TINY, "evaluation": {**TINY["evaluation"], "final_seed": 1}}
+    again = run_pipeline(config_from_dict(held_out), copy, resume=True, progress=False)
+    assert _observed(again) == _observed(results)  # the search itself is untouched
+    assert again["evaluation"]["final_seed"] == 1 and results["evaluation"]["final_seed"] == 0
+    new = _done_work(copy) - before
+    assert {kind for kind, _ in new} == {"evaluate"}, "only the final evaluation runs again"
+    cameras = sum(w["cameras"] for w in RunDir(copy).work()[len(RunDir(out).work()) :])
+    distinct_policies = len({results["base"]["policy"], results["strategies"][0]["best"]["policy"]})
+    assert cameras == distinct_policies * (2 + 6)  # the final views (the default one among them), 6 paths
+    for final in _finals(again):
+        assert final["views"]["trials"] == 2 and final["dynamic"]["trials"] == 6
+
+
 def test_ray_executor_gives_the_same_study(local_run, tmp_path: Path) -> None:
     _, results = local_run
     cfg = config_from_dict({**TINY, "execution": {"executor": "ray", "workers": 2}})

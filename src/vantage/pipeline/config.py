@@ -78,6 +78,9 @@ class EvaluationConfig(_Locked):
     dynamic: bool = Field(True, description="evaluate the selected policies under the six moving-camera paths")
     horizon: int | None = Field(None, ge=1, description="steps per rollout (default: the task's)")
     seed: int = Field(0, ge=0, description="fixes every initial scene: the same for every strategy")
+    final_seed: int | None = Field(
+        None, ge=0, description="scenes of the final evaluation (default: seed; another gives held-out scenes)"
+    )
 
     @field_validator("views", "final_views")
     @classmethod
@@ -94,6 +97,10 @@ class EvaluationConfig(_Locked):
 
     def final_rollout_count(self) -> int:
         return self.final_rollouts or self.rollouts
+
+    def final_scene_seed(self) -> int:
+        """The final evaluation's scene seed: held-out scenes, unless it is the objective's own."""
+        return self.seed if self.final_seed is None else self.final_seed
 
 
 class StudyConfig(_Locked):

@@ -51,9 +51,9 @@ def finetune_dir(run: RunDir, cfg: RunConfig, views: list[Viewpoint]) -> Path:
     return run.policy("ft", finetune_key(cfg, views))
 
 
-def evaluation_key(cfg: RunConfig, policy_key: str, camera: Camera, rollouts: int) -> str:
-    ev = cfg.evaluation
-    return content_key(policy_key, camera_spec(camera), rollouts, ev.seed, ev.horizon, cfg.image_size)
+def evaluation_key(cfg: RunConfig, policy_key: str, camera: Camera, rollouts: int, seed: int) -> str:
+    """The key of ``rollouts`` evaluation rollouts of a policy from one camera, scenes seeded by ``seed``."""
+    return content_key(policy_key, camera_spec(camera), rollouts, seed, cfg.evaluation.horizon, cfg.image_size)
 
 
 @dataclass(frozen=True)
@@ -175,7 +175,9 @@ class CandidateJob:
                     device=cfg.policy.device, progress=False,
                 )  # fmt: skip
         cameras = cfg.evaluation.objective_views()
-        results = EvaluationJob(cfg, self.run_dir, str(out), tuple(cameras), cfg.evaluation.rollouts).run()
+        results = EvaluationJob(
+            cfg, self.run_dir, str(out), tuple(cameras), cfg.evaluation.rollouts, cfg.evaluation.seed
+        ).run()
         return {
             "policy": str(out),
             "successes": sum(r["successes"] for r in results),
@@ -186,13 +188,14 @@ class CandidateJob:
 
 @dataclass(frozen=True)
 class EvaluationJob:
-    """Success of one policy from each of ``cameras``; one cached result file per camera."""
+    """Success of one policy from each of ``cameras``, scenes seeded by ``seed``; one result file per camera."""
 
     cfg: RunConfig
     run_dir: str
     policy: str
     cameras: tuple[Camera, ...]
     rollouts: int
+    seed: int
 
     def run(self) -> list[dict[str, Any]]:
         from vantage.evaluation import CheckpointPolicy, evaluate
@@ -200,7 +203,7 @@ class EvaluationJob:
 
         cfg, run = self.cfg, RunDir(self.run_dir)
         policy_key = read_checkpoint(self.policy).key
-        paths = [run.evaluation(evaluation_key(cfg, policy_key, c, self.rollouts)) for c in self.cameras]
+        paths = [run.evaluation(evaluation_key(cfg, policy_key, c, self.rollouts, self.seed)) for c in self.cameras]
         todo = [i for i, p in enumerate(paths) if not p.exists()]
         if todo:
             missing = [self.cameras[i] for i in todo]
@@ -208,7 +211,7 @@ class EvaluationJob:
             with timed_work(run, "evaluate", content_key([paths[i].stem for i in todo]), cameras=len(todo)):
                 ev = evaluate(
                     CheckpointPolicy(self.policy, cfg.policy.device), cfg.task, missing,
-                    rollouts=self.rollouts, seed=cfg.evaluation.seed, horizon=cfg.evaluation.horizon,
+                    rollouts=self.rollouts, seed=self.seed, horizon=cfg.evaluation.horizon,
                     image_size=cfg.image_size, workers=1, progress=False,
                 )  # fmt: skip
                 for j, i in enumerate(todo):

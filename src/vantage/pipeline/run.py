@@ -241,12 +241,13 @@ def _final_evaluation(
     """Evaluate π0 and each strategy's selection on every final camera, spread over the executor."""
     cameras = final_cameras(cfg)
     rollouts = cfg.evaluation.final_rollout_count()
+    seed = cfg.evaluation.final_scene_seed()
     policies: dict[str, str | None] = {"base": base}
     policies.update({name: selected_policy(cfg, run, study) for name, study in studies.items()})
     distinct = sorted({p for p in policies.values() if p is not None})
     chunk = max(1, math.ceil(len(cameras) / max(1, cfg.execution.workers)))
     jobs = [
-        EvaluationJob(cfg, str(run.root), policy, tuple(cameras[i : i + chunk]), rollouts)
+        EvaluationJob(cfg, str(run.root), policy, tuple(cameras[i : i + chunk]), rollouts, seed)
         for policy in distinct
         for i in range(0, len(cameras), chunk)
     ]
@@ -316,6 +317,7 @@ def _results(
             "final_rollouts": ev.final_rollout_count(),
             "paths": [p.label() for p in REFERENCE_PATHS] if ev.dynamic else [],
             "seed": ev.seed,
+            "final_seed": ev.final_scene_seed(),
         },
         "base": {"label": "base", "policy": run.relative(base), "final": finals.get("base")},
         "strategies": strategies,
