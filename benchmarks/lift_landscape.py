@@ -14,17 +14,42 @@ from __future__ import annotations
 import argparse
 import time
 
+import numpy as np
 from tqdm import tqdm
 
-from _report import ROOT, machine, reproduce_command
+from _report import ROOT, machine, reproduce_command, update_section
 from vantage.execution import make_executor
 from vantage.fileio import write_json
+from vantage.pipeline.artifacts import RunDir
 from vantage.pipeline.config import load_config
 from vantage.pipeline.jobs import BaseJob, CandidateJob, DemosJob, execute
 from vantage.pipeline.run import run_single
 from vantage.viewpoints import Viewpoint
 
 LANDSCAPES = ROOT / "benchmarks" / "landscapes"
+
+
+def work_minutes_per_candidate(run: RunDir, n_views: int) -> dict[str, float]:
+    """Median minutes of one candidate's work in the run folder's log: render Dθ, fine-tune, evaluate."""
+    kinds: dict[str, list[float]] = {"render": [], "finetune": [], "evaluate": []}
+    for line in run.work():
+        if line["kind"] == "render" and "/view_" in line["key"] and "view_0_0." not in line["key"]:
+            kinds["render"].append(line["seconds"])
+        elif line["kind"] == "finetune" and len(line.get("views", [])) == 1:
+            kinds["finetune"].append(line["seconds"])
+        elif line["kind"] == "evaluate" and line.get("cameras") == n_views:
+            kinds["evaluate"].append(line["seconds"])
+    return {k: round(float(np.median(v)) / 60, 1) for k, v in kinds.items() if v}
+
+
+def landscape_table(records: list[dict]) -> str:
+    """The landscape as a markdown grid: rows v, columns h, cells successes/trials."""
+    hs = sorted({r["view"][0] for r in records})
+    vs = sorted({r["view"][1] for r in records})
+    cell = {tuple(r["view"]): f"{r['successes']}/{r['trials']}" for r in records}
+    lines = ["| v \\ h | " + " | ".join(f"{h:g}" for h in hs) + " |", "|---|" + "---:|" * len(hs)]
+    lines += [f"| {v:g} | " + " | ".join(cell.get((h, v), "") for h in hs) + " |" for v in vs]
+    return "\n".join(lines)
 
 
 def main() -> None:
@@ -55,6 +80,7 @@ def main() -> None:
                 "trials": value["trials"],
             }
     ev = cfg.evaluation
+    per = work_minutes_per_candidate(RunDir(run_dir), len(ev.objective_views()))
     landscape = {
         "format": "vantage-landscape",
         "version": 1,
@@ -65,11 +91,28 @@ def main() -> None:
         "objective": {"views": [v.as_list() for v in ev.objective_views()], "rollouts": ev.rollouts, "seed": ev.seed},
         "config": args.config,
         "command": reproduce_command("lift_landscape.py", parser, args),
-        "wall_s": round(time.perf_counter() - started, 1),
+        "last_sitting_wall_s": round(time.perf_counter() - started, 1),
+        "median_work_min_per_candidate": per,
         "machine": machine(),
         "views": records,
     }
     path = write_json(LANDSCAPES / f"{args.name}.json", landscape)
+    cost = ", ".join(f"{k} {v:g} min" for k, v in per.items())
+    update_section(
+        f"landscape_{args.name}",
+        f"""## A recorded Lift landscape (`benchmarks/landscapes/{args.name}.json`)
+
+`{landscape["command"]}`: π0 of the Lift table run above, fine-tuned ({cfg.finetune.steps} steps on D0 ∪ Dθ) at
+each of the config's {len(records)} candidate mounts and evaluated over the objective's
+{len(ev.objective_views())} views × {ev.rollouts} rollouts (successes / trials below). Each candidate is the run's
+own job, so the fine-tunes the Lift run made were reused by key and the rest filled in. Median work per
+candidate on one core: {cost}, so about {sum(per.values()) * len(records):.0f} CPU-minutes for the whole landscape
+(two candidates at a time on this 2-core machine); this last sitting took {landscape["last_sitting_wall_s"] / 60:.1f}
+min wall.
+
+{landscape_table(records)}
+""",
+    )
     best = max(records, key=lambda r: r["successes"] / r["trials"])
     top = f"{best['view']} {best['successes']}/{best['trials']}"
     print(f"wrote {path.relative_to(ROOT)}: {len(records)} views, best {top}")

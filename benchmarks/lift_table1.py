@@ -55,6 +55,15 @@ def held_out(ev: dict) -> str:
     return f"held-out scenes (seed {seed})"
 
 
+def wall_note(results: dict) -> str:
+    """The wall time of the recorded sittings (a killed sitting has no end, so it is only counted)."""
+    sittings = results.get("sittings") or []
+    done = [s["wall_seconds"] for s in sittings if s.get("wall_seconds") is not None]
+    killed = len(sittings) - len(done)
+    text = f"wall time {sum(done) / 60:.0f} min over {len(done)} recorded sitting(s)"
+    return text + (f", plus {killed} interrupted one(s) of unknown length" if killed else "")
+
+
 def reused_note(minutes: dict[str, float]) -> str:
     """Say which inputs the run found by key instead of making (so their cost is not in the sum)."""
     missing = [name for kind, name in (("demos", "the demonstrations"), ("train", "π0")) if kind not in minutes]
@@ -108,8 +117,8 @@ maximizes): {len(ev["views"])} views of grid67 (listed in the config) × {ev["ro
 {len(ev["final_views"])} views × {ev["final_rollouts"]} rollouts, "dynamic" = the six moving-camera paths ×
 {ev["final_rollouts"]}, "default view" = (0, 0) × {ev["final_rollouts"]}. Cells: success % (mean over cameras)
 [95% Wilson interval]; the default-view cell is {ev["final_rollouts"]} rollouts, so its interval is wide.
-Run {results["created"]} → {results["finished"]}, over several sittings (the last {wall_min:.0f} min wall);
-work done in this run folder, summed over worker processes: {work}.{reused_note(minutes)}
+Run {results["created"]} → {results["finished"]}; {wall_note(results)}. Work done in this run folder,
+summed over worker processes: {work}.{reused_note(minutes)}
 
 {tables_markdown(results)}
 

@@ -89,6 +89,7 @@ def test_rerun_without_resume_is_refused_and_resume_redoes_nothing(local_run) ->
     before = RunDir(out).work()
     again = run_pipeline(config_from_dict(TINY), out, resume=True, progress=False)
     assert RunDir(out).work() == before
+    assert len(results["sittings"]) == 1 and len(again["sittings"]) == 2  # each sitting is recorded
     assert _observed(again) == _observed(results) and _finals(again) == _finals(results)
 
 
@@ -158,3 +159,7 @@ def test_sigkill_then_resume_completes_without_redoing_work(local_run, tmp_path:
     assert sum(kind == "finetune" for kind, _ in after) == 3
     final = json.loads((out / "results.json").read_text())
     assert _observed(final) == _observed(results) and _finals(final) == _finals(results)
+    killed, finished = final["sittings"]  # the killed sitting is kept, with no end
+    assert killed["finished"] is None and killed["started"] <= finished["started"]
+    assert finished["wall_seconds"] == final["wall_seconds"] > 0
+    assert json.loads((out / "run.json").read_text())["sittings"] == final["sittings"]

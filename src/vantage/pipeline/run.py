@@ -49,7 +49,7 @@ def run_pipeline(cfg: RunConfig, run_dir: str | Path, *, resume: bool = False, p
     """Run (or resume) the study of ``cfg`` in ``run_dir``; returns the results dict (also written)."""
     run = RunDir(run_dir)
     preflight(cfg)
-    started_at = _start(run, cfg, resume)
+    started_at, sittings = _start(run, cfg, resume)
     t0 = time.perf_counter()
     with make_executor(cfg.execution) as executor:
         workers = cfg.execution.workers if cfg.execution.executor == "local" else 1
@@ -64,11 +64,14 @@ def run_pipeline(cfg: RunConfig, run_dir: str | Path, *, resume: bool = False, p
             for study in studies.values():
                 study.close()
     results["wall_seconds"] = round(time.perf_counter() - t0, 1)
+    sittings[-1].update(finished=_now(), wall_seconds=results["wall_seconds"])
+    results["sittings"] = sittings
     write_json(run.results, results)
     from vantage.report import write_report  # matplotlib only where a report is written
 
     report = write_report(results, run.root)
-    write_json(run.state, {"state": "finished", "started": started_at, "finished": _now(), "report": str(report)})
+    finished = {"state": "finished", "started": started_at, "finished": _now(), "report": str(report)}
+    write_json(run.state, {**finished, "sittings": sittings})
     return results
 
 
@@ -89,23 +92,31 @@ def preflight(cfg: RunConfig) -> None:
         read_checkpoint(cfg.policy.checkpoint)
 
 
-def _start(run: RunDir, cfg: RunConfig, resume: bool) -> str:
-    """Claim ``run`` for this config: a new folder, or (with ``resume``) a run started before."""
+def _start(run: RunDir, cfg: RunConfig, resume: bool) -> tuple[str, list[dict[str, Any]]]:
+    """Claim ``run`` for this config: a new folder, or (with ``resume``) a run started before.
+
+    Returns when the run first started and its sittings so far, this one last: each sitting is
+    ``{"started", "finished", "wall_seconds"}``, and one that was killed keeps ``finished: None``.
+    """
     if run.state.exists() and not resume:
         raise VantageError(f"{run.root} holds a run already: pass --resume to continue it, or choose another --out")
     if not run.state.exists() and run.root.exists() and any(run.root.iterdir()):
         raise VantageError(f"{run.root} is not empty and holds no run: choose an empty or new --out folder")
     run.root.mkdir(parents=True, exist_ok=True)
     started = _now()
+    sittings: list[dict[str, Any]] = []
     if run.state.exists():
-        started = json.loads(run.state.read_text()).get("started", started)
+        state = json.loads(run.state.read_text())
+        started = state.get("started", started)
+        sittings = list(state.get("sittings", []))
         if run.config.exists() and yaml.safe_load(run.config.read_text()) != cfg.model_dump(mode="json"):
             print(f"note: the config differs from {run.config.name}: finished work with the same inputs is reused",
                   file=sys.stderr)  # fmt: skip
     with atomic_path(run.config) as tmp:
         tmp.write_text(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False))
-    write_json(run.state, {"state": "running", "started": started})
-    return started
+    sittings.append({"started": _now(), "finished": None, "wall_seconds": None})
+    write_json(run.state, {"state": "running", "started": started, "sittings": sittings})
+    return started, sittings
 
 
 def run_single(executor: Executor, job: Any, label: str, progress: bool = True) -> Any:
