@@ -188,7 +188,8 @@ def main(argv: list[str] | None = None) -> int:
 {best} at {landscape.optimum:.3f}, {landscape.trials} trials each); every evaluation is a fresh
 Binomial({landscape.trials}, p) draw with p the recorded rate of the view asked for (over all of Θ: of
 its nearest recorded view); q = {args.q}; {args.seeds} seeds. Score after k fine-tunes: the recorded
-success of the best-*observed* view (median over seeds); target: 95% of the landscape's best.
+success of the best-*observed* view (median over seeds); target: 95% of the landscape's best. Grid asks
+the same views on every seed (a fixed design), so its seeds differ only in the binomial draws.
 
 {table}
 
