@@ -20,11 +20,11 @@ from tqdm import tqdm
 from _report import ROOT, machine, reproduce_command, update_section
 from vantage.execution import make_executor
 from vantage.fileio import write_json
-from vantage.pipeline.artifacts import RunDir
+from vantage.pipeline.artifacts import RunDir, view_name
 from vantage.pipeline.config import load_config
 from vantage.pipeline.jobs import BaseJob, CandidateJob, DemosJob, execute
 from vantage.pipeline.run import run_single
-from vantage.viewpoints import Viewpoint
+from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
 
 LANDSCAPES = ROOT / "benchmarks" / "landscapes"
 
@@ -32,8 +32,9 @@ LANDSCAPES = ROOT / "benchmarks" / "landscapes"
 def work_minutes_per_candidate(run: RunDir, n_views: int) -> dict[str, float]:
     """Median minutes of one candidate's work in the run folder's log: render Dθ, fine-tune, evaluate."""
     kinds: dict[str, list[float]] = {"render": [], "finetune": [], "evaluate": []}
+    d0_file = f"{view_name(DEFAULT_VIEW)}.hdf5"  # D0's render is shared, not a candidate's
     for line in run.work():
-        if line["kind"] == "render" and "/view_" in line["key"] and "view_0_0." not in line["key"]:
+        if line["kind"] == "render" and line["key"].rsplit("/", 1)[-1] != d0_file:
             kinds["render"].append(line["seconds"])
         elif line["kind"] == "finetune" and len(line.get("views", [])) == 1:
             kinds["finetune"].append(line["seconds"])

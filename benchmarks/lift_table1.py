@@ -39,12 +39,10 @@ def paper_table() -> str:
     return "\n".join(lines)
 
 
-def compute_minutes(run: RunDir) -> dict[str, float]:
-    """Minutes of work by kind, summed over processes (they run side by side), over every sitting."""
-    out: dict[str, float] = {}
-    for line in run.work():
-        out[line["kind"]] = out.get(line["kind"], 0.0) + line["seconds"] / 60
-    return {k: round(v, 1) for k, v in out.items()}
+def compute_minutes(results: dict) -> dict[str, float]:
+    """Minutes of work by kind, summed over processes (they run side by side), over every sitting:
+    the run's own work summary (``results["work"]``, from the run folder's work log)."""
+    return {kind: round(entry["seconds"] / 60, 1) for kind, entry in results["work"].items()}
 
 
 def held_out(ev: dict) -> str:
@@ -82,7 +80,7 @@ def main() -> None:
     started = time.perf_counter()
     results = run_pipeline(cfg, run.root, resume=True)
     wall_min = (time.perf_counter() - started) / 60
-    minutes = compute_minutes(run)
+    minutes = compute_minutes(results)
     DOCS.mkdir(parents=True, exist_ok=True)
     figures = sorted(run.report.glob("*.png"))
     for png in figures:
