@@ -88,13 +88,20 @@ def format_cell(cell: Record | None) -> str:
     mean = cell_mean(cell)
     if mean is None:
         return "—"
-    bounds = [cell.get(k) for k in ("low", "high")] if cell else [None, None]
-    if all(b is not None and math.isfinite(float(b)) for b in bounds):
-        return f"{100 * mean:.1f} [{100 * float(bounds[0]):.1f}, {100 * float(bounds[1]):.1f}]"
-    ci = cell.get("ci95") if cell else None
-    if ci is None or not math.isfinite(float(ci)):
+    low, high, ci = (_finite(cell, key) for key in ("low", "high", "ci95"))
+    if low is not None and high is not None:
+        return f"{100 * mean:.1f} [{100 * low:.1f}, {100 * high:.1f}]"
+    if ci is None:
         return f"{100 * mean:.1f}"
-    return f"{100 * mean:.1f} ± {100 * float(ci):.1f}"
+    return f"{100 * mean:.1f} ± {100 * ci:.1f}"
+
+
+def _finite(record: Record | None, key: str) -> float | None:
+    """``record[key]`` as a finite float; None when missing, None or not finite."""
+    value = record.get(key) if record else None
+    if value is None or not math.isfinite(float(value)):
+        return None
+    return float(value)
 
 
 def _best_columns(row: Sequence[Record | None]) -> set[int]:
