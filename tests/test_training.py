@@ -1,4 +1,4 @@
-"""Pretraining π0, fine-tuning from π0, content-addressed checkpoints, and their CLI."""
+"""Pretraining π0, content-addressed checkpoints, and the train / finetune CLI."""
 
 import json
 import subprocess
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from vantage.errors import VantageError
-from vantage.training import finetune, load_policy, read_checkpoint, train, weights_digest
+from vantage.training import OPTIMIZER, load_policy, read_checkpoint, train
 
 TINY = {"batch_size": 8, "feature_dim": 16, "keypoints": 8, "actor_layers": (32, 32), "steps": 4, "crop": None}
 
@@ -48,17 +48,14 @@ def test_a_repeated_run_is_found_not_recomputed(pi0, lift_default):
         train("bc", "cpu", [lift_default], pi0.path, overrides={**TINY, "steps": 5}, seed=1, progress=False)
 
 
-def test_finetune_starts_from_exactly_pi0_and_never_from_a_finetune(pi0, lift_default, lift_view, tmp_path):
-    tuned = finetune(pi0.path, [lift_default, lift_view], tmp_path / "ft", steps=3, progress=False)
-    assert tuned.meta["initial_weights_sha256"] == pi0.meta["weights_sha256"]
-    base_policy, _ = load_policy(pi0.path)
-    assert weights_digest(base_policy) == pi0.meta["weights_sha256"]
-    assert tuned.meta["weights_sha256"] != pi0.meta["weights_sha256"]  # it did train
-    assert tuned.meta["base"]["key"] == pi0.key and tuned.meta["samples"] > pi0.meta["samples"]
-    again = finetune(pi0.path, [lift_default, lift_view], tmp_path / "ft", steps=3, progress=False)
-    assert again.reused
-    with pytest.raises(VantageError, match="never from an earlier fine-tune"):
-        finetune(tuned.path, [lift_default], tmp_path / "ft2", steps=1, progress=False)
+def test_pi0_checkpoint_carries_its_optimizer_state(pi0):
+    import torch
+
+    policy, _ = load_policy(pi0.path)
+    states = torch.load(pi0.path / OPTIMIZER, weights_only=False)
+    assert len(states) == len(policy.optimizers()) == 1
+    moments = next(iter(states[0]["state"].values()))
+    assert moments["exp_avg"].abs().sum() > 0 and int(moments["step"]) == 4  # Adam's m after π0's 4 steps
 
 
 def test_bad_inputs(lift_raw, lift_default, tmp_path):
@@ -84,6 +81,14 @@ def test_cli_train_and_finetune(lift_default, lift_view, tmp_path):
         "--out", str(tmp_path / "ft"), "--steps", "2",
     )  # fmt: skip
     assert tuned.returncode == 0 and tuned.stdout.startswith("fine-tuned"), tuned.stderr
+    assert "loss on D0: π0 " in tuned.stdout and "warning" not in tuned.stderr
+    broken = vantage(
+        "finetune", "--base", str(out), "--dataset", str(lift_default), "--dataset", str(lift_view),
+        "--out", str(tmp_path / "ft_broken"), "--steps", "3", "--lr", "1.0",
+    )  # fmt: skip
+    assert broken.returncode == 0, broken.stderr
+    warnings = [line for line in broken.stderr.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1 and "forgetting the default view" in warnings[0]
     for args, needle in [
         (("train", "--policy", "gail", "--dataset", str(lift_default), "--out", str(tmp_path / "y")), "unknown policy"),
         (

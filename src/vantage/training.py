@@ -1,14 +1,14 @@
-"""Pretrain π0 and fine-tune from it; checkpoints addressed by what produced them.
+"""Pretrain π0; checkpoints addressed by what produced them (fine-tunes: :mod:`vantage.finetuning`).
 
 A checkpoint is a folder::
 
-    policy.json   family, preset, config, obs spec, seed, datasets (name + SHA-256), base, key, loss
-    weights.pt    the family's state_dict (torch.save)
+    policy.json    family, preset, config, obs spec, seed, datasets (name + SHA-256), base, key, loss
+    weights.pt     the family's state_dict (torch.save)
+    optimizer.pt   π0 only: its optimizers' state (Adam's moments), for a fine-tune that carries them on
 
 Its ``key`` hashes (family, config, dataset digests, seed, base key), so asking for a run that
-exists already returns it instead of training again. A fine-tune always restarts from π0's
-weights (the paper's protocol: it keeps the BO objective stationary); fine-tuning from a
-fine-tune is refused. The folder is written under a temporary name and renamed at the end.
+exists already returns it instead of training again. The folder is written under a temporary
+name and renamed at the end.
 """
 
 from __future__ import annotations
@@ -22,13 +22,14 @@ import random
 import shutil
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
+from torch.utils.data import ConcatDataset
 from tqdm import tqdm
 
 from vantage.errors import VantageError
@@ -39,6 +40,7 @@ from vantage.policies.batches import batch_loader, infinite_batches, spec_of_dat
 
 META = "policy.json"
 WEIGHTS = "weights.pt"
+OPTIMIZER = "optimizer.pt"
 
 
 @dataclass(frozen=True)
@@ -107,17 +109,20 @@ def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> tuple[Poli
     return policy, checkpoint
 
 
-def _key(payload: dict[str, Any]) -> str:
+def run_key(payload: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:24]
 
 
-def _write_checkpoint(out: Path, policy: Policy, meta: dict[str, Any]) -> Checkpoint:
-    """Write weights and metadata (with the weights' digest) under a temporary name, then rename."""
+def write_checkpoint(out: Path, policy: Policy, meta: dict[str, Any], *, with_optimizer: bool = False) -> Checkpoint:
+    """Write weights (and optionally the optimizers' state) and metadata (with the weights' digest)
+    under a temporary name, then rename."""
     meta = {**meta, "weights_sha256": weights_digest(policy)}
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
         torch.save(policy.state_dict(), tmp / WEIGHTS)
+        if with_optimizer:
+            torch.save([o.state_dict() for o in policy.optimizers()], tmp / OPTIMIZER)
         write_json(tmp / META, meta)
         if out.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
@@ -132,7 +137,7 @@ def _write_checkpoint(out: Path, policy: Policy, meta: dict[str, Any]) -> Checkp
     return Checkpoint(out, meta)
 
 
-def _existing(out: Path, key: str) -> Checkpoint | None:
+def existing_checkpoint(out: Path, key: str) -> Checkpoint | None:
     """The checkpoint at ``out`` if it is this very run; an error if ``out`` holds another run."""
     if not out.exists():
         return None
@@ -174,9 +179,24 @@ def weights_digest(policy: Policy) -> str:
     return digest.hexdigest()[:24]
 
 
-def _fit(
-    policy: Policy, datasets: Sequence[Path], steps: int | None, epochs: int, seed: int, progress: bool, label: str
-):
+def fit(
+    policy: Policy,
+    datasets: Sequence[Path],
+    steps: int | None,
+    epochs: int,
+    seed: int,
+    progress: bool,
+    label: str,
+    *,
+    learning_rate: Callable[[int, int], float] | None = None,
+    base_fraction: float | None = None,
+) -> dict[str, Any]:
+    """Train ``policy`` on the union of ``datasets`` for ``steps`` (or ``epochs``) gradient steps.
+
+    ``learning_rate(step, total)``, when given, is written into every optimizer before each step
+    (a fine-tune's schedule; π0 trains at its config's rate). ``base_fraction`` draws that share
+    of every batch from the first dataset (D0) instead of sampling the union uniformly.
+    """
     cfg = policy.config
     data = training_dataset(
         datasets,
@@ -186,11 +206,19 @@ def _fit(
         dataset_keys=getattr(policy, "dataset_keys", ("actions",)),
     )
     total = steps if steps is not None else epochs * max(1, math.ceil(len(data) / cfg.batch_size))
-    loader = batch_loader(data, cfg.batch_size, seed, cfg.num_workers)
+    weights = None
+    if base_fraction is not None and isinstance(data, ConcatDataset):
+        weights = sampling_weights([len(part) for part in data.datasets], base_fraction)
+    loader = batch_loader(data, cfg.batch_size, seed, cfg.num_workers, weights=weights)
     losses: list[float] = []
     started = time.perf_counter()
     bar = tqdm(total=total, desc=label, unit="step", disable=not progress)
-    for _, batch in zip(range(total), infinite_batches(loader), strict=False):
+    for step, batch in zip(range(total), infinite_batches(loader), strict=False):
+        if learning_rate is not None:
+            rate = learning_rate(step, total)
+            for optimizer in policy.optimizers():
+                for group in optimizer.param_groups:
+                    group["lr"] = rate
         losses.append(policy.train_step(batch))
         bar.update(1)
         if len(losses) % 10 == 0:
@@ -207,7 +235,16 @@ def _fit(
     }
 
 
-def _datasets_record(datasets: Sequence[Path]) -> list[dict[str, str]]:
+def sampling_weights(sizes: Sequence[int], base_fraction: float) -> torch.Tensor:
+    """Per-sample weights over concatenated parts: the first part gets ``base_fraction`` of the mass,
+    the others share the rest by size."""
+    rest = sum(sizes[1:])
+    first = torch.full((sizes[0],), base_fraction / sizes[0], dtype=torch.float64)
+    others = torch.full((rest,), (1.0 - base_fraction) / rest, dtype=torch.float64)
+    return torch.cat([first, others])
+
+
+def datasets_record(datasets: Sequence[Path]) -> list[dict[str, str]]:
     return [{"name": p.name, "sha256": file_digest(p)} for p in datasets]
 
 
@@ -230,14 +267,15 @@ def train(
     if not paths:
         raise VantageError("no dataset given: pass --dataset D0.hdf5")
     spec = spec_of_dataset(paths[0])
-    record = _datasets_record(paths)
-    key = _key({"family": family.name, "config": config.model_dump(), "datasets": record, "seed": seed, "base": None})
-    if found := _existing(Path(out), key):
+    record = datasets_record(paths)
+    payload = {"family": family.name, "config": config.model_dump(), "datasets": record, "seed": seed, "base": None}
+    key = run_key(payload)
+    if found := existing_checkpoint(Path(out), key):
         return found
     set_threads(threads)
     seed_everything(seed)
     policy = family.policy_class(config, spec, resolve_device(device))
-    fit = _fit(policy, paths, config.steps, config.epochs, seed, progress, f"train {family.name}")
+    fitted = fit(policy, paths, config.steps, config.epochs, seed, progress, f"train {family.name}")
     meta = {
         "family": family.name,
         "preset": preset,
@@ -247,54 +285,6 @@ def train(
         "datasets": record,
         "base": None,
         "key": key,
-        **fit,
+        **fitted,
     }
-    return _write_checkpoint(Path(out), policy, meta)
-
-
-def finetune(
-    base: str | os.PathLike[str],
-    datasets: Sequence[str | os.PathLike[str]],
-    out: str | os.PathLike[str],
-    *,
-    seed: int = 0,
-    epochs: int | None = None,
-    steps: int | None = None,
-    device: str = "cpu",
-    threads: int = 1,
-    progress: bool = True,
-) -> Checkpoint:
-    """Fine-tune from π0's exact weights on ``datasets`` (e.g. D0 ∪ Dθ) for ``epochs`` or ``steps``."""
-    policy, base_ckpt = load_policy(base, resolve_device(device))
-    if base_ckpt.meta.get("base") is not None:
-        raise VantageError(
-            f"{base}: this is a fine-tune of {base_ckpt.meta['base']['path']}: fine-tune from π0 itself, "
-            "never from an earlier fine-tune"
-        )
-    paths = [Path(p) for p in datasets]
-    if not paths:
-        raise VantageError("no dataset given: pass --dataset D0.hdf5 --dataset Dθ.hdf5")
-    config = policy.config
-    epochs = epochs if epochs is not None else getattr(config, "finetune_epochs", None) or config.epochs
-    record = _datasets_record(paths)
-    payload = {"base": base_ckpt.key, "datasets": record, "seed": seed, "epochs": epochs, "steps": steps}
-    key = _key(payload)
-    if found := _existing(Path(out), key):
-        return found
-    set_threads(threads)
-    seed_everything(seed)
-    start = weights_digest(policy)
-    if start != base_ckpt.meta.get("weights_sha256", start):
-        raise VantageError(f"{base}: {WEIGHTS} changed since it was trained: retrain π0")
-    fit = _fit(policy, paths, steps, epochs, seed, progress, f"finetune {base_ckpt.meta['family']}")
-    meta = {
-        **{k: base_ckpt.meta[k] for k in ("family", "preset", "config", "spec")},
-        "seed": seed,
-        "datasets": record,
-        "base": {"path": str(base_ckpt.path), "key": base_ckpt.key},
-        "finetune": {"epochs": epochs, "steps": steps},
-        "initial_weights_sha256": start,
-        "key": key,
-        **fit,
-    }
-    return _write_checkpoint(Path(out), policy, meta)
+    return write_checkpoint(Path(out), policy, meta, with_optimizer=True)

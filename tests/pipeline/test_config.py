@@ -120,3 +120,22 @@ def test_cli_check_prints_the_plan(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["run", str(ROOT / "configs" / "paper" / "lift_bc.yaml"), "--check", "--workers", "3"]) == 0
     out = capsys.readouterr().out
     assert "budget 40" in out and "vr8 (vr, 1 round(s))" in out
+
+
+def test_finetune_keys_override_the_presets_settings_and_name_the_finetune() -> None:
+    from vantage.pipeline.jobs import finetune_key
+    from vantage.policies import get_family
+    from vantage.viewpoints import Viewpoint
+
+    preset = get_family("bc").finetune_settings("cpu")
+    plain = config_from_dict({"policy": {"family": "bc", "preset": "cpu"}})
+    assert plain.finetune_settings() == preset
+    tuned = config_from_dict({"finetune": {"learning_rate": 5e-5, "warmup_steps": 7, "schedule": "cosine"}})
+    settings = tuned.finetune_settings()
+    assert (settings.learning_rate, settings.warmup_steps, settings.schedule) == (5e-5, 7, "cosine")
+    assert settings.base_fraction == preset.base_fraction  # unset keys stay the preset's
+    views = [Viewpoint(30, 15)]
+    assert finetune_key(plain, views) != finetune_key(tuned, views)
+    assert "unknown key 'finetune.lr'" in _error({"finetune": {"lr": 1e-4}})
+    assert "finetune.schedule" in _error({"finetune": {"schedule": "linear"}})
+    assert "finetune.base_fraction" in _error({"finetune": {"base_fraction": 1.5}})

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from vantage.policies import FAMILY_NAMES
 
@@ -25,8 +26,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tune.add_argument("--dataset", action="append", required=True, help="D0 and Dθ; repeat --dataset")
     tune.add_argument("--out", required=True, help="checkpoint folder")
     tune.add_argument("--seed", type=int, default=0)
-    tune.add_argument("--epochs", type=int, help="default: the preset's finetune_epochs")
+    # each unset option takes the preset's fine-tune setting (README: "Fine-tuning")
+    tune.add_argument("--epochs", type=int, help="passes over D0 ∪ Dθ")
     tune.add_argument("--steps", type=int, help="gradient steps instead of epochs")
+    tune.add_argument("--lr", type=float, dest="learning_rate", help="peak learning rate")
+    tune.add_argument("--warmup-steps", type=int, help="linear learning-rate warm-up")
+    tune.add_argument("--schedule", choices=("constant", "cosine"), help="learning rate after the warm-up")
+    tune.add_argument("--base-fraction", type=float, help="share of each batch drawn from D0 (the first --dataset)")
+    tune.add_argument("--optimizer-state", choices=("fresh", "base"), help="fresh Adam, or π0's saved moments")
     tune.add_argument("--device", default="auto", help="cpu, cuda or auto")
     tune.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     tune.set_defaults(func=run_finetune)
@@ -61,18 +68,26 @@ def run_train(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_finetune(args: argparse.Namespace) -> int:
-    from vantage.training import finetune
+FINETUNE_OPTIONS = ("epochs", "steps", "learning_rate", "warmup_steps", "schedule", "base_fraction", "optimizer_state")
 
+
+def run_finetune(args: argparse.Namespace) -> int:
+    from vantage.finetuning import finetune, forgetting_warning
+
+    overrides = {k: getattr(args, k) for k in FINETUNE_OPTIONS if getattr(args, k) is not None}
     checkpoint = finetune(
         args.base,
         args.dataset,
         args.out,
         seed=args.seed,
-        epochs=args.epochs,
-        steps=args.steps,
+        overrides=overrides,
         device=args.device,
         threads=args.threads,
     )
     _report("fine-tuned", checkpoint)
+    check = checkpoint.meta.get("d0_loss")
+    if check:
+        print(f"loss on D0: π0 {check['base']:.4f}, fine-tune {check['finetune']:.4f} ({check['ratio']:.2f}×)")
+    if warning := forgetting_warning(checkpoint):
+        print(warning, file=sys.stderr)
     return 0

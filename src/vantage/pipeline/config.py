@@ -18,6 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from vantage.errors import VantageError
 from vantage.execution import ExecutionConfig
 from vantage.optim.strategies import PRESETS, StrategyConfig, preset_config
+from vantage.policies.base import FinetuneSettings
 from vantage.sim.tasks import TASKS
 from vantage.viewpoints import Viewpoint, resolve_view_set
 
@@ -62,10 +63,20 @@ class PolicyConfig(_Locked):
 
 
 class FinetuneConfig(_Locked):
-    """Each fine-tune restarts from π0 on D0 ∪ Dθ (never cumulative) for ``epochs`` or ``steps``."""
+    """Each fine-tune restarts from π0 on D0 ∪ Dθ (never cumulative). Every key left unset takes the
+    family preset's fine-tune setting (``vantage.policies.base.FinetuneSettings``)."""
 
-    epochs: int | None = Field(None, ge=1, description="default: the preset's fine-tune epochs")
+    learning_rate: float | None = Field(None, gt=0, description="peak learning rate")
+    warmup_steps: int | None = Field(None, ge=0, description="linear warm-up steps")
+    schedule: Literal["constant", "cosine"] | None = Field(None, description="after the warm-up")
+    epochs: int | None = Field(None, ge=1, description="passes over D0 ∪ Dθ")
     steps: int | None = Field(None, ge=1, description="gradient steps instead of epochs")
+    base_fraction: float | None = Field(None, ge=0, le=1, description="share of each batch from D0")
+    optimizer_state: Literal["fresh", "base"] | None = Field(None, description="fresh, or π0's Adam moments")
+
+    def overrides(self) -> dict[str, Any]:
+        """The keys set here, as overrides of the preset's fine-tune settings."""
+        return self.model_dump(exclude_none=True)
 
 
 class EvaluationConfig(_Locked):
@@ -162,7 +173,17 @@ class RunConfig(_Locked):
             raise ValueError(f"study.q = {self.study.q} exceeds the budget {self.study.budget}")
         for entry in self.entries():
             self.strategy_config(entry)  # every optimizer override validates now, not mid-run
+        self.finetune_settings()
         return self
+
+    def finetune_settings(self) -> FinetuneSettings:
+        """The fine-tune settings every candidate trains with: the preset's, with ``finetune``'s keys."""
+        from vantage.policies import get_family
+
+        try:
+            return get_family(self.policy.family).finetune_settings(self.policy.preset, self.finetune.overrides())
+        except VantageError as exc:
+            raise ValueError(f"finetune: {exc}") from None
 
     def entries(self) -> list[StrategyEntry]:
         """The strategies to run: the ``compare`` list, or the single ``study.strategy``."""

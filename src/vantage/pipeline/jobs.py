@@ -42,8 +42,8 @@ def base_key(cfg: RunConfig) -> str:
 
 def finetune_key(cfg: RunConfig, views: list[Viewpoint]) -> str:
     views = sorted_views(views)
-    ft = cfg.finetune
-    return content_key(base_key(cfg), [v.as_list() for v in views], ft.epochs, ft.steps, cfg.seed)
+    settings = cfg.finetune_settings().model_dump(mode="json")
+    return content_key(base_key(cfg), [v.as_list() for v in views], settings, cfg.seed)
 
 
 def finetune_dir(run: RunDir, cfg: RunConfig, views: list[Viewpoint]) -> Path:
@@ -158,7 +158,7 @@ class CandidateJob:
     views: tuple[Viewpoint, ...]
 
     def run(self) -> dict[str, Any]:
-        from vantage.training import finetune
+        from vantage.finetuning import finetune
 
         cfg, run = self.cfg, RunDir(self.run_dir)
         key = demos_key(cfg)
@@ -171,7 +171,7 @@ class CandidateJob:
                 # D0 ∪ Dθ: the trainer takes the union of the files' train masks (what `dataset merge` writes),
                 # without a copy of D0 per candidate on disk
                 finetune(
-                    self.base, parts, out, seed=cfg.seed, epochs=cfg.finetune.epochs, steps=cfg.finetune.steps,
+                    self.base, parts, out, seed=cfg.seed, overrides=cfg.finetune.overrides(),
                     device=cfg.policy.device, progress=False,
                 )  # fmt: skip
         cameras = cfg.evaluation.objective_views()

@@ -249,6 +249,9 @@ class ACTPolicy(Policy):
             action = self._queue.popleft()
         return np.clip(action, -1.0, 1.0).astype(np.float32)
 
+    def optimizers(self) -> list[torch.optim.Optimizer]:
+        return [self.optimizer]
+
     def state_dict(self) -> dict[str, Any]:
         return {"model": self.model.state_dict()}
 

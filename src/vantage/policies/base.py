@@ -23,8 +23,8 @@ the batch and time axes (image (H, W, 3) uint8).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
-from typing import Any, ClassVar
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 import torch
@@ -73,10 +73,33 @@ class PolicyConfig(BaseModel):
     learning_rate: float = Field(1e-4, gt=0)
     epochs: int = Field(10, ge=1, description="passes over the training demos (used when steps is None)")
     steps: int | None = Field(None, ge=1, description="gradient steps; overrides epochs")
-    finetune_epochs: int = Field(5, ge=1, description="epochs of a fine-tune from π0 on D0 ∪ Dθ")
     frame_stack: int = Field(1, ge=1, description="observations per sample (history)")
     seq_length: int = Field(1, ge=1, description="actions per sample (chunk / prediction horizon)")
     num_workers: int = Field(0, ge=0, description="DataLoader worker processes")
+
+
+class FinetuneSettings(BaseModel):
+    """How a fine-tune from π0 on D0 ∪ Dθ trains; each family's presets set these (locked, like the config).
+
+    The learning rate follows a linear warm-up from 0 over ``warmup_steps``, then stays at
+    ``learning_rate`` (``constant``) or decays to 0 by the last step (``cosine``, Loshchilov & Hutter,
+    2017). A fresh Adam at π0's rate takes sign-like first steps of the full rate on every weight,
+    which knocks π0 off what it learned; the warm-up lets the moment estimates settle first.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    learning_rate: float | None = Field(None, gt=0, description="peak learning rate (default: π0's)")
+    warmup_steps: int = Field(0, ge=0, description="linear warm-up from 0 to learning_rate")
+    schedule: Literal["constant", "cosine"] = Field("constant", description="after the warm-up")
+    epochs: int = Field(5, ge=1, description="passes over D0 ∪ Dθ (used when steps is None)")
+    steps: int | None = Field(None, ge=1, description="gradient steps; overrides epochs")
+    base_fraction: float | None = Field(
+        None, ge=0, le=1, description="share of each batch drawn from D0 (the first dataset); default: by size"
+    )
+    optimizer_state: Literal["fresh", "base"] = Field(
+        "fresh", description="fresh optimizer, or start from π0's saved moments (Adam's m and v)"
+    )
 
 
 class Policy(ABC):
@@ -107,6 +130,11 @@ class Policy(ABC):
         """The action (action_dim,) in [-1, 1] for one environment observation."""
 
     @abstractmethod
+    def optimizers(self) -> list[torch.optim.Optimizer]:
+        """The optimizers :meth:`train_step` steps, in a fixed order (their state is saved with π0,
+        and a fine-tune sets their learning rate before every step)."""
+
+    @abstractmethod
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to restore the weights (and EMA / normalization) with load_state_dict."""
 
@@ -121,15 +149,28 @@ class Family:
     name: str
     policy_class: type[Policy]
     presets: dict[str, dict[str, Any]]
+    finetune_presets: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def config(self, preset: str, overrides: dict[str, Any] | None = None) -> PolicyConfig:
         """The family's config for a preset, with optional overrides; typos are one-line errors."""
         if preset not in self.presets:
             raise VantageError(f"unknown preset {preset!r} for {self.name}: choose one of {', '.join(self.presets)}")
         values = {**self.presets[preset], **(overrides or {})}
-        try:
-            return self.policy_class.config_class(**values)
-        except ValueError as exc:  # pydantic.ValidationError
-            first = exc.errors()[0] if hasattr(exc, "errors") else {"loc": ("?",), "msg": str(exc)}
-            key = ".".join(str(p) for p in first["loc"])
-            raise VantageError(f"{self.name} config: {key}: {first['msg']}") from None
+        return _validated(self.policy_class.config_class, values, f"{self.name} config")
+
+    def finetune_settings(self, preset: str, overrides: dict[str, Any] | None = None) -> FinetuneSettings:
+        """The fine-tune settings of a preset (the family's measured choice), with optional overrides."""
+        if preset not in self.presets:
+            raise VantageError(f"unknown preset {preset!r} for {self.name}: choose one of {', '.join(self.presets)}")
+        values = {**self.finetune_presets.get(preset, {}), **(overrides or {})}
+        return _validated(FinetuneSettings, values, f"{self.name} fine-tune")
+
+
+def _validated(model: type[BaseModel], values: dict[str, Any], what: str) -> Any:
+    """``model(**values)``, a validation error as one line naming the key."""
+    try:
+        return model(**values)
+    except ValueError as exc:  # pydantic.ValidationError
+        first = exc.errors()[0] if hasattr(exc, "errors") else {"loc": ("?",), "msg": str(exc)}
+        key = ".".join(str(p) for p in first["loc"])
+        raise VantageError(f"{what}: {key}: {first['msg']}") from None

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import h5py
 import torch
-from torch.utils.data import ConcatDataset, DataLoader, Dataset
+from torch.utils.data import ConcatDataset, DataLoader, Dataset, WeightedRandomSampler
 
 from vantage.data.hdf5 import demo_names, open_dataset, read_mask, validate
 from vantage.errors import VantageError
@@ -106,13 +106,20 @@ def training_dataset(
     return parts[0] if len(parts) == 1 else ConcatDataset(parts)
 
 
-def batch_loader(dataset: Dataset, batch_size: int, seed: int, num_workers: int = 0) -> DataLoader:
-    """A shuffled loader whose order depends only on ``seed``."""
+def batch_loader(
+    dataset: Dataset, batch_size: int, seed: int, num_workers: int = 0, weights: torch.Tensor | None = None
+) -> DataLoader:
+    """A shuffled loader whose order depends only on ``seed``; with per-sample ``weights``, an epoch
+    is ``len(dataset)`` draws with replacement in proportion to them."""
     generator = torch.Generator().manual_seed(seed)
+    sampler = None
+    if weights is not None:
+        sampler = WeightedRandomSampler(weights, num_samples=len(dataset), replacement=True, generator=generator)
     return DataLoader(
         dataset,
         batch_size=batch_size,
-        shuffle=True,
+        shuffle=sampler is None,
+        sampler=sampler,
         generator=generator,
         num_workers=num_workers,
         drop_last=len(dataset) >= batch_size,

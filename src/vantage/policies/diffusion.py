@@ -294,6 +294,9 @@ class DiffusionPolicy(Policy):
         return np.clip(self._queue.popleft(), -1.0, 1.0).astype(np.float32)
 
     # ----------------------------------------------------------------- checkpoints
+    def optimizers(self) -> list[torch.optim.Optimizer]:
+        return [self.optimizer]
+
     def state_dict(self) -> dict[str, Any]:
         """Online and EMA weights (with the low-dim statistics); like the optimizer, the EMA step is not kept."""
         return {"model": self.model.state_dict(), "ema": self.ema_model.state_dict()}

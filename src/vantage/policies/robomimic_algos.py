@@ -212,6 +212,14 @@ class RobomimicPolicy(Policy):
 
     # ----------------------------------------------------------------- weights
 
+    def optimizers(self) -> list[torch.optim.Optimizer]:
+        """robomimic's optimizers by network name (BCQ: critic ensemble, actor, action sampler)."""
+        found: list[torch.optim.Optimizer] = []
+        for name in sorted(self.algo.optimizers):
+            value = self.algo.optimizers[name]
+            found.extend(value if isinstance(value, list | tuple) else [value])
+        return found
+
     def state_dict(self) -> dict[str, Any]:
         return {"robomimic": self.algo.serialize(), "epoch": self._epoch}
 

@@ -1,0 +1,243 @@
+"""Fine-tunes that keep π0's view and learn θ: BC ``cpu`` π0 on 200 scripted Lift demos (the capability benchmark's).
+
+Two parts, one command each (both resume: fine-tunes are found by key, every evaluation is its own file):
+
+* ``--probe``: the fine-tune settings side by side, on the same π0, data and evaluation scenes.
+  Each arm fine-tunes on D0 ∪ D0 (nothing new: does it keep the default view?) and on D0 ∪ Dθ at
+  θ = (25.71, 0) (does it learn θ and keep (0, 0)?), evaluated with ``--rollouts`` each.
+* the default: the preset's fine-tune settings. π0 at (0, 0) and the D0 ∪ D0 fine-tune with
+  ``--base-rollouts`` each (the two-proportion test of "keeps the default view"); five views spread
+  over Θ, each fine-tuned on D0 ∪ Dθ and evaluated at θ, at (0, 0) and over the 26-view subset of
+  grid67 that the Lift comparison's objective uses (× 2 rollouts), with π0 over the same subset.
+
+Results go to ``benchmarks/results/finetune[_probe].json`` and BENCHMARKS.md; evaluation scenes are
+seed 0 (never a demonstration's scene), the same for every arm.
+
+    .venv/bin/python benchmarks/finetune.py --probe [--rollouts 30]
+    .venv/bin/python benchmarks/finetune.py [--rollouts 30] [--base-rollouts 50]
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as futures
+import json
+import math
+import multiprocessing
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from _report import RESULTS, ROOT, machine, reproduce_command, update_section
+from policies import lift_default_dataset
+from vantage.data.render import render_dataset
+from vantage.evaluation import CheckpointPolicy, evaluate
+from vantage.fileio import write_json
+from vantage.finetuning import finetune
+from vantage.pipeline.artifacts import content_key, view_name
+from vantage.pipeline.results import wilson_interval
+from vantage.training import train
+from vantage.viewpoints import DEFAULT_VIEW, Viewpoint, resolve_view_set
+
+WORK = ROOT / "runs" / "finetune_bench"
+DATA = ROOT / "data" / "lift200"
+PI0 = ROOT / "runs" / "lift_bc0"
+PROBE_VIEW = Viewpoint(25.71, 0)
+#: five views spread over Θ, cell centres of the Lift comparison's 7 × 3 mounts
+VIEWS = [Viewpoint(-51.43, 0), Viewpoint(25.71, 0), Viewpoint(0, -30), Viewpoint(-25.71, 30), Viewpoint(77.14, 30)]
+#: the probe's arms: fine-tune settings (overrides of the family's FinetuneSettings)
+ARMS: dict[str, dict[str, Any]] = {
+    "lr1e-3 const 500 (old)": {"learning_rate": 1e-3, "steps": 500},
+    "lr1e-3 +π0 Adam 500": {"learning_rate": 1e-3, "steps": 500, "optimizer_state": "base"},
+    "lr1e-4 warm100 1500": {"learning_rate": 1e-4, "warmup_steps": 100, "steps": 1500},
+    "lr1e-3 warm100 cos 1500": {"learning_rate": 1e-3, "warmup_steps": 100, "schedule": "cosine", "steps": 1500},
+}
+
+
+def subset26() -> list[Viewpoint]:
+    """The Lift comparison's objective: 26 views of grid67 (configs/lift_cpu_table1.yaml)."""
+    config = yaml.safe_load((ROOT / "configs" / "lift_cpu_table1.yaml").read_text())
+    return resolve_view_set(config["evaluation"]["views"])
+
+
+def render(view: Viewpoint) -> Path:
+    return render_dataset(DATA / "demos.hdf5", view, DATA / f"{view_name(view)}.hdf5", workers=1, progress=False).path
+
+
+def success(policy: Path, views: list[Viewpoint], rollouts: int, seed: int = 0) -> dict[str, int]:
+    """Successes summed over ``views`` × ``rollouts``; each view's result is a file, found again on a rerun."""
+    key = json.loads((policy / "policy.json").read_text())["key"]
+    total = {"successes": 0, "trials": 0}
+    for view in views:
+        path = WORK / "evaluations" / f"{content_key(key, view.as_list(), rollouts, seed)}.json"
+        if not path.exists():
+            result = evaluate(CheckpointPolicy(str(policy)), "Lift", [view], rollouts=rollouts, seed=seed,
+                              workers=1, progress=False)  # fmt: skip
+            camera = result.cameras[0]
+            write_json(path, {"policy": key, "view": view.as_list(), "successes": camera.successes,
+                              "trials": camera.trials, "seed": seed})  # fmt: skip
+        record = json.loads(path.read_text())
+        total["successes"] += record["successes"]
+        total["trials"] += record["trials"]
+    return total
+
+
+def arm(name: str, view: Viewpoint | None, overrides: dict[str, Any], evaluations: dict[str, tuple]) -> dict:
+    """Fine-tune π0 on D0 ∪ Dθ (D0 ∪ D0 when ``view`` is None) with ``overrides``, then evaluate."""
+    d0 = DATA / f"{view_name(DEFAULT_VIEW)}.hdf5"
+    second = d0 if view is None else render(view)
+    folder = WORK / "ft" / content_key(name, None if view is None else view.as_list(), overrides)
+    started = time.perf_counter()
+    checkpoint = finetune(PI0, [d0, second], folder, seed=0, overrides=overrides, progress=False)
+    minutes = (time.perf_counter() - started) / 60
+    result = {
+        "arm": name,
+        "data": "D0 ∪ D0" if view is None else f"D0 ∪ D{view.as_list()}",
+        "view": None if view is None else view.as_list(),
+        "overrides": overrides,
+        "settings": checkpoint.meta["finetune"],
+        "steps": checkpoint.meta["steps"],
+        "d0_loss": checkpoint.meta["d0_loss"],
+        "finetune_minutes": None if checkpoint.reused else round(minutes, 1),
+    }
+    for label, (views, rollouts) in evaluations.items():
+        result[label] = success(checkpoint.path, views, rollouts)
+    return result
+
+
+def base_result(evaluations: dict[str, tuple]) -> dict:
+    result = {"arm": "π0", "data": "D0"}
+    for label, (views, rollouts) in evaluations.items():
+        result[label] = success(PI0, views, rollouts)
+    return result
+
+
+def two_proportion_z(a: dict[str, int], b: dict[str, int]) -> float:
+    """z of the pooled two-proportion test of a's rate against b's (negative: a is lower)."""
+    p1, p2 = a["successes"] / a["trials"], b["successes"] / b["trials"]
+    pooled = (a["successes"] + b["successes"]) / (a["trials"] + b["trials"])
+    se = math.sqrt(pooled * (1 - pooled) * (1 / a["trials"] + 1 / b["trials"]))
+    return 0.0 if se == 0 else (p1 - p2) / se
+
+
+def fmt(count: dict[str, int] | None) -> str:
+    if not count:
+        return "–"
+    rate = count["successes"] / count["trials"]
+    low, high = wilson_interval(rate, count["trials"])
+    return f"{count['successes']}/{count['trials']} = {100 * rate:.0f}% [{100 * low:.0f}, {100 * high:.0f}]"
+
+
+def run_parallel(jobs: list[tuple], workers: int) -> list[dict]:
+    """``arm(*job)`` for every job on ``workers`` spawned processes (one torch thread each), in order."""
+    context = multiprocessing.get_context("spawn")
+    with futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
+        return list(pool.map(_arm_or_base, jobs))
+
+
+def _arm_or_base(job: tuple) -> dict:
+    return base_result(job[1]) if job[0] == "π0" else arm(*job)
+
+
+def probe(args: argparse.Namespace) -> dict:
+    n = args.rollouts
+    jobs: list[tuple] = [("π0", {"default view": ([DEFAULT_VIEW], n), "at θ": ([PROBE_VIEW], n)})]
+    for name, overrides in ARMS.items():
+        jobs.append((name, None, overrides, {"default view": ([DEFAULT_VIEW], n)}))
+        jobs.append((name, PROBE_VIEW, overrides, {"at θ": ([PROBE_VIEW], n), "default view": ([DEFAULT_VIEW], n)}))
+    return {"probe_view": PROBE_VIEW.as_list(), "rollouts": n, "arms": run_parallel(jobs, args.workers)}
+
+
+def preset_run(args: argparse.Namespace) -> dict:
+    n, nb = args.rollouts, args.base_rollouts
+    subset = subset26()
+    jobs: list[tuple] = [
+        ("π0", {"default view": ([DEFAULT_VIEW], nb), "subset26": (subset, 2)}),
+        ("preset", None, {}, {"default view": ([DEFAULT_VIEW], nb)}),
+    ]
+    for view in VIEWS:
+        evaluations = {"at θ": ([view], n), "default view": ([DEFAULT_VIEW], n), "subset26": (subset, 2)}
+        jobs.append(("preset", view, {}, evaluations))
+    arms = run_parallel(jobs, args.workers)
+    base, same = arms[0], arms[1]
+    return {"rollouts": n, "base_rollouts": nb, "arms": arms, "z_d0_d0": two_proportion_z(same["default view"],
+            base["default view"])}  # fmt: skip
+
+
+def probe_markdown(result: dict, command: str) -> str:
+    arms = result["arms"]
+    base = arms[0]
+    rows = []
+    for i in range(1, len(arms), 2):
+        same, view = arms[i], arms[i + 1]
+        rows.append(
+            f"| {same['arm']} | {fmt(same['default view'])} | {same['d0_loss']['ratio']:.2f} | "
+            f"{fmt(view['at θ'])} | {fmt(view['default view'])} | {view['d0_loss']['ratio']:.2f} |"
+        )
+    theta = tuple(result["probe_view"])
+    return f"""## Fine-tuning: the settings probed side by side
+
+π0 = BC `cpu` preset on 200 scripted Lift demos (the capability benchmark's); each arm fine-tunes from
+π0 on D0 ∪ D0 and on D0 ∪ Dθ, θ = {theta}; {result["rollouts"]} rollouts per cell on evaluation seed 0
+(the same scenes for every arm); success with its 95% Wilson interval; "D0 loss ×" is the
+fine-tune's eval-mode loss on D0 over π0's (the forgetting check of `vantage finetune`).
+
+π0: {fmt(base["default view"])} at (0, 0), {fmt(base["at θ"])} at θ.
+
+| arm | D0 ∪ D0: at (0, 0) | D0 loss × | D0 ∪ Dθ: at θ | D0 ∪ Dθ: at (0, 0) | D0 loss × |
+|---|---|---:|---|---|---:|
+{chr(10).join(rows)}
+
+Reproduce: `{command}` (writes `benchmarks/results/finetune_probe.json`).
+"""
+
+
+def preset_markdown(result: dict, command: str) -> str:
+    arms = result["arms"]
+    base, same = arms[0], arms[1]
+    settings = same["settings"]
+    rows = [
+        f"| {tuple(a['view'])} | {fmt(a['at θ'])} | {fmt(a['default view'])} | {fmt(a['subset26'])} |"
+        f" {a['d0_loss']['ratio']:.2f} |"
+        for a in arms[2:]
+    ]
+    return f"""## Fine-tuning: the preset's settings on five views
+
+BC `cpu` preset fine-tune settings ({", ".join(f"{k} {v}" for k, v in settings.items() if v is not None)}),
+π0 of the capability benchmark (200 scripted Lift demos). Evaluation seed 0, success with its 95% Wilson interval.
+
+- π0 at (0, 0): {fmt(base["default view"])}; over the 26-view subset × 2: {fmt(base["subset26"])}.
+- Fine-tune on D0 ∪ D0 at (0, 0): {fmt(same["default view"])} (D0 loss × {same["d0_loss"]["ratio"]:.2f});
+  two-proportion z against π0: {result["z_d0_d0"]:+.2f}.
+
+| θ | D0 ∪ Dθ at θ ({result["rollouts"]}) | at (0, 0) ({result["rollouts"]}) | over the 26-view subset × 2 | D0 loss × |
+|---|---|---|---|---:|
+{chr(10).join(rows)}
+
+Reproduce: `{command}` (writes `benchmarks/results/finetune.json`).
+"""
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--probe", action="store_true", help="compare the fine-tune settings (ARMS)")
+    parser.add_argument("--rollouts", type=int, default=30)
+    parser.add_argument("--base-rollouts", type=int, default=50, help="π0 and D0 ∪ D0 at (0, 0)")
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    d0 = lift_default_dataset(DATA, 200)
+    train("bc", "cpu", [d0], PI0, seed=0, progress=False)  # the capability benchmark's π0 (found by key)
+    result = probe(args) if args.probe else preset_run(args)
+    result["machine"] = machine()
+    command = reproduce_command("finetune.py", parser, args)
+    name = "finetune_probe" if args.probe else "finetune"
+    write_json(RESULTS / f"{name}.json", result)
+    markdown = (probe_markdown if args.probe else preset_markdown)(result, command)
+    update_section(name, markdown)
+    print(markdown)
+
+
+if __name__ == "__main__":
+    main()

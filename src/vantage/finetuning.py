@@ -1,0 +1,173 @@
+"""Fine-tune from π0 on D0 ∪ Dθ with the family's fine-tune settings, and check that π0's view survives.
+
+A fine-tune always restarts from π0's exact weights (the paper's protocol: it keeps the BO
+objective stationary); fine-tuning from a fine-tune is refused. How it trains (learning rate,
+warm-up, schedule, length, D0's share of each batch, whether Adam's moments carry over) is a
+:class:`~vantage.policies.base.FinetuneSettings`: the preset's measured choice, with overrides.
+
+The forgetting check: before and after training, the policy's loss (eval mode, fixed batches) on
+D0 alone. π0 was trained to a low loss there; a fine-tune that ends markedly above it has
+forgotten part of the default view, which its success at (0, 0) then shows.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from vantage.errors import VantageError
+from vantage.policies import get_family
+from vantage.policies.base import FinetuneSettings, Policy
+from vantage.policies.batches import batch_loader, training_dataset
+from vantage.training import (
+    OPTIMIZER,
+    WEIGHTS,
+    Checkpoint,
+    datasets_record,
+    existing_checkpoint,
+    fit,
+    load_policy,
+    resolve_device,
+    run_key,
+    seed_everything,
+    set_threads,
+    weights_digest,
+    write_checkpoint,
+)
+
+# a fine-tune whose D0 loss ends above this multiple of π0's is reported as forgetting
+FORGETTING_RATIO = 1.5
+# the D0 loss is the mean over this many fixed batches (seeded, the same for π0 and the fine-tune)
+D0_LOSS_BATCHES = 16
+
+
+def learning_rate_schedule(settings: FinetuneSettings, peak: float) -> Callable[[int, int], float]:
+    """``rate(step, total)``: linear warm-up to ``peak`` over ``warmup_steps``, then constant or cosine to 0."""
+    warmup = settings.warmup_steps
+
+    def rate(step: int, total: int) -> float:
+        if warmup and step < warmup:
+            return peak * (step + 1) / warmup
+        if settings.schedule == "constant":
+            return peak
+        span = max(1, total - warmup)
+        return peak * 0.5 * (1.0 + math.cos(math.pi * min(1.0, (step - warmup) / span)))
+
+    return rate
+
+
+def d0_loss(policy: Policy, d0: Path, batches: int = D0_LOSS_BATCHES, seed: int = 0) -> float:
+    """Mean eval-mode loss of ``policy`` over ``batches`` seeded batches of D0's training demos."""
+    cfg = policy.config
+    data = training_dataset(
+        [d0],
+        policy.spec,
+        frame_stack=cfg.frame_stack,
+        seq_length=cfg.seq_length,
+        dataset_keys=getattr(policy, "dataset_keys", ("actions",)),
+    )
+    loader = batch_loader(data, cfg.batch_size, seed)
+    losses = [policy.loss(batch) for _, batch in zip(range(batches), loader, strict=False)]
+    return float(np.mean(losses))
+
+
+def _load_base_optimizer_state(policy: Policy, base: Path) -> None:
+    path = base / OPTIMIZER
+    if not path.is_file():
+        raise VantageError(
+            f"{base}: π0 has no {OPTIMIZER} (trained before optimizer state was saved): "
+            "set the fine-tune's optimizer_state to fresh, or retrain π0"
+        )
+    states = torch.load(path, map_location=policy.device, weights_only=False)
+    optimizers = policy.optimizers()
+    if len(states) != len(optimizers):
+        raise VantageError(f"{path}: {len(states)} optimizer states for {len(optimizers)} optimizers: retrain π0")
+    for optimizer, state in zip(optimizers, states, strict=True):
+        optimizer.load_state_dict(state)
+
+
+def finetune(
+    base: str | os.PathLike[str],
+    datasets: Sequence[str | os.PathLike[str]],
+    out: str | os.PathLike[str],
+    *,
+    seed: int = 0,
+    overrides: dict[str, Any] | None = None,
+    device: str = "cpu",
+    threads: int = 1,
+    progress: bool = True,
+) -> Checkpoint:
+    """Fine-tune from π0's exact weights on ``datasets`` (D0 first, then Dθ …) with the preset's settings.
+
+    ``overrides`` replace fields of the family's :class:`FinetuneSettings` for this preset. The
+    result's metadata holds the settings and the forgetting check (``d0_loss``: π0's and the
+    fine-tune's loss on D0, their ratio, and ``forgetting``: whether it passed ``FORGETTING_RATIO``).
+    """
+    policy, base_ckpt = load_policy(base, resolve_device(device))
+    meta0 = base_ckpt.meta
+    if meta0.get("base") is not None:
+        raise VantageError(
+            f"{base}: this is a fine-tune of {meta0['base']['path']}: fine-tune from π0 itself, "
+            "never from an earlier fine-tune"
+        )
+    paths = [Path(p) for p in datasets]
+    if not paths:
+        raise VantageError("no dataset given: pass --dataset D0.hdf5 --dataset Dθ.hdf5")
+    settings = get_family(meta0["family"]).finetune_settings(meta0.get("preset", ""), overrides)
+    record = datasets_record(paths)
+    key = run_key({"base": base_ckpt.key, "datasets": record, "seed": seed, "settings": settings.model_dump()})
+    if found := existing_checkpoint(Path(out), key):
+        return found
+    set_threads(threads)
+    seed_everything(seed)
+    start = weights_digest(policy)
+    if start != meta0.get("weights_sha256", start):
+        raise VantageError(f"{base}: {WEIGHTS} changed since it was trained: retrain π0")
+    if settings.optimizer_state == "base":
+        _load_base_optimizer_state(policy, base_ckpt.path)
+    peak = settings.learning_rate or policy.config.learning_rate
+    before = d0_loss(policy, paths[0])
+    fitted = fit(
+        policy,
+        paths,
+        settings.steps,
+        settings.epochs,
+        seed,
+        progress,
+        f"finetune {meta0['family']}",
+        learning_rate=learning_rate_schedule(settings, peak),
+        base_fraction=settings.base_fraction,
+    )
+    after = d0_loss(policy, paths[0])
+    ratio = after / before if before > 0 else math.inf
+    meta = {
+        **{k: meta0[k] for k in ("family", "preset", "config", "spec")},
+        "seed": seed,
+        "datasets": record,
+        "base": {"path": str(base_ckpt.path), "key": base_ckpt.key},
+        "finetune": settings.model_dump(mode="json"),
+        "learning_rate": peak,
+        "initial_weights_sha256": start,
+        "key": key,
+        "d0_loss": {"base": before, "finetune": after, "ratio": ratio, "forgetting": bool(ratio > FORGETTING_RATIO)},
+        **fitted,
+    }
+    return write_checkpoint(Path(out), policy, meta)
+
+
+def forgetting_warning(checkpoint: Checkpoint) -> str | None:
+    """One line when a fine-tune's loss on D0 ended markedly above π0's; None otherwise (or unmeasured)."""
+    check = checkpoint.meta.get("d0_loss")
+    if not check or not check.get("forgetting"):
+        return None
+    return (
+        f"warning: {checkpoint.path}: loss on D0 rose from π0's {check['base']:.4f} to {check['finetune']:.4f} "
+        f"({check['ratio']:.2f}×): the fine-tune is forgetting the default view; lower the fine-tune's "
+        "learning_rate or add warmup_steps"
+    )
