@@ -35,10 +35,12 @@ from policies import lift_default_dataset
 from vantage.data.render import render_dataset
 from vantage.evaluation import CheckpointPolicy, evaluate
 from vantage.fileio import write_json
-from vantage.finetuning import finetune
+from vantage.finetuning import d0_loss, finetune
 from vantage.pipeline.artifacts import content_key, view_name
 from vantage.pipeline.results import wilson_interval
-from vantage.training import train
+from vantage.policies import get_family
+from vantage.policies.base import FinetuneSettings
+from vantage.training import load_policy, train
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint, resolve_view_set
 
 WORK = ROOT / "runs" / "finetune_bench"
@@ -49,10 +51,15 @@ PROBE_VIEW = Viewpoint(25.71, 0)
 VIEWS = [Viewpoint(-51.43, 0), Viewpoint(25.71, 0), Viewpoint(0, -30), Viewpoint(-25.71, 30), Viewpoint(77.14, 30)]
 #: the probe's arms: fine-tune settings (overrides of the family's FinetuneSettings)
 ARMS: dict[str, dict[str, Any]] = {
-    "lr1e-3 const 500 (old)": {"learning_rate": 1e-3, "steps": 500},
-    "lr1e-3 +π0 Adam 500": {"learning_rate": 1e-3, "steps": 500, "optimizer_state": "base"},
-    "lr1e-4 warm100 1500": {"learning_rate": 1e-4, "warmup_steps": 100, "steps": 1500},
-    "lr1e-3 warm100 cos 1500": {"learning_rate": 1e-3, "warmup_steps": 100, "schedule": "cosine", "steps": 1500},
+    "lr 1e-3, 500 steps (the old run configs)": {"learning_rate": 1e-3, "steps": 500},
+    "lr 1e-3, 500 steps, π0's Adam moments": {"learning_rate": 1e-3, "steps": 500, "optimizer_state": "base"},
+    "lr 1e-4, warm-up 100, 3 epochs": {"learning_rate": 1e-4, "warmup_steps": 100, "epochs": 3},
+    "lr 1e-3, warm-up 100, cosine, 3 epochs": {
+        "learning_rate": 1e-3,
+        "warmup_steps": 100,
+        "schedule": "cosine",
+        "epochs": 3,
+    },
 }
 
 
@@ -66,12 +73,12 @@ def render(view: Viewpoint) -> Path:
     return render_dataset(DATA / "demos.hdf5", view, DATA / f"{view_name(view)}.hdf5", workers=1, progress=False).path
 
 
-def success(policy: Path, views: list[Viewpoint], rollouts: int, seed: int = 0) -> dict[str, int]:
+def success(policy: Path, views: list[Viewpoint], rollouts: int, work: Path, seed: int = 0) -> dict[str, int]:
     """Successes summed over ``views`` × ``rollouts``; each view's result is a file, found again on a rerun."""
     key = json.loads((policy / "policy.json").read_text())["key"]
     total = {"successes": 0, "trials": 0}
     for view in views:
-        path = WORK / "evaluations" / f"{content_key(key, view.as_list(), rollouts, seed)}.json"
+        path = work / "evaluations" / f"{content_key(key, view.as_list(), rollouts, seed)}.json"
         if not path.exists():
             result = evaluate(CheckpointPolicy(str(policy)), "Lift", [view], rollouts=rollouts, seed=seed,
                               workers=1, progress=False)  # fmt: skip
@@ -84,13 +91,17 @@ def success(policy: Path, views: list[Viewpoint], rollouts: int, seed: int = 0) 
     return total
 
 
-def arm(name: str, view: Viewpoint | None, overrides: dict[str, Any], evaluations: dict[str, tuple]) -> dict:
+def arm(
+    name: str, view: Viewpoint | None, overrides: dict[str, Any], evaluations: dict[str, tuple], pi0: Path, work: Path
+) -> dict:
     """Fine-tune π0 on D0 ∪ Dθ (D0 ∪ D0 when ``view`` is None) with ``overrides``, then evaluate."""
     d0 = DATA / f"{view_name(DEFAULT_VIEW)}.hdf5"
     second = d0 if view is None else render(view)
-    folder = WORK / "ft" / content_key(name, None if view is None else view.as_list(), overrides)
+    settings = get_family("bc").finetune_settings("cpu", overrides)
+    # named by what it trains on and how: a probe arm that equals the preset is the same fine-tune
+    folder = work / "ft" / content_key(None if view is None else view.as_list(), settings.model_dump(mode="json"))
     started = time.perf_counter()
-    checkpoint = finetune(PI0, [d0, second], folder, seed=0, overrides=overrides, progress=False)
+    checkpoint = finetune(pi0, [d0, second], folder, seed=0, overrides=overrides, progress=False)
     minutes = (time.perf_counter() - started) / 60
     result = {
         "arm": name,
@@ -99,18 +110,28 @@ def arm(name: str, view: Viewpoint | None, overrides: dict[str, Any], evaluation
         "overrides": overrides,
         "settings": checkpoint.meta["finetune"],
         "steps": checkpoint.meta["steps"],
-        "d0_loss": checkpoint.meta["d0_loss"],
+        "d0_loss": d0_loss_ratios(checkpoint.path, pi0, d0),
         "finetune_minutes": None if checkpoint.reused else round(minutes, 1),
     }
     for label, (views, rollouts) in evaluations.items():
-        result[label] = success(checkpoint.path, views, rollouts)
+        result[label] = success(checkpoint.path, views, rollouts, work)
     return result
 
 
-def base_result(evaluations: dict[str, tuple]) -> dict:
+def d0_loss_ratios(tuned: Path, pi0: Path, d0: Path) -> dict[str, float]:
+    """The fine-tune's eval-mode loss over π0's on D0's held-out (valid) and training demos."""
+    policies = [load_policy(tuned)[0], load_policy(pi0)[0]]
+    ratios = {}
+    for split in ("valid", "train"):
+        ft, base = (d0_loss(p, d0, split) for p in policies)
+        ratios[split] = ft / base
+    return ratios
+
+
+def base_result(evaluations: dict[str, tuple], pi0: Path, work: Path) -> dict:
     result = {"arm": "π0", "data": "D0"}
     for label, (views, rollouts) in evaluations.items():
-        result[label] = success(PI0, views, rollouts)
+        result[label] = success(pi0, views, rollouts, work)
     return result
 
 
@@ -131,14 +152,14 @@ def fmt(count: dict[str, int] | None) -> str:
 
 
 def run_parallel(jobs: list[tuple], workers: int) -> list[dict]:
-    """``arm(*job)`` for every job on ``workers`` spawned processes (one torch thread each), in order."""
+    """``arm(*job)`` (``base_result`` for π0) for every job on ``workers`` spawned processes, in order."""
     context = multiprocessing.get_context("spawn")
     with futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
-        return list(pool.map(_arm_or_base, jobs))
+        return list(pool.map(_arm_or_base, [(*job, PI0, WORK) for job in jobs]))
 
 
 def _arm_or_base(job: tuple) -> dict:
-    return base_result(job[1]) if job[0] == "π0" else arm(*job)
+    return base_result(*job[1:]) if job[0] == "π0" else arm(*job)
 
 
 def probe(args: argparse.Namespace) -> dict:
@@ -166,6 +187,11 @@ def preset_run(args: argparse.Namespace) -> dict:
             base["default view"])}  # fmt: skip
 
 
+def _ratios(arm_result: dict) -> str:
+    ratios = arm_result["d0_loss"]
+    return f"{ratios['valid']:.2f} / {ratios['train']:.2f}"
+
+
 def probe_markdown(result: dict, command: str) -> str:
     arms = result["arms"]
     base = arms[0]
@@ -173,8 +199,8 @@ def probe_markdown(result: dict, command: str) -> str:
     for i in range(1, len(arms), 2):
         same, view = arms[i], arms[i + 1]
         rows.append(
-            f"| {same['arm']} | {fmt(same['default view'])} | {same['d0_loss']['ratio']:.2f} | "
-            f"{fmt(view['at θ'])} | {fmt(view['default view'])} | {view['d0_loss']['ratio']:.2f} |"
+            f"| {same['arm']} | {fmt(same['default view'])} | {_ratios(same)} | "
+            f"{fmt(view['at θ'])} | {fmt(view['default view'])} | {_ratios(view)} |"
         )
     theta = tuple(result["probe_view"])
     return f"""## Fine-tuning: the settings probed side by side
@@ -182,11 +208,12 @@ def probe_markdown(result: dict, command: str) -> str:
 π0 = BC `cpu` preset on 200 scripted Lift demos (the capability benchmark's); each arm fine-tunes from
 π0 on D0 ∪ D0 and on D0 ∪ Dθ, θ = {theta}; {result["rollouts"]} rollouts per cell on evaluation seed 0
 (the same scenes for every arm); success with its 95% Wilson interval; "D0 loss ×" is the
-fine-tune's eval-mode loss on D0 over π0's (the forgetting check of `vantage finetune`).
+fine-tune's eval-mode loss over π0's on D0's 20 held-out demos / on its 180 training demos (the
+held-out one is the forgetting check of `vantage finetune`).
 
 π0: {fmt(base["default view"])} at (0, 0), {fmt(base["at θ"])} at θ.
 
-| arm | D0 ∪ D0: at (0, 0) | D0 loss × | D0 ∪ Dθ: at θ | D0 ∪ Dθ: at (0, 0) | D0 loss × |
+| arm | D0 ∪ D0: at (0, 0) | D0 loss × held-out / train | D0 ∪ Dθ: at θ | D0 ∪ Dθ: at (0, 0) | D0 loss × |
 |---|---|---:|---|---|---:|
 {chr(10).join(rows)}
 
@@ -197,22 +224,21 @@ Reproduce: `{command}` (writes `benchmarks/results/finetune_probe.json`).
 def preset_markdown(result: dict, command: str) -> str:
     arms = result["arms"]
     base, same = arms[0], arms[1]
-    settings = same["settings"]
+    settings, n = same["settings"], result["rollouts"]
     rows = [
-        f"| {tuple(a['view'])} | {fmt(a['at θ'])} | {fmt(a['default view'])} | {fmt(a['subset26'])} |"
-        f" {a['d0_loss']['ratio']:.2f} |"
+        f"| {tuple(a['view'])} | {fmt(a['at θ'])} | {fmt(a['default view'])} | {fmt(a['subset26'])} | {_ratios(a)} |"
         for a in arms[2:]
     ]
     return f"""## Fine-tuning: the preset's settings on five views
 
-BC `cpu` preset fine-tune settings ({", ".join(f"{k} {v}" for k, v in settings.items() if v is not None)}),
+BC `cpu` preset fine-tune settings ({FinetuneSettings(**settings).describe()}),
 π0 of the capability benchmark (200 scripted Lift demos). Evaluation seed 0, success with its 95% Wilson interval.
 
 - π0 at (0, 0): {fmt(base["default view"])}; over the 26-view subset × 2: {fmt(base["subset26"])}.
-- Fine-tune on D0 ∪ D0 at (0, 0): {fmt(same["default view"])} (D0 loss × {same["d0_loss"]["ratio"]:.2f});
+- Fine-tune on D0 ∪ D0 at (0, 0): {fmt(same["default view"])} (D0 loss × held-out / train {_ratios(same)});
   two-proportion z against π0: {result["z_d0_d0"]:+.2f}.
 
-| θ | D0 ∪ Dθ at θ ({result["rollouts"]}) | at (0, 0) ({result["rollouts"]}) | over the 26-view subset × 2 | D0 loss × |
+| θ | D0 ∪ Dθ at θ ({n}) | at (0, 0) ({n}) | over the 26-view subset × 2 | D0 loss × held-out / train |
 |---|---|---|---|---:|
 {chr(10).join(rows)}
 

@@ -88,7 +88,7 @@ def main() -> None:
         "name": args.name,
         "task": cfg.task,
         "policy": {"family": cfg.policy.family, "preset": cfg.policy.preset, "demos": cfg.demos.episodes},
-        "finetune": cfg.finetune.model_dump(),
+        "finetune": cfg.finetune_settings().model_dump(mode="json"),
         "objective": {"views": [v.as_list() for v in ev.objective_views()], "rollouts": ev.rollouts, "seed": ev.seed},
         "config": args.config,
         "command": reproduce_command("lift_landscape.py", parser, args),
@@ -103,10 +103,10 @@ def main() -> None:
         f"landscape_{args.name}",
         f"""## A recorded Lift landscape (`benchmarks/landscapes/{args.name}.json`)
 
-`{landscape["command"]}`: π0 of the Lift table run above, fine-tuned ({cfg.finetune.steps} steps on D0 ∪ Dθ) at
-each of the config's {len(records)} candidate mounts and evaluated over the objective's
-{len(ev.objective_views())} views × {ev.rollouts} rollouts (successes / trials below). Each candidate is the run's
-own job, so the fine-tunes the Lift run made were reused by key and the rest filled in. Median work per
+`{landscape["command"]}`: π0 of the Lift table run above, fine-tuned on D0 ∪ Dθ
+({cfg.finetune_settings().describe()}) at each of the config's {len(records)} candidate mounts and evaluated over
+the objective's {len(ev.objective_views())} views × {ev.rollouts} rollouts (successes / trials below). Each
+candidate is the run's own job, so the fine-tunes the Lift run made were reused by key and the rest filled in. Median work per
 candidate on one core: {cost}, so about {sum(per.values()) * len(records):.0f} CPU-minutes for the whole landscape
 (two candidates at a time on this 2-core machine); this last sitting took {landscape["last_sitting_wall_s"] / 60:.1f}
 min wall.

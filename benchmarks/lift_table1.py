@@ -106,11 +106,11 @@ def main() -> None:
     markdown = f"""## Lift at CPU scale: the paper's Table 1 and Table 2 (BC, `cpu` preset)
 
 `{reproduce_command("lift_table1.py", parser, args)}` = `vantage run {args.config} --out {args.out} --resume`:
-{cfg.demos.episodes} scripted demos, π0 = BC `cpu` preset on D0, every fine-tune {cfg.finetune.steps} steps from π0 on
-D0 ∪ Dθ; budget {cfg.study.n_init} initial views + {cfg.study.rounds} rounds of {cfg.study.q} for grid, standard and
-vantage, over the config's 21 candidate mounts; VR-1 and VR-8 are one fine-tune each on 1 or 8 random
-mounts. Every strategy shares π0, the demonstrations and the evaluation seeds. Objective (what the search
-maximizes): {len(ev["views"])} views of grid67 (listed in the config) × {ev["rollouts"]} rollouts, scene seed
+{cfg.demos.episodes} scripted demos, π0 = BC `cpu` preset on D0, every fine-tune from π0 on D0 ∪ Dθ
+({cfg.finetune_settings().describe()}); budget {cfg.study.n_init} initial views + {cfg.study.rounds} rounds of
+{cfg.study.q} for grid, standard and vantage, over the config's 21 candidate mounts; VR-1 and VR-8 are one
+fine-tune each on 1 or 8 random mounts. Every strategy shares π0, the demonstrations and the evaluation seeds.
+Objective (what the search maximizes): {len(ev["views"])} views of grid67 (listed in the config) × {ev["rollouts"]} rollouts, scene seed
 {ev["seed"]}. The tables re-evaluate π0 and each selection on {held_out(ev)}: "over Θ" = the same
 {len(ev["final_views"])} views × {ev["final_rollouts"]} rollouts, "dynamic" = the six moving-camera paths ×
 {ev["final_rollouts"]}, "default view" = (0, 0) × {ev["final_rollouts"]}. Cells: success % (mean over cameras)

@@ -13,8 +13,9 @@ demos:
 policy:
   family: bc
   preset: cpu
-finetune:
-  steps: 500
+# every fine-tune: the BC cpu preset's fine-tune settings (warm-up + cosine, 3 epochs ≈ 1770 steps here);
+# the table recorded in BENCHMARKS.md was measured with the earlier 500 steps at a constant 1e-3
+finetune: {}
 evaluation:
   # a documented 26-view subset of grid67: h ∈ {±90, ±45, 0} on the v = -30, 0, 15, 30 rows,
   # h ∈ {±90, ±30, 0} on the v = -15 row, and the overhead view (0, -45); 2 rollouts each

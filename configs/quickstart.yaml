@@ -10,8 +10,8 @@ demos:
 policy:
   family: bc
   preset: cpu
-finetune:
-  steps: 300              # each fine-tune restarts from π0 on D0 ∪ Dθ
+# each fine-tune restarts from π0 on D0 ∪ Dθ with the preset's fine-tune settings (3 epochs ≈ 270 steps here)
+finetune: {}
 evaluation:
   # the BO objective: success over these 8 views (the default view and moderate ones around it;
   # grid:NxM would include Θ's edges: overhead and table-level views)

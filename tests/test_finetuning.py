@@ -145,3 +145,25 @@ def test_bad_settings_are_one_line_errors(pi0, lift_default, tmp_path):
     with pytest.raises(VantageError, match=r"bc fine-tune: base_fraction"):
         finetune(pi0.path, [lift_default], tmp_path / "x", overrides={"base_fraction": 2}, progress=False)
     assert not (tmp_path / "x").exists()
+
+
+def test_forgetting_check_uses_d0s_held_out_demos_when_it_has_them(pi0, lift_default, tmp_path):
+    import shutil
+
+    import h5py
+
+    from vantage.data.hdf5 import write_masks
+    from vantage.finetuning import d0_loss, held_out_split
+
+    assert held_out_split(lift_default) == "train"  # 3 demos: no valid split
+    split = tmp_path / "d0_split.hdf5"
+    shutil.copy(lift_default, split)
+    with h5py.File(split, "a") as f:
+        del f["mask"]
+        write_masks(f, {"train": ["demo_0", "demo_1"], "valid": ["demo_2"]})
+    assert held_out_split(split) == "valid"
+    policy, _ = load_policy(pi0.path)
+    assert d0_loss(policy, split, "valid") != d0_loss(policy, split, "train")
+    tuned = finetune(pi0.path, [split], tmp_path / "ft", overrides={"steps": 2}, progress=False)
+    assert tuned.meta["d0_loss"]["split"] == "valid"
+    assert tuned.meta["d0_loss"]["base"] == pytest.approx(d0_loss(policy, split, "valid"))

@@ -81,7 +81,7 @@ def test_cli_train_and_finetune(lift_default, lift_view, tmp_path):
         "--out", str(tmp_path / "ft"), "--steps", "2",
     )  # fmt: skip
     assert tuned.returncode == 0 and tuned.stdout.startswith("fine-tuned"), tuned.stderr
-    assert "loss on D0: π0 " in tuned.stdout and "warning" not in tuned.stderr
+    assert "loss on D0 (train demos): π0 " in tuned.stdout and "warning" not in tuned.stderr
     broken = vantage(
         "finetune", "--base", str(out), "--dataset", str(lift_default), "--dataset", str(lift_view),
         "--out", str(tmp_path / "ft_broken"), "--steps", "3", "--lr", "1.0",

@@ -6,8 +6,10 @@ warm-up, schedule, length, D0's share of each batch, whether Adam's moments carr
 :class:`~vantage.policies.base.FinetuneSettings`: the preset's measured choice, with overrides.
 
 The forgetting check: before and after training, the policy's loss (eval mode, fixed batches) on
-D0 alone. π0 was trained to a low loss there; a fine-tune that ends markedly above it has
-forgotten part of the default view, which its success at (0, 0) then shows.
+D0's held-out demos (``mask/valid``; its training demos when it has none). Measured on Lift with BC
+(BENCHMARKS.md), the fine-tunes that lost success at (0, 0) (20/30 and 26/30 against π0's 29/30)
+ended 13% and 23% above π0's held-out loss, those that kept it 15% below; the loss on D0's training
+demos fell for all of them (the fine-tune trains on them too), so it cannot tell them apart.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from vantage.data.hdf5 import open_dataset, read_mask
 from vantage.errors import VantageError
 from vantage.policies import get_family
 from vantage.policies.base import FinetuneSettings, Policy
@@ -41,10 +44,10 @@ from vantage.training import (
     write_checkpoint,
 )
 
-# a fine-tune whose D0 loss ends above this multiple of π0's is reported as forgetting
-FORGETTING_RATIO = 1.5
-# the D0 loss is the mean over this many fixed batches (seeded, the same for π0 and the fine-tune)
-D0_LOSS_BATCHES = 16
+# a fine-tune whose held-out D0 loss ends above this multiple of π0's is reported as forgetting
+FORGETTING_RATIO = 1.1
+# the D0 loss is the mean over at most this many fixed batches (seeded, the same for π0 and the fine-tune)
+D0_LOSS_BATCHES = 32
 
 
 def learning_rate_schedule(settings: FinetuneSettings, peak: float) -> Callable[[int, int], float]:
@@ -62,14 +65,21 @@ def learning_rate_schedule(settings: FinetuneSettings, peak: float) -> Callable[
     return rate
 
 
-def d0_loss(policy: Policy, d0: Path, batches: int = D0_LOSS_BATCHES, seed: int = 0) -> float:
-    """Mean eval-mode loss of ``policy`` over ``batches`` seeded batches of D0's training demos."""
+def held_out_split(d0: Path) -> str:
+    """``valid`` when D0 has held-out demos, else ``train``."""
+    with open_dataset(d0) as f:
+        return "valid" if read_mask(f, "valid") else "train"
+
+
+def d0_loss(policy: Policy, d0: Path, split: str, batches: int = D0_LOSS_BATCHES, seed: int = 0) -> float:
+    """Mean eval-mode loss of ``policy`` over at most ``batches`` seeded batches of D0's ``split`` demos."""
     cfg = policy.config
     data = training_dataset(
         [d0],
         policy.spec,
         frame_stack=cfg.frame_stack,
         seq_length=cfg.seq_length,
+        split=split,
         dataset_keys=getattr(policy, "dataset_keys", ("actions",)),
     )
     loader = batch_loader(data, cfg.batch_size, seed)
@@ -106,8 +116,8 @@ def finetune(
     """Fine-tune from π0's exact weights on ``datasets`` (D0 first, then Dθ …) with the preset's settings.
 
     ``overrides`` replace fields of the family's :class:`FinetuneSettings` for this preset. The
-    result's metadata holds the settings and the forgetting check (``d0_loss``: π0's and the
-    fine-tune's loss on D0, their ratio, and ``forgetting``: whether it passed ``FORGETTING_RATIO``).
+    result's metadata holds the settings and the forgetting check (``d0_loss``: the split used, π0's
+    and the fine-tune's loss on it, their ratio, and ``forgetting``: whether it passed ``FORGETTING_RATIO``).
     """
     policy, base_ckpt = load_policy(base, resolve_device(device))
     meta0 = base_ckpt.meta
@@ -132,7 +142,8 @@ def finetune(
     if settings.optimizer_state == "base":
         _load_base_optimizer_state(policy, base_ckpt.path)
     peak = settings.learning_rate or policy.config.learning_rate
-    before = d0_loss(policy, paths[0])
+    split = held_out_split(paths[0])
+    before = d0_loss(policy, paths[0], split)
     fitted = fit(
         policy,
         paths,
@@ -144,7 +155,7 @@ def finetune(
         learning_rate=learning_rate_schedule(settings, peak),
         base_fraction=settings.base_fraction,
     )
-    after = d0_loss(policy, paths[0])
+    after = d0_loss(policy, paths[0], split)
     ratio = after / before if before > 0 else math.inf
     meta = {
         **{k: meta0[k] for k in ("family", "preset", "config", "spec")},
@@ -155,7 +166,13 @@ def finetune(
         "learning_rate": peak,
         "initial_weights_sha256": start,
         "key": key,
-        "d0_loss": {"base": before, "finetune": after, "ratio": ratio, "forgetting": bool(ratio > FORGETTING_RATIO)},
+        "d0_loss": {
+            "split": split,
+            "base": before,
+            "finetune": after,
+            "ratio": ratio,
+            "forgetting": bool(ratio > FORGETTING_RATIO),
+        },
         **fitted,
     }
     return write_checkpoint(Path(out), policy, meta)
@@ -167,7 +184,8 @@ def forgetting_warning(checkpoint: Checkpoint) -> str | None:
     if not check or not check.get("forgetting"):
         return None
     return (
-        f"warning: {checkpoint.path}: loss on D0 rose from π0's {check['base']:.4f} to {check['finetune']:.4f} "
+        f"warning: {checkpoint.path}: loss on D0 ({check['split']} demos) rose from π0's {check['base']:.4f} "
+        f"to {check['finetune']:.4f} "
         f"({check['ratio']:.2f}×): the fine-tune is forgetting the default view; lower the fine-tune's "
         "learning_rate or add warmup_steps"
     )

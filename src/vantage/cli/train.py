@@ -87,7 +87,10 @@ def run_finetune(args: argparse.Namespace) -> int:
     _report("fine-tuned", checkpoint)
     check = checkpoint.meta.get("d0_loss")
     if check:
-        print(f"loss on D0: π0 {check['base']:.4f}, fine-tune {check['finetune']:.4f} ({check['ratio']:.2f}×)")
+        print(
+            f"loss on D0 ({check['split']} demos): π0 {check['base']:.4f}, fine-tune {check['finetune']:.4f} "
+            f"({check['ratio']:.2f}×)"
+        )
     if warning := forgetting_warning(checkpoint):
         print(warning, file=sys.stderr)
     return 0

@@ -101,6 +101,19 @@ class FinetuneSettings(BaseModel):
         "fresh", description="fresh optimizer, or start from π0's saved moments (Adam's m and v)"
     )
 
+    def describe(self) -> str:
+        """A short human summary, e.g. ``lr 0.001, warm-up 100, cosine, 3 epochs``."""
+        parts = [f"lr {self.learning_rate:g}" if self.learning_rate else "π0's lr"]
+        if self.warmup_steps:
+            parts.append(f"warm-up {self.warmup_steps}")
+        parts.append(self.schedule)
+        parts.append(f"{self.steps} steps" if self.steps else f"{self.epochs} epochs")
+        if self.base_fraction is not None:
+            parts.append(f"D0 share {self.base_fraction:g}")
+        if self.optimizer_state == "base":
+            parts.append("π0's optimizer state")
+        return ", ".join(parts)
+
 
 class Policy(ABC):
     """A trainable visuomotor policy. Subclasses set ``family`` and ``config_class``."""

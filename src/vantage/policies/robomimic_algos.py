@@ -276,6 +276,13 @@ FAMILIES: dict[str, Family] = {
             "cpu": {**_CPU_ENCODER, "batch_size": 32, "epochs": 30, "learning_rate": 1e-3, "crop": 76},
             "paper": {**_PAPER_ENCODER, "batch_size": 16, "epochs": 600, "actor_layers": (1024, 1024)},
         },
+        finetune_presets={
+            # measured on 200 Lift demos (BENCHMARKS.md, "Fine-tuning"): 500 steps at a constant 1e-3 kept
+            # 20/30 at (0, 0) after D0 ∪ Dθ (π0: 29/30); warm-up + cosine over 3 epochs kept 28/30 and
+            # learnt θ as well (26/30); carrying π0's Adam moments did not help (20/30 at θ)
+            "cpu": {"learning_rate": 1e-3, "warmup_steps": 100, "schedule": "cosine", "epochs": 3},
+            "paper": {"epochs": 50},  # the paper's fine-tune length
+        },
     ),
     "bc_rnn": Family(
         "bc_rnn",
