@@ -111,10 +111,11 @@ def main() -> None:
 {cfg.study.q} for grid, standard and vantage, over the config's 21 candidate mounts; VR-1 and VR-8 are one
 fine-tune each on 1 or 8 random mounts. Every strategy shares π0, the demonstrations and the evaluation seeds.
 Objective (what the search maximizes): {len(ev["views"])} views of grid67 (listed in the config) ×
-{ev["rollouts"]} rollouts, scene seed {ev["seed"]}. The tables re-evaluate π0 and each selection on {held_out(ev)}: "over Θ" = the same
-{len(ev["final_views"])} views × {ev["final_rollouts"]} rollouts, "dynamic" = the six moving-camera paths ×
-{ev["final_rollouts"]}, "default view" = (0, 0) × {ev["final_rollouts"]}. Cells: success % (mean over cameras)
-[95% Wilson interval]; the default-view cell is {ev["final_rollouts"]} rollouts, so its interval is wide.
+{ev["rollouts"]} rollouts, scene seed {ev["seed"]}. The tables re-evaluate π0 and each selection on
+{held_out(ev)}: "over Θ" = the same {len(ev["final_views"])} views × {ev["final_rollouts"]} rollouts,
+"dynamic" = the six moving-camera paths × {ev["final_rollouts"]}, "default view" = (0, 0) × {ev["final_rollouts"]}.
+Cells: success % (mean over cameras) [95% Wilson interval]; the default-view cell is {ev["final_rollouts"]}
+rollouts, so its interval is wide.
 Run {results["created"]} → {results["finished"]}; {wall_note(results)}. Work done in this run folder,
 summed over worker processes: {work}.{reused_note(minutes)}
 
