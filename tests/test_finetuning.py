@@ -58,6 +58,7 @@ def test_the_presets_finetune_settings_are_the_ones_applied(pi0, lift_default, l
     assert still.meta["learning_rate"] == 1e-9 and still.meta["finetune"]["steps"] == 3
     assert _largest_change(still, pi0) < 1e-7
     moved = finetune(pi0.path, data, tmp_path / "moved", overrides={"learning_rate": 1e-3}, progress=False)
+    assert moved.meta["finetune"]["warmup_steps"] == 0  # the (patched) preset's, not the real one's 100
     assert _largest_change(moved, pi0) > 1e-3  # three Adam steps of ~1e-3 each
     assert moved.key != still.key  # the settings are part of the fine-tune's key
 
@@ -66,7 +67,7 @@ def test_fresh_adam_first_step_is_the_full_rate_pi0_moments_are_not(pi0, lift_de
     """A fresh Adam's first update is lr·sign(g) on every weight; π0's saved moments give a scaled step."""
 
     def first_step_sizes(optimizer_state: str) -> np.ndarray:
-        overrides = {"learning_rate": 1e-3, "steps": 1, "optimizer_state": optimizer_state}
+        overrides = {"learning_rate": 1e-3, "warmup_steps": 0, "steps": 1, "optimizer_state": optimizer_state}
         tuned = finetune(pi0.path, [lift_default], tmp_path / optimizer_state, overrides=overrides, progress=False)
         ta, tb = _tensors(tuned), _tensors(pi0)
         deltas = torch.cat([(ta[k] - tb[k]).abs().flatten() for k in ta if ta[k].is_floating_point()])
@@ -133,7 +134,8 @@ def test_forgetting_check_flags_a_broken_finetune_and_passes_a_gentle_one(pi0, l
     check = gentle.meta["d0_loss"]
     assert check["ratio"] == pytest.approx(1.0, abs=0.05) and not check["forgetting"]
     assert forgetting_warning(gentle) is None
-    broken = finetune(pi0.path, data, tmp_path / "broken", overrides={"steps": 3, "learning_rate": 1.0}, progress=False)
+    overrides = {"steps": 3, "learning_rate": 1.0, "warmup_steps": 0}
+    broken = finetune(pi0.path, data, tmp_path / "broken", overrides=overrides, progress=False)
     assert broken.meta["d0_loss"]["forgetting"] and broken.meta["d0_loss"]["ratio"] > 1.5
     warning = forgetting_warning(broken)
     assert warning is not None and "\n" not in warning and "learning_rate" in warning

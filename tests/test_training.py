@@ -84,7 +84,7 @@ def test_cli_train_and_finetune(lift_default, lift_view, tmp_path):
     assert "loss on D0 (train demos): π0 " in tuned.stdout and "warning" not in tuned.stderr
     broken = vantage(
         "finetune", "--base", str(out), "--dataset", str(lift_default), "--dataset", str(lift_view),
-        "--out", str(tmp_path / "ft_broken"), "--steps", "3", "--lr", "1.0",
+        "--out", str(tmp_path / "ft_broken"), "--steps", "3", "--lr", "1.0", "--warmup-steps", "0",
     )  # fmt: skip
     assert broken.returncode == 0, broken.stderr
     warnings = [line for line in broken.stderr.splitlines() if line.startswith("warning:")]
