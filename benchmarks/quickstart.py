@@ -3,8 +3,10 @@
 Runs the command in a fresh run folder as a subprocess (what ``make demo`` does) and samples the
 resident memory of its whole process tree (the run, its worker processes and their children)
 every half second; peak = the largest sum seen. Targets (issue #7): ≤ 20 minutes, ≤ 8 GB.
+Afterwards (not timed) π0 and every fine-tune are evaluated at the default view with
+``--default-rollouts`` rollouts each, the same scenes for all: does a fine-tune keep what π0 knew?
 
-    .venv/bin/python benchmarks/quickstart.py [--config configs/quickstart.yaml] [--keep DIR]
+    .venv/bin/python benchmarks/quickstart.py [--config configs/quickstart.yaml] [--keep DIR] [--default-rollouts 20]
 """
 
 from __future__ import annotations
@@ -21,7 +23,10 @@ from pathlib import Path
 import psutil
 
 from _report import RESULTS, ROOT, machine, reproduce_command, update_section
+from vantage.evaluation import CheckpointPolicy, evaluate
 from vantage.fileio import write_json
+from vantage.pipeline.results import wilson_interval
+from vantage.viewpoints import DEFAULT_VIEW
 
 WALL_TARGET_MIN = 20.0
 MEMORY_TARGET_GB = 8.0
@@ -53,17 +58,35 @@ def measure(config: Path, out: Path) -> dict[str, object]:
     return {"wall_s": round(wall, 1), "peak_rss_gb": round(peak / 1e9, 2), "results": results}
 
 
+def default_view_success(policies: list[Path], rollouts: int) -> list[dict[str, int]]:
+    """Successes at (0, 0) of each policy over ``rollouts`` seeded rollouts (scene seed 0 for all)."""
+    out = []
+    for policy in policies:
+        result = evaluate(CheckpointPolicy(str(policy)), "Lift", [DEFAULT_VIEW], rollouts=rollouts, workers=2,
+                          progress=False)  # fmt: skip
+        out.append({"successes": result.cameras[0].successes, "trials": result.cameras[0].trials})
+    return out
+
+
+def _count(c: dict[str, int]) -> str:
+    low, high = wilson_interval(c["successes"] / c["trials"], c["trials"])
+    return f"{c['successes']}/{c['trials']} [{100 * low:.0f}, {100 * high:.0f}]"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", default="configs/quickstart.yaml")
     parser.add_argument("--keep", help="run folder to keep (default: a temporary one)")
+    parser.add_argument("--default-rollouts", type=int, default=20, help="π0 and each fine-tune at (0, 0)")
     args = parser.parse_args()
     config = ROOT / args.config
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(args.keep) if args.keep else Path(tmp) / "run"
         m = measure(config, out)
-    results = m.pop("results")
-    strategy = results["strategies"][0]
+        results = m.pop("results")
+        strategy = results["strategies"][0]
+        tuned = [out / t["policy"] for t in strategy["trials"] if t["policy"]]
+        at_default = default_view_success([out / results["base"]["policy"], *tuned], args.default_rollouts)
     base, best = results["base"]["final"], strategy["final"]
     record = {
         **m,
@@ -73,6 +96,7 @@ def main() -> None:
         "base_over_views": base["views"]["mean"],
         "selected_over_views": best["views"]["mean"] if best else None,
         "selected_view": strategy["best"]["views"] if strategy["best"] else None,
+        "default_view": {"base": at_default[0], "fine_tunes": at_default[1:]},
         "machine": machine(),
     }
     write_json(RESULTS / "quickstart.json", record)
@@ -98,6 +122,9 @@ def main() -> None:
 | {" | ".join(cells)} |
 
 Work done (summed over worker processes, which run side by side): {work}.
+
+At the default view ({args.default_rollouts} rollouts each, scene seed 0, 95% Wilson interval), π0:
+{_count(at_default[0])}; its fine-tunes: {", ".join(_count(c) for c in at_default[1:])}.
 """
     update_section("quickstart", markdown)
     print(markdown)
