@@ -62,6 +62,13 @@ ARMS: dict[str, dict[str, Any]] = {
     },
 }
 
+#: far from the default view the preset's 3 epochs were not enough: the length probed at this view
+FAR_VIEW = Viewpoint(-51.43, 0)
+FAR_ARMS: dict[str, dict[str, Any]] = {
+    "warm-up 100, cosine, 3 epochs (the preset)": {},
+    "warm-up 100, cosine, 6 epochs": {"epochs": 6},
+}
+
 
 def subset26() -> list[Viewpoint]:
     """The Lift comparison's objective: 26 views of grid67 (configs/lift_cpu_table1.yaml)."""
@@ -168,7 +175,12 @@ def probe(args: argparse.Namespace) -> dict:
     for name, overrides in ARMS.items():
         jobs.append((name, None, overrides, {"default view": ([DEFAULT_VIEW], n)}))
         jobs.append((name, PROBE_VIEW, overrides, {"at θ": ([PROBE_VIEW], n), "default view": ([DEFAULT_VIEW], n)}))
-    return {"probe_view": PROBE_VIEW.as_list(), "rollouts": n, "arms": run_parallel(jobs, args.workers)}
+    far = {"at θ": ([FAR_VIEW], n), "default view": ([DEFAULT_VIEW], n)}
+    jobs.extend((name, FAR_VIEW, overrides, far) for name, overrides in FAR_ARMS.items())
+    done = run_parallel(jobs, args.workers)
+    split = 1 + 2 * len(ARMS)
+    return {"probe_view": PROBE_VIEW.as_list(), "far_view": FAR_VIEW.as_list(), "rollouts": n,
+            "arms": done[:split], "far_arms": done[split:]}  # fmt: skip
 
 
 def preset_run(args: argparse.Namespace) -> dict:
@@ -203,6 +215,10 @@ def probe_markdown(result: dict, command: str) -> str:
             f"{fmt(view['at θ'])} | {fmt(view['default view'])} | {_ratios(view)} |"
         )
     theta = tuple(result["probe_view"])
+    far = "\n".join(
+        f"| {a['arm']} | {a['steps']} | {fmt(a['at θ'])} | {fmt(a['default view'])} | {_ratios(a)} |"
+        for a in result["far_arms"]
+    )
     return f"""## Fine-tuning: the settings probed side by side
 
 π0 = BC `cpu` preset on 200 scripted Lift demos (the capability benchmark's); each arm fine-tunes from
@@ -216,6 +232,13 @@ held-out one is the forgetting check of `vantage finetune`).
 | arm | D0 ∪ D0: at (0, 0) | D0 loss × held-out / train | D0 ∪ Dθ: at θ | D0 ∪ Dθ: at (0, 0) | D0 loss × |
 |---|---|---:|---|---|---:|
 {chr(10).join(rows)}
+
+Fine-tune length at a view far from the default, θ = {tuple(result["far_view"])} (the preset's learning-rate settings
+otherwise; D0 ∪ Dθ, the same evaluation scenes):
+
+| arm | steps | at θ | at (0, 0) | D0 loss × held-out / train |
+|---|---:|---|---|---:|
+{far}
 
 Reproduce: `{command}` (writes `benchmarks/results/finetune_probe.json`).
 """
