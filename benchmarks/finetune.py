@@ -49,24 +49,20 @@ PI0 = ROOT / "runs" / "lift_bc0"
 PROBE_VIEW = Viewpoint(25.71, 0)
 #: five views spread over Θ, cell centres of the Lift comparison's 7 × 3 mounts
 VIEWS = [Viewpoint(-51.43, 0), Viewpoint(25.71, 0), Viewpoint(0, -30), Viewpoint(-25.71, 30), Viewpoint(77.14, 30)]
-#: the probe's arms: fine-tune settings (overrides of the family's FinetuneSettings)
+OLD = {"learning_rate": 1e-3, "warmup_steps": 0, "schedule": "constant", "epochs": 5, "steps": 500}
+WARM_COSINE = {"learning_rate": 1e-3, "warmup_steps": 100, "schedule": "cosine"}
+#: the probe's arms: fine-tune settings, every one spelt out (a later preset change must not alter an arm)
 ARMS: dict[str, dict[str, Any]] = {
-    "lr 1e-3, 500 steps (the old run configs)": {"learning_rate": 1e-3, "steps": 500},
-    "lr 1e-3, 500 steps, π0's Adam moments": {"learning_rate": 1e-3, "steps": 500, "optimizer_state": "base"},
-    "lr 1e-4, warm-up 100, 3 epochs": {"learning_rate": 1e-4, "warmup_steps": 100, "epochs": 3},
-    "lr 1e-3, warm-up 100, cosine, 3 epochs": {
-        "learning_rate": 1e-3,
-        "warmup_steps": 100,
-        "schedule": "cosine",
-        "epochs": 3,
-    },
+    "lr 1e-3, 500 steps (the old run configs)": OLD,
+    "lr 1e-3, 500 steps, π0's Adam moments": {**OLD, "optimizer_state": "base"},
+    "lr 1e-4, warm-up 100, 3 epochs": {"learning_rate": 1e-4, "warmup_steps": 100, "schedule": "constant", "epochs": 3},
+    "lr 1e-3, warm-up 100, cosine, 3 epochs": {**WARM_COSINE, "epochs": 3},
 }
-
-#: far from the default view the preset's 3 epochs were not enough: the length probed at this view
+#: far from the default view the 3 epochs were not enough: the length probed at this view
 FAR_VIEW = Viewpoint(-51.43, 0)
 FAR_ARMS: dict[str, dict[str, Any]] = {
-    "warm-up 100, cosine, 3 epochs (the preset)": {},
-    "warm-up 100, cosine, 6 epochs": {"epochs": 6},
+    "lr 1e-3, warm-up 100, cosine, 3 epochs": {**WARM_COSINE, "epochs": 3},
+    "lr 1e-3, warm-up 100, cosine, 6 epochs": {**WARM_COSINE, "epochs": 6},
 }
 
 
