@@ -7,9 +7,11 @@ warm-up, schedule, length, D0's share of each batch, whether Adam's moments carr
 
 The forgetting check: before and after training, the policy's loss (eval mode, fixed batches) on
 D0's held-out demos (``mask/valid``; its training demos when it has none). Measured on Lift with BC
-(BENCHMARKS.md), the fine-tunes that lost success at (0, 0) (20/30 and 26/30 against π0's 29/30)
-ended 13% and 23% above π0's held-out loss, those that kept it 15% below; the loss on D0's training
-demos fell for all of them (the fine-tune trains on them too), so it cannot tell them apart.
+(BENCHMARKS.md, "Fine-tuning"), the two fine-tunes that lost success at (0, 0) by 3 and 9 of 30
+rollouts ended 12% and 7% above π0's held-out loss, the ones that kept it 10% or more below; the
+loss on D0's training demos fell for all of them (the fine-tune trains on them too), so it cannot
+tell them apart. The check does not see every loss: a fine-tune at (−51.4, 0) fell to 24/30 at
+(0, 0) with its held-out loss 21% below π0's.
 """
 
 from __future__ import annotations
@@ -45,7 +47,8 @@ from vantage.training import (
 )
 
 # a fine-tune whose held-out D0 loss ends above this multiple of π0's is reported as forgetting
-FORGETTING_RATIO = 1.1
+# (measured: forgetting fine-tunes 1.07 and 1.12, the others 0.90 or lower)
+FORGETTING_RATIO = 1.05
 # the D0 loss is the mean over at most this many fixed batches (seeded, the same for π0 and the fine-tune)
 D0_LOSS_BATCHES = 32
 
