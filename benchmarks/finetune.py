@@ -14,7 +14,7 @@ Results go to ``benchmarks/results/finetune[_probe].json`` and BENCHMARKS.md; ev
 seed 0 (never a demonstration's scene), the same for every arm.
 
     .venv/bin/python benchmarks/finetune.py --probe [--rollouts 30]
-    .venv/bin/python benchmarks/finetune.py [--rollouts 30] [--base-rollouts 50]
+    .venv/bin/python benchmarks/finetune.py [--rollouts 30] [--base-rollouts 50] [--epochs 6]
 """
 
 from __future__ import annotations
@@ -180,19 +180,20 @@ def probe(args: argparse.Namespace) -> dict:
 
 
 def preset_run(args: argparse.Namespace) -> dict:
+    overrides = {} if args.epochs is None else {"epochs": args.epochs}
     n, nb = args.rollouts, args.base_rollouts
     subset = subset26()
     jobs: list[tuple] = [
         ("π0", {"default view": ([DEFAULT_VIEW], nb), "subset26": (subset, 2)}),
-        ("preset", None, {}, {"default view": ([DEFAULT_VIEW], nb)}),
+        ("preset", None, overrides, {"default view": ([DEFAULT_VIEW], nb)}),
     ]
     for view in VIEWS:
         evaluations = {"at θ": ([view], n), "default view": ([DEFAULT_VIEW], n), "subset26": (subset, 2)}
-        jobs.append(("preset", view, {}, evaluations))
+        jobs.append(("preset", view, overrides, evaluations))
     arms = run_parallel(jobs, args.workers)
     base, same = arms[0], arms[1]
-    return {"rollouts": n, "base_rollouts": nb, "arms": arms, "z_d0_d0": two_proportion_z(same["default view"],
-            base["default view"])}  # fmt: skip
+    z = two_proportion_z(same["default view"], base["default view"])
+    return {"rollouts": n, "base_rollouts": nb, "epochs": args.epochs, "arms": arms, "z_d0_d0": z}
 
 
 def _ratios(arm_result: dict) -> str:
@@ -248,7 +249,8 @@ def preset_markdown(result: dict, command: str) -> str:
         f"| {tuple(a['view'])} | {fmt(a['at θ'])} | {fmt(a['default view'])} | {fmt(a['subset26'])} | {_ratios(a)} |"
         for a in arms[2:]
     ]
-    return f"""## Fine-tuning: the preset's settings on five views
+    title = "the preset's settings" if result.get("epochs") is None else f"the preset with {result['epochs']} epochs"
+    return f"""## Fine-tuning: {title} on five views
 
 BC `cpu` preset fine-tune settings ({FinetuneSettings(**settings).describe()}),
 π0 of the capability benchmark (200 scripted Lift demos). Evaluation seed 0, success with its 95% Wilson interval.
@@ -271,13 +273,14 @@ def main() -> None:
     parser.add_argument("--rollouts", type=int, default=30)
     parser.add_argument("--base-rollouts", type=int, default=50, help="π0 and D0 ∪ D0 at (0, 0)")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--epochs", type=int, help="the five views with this fine-tune length instead of the preset's")
     args = parser.parse_args()
     d0 = lift_default_dataset(DATA, 200)
     train("bc", "cpu", [d0], PI0, seed=0, progress=False)  # the capability benchmark's π0 (found by key)
     result = probe(args) if args.probe else preset_run(args)
     result["machine"] = machine()
     command = reproduce_command("finetune.py", parser, args)
-    name = "finetune_probe" if args.probe else "finetune"
+    name = "finetune_probe" if args.probe else "finetune" if args.epochs is None else f"finetune_epochs{args.epochs}"
     write_json(RESULTS / f"{name}.json", result)
     markdown = (probe_markdown if args.probe else preset_markdown)(result, command)
     update_section(name, markdown)
