@@ -35,7 +35,7 @@ from policies import lift_default_dataset
 from vantage.data.render import render_dataset
 from vantage.evaluation import CheckpointPolicy, evaluate
 from vantage.fileio import write_json
-from vantage.finetuning import d0_loss, finetune
+from vantage.finetuning import d0_batches, finetune, mean_loss
 from vantage.pipeline.artifacts import content_key, view_name
 from vantage.pipeline.results import wilson_interval
 from vantage.policies import get_family
@@ -126,7 +126,8 @@ def d0_loss_ratios(tuned: Path, pi0: Path, d0: Path) -> dict[str, float]:
     policies = [load_policy(tuned)[0], load_policy(pi0)[0]]
     ratios = {}
     for split in ("valid", "train"):
-        ft, base = (d0_loss(p, d0, split) for p in policies)
+        batches = d0_batches(policies[0], d0, split)
+        ft, base = (mean_loss(p, batches) for p in policies)
         ratios[split] = ft / base
     return ratios
 

@@ -169,3 +169,5 @@ def test_forgetting_check_uses_d0s_held_out_demos_when_it_has_them(pi0, lift_def
     tuned = finetune(pi0.path, [split], tmp_path / "ft", overrides={"steps": 2}, progress=False)
     assert tuned.meta["d0_loss"]["split"] == "valid"
     assert tuned.meta["d0_loss"]["base"] == pytest.approx(d0_loss(policy, split, "valid"))
+    tuned_policy, _ = load_policy(tuned.path)  # the kept batches were not changed by scoring π0 on them
+    assert tuned.meta["d0_loss"]["finetune"] == pytest.approx(d0_loss(tuned_policy, split, "valid"))

@@ -29,7 +29,7 @@ from vantage.data.hdf5 import open_dataset, read_mask
 from vantage.errors import VantageError
 from vantage.policies import get_family
 from vantage.policies.base import FinetuneSettings, Policy
-from vantage.policies.batches import batch_loader, training_dataset
+from vantage.policies.batches import batch_loader
 from vantage.training import (
     OPTIMIZER,
     WEIGHTS,
@@ -38,6 +38,7 @@ from vantage.training import (
     existing_checkpoint,
     fit,
     load_policy,
+    policy_dataset,
     resolve_device,
     run_key,
     seed_everything,
@@ -74,20 +75,21 @@ def held_out_split(d0: Path) -> str:
         return "valid" if read_mask(f, "valid") else "train"
 
 
-def d0_loss(policy: Policy, d0: Path, split: str, batches: int = D0_LOSS_BATCHES, seed: int = 0) -> float:
-    """Mean eval-mode loss of ``policy`` over at most ``batches`` seeded batches of D0's ``split`` demos."""
-    cfg = policy.config
-    data = training_dataset(
-        [d0],
-        policy.spec,
-        frame_stack=cfg.frame_stack,
-        seq_length=cfg.seq_length,
-        split=split,
-        dataset_keys=getattr(policy, "dataset_keys", ("actions",)),
-    )
-    loader = batch_loader(data, cfg.batch_size, seed)
-    losses = [policy.loss(batch) for _, batch in zip(range(batches), loader, strict=False)]
-    return float(np.mean(losses))
+def d0_batches(policy: Policy, d0: Path, split: str, batches: int = D0_LOSS_BATCHES, seed: int = 0) -> list:
+    """At most ``batches`` seeded batches of D0's ``split`` demos, read once and kept, so that π0 and
+    the fine-tune are scored on the very same samples."""
+    loader = batch_loader(policy_dataset(policy, [d0], split), policy.config.batch_size, seed)
+    return [batch for _, batch in zip(range(batches), loader, strict=False)]
+
+
+def mean_loss(policy: Policy, batches: list) -> float:
+    """Mean eval-mode loss of ``policy`` over ``batches``."""
+    return float(np.mean([policy.loss(batch) for batch in batches]))
+
+
+def d0_loss(policy: Policy, d0: Path, split: str) -> float:
+    """Mean eval-mode loss of ``policy`` over the fixed batches of D0's ``split`` demos."""
+    return mean_loss(policy, d0_batches(policy, d0, split))
 
 
 def _load_base_optimizer_state(policy: Policy, base: Path) -> None:
@@ -146,7 +148,8 @@ def finetune(
         _load_base_optimizer_state(policy, base_ckpt.path)
     peak = settings.learning_rate or policy.config.learning_rate
     split = held_out_split(paths[0])
-    before = d0_loss(policy, paths[0], split)
+    check_batches = d0_batches(policy, paths[0], split)
+    before = mean_loss(policy, check_batches)
     fitted = fit(
         policy,
         paths,
@@ -158,7 +161,7 @@ def finetune(
         learning_rate=learning_rate_schedule(settings, peak),
         base_fraction=settings.base_fraction,
     )
-    after = d0_loss(policy, paths[0], split)
+    after = mean_loss(policy, check_batches)
     ratio = after / before if before > 0 else math.inf
     meta = {
         **{k: meta0[k] for k in ("family", "preset", "config", "spec")},

@@ -179,6 +179,19 @@ def weights_digest(policy: Policy) -> str:
     return digest.hexdigest()[:24]
 
 
+def policy_dataset(policy: Policy, datasets: Sequence[Path], split: str = "train"):
+    """The union of ``datasets``' ``split`` demos, windowed as ``policy`` trains on them."""
+    cfg = policy.config
+    return training_dataset(
+        datasets,
+        policy.spec,
+        frame_stack=cfg.frame_stack,
+        seq_length=cfg.seq_length,
+        split=split,
+        dataset_keys=getattr(policy, "dataset_keys", ("actions",)),
+    )
+
+
 def fit(
     policy: Policy,
     datasets: Sequence[Path],
@@ -198,13 +211,7 @@ def fit(
     of every batch from the first dataset (D0) instead of sampling the union uniformly.
     """
     cfg = policy.config
-    data = training_dataset(
-        datasets,
-        policy.spec,
-        frame_stack=cfg.frame_stack,
-        seq_length=cfg.seq_length,
-        dataset_keys=getattr(policy, "dataset_keys", ("actions",)),
-    )
+    data = policy_dataset(policy, datasets)
     total = steps if steps is not None else epochs * max(1, math.ceil(len(data) / cfg.batch_size))
     weights = None
     if base_fraction is not None and isinstance(data, ConcatDataset):
@@ -213,10 +220,11 @@ def fit(
     losses: list[float] = []
     started = time.perf_counter()
     bar = tqdm(total=total, desc=label, unit="step", disable=not progress)
+    optimizers = policy.optimizers()
     for step, batch in zip(range(total), infinite_batches(loader), strict=False):
         if learning_rate is not None:
             rate = learning_rate(step, total)
-            for optimizer in policy.optimizers():
+            for optimizer in optimizers:
                 for group in optimizer.param_groups:
                     group["lr"] = rate
         losses.append(policy.train_step(batch))
