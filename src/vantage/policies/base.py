@@ -83,8 +83,9 @@ class FinetuneSettings(BaseModel):
 
     The learning rate follows a linear warm-up from 0 over ``warmup_steps``, then stays at
     ``learning_rate`` (``constant``) or decays to 0 by the last step (``cosine``, Loshchilov & Hutter,
-    2017). A fresh Adam at π0's rate takes sign-like first steps of the full rate on every weight,
-    which knocks π0 off what it learned; the warm-up lets the moment estimates settle first.
+    2017). A fresh Adam's first steps move every weight by about the full rate (its moment estimates
+    are one gradient old); the warm-up keeps those steps small. BENCHMARKS.md's probe measured
+    warm-up + cosine against the old constant rate, not the warm-up on its own.
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -166,17 +167,19 @@ class Family:
 
     def config(self, preset: str, overrides: dict[str, Any] | None = None) -> PolicyConfig:
         """The family's config for a preset, with optional overrides; typos are one-line errors."""
-        if preset not in self.presets:
-            raise VantageError(f"unknown preset {preset!r} for {self.name}: choose one of {', '.join(self.presets)}")
+        self._check_preset(preset)
         values = {**self.presets[preset], **(overrides or {})}
         return _validated(self.policy_class.config_class, values, f"{self.name} config")
 
     def finetune_settings(self, preset: str, overrides: dict[str, Any] | None = None) -> FinetuneSettings:
         """The fine-tune settings of a preset (the family's measured choice), with optional overrides."""
-        if preset not in self.presets:
-            raise VantageError(f"unknown preset {preset!r} for {self.name}: choose one of {', '.join(self.presets)}")
+        self._check_preset(preset)
         values = {**self.finetune_presets.get(preset, {}), **(overrides or {})}
         return _validated(FinetuneSettings, values, f"{self.name} fine-tune")
+
+    def _check_preset(self, preset: str) -> None:
+        if preset not in self.presets:
+            raise VantageError(f"unknown preset {preset!r} for {self.name}: choose one of {', '.join(self.presets)}")
 
 
 def _validated(model: type[BaseModel], values: dict[str, Any], what: str) -> Any:
