@@ -86,7 +86,7 @@ DEFAULT_VIEW = Viewpoint(0.0, 0.0)
 
 
 def grid67() -> list[Viewpoint]:
-    """The reference test set Θ_test: 67 views, rows of constant v (DESIGN.md §1)."""
+    """The reference test set Θ_test: 67 views, rows of constant v (README: "The viewpoint space Θ")."""
     views = [Viewpoint(-90, -40), Viewpoint(0, -45), Viewpoint(90, -40)]
     views += [Viewpoint(h, -30) for h in (-90, -45, 0, 45, 90)]
     views += [Viewpoint(h, -15) for h in range(-90, 91, 30)]

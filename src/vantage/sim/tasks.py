@@ -30,7 +30,7 @@ class TaskSpec:
 
 
 def _rig(pos: tuple[float, float, float]) -> CameraRig:
-    # The reference code uses the same pivots for every task (DESIGN.md §1).
+    # The paper's public reference code uses the same pivots for every task (README: "The viewpoint space Θ").
     return CameraRig(CameraPose(pos, _AGENTVIEW_QUAT), pivot_v=(0.0, 0.0, 0.85), pivot_h=(0.0, 0.0, 1.35))
 
 
