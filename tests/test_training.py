@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from vantage.errors import VantageError
-from vantage.training import OPTIMIZER, load_policy, read_checkpoint, train
+from vantage.finetuning import finetune
+from vantage.training import OPTIMIZER, TENSORBOARD, load_policy, read_checkpoint, train
 
 TINY = {"batch_size": 8, "feature_dim": 16, "keypoints": 8, "actor_layers": (32, 32), "steps": 4, "crop": None}
 
@@ -56,6 +57,28 @@ def test_pi0_checkpoint_carries_its_optimizer_state(pi0):
     assert len(states) == len(policy.optimizers()) == 1
     moments = next(iter(states[0]["state"].values()))
     assert moments["exp_avg"].abs().sum() > 0 and int(moments["step"]) == 4  # Adam's m after π0's 4 steps
+
+
+def read_curves(folder):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(folder))
+    events.Reload()
+    return {tag: [(e.step, e.value) for e in events.Scalars(tag)] for tag in events.Tags()["scalars"]}
+
+
+def test_training_curves_are_written_next_to_the_checkpoint(pi0, lift_default, lift_view, tmp_path):
+    curves = read_curves(pi0.path / TENSORBOARD)
+    assert [step for step, _ in curves["loss/total"]] == [0, 1, 2, 3]
+    assert curves["loss/total"][0][1] == pytest.approx(pi0.meta["first_loss"])
+    assert {"learning_rate", "loss/total"} <= set(curves)
+    assert not [p for p in pi0.path.parent.iterdir() if ".curves." in p.name]  # the temporary folder moved in
+    tuned = finetune(pi0.path, [lift_default, lift_view], tmp_path / "ft", overrides={"steps": 20, "warmup_steps": 10},
+                     progress=False)  # fmt: skip
+    curves = read_curves(tuned.path / TENSORBOARD)
+    rates = [rate for _, rate in curves["learning_rate"]]
+    assert rates[0] == pytest.approx(rates[9] / 10) and rates[9] == max(rates)  # the warm-up is on the curve
+    assert [step for step, _ in curves["samples_per_s"]] == [19]
 
 
 def test_bad_inputs(lift_raw, lift_default, tmp_path):

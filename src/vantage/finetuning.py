@@ -35,6 +35,7 @@ from vantage.training import (
     WEIGHTS,
     Checkpoint,
     datasets_record,
+    curves_folder,
     existing_checkpoint,
     fit,
     load_policy,
@@ -150,38 +151,40 @@ def finetune(
     split = held_out_split(paths[0])
     check_batches = d0_batches(policy, paths[0], split)
     before = mean_loss(policy, check_batches)
-    fitted = fit(
-        policy,
-        paths,
-        settings.steps,
-        settings.epochs,
-        seed,
-        progress,
-        f"finetune {meta0['family']}",
-        learning_rate=learning_rate_schedule(settings, peak),
-        base_fraction=settings.base_fraction,
-    )
-    after = mean_loss(policy, check_batches)
-    ratio = after / before if before > 0 else math.inf
-    meta = {
-        **{k: meta0[k] for k in ("family", "preset", "config", "spec")},
-        "seed": seed,
-        "datasets": record,
-        "base": {"path": str(base_ckpt.path), "key": base_ckpt.key},
-        "finetune": settings.model_dump(mode="json"),
-        "learning_rate": peak,
-        "initial_weights_sha256": start,
-        "key": key,
-        "d0_loss": {
-            "split": split,
-            "base": before,
-            "finetune": after,
-            "ratio": ratio,
-            "forgetting": bool(ratio > FORGETTING_RATIO),
-        },
-        **fitted,
-    }
-    return write_checkpoint(Path(out), policy, meta)
+    with curves_folder(Path(out)) as curves:
+        fitted = fit(
+            policy,
+            paths,
+            settings.steps,
+            settings.epochs,
+            seed,
+            progress,
+            f"finetune {meta0['family']}",
+            learning_rate=learning_rate_schedule(settings, peak),
+            base_fraction=settings.base_fraction,
+            curves=curves,
+        )
+        after = mean_loss(policy, check_batches)
+        ratio = after / before if before > 0 else math.inf
+        meta = {
+            **{k: meta0[k] for k in ("family", "preset", "config", "spec")},
+            "seed": seed,
+            "datasets": record,
+            "base": {"path": str(base_ckpt.path), "key": base_ckpt.key},
+            "finetune": settings.model_dump(mode="json"),
+            "learning_rate": peak,
+            "initial_weights_sha256": start,
+            "key": key,
+            "d0_loss": {
+                "split": split,
+                "base": before,
+                "finetune": after,
+                "ratio": ratio,
+                "forgetting": bool(ratio > FORGETTING_RATIO),
+            },
+            **fitted,
+        }
+        return write_checkpoint(Path(out), policy, meta, curves=curves)
 
 
 def forgetting_warning(checkpoint: Checkpoint) -> str | None:

@@ -5,6 +5,7 @@ A checkpoint is a folder::
     policy.json    family, preset, config, obs spec, seed, datasets (name + SHA-256), base, key, loss
     weights.pt     the family's state_dict (torch.save)
     optimizer.pt   π0 only: its optimizers' state (Adam's moments), for a fine-tune that carries them on
+    tensorboard/   training curves (loss and its terms, learning rate, samples/s): ``tensorboard --logdir``
 
 Its ``key`` hashes (family, config, dataset digests, seed, base key), so asking for a run that
 exists already returns it instead of training again. The folder is written under a temporary
@@ -22,7 +23,7 @@ import random
 import shutil
 import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -41,6 +42,9 @@ from vantage.policies.batches import batch_loader, infinite_batches, spec_of_dat
 META = "policy.json"
 WEIGHTS = "weights.pt"
 OPTIMIZER = "optimizer.pt"
+TENSORBOARD = "tensorboard"
+#: steps between two samples/s points of the training curves
+THROUGHPUT_EVERY = 20
 
 
 @dataclass(frozen=True)
@@ -113,9 +117,11 @@ def run_key(payload: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:24]
 
 
-def write_checkpoint(out: Path, policy: Policy, meta: dict[str, Any], *, with_optimizer: bool = False) -> Checkpoint:
-    """Write weights (and optionally the optimizers' state) and metadata (with the weights' digest)
-    under a temporary name, then rename."""
+def write_checkpoint(
+    out: Path, policy: Policy, meta: dict[str, Any], *, with_optimizer: bool = False, curves: Path | None = None
+) -> Checkpoint:
+    """Write weights (and optionally the optimizers' state and the training ``curves`` folder) and
+    metadata (with the weights' digest) under a temporary name, then rename."""
     meta = {**meta, "weights_sha256": weights_digest(policy)}
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
@@ -123,6 +129,8 @@ def write_checkpoint(out: Path, policy: Policy, meta: dict[str, Any], *, with_op
         torch.save(policy.state_dict(), tmp / WEIGHTS)
         if with_optimizer:
             torch.save([o.state_dict() for o in policy.optimizers()], tmp / OPTIMIZER)
+        if curves is not None and curves.exists():
+            shutil.move(curves, tmp / TENSORBOARD)
         write_json(tmp / META, meta)
         if out.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
@@ -203,12 +211,15 @@ def fit(
     *,
     learning_rate: Callable[[int, int], float] | None = None,
     base_fraction: float | None = None,
+    curves: Path | None = None,
 ) -> dict[str, Any]:
     """Train ``policy`` on the union of ``datasets`` for ``steps`` (or ``epochs``) gradient steps.
 
     ``learning_rate(step, total)``, when given, is written into every optimizer before each step
     (a fine-tune's schedule; π0 trains at its config's rate). ``base_fraction`` draws that share
-    of every batch from the first dataset (D0) instead of sampling the union uniformly.
+    of every batch from the first dataset (D0) instead of sampling the union uniformly. With
+    ``curves``, TensorBoard scalars go there: ``loss/total`` and the family's ``loss/<term>`` every
+    step, ``learning_rate``, and ``samples_per_s`` every ``THROUGHPUT_EVERY`` steps.
     """
     cfg = policy.config
     data = policy_dataset(policy, datasets)
@@ -221,6 +232,8 @@ def fit(
     started = time.perf_counter()
     bar = tqdm(total=total, desc=label, unit="step", disable=not progress)
     optimizers = policy.optimizers()
+    writer = _curve_writer(curves)
+    window = time.perf_counter()
     for step, batch in zip(range(total), infinite_batches(loader), strict=False):
         if learning_rate is not None:
             rate = learning_rate(step, total)
@@ -231,7 +244,18 @@ def fit(
         bar.update(1)
         if len(losses) % 10 == 0:
             bar.set_postfix(loss=f"{np.mean(losses[-10:]):.4f}")
+        if writer is not None:
+            writer.add_scalar("loss/total", losses[-1], step)
+            for name, value in policy.loss_terms.items():
+                writer.add_scalar(f"loss/{name}", value, step)
+            writer.add_scalar("learning_rate", optimizers[0].param_groups[0]["lr"], step)
+            if (step + 1) % THROUGHPUT_EVERY == 0:
+                now = time.perf_counter()
+                writer.add_scalar("samples_per_s", THROUGHPUT_EVERY * cfg.batch_size / (now - window), step)
+                window = now
     bar.close()
+    if writer is not None:
+        writer.close()
     seconds = time.perf_counter() - started
     return {
         "steps": total,
@@ -241,6 +265,27 @@ def fit(
         "train_seconds": round(seconds, 2),
         "samples_per_s": round(total * cfg.batch_size / seconds, 2),
     }
+
+
+def _curve_writer(folder: Path | None):
+    """A TensorBoard ``SummaryWriter`` into ``folder`` (None: no curves)."""
+    if folder is None:
+        return None
+    from torch.utils.tensorboard import SummaryWriter
+
+    return SummaryWriter(str(folder))
+
+
+@contextlib.contextmanager
+def curves_folder(out: Path) -> Iterator[Path]:
+    """A temporary folder beside ``out`` for the training curves; :func:`write_checkpoint` moves it
+    into the checkpoint, and it is removed if training stops first."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    folder = Path(tempfile.mkdtemp(prefix=f".{out.name}.curves.", dir=out.parent))
+    try:
+        yield folder
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def sampling_weights(sizes: Sequence[int], base_fraction: float) -> torch.Tensor:
@@ -283,16 +328,17 @@ def train(
     set_threads(threads)
     seed_everything(seed)
     policy = family.policy_class(config, spec, resolve_device(device))
-    fitted = fit(policy, paths, config.steps, config.epochs, seed, progress, f"train {family.name}")
-    meta = {
-        "family": family.name,
-        "preset": preset,
-        "config": config.model_dump(mode="json"),
-        "spec": spec.as_dict(),
-        "seed": seed,
-        "datasets": record,
-        "base": None,
-        "key": key,
-        **fitted,
-    }
-    return write_checkpoint(Path(out), policy, meta, with_optimizer=True)
+    with curves_folder(Path(out)) as curves:
+        fitted = fit(policy, paths, config.steps, config.epochs, seed, progress, f"train {family.name}", curves=curves)
+        meta = {
+            "family": family.name,
+            "preset": preset,
+            "config": config.model_dump(mode="json"),
+            "spec": spec.as_dict(),
+            "seed": seed,
+            "datasets": record,
+            "base": None,
+            "key": key,
+            **fitted,
+        }
+        return write_checkpoint(Path(out), policy, meta, with_optimizer=True, curves=curves)

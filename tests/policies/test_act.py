@@ -33,6 +33,7 @@ def tiny_policy(spec, **overrides) -> ACTPolicy:
 def test_loss_goes_down_on_a_fixed_batch(spec, make_batch, kl_weight):
     policy = tiny_policy(spec, kl_weight=kl_weight)
     batch = make_batch(policy.config)
+    policy.model.actions.observe(batch["actions"])  # the loss is in standardized units from the first step on
     before = policy.loss(batch)
     assert policy.loss(batch) == before  # deterministic, and it updates nothing
     for _ in range(60):

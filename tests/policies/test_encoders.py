@@ -6,7 +6,16 @@ import torch
 from torch import nn
 
 from vantage.policies.base import ObsSpec
-from vantage.policies.encoders import EMA, Crop, ImageEncoder, LowDimNormalizer, ObsEncoder, ResNet18GN, SpatialSoftmax
+from vantage.policies.encoders import (
+    EMA,
+    ActionNormalizer,
+    Crop,
+    ImageEncoder,
+    LowDimNormalizer,
+    ObsEncoder,
+    ResNet18GN,
+    SpatialSoftmax,
+)
 
 
 def test_crop_is_random_in_training_and_centred_in_eval():
@@ -51,6 +60,54 @@ def test_normalizer_statistics_match_numpy():
     np.testing.assert_allclose(norm.mean.numpy(), x.mean(0))
     np.testing.assert_allclose((norm.m2 / norm.count).sqrt().numpy(), x.std(0))
     assert norm(batches[2]).shape == (4, 5, 3)
+
+
+def _osc_like_actions(rng: np.random.Generator, n: int) -> torch.Tensor:
+    """Actions like robosuite's OSC deltas: dimensions whose scales differ by 50×, gripper ±1."""
+    scales = torch.tensor([0.2, 0.05, 0.25, 0.01, 0.05, 0.15])
+    arm = torch.as_tensor(rng.normal(size=(n, 4, 6)), dtype=torch.float32) * scales
+    gripper = torch.as_tensor(rng.choice([-1.0, 1.0], size=(n, 4, 1)), dtype=torch.float32)
+    return torch.cat([arm, gripper], -1)
+
+
+def test_minmax_action_scaling_spans_minus_one_to_one_and_inverts():
+    norm = ActionNormalizer(7, "minmax", fit_batches=2)
+    rng = np.random.default_rng(0)
+    batches = [_osc_like_actions(rng, 16) for _ in range(3)]
+    torch.testing.assert_close(norm.normalize(batches[0]), batches[0])  # the identity before any batch
+    for batch in batches:
+        norm.observe(batch)  # the third is ignored: fit_batches = 2
+    seen = torch.cat(batches[:2]).reshape(-1, 7)
+    scaled = norm.normalize(seen)
+    torch.testing.assert_close(scaled.amin(0), -torch.ones(7))
+    torch.testing.assert_close(scaled.amax(0), torch.ones(7))
+    torch.testing.assert_close(norm.unnormalize(scaled), seen, atol=1e-6, rtol=0)
+    assert norm.normalize(10 * seen).abs().max() <= 1  # outside the fitted range: clamped
+
+
+def test_standard_action_scaling_matches_numpy_and_none_is_the_identity():
+    rng = np.random.default_rng(1)
+    actions = _osc_like_actions(rng, 32)
+    norm = ActionNormalizer(7, "standard", fit_batches=1)
+    norm.observe(actions)
+    x = actions.reshape(-1, 7).double().numpy()
+    scaled = norm.normalize(actions).reshape(-1, 7).double().numpy()
+    np.testing.assert_allclose(scaled.mean(0), 0, atol=1e-5)
+    np.testing.assert_allclose(scaled.std(0), x.std(0) / np.maximum(x.std(0), norm.floor), atol=1e-4)
+    torch.testing.assert_close(norm.unnormalize(norm.normalize(actions)), actions, atol=1e-6, rtol=0)
+    identity = ActionNormalizer(7, "none")
+    identity.observe(actions)
+    torch.testing.assert_close(identity.normalize(actions), actions)
+
+
+def test_action_scaling_is_kept_in_the_state_dict():
+    norm = ActionNormalizer(7, "minmax", fit_batches=1)
+    norm.observe(_osc_like_actions(np.random.default_rng(2), 8))
+    copy = ActionNormalizer(7, "minmax", fit_batches=1)
+    copy.load_state_dict(norm.state_dict())
+    actions = _osc_like_actions(np.random.default_rng(3), 4)
+    copy.observe(actions)  # already fitted: a no-op (a fine-tune keeps π0's scaling)
+    torch.testing.assert_close(copy.normalize(actions), norm.normalize(actions))
 
 
 def test_obs_encoder_keeps_leading_axes():

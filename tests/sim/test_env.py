@@ -157,6 +157,18 @@ def test_set_state_restores_the_image(fast_env):
     assert mad(fast_env.render(), image) < 1e-9
 
 
+def test_reset_to_starts_from_a_recorded_state(fast_env):
+    fast_env.set_camera(Viewpoint(15, 0))
+    first = fast_env.reset(seed=4)
+    state = fast_env.get_state()
+    fast_env.reset(seed=5)  # another scene
+    obs = fast_env.reset_to(state)
+    assert np.array_equal(fast_env.get_state(), state)
+    assert np.allclose(obs["object-state"], first["object-state"])
+    assert mad(obs[fast_env.image_key], first[fast_env.image_key]) < 1e-9
+    assert fast_env.steps == 0
+
+
 def test_bad_inputs(fast_env):
     with pytest.raises(VantageError, match="unknown task"):
         ViewpointEnv("Stack")

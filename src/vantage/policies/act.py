@@ -8,7 +8,8 @@ Decoder ``π_θ(a_{t:t+k} | o, s, z)``: a transformer encoder over ``[proj(z), p
 tokens]`` (the trunk's feature map, one token per cell, with 2-D sinusoidal positions) and a
 transformer decoder whose ``k`` learned queries attend to it and are read out as the chunk.
 
-Loss: ``‖â - a‖₁ + β KL(q_φ(z|·) ‖ N(0, I))``, ``β`` = ``kl_weight``. At inference ``z = 0``
+Loss: ``‖â - a‖₁ + β KL(q_φ(z|·) ‖ N(0, I))``, ``β`` = ``kl_weight``, on actions standardized per
+dimension (ACT's code: ``(a - μ) / σ``; robosuite's OSC deltas differ in scale by 50×). At inference ``z = 0``
 and a chunk is predicted every step; the action executed at step ``t`` is the temporal
 ensemble ``Σ_i w_i â_t^{(i)} / Σ_i w_i`` over all chunks that cover ``t``, ``w_i = exp(-m i)``
 with ``i = 0`` the oldest chunk.
@@ -27,7 +28,16 @@ from pydantic import Field
 from torch import nn
 
 from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig
-from vantage.policies.encoders import Crop, EncoderName, LowDimNormalizer, batch_to_device, make_backbone, to_float_chw
+from vantage.policies.encoders import (
+    ActionNormalization,
+    ActionNormalizer,
+    Crop,
+    EncoderName,
+    LowDimNormalizer,
+    batch_to_device,
+    make_backbone,
+    to_float_chw,
+)
 
 
 class ACTConfig(PolicyConfig):
@@ -51,6 +61,7 @@ class ACTConfig(PolicyConfig):
     temporal_ensemble: bool = Field(True, description="ensemble overlapping chunks (else run each chunk open loop)")
     ensemble_m: float = Field(0.01, ge=0, description="temporal-ensemble weights w_i = exp(-m i)")
     weight_decay: float = Field(1e-4, ge=0)
+    action_normalization: ActionNormalization = Field("standard", description="per-dimension (a - μ) / σ")
 
 
 def sinusoid_table(n: int, dim: int) -> torch.Tensor:
@@ -90,6 +101,7 @@ class ACTModel(nn.Module):
         self.backbone = make_backbone(config.encoder, config.conv_channels)
         self.image_proj = nn.Conv2d(self.backbone.out_channels, d, 1)
         self.low_dim = LowDimNormalizer(spec)
+        self.actions = ActionNormalizer(spec.action_dim, config.action_normalization)
         # CVAE encoder q(z | s, a)
         self.cls = nn.Parameter(torch.zeros(1, 1, d))
         self.vae_state_proj = nn.Linear(self.low_dim.dim, d)
@@ -203,15 +215,18 @@ class ACTPolicy(Policy):
 
     def _loss(self, batch: dict[str, Any], generator: torch.Generator | None = None) -> torch.Tensor:
         obs = {k: v[:, 0] for k, v in batch["obs"].items()}  # frame_stack = 1: index 0 is the current step
-        target = batch["actions"][:, : self.config.seq_length]
+        target = self.model.actions.normalize(batch["actions"][:, : self.config.seq_length])
         pred, mu, logvar = self.model(obs, target, generator)
         assert mu is not None and logvar is not None
-        return F.l1_loss(pred, target) + self.config.kl_weight * kl_standard_normal(mu, logvar)
+        l1, kl = F.l1_loss(pred, target), kl_standard_normal(mu, logvar)
+        self.loss_terms = {"l1": float(l1.detach()), "kl": float(kl.detach())}
+        return l1 + self.config.kl_weight * kl
 
     def train_step(self, batch: dict[str, Any]) -> float:
         batch = batch_to_device(batch, self.device)
         self.model.train()
         self.model.low_dim.observe(batch["obs"])
+        self.model.actions.observe(batch["actions"])
         loss = self._loss(batch)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
@@ -237,7 +252,7 @@ class ACTPolicy(Policy):
         one = batch_to_device({"obs": {k: torch.as_tensor(np.asarray(obs[k]))[None] for k in keys}}, self.device)
         chunk, _, _ = self.model(one["obs"])
         self.n_chunks += 1
-        return chunk[0].cpu().numpy()
+        return self.model.actions.unnormalize(chunk[0]).cpu().numpy()
 
     @torch.no_grad()
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:

@@ -126,6 +126,8 @@ class Policy(ABC):
         self.config = config
         self.spec = spec
         self.device = torch.device(device)
+        #: the named terms of the last :meth:`train_step`'s loss (training curves), e.g. ACT's l1 and kl
+        self.loss_terms: dict[str, float] = {}
 
     @abstractmethod
     def train_step(self, batch: dict[str, Any]) -> float:

@@ -27,7 +27,16 @@ from pydantic import Field, model_validator
 from torch import nn
 
 from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig
-from vantage.policies.encoders import EMA, EncoderName, ImageEncoder, ObsEncoder, PoolName, batch_to_device
+from vantage.policies.encoders import (
+    EMA,
+    ActionNormalization,
+    ActionNormalizer,
+    EncoderName,
+    ImageEncoder,
+    ObsEncoder,
+    PoolName,
+    batch_to_device,
+)
 
 
 def _schedulers() -> tuple[type, type]:
@@ -64,6 +73,7 @@ class DiffusionConfig(PolicyConfig):
     weight_decay: float = Field(1e-6, ge=0)
     lr_warmup_steps: int = Field(500, ge=0)
     inference_seed: int = Field(0, description="seed of the sampling noise, reset each episode")
+    action_normalization: ActionNormalization = Field("minmax", description="per-dimension range -> [-1, 1]")
 
     @model_validator(mode="after")
     def _horizons(self) -> DiffusionConfig:
@@ -170,7 +180,7 @@ class ConditionalUnet1D(nn.Module):
 
 
 class DiffusionModel(nn.Module):
-    """Observation encoder + noise-prediction U-Net (one module, so EMA averages both)."""
+    """Observation encoder, action scaling and noise-prediction U-Net (one module, so EMA averages them)."""
 
     def __init__(self, config: DiffusionConfig, spec: ObsSpec) -> None:
         super().__init__()
@@ -183,6 +193,7 @@ class DiffusionModel(nn.Module):
             config.conv_channels,
         )
         self.obs_encoder = ObsEncoder(spec, image)
+        self.actions = ActionNormalizer(spec.action_dim, config.action_normalization)
         self.unet = ConditionalUnet1D(
             spec.action_dim,
             config.frame_stack * self.obs_encoder.out_dim,
@@ -235,7 +246,7 @@ class DiffusionPolicy(Policy):
         c = self.config
         t = c.frame_stack - 1
         obs = {k: v[:, : c.frame_stack] for k, v in batch["obs"].items()}
-        actions = batch["actions"][:, t : t + c.seq_length]
+        actions = model.actions.normalize(batch["actions"][:, t : t + c.seq_length])
         cond = model.condition(obs)
         noise = torch.randn(actions.shape, generator=generator, device=self.device)
         steps = torch.randint(
@@ -248,6 +259,7 @@ class DiffusionPolicy(Policy):
         batch = batch_to_device(batch, self.device)
         self.model.train()
         self.model.obs_encoder.low_dim.observe(batch["obs"])
+        self.model.actions.observe(batch["actions"])
         loss = self._loss(self.model, batch, None)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
@@ -270,7 +282,7 @@ class DiffusionPolicy(Policy):
 
     @torch.no_grad()
     def plan(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        """DDIM sampling: obs (B, T_o, ...) -> actions (B, T_p, action_dim) in [-1, 1]."""
+        """DDIM sampling: obs (B, T_o, ...) -> actions (B, T_p, action_dim) in the environment's units."""
         model = self.ema_model.eval()
         cond = model.condition(obs)
         shape = (cond.shape[0], self.config.seq_length, self.spec.action_dim)
@@ -279,7 +291,7 @@ class DiffusionPolicy(Policy):
             eps = model.unet(sample, k.to(self.device).reshape(1), cond)
             sample = self.sampler.step(eps, int(k), sample, eta=0.0, generator=self._generator).prev_sample
         self.n_plans += 1
-        return sample.clamp(-1, 1)
+        return model.actions.unnormalize(sample.clamp(-1, 1))
 
     @torch.no_grad()
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:

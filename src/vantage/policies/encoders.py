@@ -14,6 +14,7 @@ coordinates of K learned keypoints, 2K numbers) or global average pooling.
 
 from __future__ import annotations
 
+import math
 from typing import Any, Literal
 
 import torch
@@ -207,6 +208,68 @@ class LowDimNormalizer(nn.Module):
             std = (self.m2 / self.count).sqrt().clamp_min(self.min_std)
             x = (x - self.mean) / std
         return x.float()
+
+
+ActionNormalization = Literal["minmax", "standard", "none"]
+
+
+class ActionNormalizer(nn.Module):
+    """Per-dimension action scaling fitted on the first ``fit_batches`` training batches, then frozen.
+
+    * ``minmax`` maps the observed range to [-1, 1]: ``(a - (max + min)/2) / max((max - min)/2, r_min)``
+      (Chi et al., 2023, §IV-C: the DDPM's clipped samples live in [-1, 1], so every dimension must
+      use that range; robosuite's OSC deltas use a few percent of it);
+    * ``standard`` is ``(a - μ) / max(σ, σ_min)`` (Zhao et al., 2023, ACT's code);
+    * ``none`` is the identity.
+
+    The statistics are buffers, saved with the weights, so a fine-tune keeps π0's scaling.
+    Before any batch it is the identity.
+    """
+
+    def __init__(self, action_dim: int, mode: ActionNormalization, fit_batches: int = 8, floor: float = 1e-2) -> None:
+        super().__init__()
+        self.mode, self.fit_batches, self.floor = mode, fit_batches, floor
+        self.register_buffer("batches", torch.zeros((), dtype=torch.long))
+        self.register_buffer("count", torch.zeros((), dtype=torch.float64))
+        self.register_buffer("mean", torch.zeros(action_dim, dtype=torch.float64))
+        self.register_buffer("m2", torch.zeros(action_dim, dtype=torch.float64))
+        self.register_buffer("low", torch.full((action_dim,), math.inf, dtype=torch.float64))
+        self.register_buffer("high", torch.full((action_dim,), -math.inf, dtype=torch.float64))
+
+    @torch.no_grad()
+    def observe(self, actions: torch.Tensor) -> None:
+        """Add a training batch's actions (..., action_dim) (a no-op once ``fit_batches`` were seen)."""
+        if self.mode == "none" or int(self.batches) >= self.fit_batches:
+            return
+        x = actions.detach().reshape(-1, actions.shape[-1]).to(torch.float64)
+        n_b, mean_b = x.shape[0], x.mean(0)
+        delta, total = mean_b - self.mean, self.count + n_b
+        self.m2 += ((x - mean_b) ** 2).sum(0) + delta**2 * self.count * n_b / total
+        self.mean += delta * n_b / total
+        self.count.copy_(total)
+        self.low.copy_(torch.minimum(self.low, x.min(0).values))
+        self.high.copy_(torch.maximum(self.high, x.max(0).values))
+        self.batches += 1
+
+    def _offset_scale(self) -> tuple[torch.Tensor, torch.Tensor]:
+        if self.mode == "minmax":
+            return (self.high + self.low) / 2, ((self.high - self.low) / 2).clamp_min(self.floor)
+        return self.mean, (self.m2 / self.count).sqrt().clamp_min(self.floor)
+
+    def normalize(self, actions: torch.Tensor) -> torch.Tensor:
+        """Environment actions -> the model's units (``minmax``: clamped to [-1, 1])."""
+        if self.mode == "none" or float(self.count) == 0:
+            return actions
+        offset, scale = self._offset_scale()
+        out = ((actions.to(torch.float64) - offset) / scale).to(actions.dtype)
+        return out.clamp(-1, 1) if self.mode == "minmax" else out
+
+    def unnormalize(self, actions: torch.Tensor) -> torch.Tensor:
+        """The model's units -> environment actions."""
+        if self.mode == "none" or float(self.count) == 0:
+            return actions
+        offset, scale = self._offset_scale()
+        return (actions.to(torch.float64) * scale + offset).to(actions.dtype)
 
 
 class ObsEncoder(nn.Module):

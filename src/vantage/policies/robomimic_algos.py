@@ -168,6 +168,8 @@ class RobomimicPolicy(Policy):
     def train_step(self, batch: dict[str, Any]) -> float:
         self.algo.set_train()
         info = self.algo.train_on_batch(self._robomimic_batch(batch), self._epoch, validate=False)
+        log = self.algo.log_info(info)
+        self.loss_terms = {k.replace("/", "_"): float(v) for k, v in log.items() if "loss" in k.lower()}
         return self._loss_of(info)
 
     def loss(self, batch: dict[str, Any]) -> float:

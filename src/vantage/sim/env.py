@@ -268,6 +268,17 @@ class ViewpointEnv:
         self.sim.forward()
         self._apply_pose(self._pose)
 
+    def reset_to(self, state: np.ndarray) -> dict[str, Any]:
+        """Start an episode from a recorded simulator state (a demonstration's ``states[0]``).
+
+        The scene of ``state`` replaces the one :meth:`reset` drew; the returned observation is
+        of ``state``, rendered from the current camera.
+        """
+        self.reset()
+        self.set_state(state)
+        self._robosuite_context_current()
+        return self._observe(self.env._get_observations(force_update=True))
+
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
