@@ -31,3 +31,9 @@ def lift_default(lift_raw: Path) -> Path:
 def lift_view(lift_raw: Path) -> Path:
     out = lift_raw.parent / "view_30_15.hdf5"
     return render_dataset(lift_raw, Viewpoint(30, 15), out, size=48, progress=False).path
+
+
+@pytest.fixture(scope="session")
+def lift84(lift_raw: Path) -> Path:
+    """The demos at 84 px, the size the paper presets' 76 px crops need."""
+    return render_dataset(lift_raw, Viewpoint(0, 0), lift_raw.parent / "view_0_0_84.hdf5", size=84, progress=False).path

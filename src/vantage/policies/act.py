@@ -13,6 +13,13 @@ dimension (ACT's code: ``(a - μ) / σ``; robosuite's OSC deltas differ in scale
 and a chunk is predicted every step; the action executed at step ``t`` is the temporal
 ensemble ``Σ_i w_i â_t^{(i)} / Σ_i w_i`` over all chunks that cover ``t``, ``w_i = exp(-m i)``
 with ``i = 0`` the oldest chunk.
+
+The ``paper`` preset is the paper's (Zhao et al., Table 6): ResNet-18 (GroupNorm here: no pretrained
+BatchNorm statistics), hidden 512, 8 heads, feed-forward 3200, 4 encoder / 7 decoder layers, chunk
+k = 100, β = 10, dropout 0.1, AdamW lr 1e-5, batch 8, m = 0.01. Departure: ACT's code leaves the
+padded steps past an episode's end out of the L1 loss; here they repeat the last action and count.
+The ``cpu`` preset shrinks it for one CPU core (small conv, hidden 128, 2 + 2 layers, chunk 20,
+lr 1e-4, batch 32).
 """
 
 from __future__ import annotations
@@ -306,6 +313,22 @@ PRESETS: dict[str, dict[str, Any]] = {
         "batch_size": 8,
         "learning_rate": 1e-5,
         "epochs": 2000,
+    },
+    # a network of a few thousand weights, for tests and smoke runs (never a benchmark's preset)
+    "tiny": {
+        "encoder": "small_conv",
+        "conv_channels": 8,
+        "token_grid": 2,
+        "hidden_dim": 32,
+        "n_heads": 2,
+        "feedforward_dim": 64,
+        "n_encoder_layers": 1,
+        "n_decoder_layers": 1,
+        "n_vae_encoder_layers": 1,
+        "latent_dim": 8,
+        "seq_length": 5,
+        "batch_size": 8,
+        "learning_rate": 1e-3,
     },
 }
 

@@ -10,6 +10,21 @@ residual blocks are FiLM-conditioned (Perez et al., 2018) on ``[emb(k), c]``:
 Inference (DDIM, Song et al., 2021, η = 0): ``n_inference_steps`` deterministic denoising
 steps from Gaussian noise; the first ``action_horizon`` = T_a actions are executed, then the
 policy re-plans (receding horizon). Acting and :meth:`loss` use EMA weights.
+
+Actions are scaled per dimension from their training range to [-1, 1] before noising and back
+after sampling (Chi et al., §IV-C). Without it the model learns robosuite's raw OSC deltas at one
+absolute error for every dimension, though on scripted Lift demos three of them span only 6–21% of
+[-1, 1]; measured on 10 Lift demos after 1,500 steps, the mean open-loop error of those three fell
+from 0.12–0.16 to 0.01–0.02 with the scaling (their spread: 0.01–0.06).
+
+The ``paper`` preset follows the paper's CNN variant (Chi et al., Table 11 / their code): T_o = 2,
+T_p = 16, T_a = 8; ResNet-18 with GroupNorm and spatial softmax; U-Net (256, 512, 1024), kernel 5;
+100 DDPM training steps with the squared-cosine schedule, ε-prediction, samples clipped to [-1, 1];
+AdamW lr 1e-4, betas (0.95, 0.999), weight decay 1e-6, 500 warm-up steps; EMA with power 0.75 up to
+0.9999. Departures: inference is 10 DDIM steps (the paper's real-robot setting; its simulation
+results sample 100 DDPM steps), and the learning rate stays constant after the warm-up (the paper
+decays it by a cosine). The ``cpu`` preset shrinks the networks for one CPU core (small conv, U-Net
+(64, 128), EMA 0.999, 50 warm-up steps, lr 3e-4).
 """
 
 from __future__ import annotations
@@ -348,6 +363,22 @@ PRESETS: dict[str, dict[str, Any]] = {
         "ema_decay": 0.9999,
         "n_diffusion_steps_train": 100,
         "n_inference_steps": 10,
+    },
+    # a network of a few thousand weights, for tests and smoke runs (never a benchmark's preset)
+    "tiny": {
+        "encoder": "small_conv",
+        "conv_channels": 8,
+        "image_feature_dim": 16,
+        "down_dims": (32, 64),
+        "diffusion_step_embed_dim": 32,
+        "kernel_size": 3,
+        "n_inference_steps": 4,
+        "seq_length": 8,
+        "action_horizon": 4,
+        "lr_warmup_steps": 0,
+        "batch_size": 8,
+        "learning_rate": 3e-3,
+        "ema_decay": 0.9,
     },
 }
 

@@ -265,6 +265,10 @@ class BCQPolicy(RobomimicPolicy):
         return super()._robomimic_batch(batch)
 
 
+# tiny: a network of a few thousand weights for 48 px images, for tests and smoke runs (the contract test
+# trains it to memorize a few demonstrations); never a benchmark's preset
+_TINY = {"encoder": "shallow_conv", "feature_dim": 16, "keypoints": 8, "crop": 40, "learning_rate": 1e-3,
+         "batch_size": 8, "actor_layers": (32, 32)}  # fmt: skip
 _PAPER_ENCODER = {"encoder": "resnet18", "feature_dim": 64, "keypoints": 32, "crop": 76, "learning_rate": 1e-4}
 _CPU_ENCODER = {"encoder": "shallow_conv", "feature_dim": 64, "keypoints": 32, "crop": None, "learning_rate": 1e-4}
 
@@ -277,6 +281,7 @@ FAMILIES: dict[str, Family] = {
             # 29/50 in 10 epochs and 47/50 in 30; lr 1e-4 for 30 epochs on 50 demos reached 0/20
             "cpu": {**_CPU_ENCODER, "batch_size": 32, "epochs": 30, "learning_rate": 1e-3, "crop": 76},
             "paper": {**_PAPER_ENCODER, "batch_size": 16, "epochs": 600, "actor_layers": (1024, 1024)},
+            "tiny": _TINY,
         },
         finetune_presets={
             # measured on 200 Lift demos (BENCHMARKS.md, "Fine-tuning"): 500 steps at a constant 1e-3 kept
@@ -293,6 +298,7 @@ FAMILIES: dict[str, Family] = {
             # a sample is a 10-step sequence, so one epoch sees every frame ten times
             "cpu": {**_CPU_ENCODER, "batch_size": 16, "epochs": 3, "seq_length": 10, "rnn_hidden": 200},
             "paper": {**_PAPER_ENCODER, "batch_size": 16, "epochs": 600, "seq_length": 10, "rnn_hidden": 1000},
+            "tiny": {**_TINY, "seq_length": 4, "rnn_hidden": 32, "rnn_layers": 1},
         },
     ),
     "bc_transformer": Family(
@@ -310,6 +316,7 @@ FAMILIES: dict[str, Family] = {
                 "heads": 8,
                 "gmm": True,
             },
+            "tiny": {**_TINY, "frame_stack": 3, "embed_dim": 32, "layers": 1, "heads": 2},
         },
     ),
     "bcq": Family(
@@ -318,6 +325,7 @@ FAMILIES: dict[str, Family] = {
         {
             "cpu": {**_CPU_ENCODER, "batch_size": 16, "epochs": 2, "actor_layers": (128, 128)},
             "paper": {**_PAPER_ENCODER, "batch_size": 16, "epochs": 600, "actor_layers": (300, 400)},
+            "tiny": {**_TINY, "critic_layers": (32, 32)},
         },
     ),
 }

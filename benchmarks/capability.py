@@ -1,0 +1,105 @@
+"""Can each family solve the task? π0 of every family (``cpu`` preset) on 200 scripted Lift demos at (0, 0).
+
+For each family in ``--families``: train π0 on the capability dataset (the one ``policies.py`` and
+``finetune.py`` use: collection seed 0, rendered at (0, 0), 84 × 84), then evaluate ``--rollouts``
+seeded rollouts at (0, 0) and 2 rollouts at each view of the 26-view subset of grid67 the Lift
+comparison uses (its Base column). π0s are found again by key and every evaluation is its own file,
+so a stopped run resumes; families run one after another, and each finished family is merged into
+``benchmarks/results/capability.json`` and its BENCHMARKS.md table at once.
+
+    .venv/bin/python benchmarks/capability.py --families diffusion,act [--rollouts 50]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+from _report import RESULTS, ROOT, machine, reproduce_command, update_section
+from finetune import DATA, PI0, fmt, subset26, success
+from finetune import WORK as EVALUATED  # evaluations are keyed by the policy: BC's π0 is evaluated there
+from policies import lift_default_dataset
+from vantage.fileio import write_json
+from vantage.policies import FAMILY_NAMES, get_family
+from vantage.training import train
+from vantage.viewpoints import DEFAULT_VIEW
+
+WORK = ROOT / "runs" / "capability"
+TARGET = 0.8
+
+
+def pi0_folder(name: str):
+    return PI0 if name == "bc" else WORK / name  # BC's π0 is the fine-tune benchmark's
+
+
+def family_capability(name: str, rollouts: int) -> dict:
+    d0 = lift_default_dataset(DATA, 200)
+    started = time.perf_counter()
+    checkpoint = train(name, "cpu", [d0], pi0_folder(name), seed=0, progress=False)
+    wall = time.perf_counter() - started
+    meta = checkpoint.meta
+    config = get_family(name).config("cpu")
+    return {
+        "family": name,
+        "preset": "cpu",
+        "settings": {k: v for k, v in config.model_dump(mode="json").items() if k in ("epochs", "learning_rate")},
+        "steps": meta["steps"],
+        "train_minutes": round(meta["train_seconds"] / 60, 1),
+        "samples_per_s": meta["samples_per_s"],
+        "final_loss": meta["final_loss"],
+        "reused": checkpoint.reused,
+        "wall_minutes_this_run": round(wall / 60, 1),
+        "default view": success(checkpoint.path, [DEFAULT_VIEW], rollouts, EVALUATED),
+        "subset26": success(checkpoint.path, subset26(), 2, EVALUATED),
+    }
+
+
+def markdown(results: dict[str, dict], command: str) -> str:
+    rows = []
+    for name in FAMILY_NAMES:
+        if name not in results:
+            rows.append(f"| `{name}` | – | – | – | not measured yet | – |")
+            continue
+        r = results[name]
+        rate = r["default view"]["successes"] / r["default view"]["trials"]
+        mark = "" if rate >= TARGET else " (below the 80% target)"
+        rows.append(
+            f"| `{name}` | {r['preset']} ({r['steps']} steps) | {r['train_minutes']:.1f} | {r['samples_per_s']:.0f} |"
+            f" {fmt(r['default view'])}{mark} | {fmt(r['subset26'])} |"
+        )
+    return f"""## Policies: every family on Lift
+
+π0 of each family with its `cpu` preset, trained on 200 scripted Lift demonstrations rendered at (0, 0)
+(84 × 84, one torch thread, 2 shared cores), evaluated on evaluation seed 0 (never a demonstration's
+scene): 50 rollouts at (0, 0), and 2 at each view of the 26-view subset of grid67 the Lift comparison
+uses (its Base column). Success with its 95% Wilson interval; target ≥ 80% at (0, 0).
+
+| family | preset | training minutes | samples/s | at (0, 0) | over the 26 views × 2 |
+|---|---|---:|---:|---|---|
+{chr(10).join(rows)}
+
+Reproduce: `{command}` (merges into `benchmarks/results/capability.json`).
+"""
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--families", default=",".join(FAMILY_NAMES))
+    parser.add_argument("--rollouts", type=int, default=50)
+    args = parser.parse_args()
+    path = RESULTS / "capability.json"
+    stored = json.loads(path.read_text()) if path.exists() else {"families": {}}
+    for name in args.families.split(","):
+        get_family(name)  # an unknown name is a one-line error before any work
+    for name in args.families.split(","):
+        stored["families"][name] = family_capability(name, args.rollouts)
+        stored["machine"] = machine()
+        write_json(path, stored)
+        command = reproduce_command("capability.py", parser, args)
+        update_section("capability", markdown(stored["families"], command))
+        print(json.dumps(stored["families"][name]), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,156 @@
+"""The contract every registered policy family keeps, parametrized over the registry (as LeRobot tests
+its policies): a family added to ``FAMILY_NAMES`` is tested here without editing this file.
+
+Each family must build from every preset, train, round-trip its state dict, forget an episode on
+``reset()``, go through checkpoint → ``finetune`` → ``evaluate``, and — the check that catches a broken
+normalization or action path — memorize: its ``tiny`` preset, trained on three demonstrations, must
+succeed when started from those demonstrations' own initial states.
+"""
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import torch
+
+from vantage.data.hdf5 import demo_names
+from vantage.evaluation import CheckpointPolicy, evaluate
+from vantage.finetuning import finetune
+from vantage.policies import FAMILY_NAMES, get_family
+from vantage.policies.base import Policy
+from vantage.policies.batches import batch_loader, spec_of_dataset, training_dataset
+from vantage.sim.env import ViewpointEnv
+from vantage.training import load_policy, train
+from vantage.viewpoints import DEFAULT_VIEW
+
+#: gradient steps of the memorization check (the tiny presets fit three demos in this many)
+MEMORIZE_STEPS = 1000
+#: families whose tiny preset does not memorize three demos in MEMORIZE_STEPS (measured; strict: the
+#: test fails once they do, so this list cannot go stale)
+DOES_NOT_MEMORIZE: dict[str, str] = {}
+
+
+def build(name: str, preset: str, spec, **overrides) -> Policy:
+    family = get_family(name)
+    return family.policy_class(family.config(preset, overrides), spec)
+
+
+def first_batch(policy: Policy, dataset: Path, batch_size: int | None = None) -> dict:
+    config = policy.config
+    data = training_dataset(
+        [dataset],
+        policy.spec,
+        frame_stack=config.frame_stack,
+        seq_length=config.seq_length,
+        dataset_keys=getattr(policy, "dataset_keys", ("actions",)),
+    )
+    return next(iter(batch_loader(data, batch_size or config.batch_size, seed=0)))
+
+
+def demo_observations(dataset: Path, demo: str = "demo_0", steps: int = 6) -> list[dict[str, np.ndarray]]:
+    with h5py.File(dataset) as f:
+        obs = f[f"data/{demo}/obs"]
+        return [{k: obs[k][t] for k in obs} for t in range(steps)]
+
+
+def actions_of(policy: Policy, observations: list[dict[str, np.ndarray]]) -> list[np.ndarray]:
+    """One episode's actions; the torch seed is fixed per step (BCQ samples candidate actions)."""
+    policy.reset()
+    actions = []
+    for t, obs in enumerate(observations):
+        torch.manual_seed(t)
+        actions.append(policy.act(obs))
+    return actions
+
+
+@pytest.fixture(scope="module")
+def spec(lift_default):
+    return spec_of_dataset(lift_default)
+
+
+@pytest.mark.parametrize("name", FAMILY_NAMES)
+def test_every_preset_builds_and_takes_a_training_step(name, spec, lift84):
+    family = get_family(name)
+    assert {"cpu", "paper", "tiny"} <= set(family.presets)
+    for preset in family.presets:
+        policy = build(name, preset, spec_of_dataset(lift84), batch_size=2)  # the paper presets crop 76 px
+        loss = policy.train_step(first_batch(policy, lift84))
+        assert np.isfinite(loss), (preset, loss)
+        assert family.finetune_settings(preset).epochs >= 1
+
+
+@pytest.mark.parametrize("name", FAMILY_NAMES)
+def test_training_lowers_the_loss_and_the_state_dict_round_trips(name, spec, lift_default):
+    policy = build(name, "tiny", spec)
+    batch = first_batch(policy, lift_default)
+    policy.train_step(batch)  # fit the normalizers, so both losses are in the same units
+    before = policy.loss(batch)
+    assert policy.loss(batch) == pytest.approx(before)  # loss() is deterministic and changes nothing
+    for _ in range(30):
+        policy.train_step(batch)
+    assert policy.loss(batch) < before
+    twin = build(name, "tiny", spec)
+    twin.load_state_dict(policy.state_dict())
+    observations = demo_observations(lift_default)
+    for a, b in zip(actions_of(policy, observations), actions_of(twin, observations), strict=True):
+        assert a.shape == (spec.action_dim,) and np.all(np.abs(a) <= 1)
+        assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("name", FAMILY_NAMES)
+def test_reset_clears_every_per_rollout_state(name, spec, lift_default):
+    policy = build(name, "tiny", spec)
+    batch = first_batch(policy, lift_default)
+    for _ in range(5):
+        policy.train_step(batch)
+    fresh = build(name, "tiny", spec)
+    fresh.load_state_dict(policy.state_dict())
+    actions_of(policy, demo_observations(lift_default, "demo_1"))  # an episode that leaves history behind
+    second = demo_observations(lift_default, "demo_2")
+    for a, b in zip(actions_of(policy, second), actions_of(fresh, second), strict=True):
+        assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("name", FAMILY_NAMES)
+def test_checkpoint_finetune_evaluate(name, lift_default, lift_view, tmp_path):
+    pi0 = train(name, "tiny", [lift_default], tmp_path / "pi0", overrides={"steps": 3}, progress=False)
+    tuned = finetune(pi0.path, [lift_default, lift_view], tmp_path / "ft", overrides={"steps": 3}, progress=False)
+    assert tuned.meta["base"]["key"] == pi0.key and tuned.meta["steps"] == 3
+    result = evaluate(CheckpointPolicy(str(tuned.path)), "Lift", [DEFAULT_VIEW], rollouts=1, horizon=5,
+                      image_size=spec_of_dataset(lift_default).image_size, progress=False)  # fmt: skip
+    assert result.cameras[0].trials == 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=DOES_NOT_MEMORIZE[n]))
+        if n in DOES_NOT_MEMORIZE
+        else n
+        for n in FAMILY_NAMES
+    ],
+)
+def test_memorizes_its_demonstrations(name, lift_default, tmp_path):
+    """Trained on three demos, the policy succeeds from their own initial states (2 of 3 at least)."""
+    checkpoint = train(name, "tiny", [lift_default], tmp_path / "pi0", overrides={"steps": MEMORIZE_STEPS},
+                       progress=False)  # fmt: skip
+    policy, _ = load_policy(checkpoint.path)
+    with h5py.File(lift_default) as f:
+        names = demo_names(f)
+        starts = [f[f"data/{n}/states"][0] for n in names]
+        horizon = 2 * max(len(f[f"data/{n}/actions"]) for n in names)
+    successes = 0
+    with ViewpointEnv("Lift", seed=0, image_size=policy.spec.image_size) as env:
+        env.set_camera(DEFAULT_VIEW)
+        for state in starts:
+            obs = env.reset_to(state)
+            policy.reset()
+            torch.manual_seed(0)
+            for _ in range(horizon):
+                obs, *_ = env.step(policy.act(obs))
+                if env.is_success():
+                    successes += 1
+                    break
+    assert successes >= 2, f"{name}: {successes}/3 from its own demonstrations' initial states"
