@@ -10,23 +10,9 @@ from vantage.errors import VantageError
 from vantage.policies import get_family
 from vantage.policies.act import ACTPolicy, TemporalEnsembler, kl_standard_normal
 
-TINY = {
-    "conv_channels": 8,
-    "token_grid": 2,
-    "hidden_dim": 32,
-    "n_heads": 2,
-    "feedforward_dim": 64,
-    "n_encoder_layers": 1,
-    "n_decoder_layers": 1,
-    "n_vae_encoder_layers": 1,
-    "latent_dim": 8,
-    "seq_length": 5,
-    "learning_rate": 1e-3,
-}
-
 
 def tiny_policy(spec, **overrides) -> ACTPolicy:
-    return ACTPolicy(get_family("act").config("cpu", {**TINY, **overrides}), spec)
+    return ACTPolicy(get_family("act").config("tiny", overrides), spec)
 
 
 @pytest.mark.parametrize("kl_weight", [10.0, 0.0])  # 0: the L1 reconstruction alone must fall too

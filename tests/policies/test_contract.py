@@ -32,7 +32,7 @@ DOES_NOT_MEMORIZE: dict[str, str] = {
     "bc": "0/3 at 1,000 steps (loss 0.093); a 4x wider network reached loss 0.018 in 2,000 steps and still 0/3",
     "bc_rnn": "0/3 at 1,000 steps (loss 0.045)",
     "bc_transformer": "1/3 at 1,000 steps (loss 0.044)",
-    "bcq": "0/3 at 300 steps (loss 0.17)",
+    "bcq": "0/3 at 1,000 steps (loss 0.12)",
     "diffusion": "0/3 at 1,000 steps (loss 0.22): the tiny U-Net has not fitted the demos",
 }
 

@@ -10,24 +10,9 @@ from vantage.errors import VantageError
 from vantage.policies import get_family
 from vantage.policies.diffusion import ConditionalUnet1D, DiffusionPolicy
 
-# a tiny network so that a few dozen steps take seconds on two cores
-TINY = {
-    "conv_channels": 8,
-    "image_feature_dim": 16,
-    "down_dims": (32, 64),
-    "diffusion_step_embed_dim": 32,
-    "kernel_size": 3,
-    "n_inference_steps": 4,
-    "seq_length": 8,
-    "action_horizon": 4,
-    "lr_warmup_steps": 0,
-    "learning_rate": 3e-3,
-    "ema_decay": 0.9,
-}
-
 
 def tiny_policy(spec, **overrides) -> DiffusionPolicy:
-    config = get_family("diffusion").config("cpu", {**TINY, **overrides})
+    config = get_family("diffusion").config("tiny", overrides)
     return DiffusionPolicy(config, spec)
 
 

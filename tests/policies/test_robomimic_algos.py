@@ -8,19 +8,11 @@ from vantage.errors import VantageError
 from vantage.policies import FAMILY_NAMES, get_family
 from vantage.policies.batches import batch_loader, spec_of_dataset, training_dataset
 
-TINY = {"batch_size": 8, "feature_dim": 16, "keypoints": 8, "actor_layers": (32, 32), "learning_rate": 1e-3, "crop": 40}
-FAMILY_TINY = {
-    "bc": {},
-    "bc_rnn": {"seq_length": 4, "rnn_hidden": 32, "rnn_layers": 1},
-    "bc_transformer": {"frame_stack": 3, "embed_dim": 32, "layers": 1, "heads": 2},
-    "bcq": {"critic_layers": (32, 32)},
-}
-
 
 def make(name: str, dataset):
     torch.manual_seed(0)
     family = get_family(name)
-    config = family.config("cpu", {**TINY, **FAMILY_TINY[name]})
+    config = family.config("tiny")
     spec = spec_of_dataset(dataset)
     policy = family.policy_class(config, spec)
     data = training_dataset(
