@@ -7,6 +7,7 @@ normalization or action path — memorize: its ``tiny`` preset, trained on three
 succeed when started from those demonstrations' own initial states.
 """
 
+import os
 from pathlib import Path
 
 import h5py
@@ -26,8 +27,8 @@ from vantage.viewpoints import DEFAULT_VIEW
 
 #: gradient steps of the memorization check (the tiny presets fit three demos in this many)
 MEMORIZE_STEPS = 1000
-#: families whose tiny preset does not memorize three demos in MEMORIZE_STEPS (measured; strict: the
-#: test fails once they do, so this list cannot go stale)
+#: families whose tiny preset does not memorize three demos in MEMORIZE_STEPS, with the measured result
+#: (see memorize_case)
 DOES_NOT_MEMORIZE: dict[str, str] = {
     "bc": "0/3 at 1,000 steps (loss 0.093); a 4x wider network reached loss 0.018 in 2,000 steps and still 0/3",
     "bc_rnn": "0/3 at 1,000 steps (loss 0.045)",
@@ -128,16 +129,20 @@ def test_checkpoint_finetune_evaluate(name, lift_default, lift_view, tmp_path):
     assert result.cameras[0].trials == 1
 
 
+def memorize_case(name: str):
+    """A listed family is skipped with its measured result (~1–4 min each); ``VANTAGE_MEMORIZE_ALL=1``
+    runs it as a strict expected failure, which fails once the family memorizes."""
+    if name not in DOES_NOT_MEMORIZE:
+        return name
+    reason = f"{name} does not memorize yet: {DOES_NOT_MEMORIZE[name]}"
+    run_all = os.environ.get("VANTAGE_MEMORIZE_ALL") == "1"
+    return pytest.param(
+        name, marks=pytest.mark.xfail(strict=True, reason=reason) if run_all else pytest.mark.skip(reason)
+    )
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "name",
-    [
-        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=DOES_NOT_MEMORIZE[n]))
-        if n in DOES_NOT_MEMORIZE
-        else n
-        for n in FAMILY_NAMES
-    ],
-)
+@pytest.mark.parametrize("name", [memorize_case(n) for n in FAMILY_NAMES])
 def test_memorizes_its_demonstrations(name, lift_default, tmp_path):
     """Trained on three demos, the policy succeeds from their own initial states (2 of 3 at least)."""
     checkpoint = train(name, "tiny", [lift_default], tmp_path / "pi0", overrides={"steps": MEMORIZE_STEPS},
