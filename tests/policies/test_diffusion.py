@@ -9,6 +9,7 @@ import torch
 from vantage.errors import VantageError
 from vantage.policies import get_family
 from vantage.policies.diffusion import ConditionalUnet1D, DiffusionPolicy
+from vantage.policies.encoders import batch_to_device
 
 
 def tiny_policy(spec, **overrides) -> DiffusionPolicy:
@@ -105,3 +106,16 @@ def test_paper_preset_computes_a_loss(spec, make_batch):
     config = get_family("diffusion").config("paper")
     policy = DiffusionPolicy(config, spec)
     assert np.isfinite(policy.loss(make_batch(config, batch_size=2)))
+
+
+@pytest.mark.parametrize("sampler", ["ddpm", "ddim"])
+def test_only_the_ancestral_sampler_draws_noise_after_the_first(spec, make_batch, sampler):
+    policy = tiny_policy(spec, sampler=sampler)
+    batch = batch_to_device(make_batch(policy.config, batch_size=2), policy.device)
+    obs = {k: v[:, : policy.config.frame_stack] for k, v in batch["obs"].items()}
+    reference = torch.Generator().manual_seed(0)
+    torch.randn((2, policy.config.seq_length, spec.action_dim), generator=reference)  # the initial noise only
+    policy._generator = torch.Generator().manual_seed(0)
+    policy.plan(obs)
+    unchanged = torch.equal(policy._generator.get_state(), reference.get_state())
+    assert unchanged == (sampler == "ddim")  # DDIM (η = 0) is deterministic from its initial noise

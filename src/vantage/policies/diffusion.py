@@ -7,9 +7,14 @@ features of the last ``frame_stack`` = T_o observations. ``ε_θ`` is a 1-D temp
 residual blocks are FiLM-conditioned (Perez et al., 2018) on ``[emb(k), c]``:
 ``h ← γ(c) ⊙ h + β(c)`` per channel.
 
-Inference (DDIM, Song et al., 2021, η = 0): ``n_inference_steps`` deterministic denoising
-steps from Gaussian noise; the first ``action_horizon`` = T_a actions are executed, then the
-policy re-plans (receding horizon). Acting and :meth:`loss` use EMA weights.
+Inference: ``n_inference_steps`` reverse steps from Gaussian noise, ancestral DDPM (``sampler:
+ddpm``, the paper's simulation setting; fewer steps than training skip timesteps evenly) or
+deterministic DDIM (``ddim``, Song et al., 2021, η = 0); the first ``action_horizon`` = T_a actions
+are executed, then the policy re-plans (receding horizon). Acting and :meth:`loss` use EMA weights.
+The sampler matters on a CPU-sized model: on 10 Lift demos (1,500 steps, 84 px) the same weights
+succeed from 6 of the 10 demos' own initial states with 10 DDPM steps and 0 of 10 with 10 DDIM steps;
+DDIM's samples were twice as far from the demos' actions (open loop, gripper 0.48 against 0.28 mean
+absolute error), and 100 DDIM steps were worse still.
 
 Actions are scaled per dimension from their training range to [-1, 1] before noising and back
 after sampling (Chi et al., §IV-C). Without it the model learns robosuite's raw OSC deltas at one
@@ -21,10 +26,9 @@ The ``paper`` preset follows the paper's CNN variant (Chi et al., Table 11 / the
 T_p = 16, T_a = 8; ResNet-18 with GroupNorm and spatial softmax; U-Net (256, 512, 1024), kernel 5;
 100 DDPM training steps with the squared-cosine schedule, ε-prediction, samples clipped to [-1, 1];
 AdamW lr 1e-4, betas (0.95, 0.999), weight decay 1e-6, 500 warm-up steps; EMA with power 0.75 up to
-0.9999. Departures: inference is 10 DDIM steps (the paper's real-robot setting; its simulation
-results sample 100 DDPM steps), and the learning rate stays constant after the warm-up (the paper
-decays it by a cosine). The ``cpu`` preset shrinks the networks for one CPU core (small conv, U-Net
-(64, 128), EMA 0.999, 50 warm-up steps, lr 3e-4).
+0.9999; 100 DDPM steps at inference. Departure: the learning rate stays constant after the warm-up
+(the paper decays it by a cosine). The ``cpu`` preset shrinks the networks for one CPU core (small conv, U-Net
+(64, 128), EMA 0.999, 50 warm-up steps, lr 3e-4) and samples 10 DDPM steps.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ import copy
 import itertools
 import math
 from collections import deque
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import torch
@@ -82,7 +86,8 @@ class DiffusionConfig(PolicyConfig):
     n_groups: int = Field(8, ge=1, description="GroupNorm groups in the U-Net")
     diffusion_step_embed_dim: int = Field(256, ge=2)
     n_diffusion_steps_train: int = Field(100, ge=1)
-    n_inference_steps: int = Field(10, ge=1, description="DDIM steps at inference")
+    n_inference_steps: int = Field(10, ge=1, description="denoising steps at inference")
+    sampler: Literal["ddpm", "ddim"] = Field("ddpm", description="ancestral DDPM, or deterministic DDIM (η = 0)")
     beta_schedule: str = "squaredcos_cap_v2"
     ema_decay: float = Field(0.9999, ge=0, lt=1)
     weight_decay: float = Field(1e-6, ge=0)
@@ -224,7 +229,7 @@ class DiffusionModel(nn.Module):
 
 
 class DiffusionPolicy(Policy):
-    """Diffusion Policy with a CNN U-Net, DDPM training, DDIM sampling and EMA weights."""
+    """Diffusion Policy with a CNN U-Net, DDPM training, DDPM (or DDIM) sampling and EMA weights."""
 
     family = "diffusion"
     config_class = DiffusionConfig
@@ -243,7 +248,10 @@ class DiffusionPolicy(Policy):
             "prediction_type": "epsilon",
         }
         self.noise_scheduler = DDPMScheduler(**schedule)
-        self.sampler = DDIMScheduler(**schedule, set_alpha_to_one=True)
+        if config.sampler == "ddpm":
+            self.sampler, self._step_options = DDPMScheduler(**schedule), {}
+        else:
+            self.sampler, self._step_options = DDIMScheduler(**schedule, set_alpha_to_one=True), {"eta": 0.0}
         self.sampler.set_timesteps(config.n_inference_steps)
         self.optimizer = torch.optim.AdamW(
             self.model.parameters(), lr=config.learning_rate, betas=(0.95, 0.999), weight_decay=config.weight_decay
@@ -297,14 +305,16 @@ class DiffusionPolicy(Policy):
 
     @torch.no_grad()
     def plan(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        """DDIM sampling: obs (B, T_o, ...) -> actions (B, T_p, action_dim) in the environment's units."""
+        """Reverse diffusion from Gaussian noise drawn from the episode's generator:
+        obs (B, T_o, ...) -> actions (B, T_p, action_dim) in the environment's units."""
         model = self.ema_model.eval()
         cond = model.condition(obs)
         shape = (cond.shape[0], self.config.seq_length, self.spec.action_dim)
         sample = torch.randn(shape, generator=self._generator, device=self.device)
         for k in self.sampler.timesteps:
             eps = model.unet(sample, k.to(self.device).reshape(1), cond)
-            sample = self.sampler.step(eps, int(k), sample, eta=0.0, generator=self._generator).prev_sample
+            step = self.sampler.step(eps, int(k), sample, generator=self._generator, **self._step_options)
+            sample = step.prev_sample
         self.n_plans += 1
         return model.actions.unnormalize(sample.clamp(-1, 1))
 
@@ -362,7 +372,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "lr_warmup_steps": 500,
         "ema_decay": 0.9999,
         "n_diffusion_steps_train": 100,
-        "n_inference_steps": 10,
+        "n_inference_steps": 100,
     },
     # a network of a few thousand weights, for tests and smoke runs (never a benchmark's preset)
     "tiny": {
