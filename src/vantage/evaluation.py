@@ -347,6 +347,41 @@ def evaluate(
     return Evaluation(per_camera, {**settings, "workers": workers}, timing, records)
 
 
+def success_from_demo_starts(
+    actor: Actor, dataset: str | os.PathLike[str], task_name: str, view: Viewpoint, *, horizon_factor: float = 2.0
+) -> list[bool]:
+    """Does ``actor`` succeed from each demonstration's own initial state (``states[0]``)?
+
+    The check of a policy trained on those very demos (it should reproduce them): each episode runs
+    for ``horizon_factor`` × the longest demo's length, torch seeded with 0, from ``view``.
+    """
+    import torch
+
+    from vantage.data.hdf5 import demo_names, open_dataset
+    from vantage.sim.env import ViewpointEnv
+
+    with open_dataset(dataset) as f:
+        names = demo_names(f)
+        starts = [np.asarray(f[f"data/{n}/states"][0]) for n in names]
+        horizon = math.ceil(horizon_factor * max(len(f[f"data/{n}/actions"]) for n in names))
+        size = next(int(v.shape[1]) for k, v in f[f"data/{names[0]}/obs"].items() if k.endswith("_image"))
+    results = []
+    with ViewpointEnv(task_name, seed=0, image_size=size) as env:
+        env.set_camera(view)
+        for state in starts:
+            obs = env.reset_to(state)
+            actor.reset()
+            torch.manual_seed(0)
+            success = False
+            for _ in range(horizon):
+                obs, *_ = env.step(actor.act(obs))
+                if env.is_success():
+                    success = True
+                    break
+            results.append(success)
+    return results
+
+
 def write_video(frames: Sequence[np.ndarray], path: str | os.PathLike[str], fps: int = 20) -> Path:
     """An mp4 (or a gif, by suffix) of a rollout's frames; written to a temporary name, then renamed."""
     import imageio.v2 as imageio

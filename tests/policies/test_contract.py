@@ -15,13 +15,11 @@ import numpy as np
 import pytest
 import torch
 
-from vantage.data.hdf5 import demo_names
-from vantage.evaluation import CheckpointPolicy, evaluate
+from vantage.evaluation import CheckpointPolicy, evaluate, success_from_demo_starts
 from vantage.finetuning import finetune
 from vantage.policies import FAMILY_NAMES, get_family
 from vantage.policies.base import Policy
 from vantage.policies.batches import batch_loader, spec_of_dataset, training_dataset
-from vantage.sim.env import ViewpointEnv
 from vantage.training import load_policy, train
 from vantage.viewpoints import DEFAULT_VIEW
 
@@ -34,7 +32,6 @@ DOES_NOT_MEMORIZE: dict[str, str] = {
     "bc_rnn": "0/3 at 1,000 steps (loss 0.045)",
     "bc_transformer": "1/3 at 1,000 steps (loss 0.044)",
     "bcq": "0/3 at 1,000 steps (loss 0.12)",
-    "diffusion": "0/3 at 1,000 steps (loss 0.22): the tiny U-Net has not fitted the demos",
 }
 
 
@@ -148,20 +145,5 @@ def test_memorizes_its_demonstrations(name, lift_default, tmp_path):
     checkpoint = train(name, "tiny", [lift_default], tmp_path / "pi0", overrides={"steps": MEMORIZE_STEPS},
                        progress=False)  # fmt: skip
     policy, _ = load_policy(checkpoint.path)
-    with h5py.File(lift_default) as f:
-        names = demo_names(f)
-        starts = [f[f"data/{n}/states"][0] for n in names]
-        horizon = 2 * max(len(f[f"data/{n}/actions"]) for n in names)
-    successes = 0
-    with ViewpointEnv("Lift", seed=0, image_size=policy.spec.image_size) as env:
-        env.set_camera(DEFAULT_VIEW)
-        for state in starts:
-            obs = env.reset_to(state)
-            policy.reset()
-            torch.manual_seed(0)
-            for _ in range(horizon):
-                obs, *_ = env.step(policy.act(obs))
-                if env.is_success():
-                    successes += 1
-                    break
+    successes = sum(success_from_demo_starts(policy, lift_default, "Lift", DEFAULT_VIEW))
     assert successes >= 2, f"{name}: {successes}/3 from its own demonstrations' initial states"

@@ -386,8 +386,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         "seq_length": 8,
         "action_horizon": 4,
         "lr_warmup_steps": 0,
-        "batch_size": 8,
-        "learning_rate": 3e-3,
+        "batch_size": 32,  # memorizes 3 Lift demos in 1,000 steps (batch 8 did not, at lr 1e-3 or 3e-3)
+        "learning_rate": 1e-3,
         "ema_decay": 0.9,
     },
 }
