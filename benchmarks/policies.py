@@ -9,6 +9,10 @@ Artifacts are content-addressed, so a rerun reuses the demos, renders and π0 it
 ``data/lift200`` and ``runs/lift_bc0``.
 
     .venv/bin/python benchmarks/policies.py [--rollouts 50] [--speed-steps 30] [--families bc,...]
+    .venv/bin/python benchmarks/policies.py --device cuda     # the paper presets' speed on a GPU
+
+With ``--device cuda`` only the speed part runs, for every family's ``paper`` preset (its own results
+file and BENCHMARKS.md section); without a visible GPU it says so in one line and exits.
 """
 
 from __future__ import annotations
@@ -65,10 +69,12 @@ def capability(dataset: Path, rollouts: int) -> dict:
     }
 
 
-def family_speed(name: str, dataset: Path, steps: int, folder: Path) -> dict:
+def family_speed(name: str, dataset: Path, steps: int, folder: Path, preset: str = "cpu", device: str = "cpu") -> dict:
     family = get_family(name)
-    config = family.config("cpu")
-    checkpoint = train(name, "cpu", [dataset], folder / name, overrides={"steps": steps}, progress=False)
+    config = family.config(preset)
+    checkpoint = train(
+        name, preset, [dataset], folder / name, overrides={"steps": steps}, device=device, progress=False
+    )
     meta = checkpoint.meta
     samples_per_epoch = meta["samples"]
     full_steps = config.epochs * max(1, math.ceil(samples_per_epoch / config.batch_size))
@@ -80,7 +86,47 @@ def family_speed(name: str, dataset: Path, steps: int, folder: Path) -> dict:
         "samples_per_s": meta["samples_per_s"],
         "cpu_preset_epochs": config.epochs,
         "cpu_preset_minutes_estimated": round(full_steps * config.batch_size / meta["samples_per_s"] / 60, 1),
+        "preset": preset,
+        "device": device,
     }
+
+
+def cuda_markdown(result: dict, command: str) -> str:
+    rows = "\n".join(
+        f"| `{r['family']}` | {r['batch_size']} | {r['samples_per_s']:.0f} | {r['cpu_preset_epochs']} |"
+        f" {r['cpu_preset_minutes_estimated'] / 60:.1f} |"
+        for r in result["speed"]
+    )
+    return f"""## Policies: the paper presets on a GPU
+
+Each family's `paper` preset, {result["speed_steps"]} gradient steps on the 200-demo Lift dataset (84×84) on
+{result["gpu"]}; the full preset's time is estimated from that speed.
+
+| family | batch | samples/s | paper epochs | est. hours, paper preset |
+|---|---:|---:|---:|---:|
+{rows}
+
+Reproduce: `{command}` (writes `benchmarks/results/policies_cuda.json`).
+"""
+
+
+def cuda_speed(args: argparse.Namespace, parser: argparse.ArgumentParser, dataset: Path) -> None:
+    import torch
+
+    if not torch.cuda.is_available():
+        print("no CUDA device is visible here: the paper presets' GPU speed run needs one (skipped)")
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        speed = [
+            family_speed(n, dataset, args.speed_steps, Path(tmp), preset="paper", device="cuda")
+            for n in args.families.split(",")
+        ]
+    result = {"speed": speed, "speed_steps": args.speed_steps, "gpu": torch.cuda.get_device_name(0),
+              "machine": machine()}  # fmt: skip
+    write_json(RESULTS / "policies_cuda.json", result)
+    command = reproduce_command("policies.py", parser, args)
+    update_section("policies_cuda", cuda_markdown(result, command))
+    print(cuda_markdown(result, command))
 
 
 def markdown(result: dict, command: str) -> str:
@@ -124,8 +170,12 @@ def main() -> None:
     parser.add_argument("--demos", type=int, default=200, help="scripted Lift demonstrations (collection seed 0)")
     parser.add_argument("--speed-steps", type=int, default=30)
     parser.add_argument("--families", default=",".join(FAMILY_NAMES))
+    parser.add_argument("--device", choices=["cpu", "cuda"], default="cpu")
     args = parser.parse_args()
     dataset = lift_default_dataset(ROOT / "data" / f"lift{args.demos}", args.demos)
+    if args.device == "cuda":
+        cuda_speed(args, parser, dataset)
+        return
     cap = capability(dataset, args.rollouts)
     with tempfile.TemporaryDirectory() as tmp:
         speed = [family_speed(n, dataset, args.speed_steps, Path(tmp)) for n in args.families.split(",")]
