@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from vantage.errors import VantageError
-from vantage.evaluation import ExpertPolicy, PlacementNoise, evaluate, scene_seed
+from vantage.evaluation import ExpertPolicy, PlacementNoise, evaluate, scene_seed, success_from_demo_starts
 from vantage.viewpoints import REFERENCE_PATHS, Viewpoint
 
 VIEWS = [Viewpoint(0, 0), Viewpoint(45, 15)]
@@ -111,3 +111,37 @@ def test_write_video_leaves_only_the_video(tmp_path):
     path = write_video(frames, tmp_path / "v" / "clip.mp4")
     assert [p.name for p in path.parent.iterdir()] == ["clip.mp4"]
     assert len(imageio.mimread(path)) == 5
+
+
+class _DemoReplay:
+    """Replays the recorded actions of the demos in order, one demo per episode."""
+
+    def __init__(self, dataset):
+        import h5py
+
+        from vantage.data.hdf5 import demo_names
+
+        with h5py.File(dataset) as f:
+            self.demos = [f[f"data/{n}/actions"][:] for n in demo_names(f)]
+        self.episode, self.t = -1, 0
+
+    def reset(self):
+        self.episode, self.t = self.episode + 1, 0
+
+    def act(self, obs):
+        actions = self.demos[self.episode]
+        self.t += 1
+        return actions[min(self.t - 1, len(actions) - 1)]
+
+
+class _Still:
+    def reset(self):
+        pass
+
+    def act(self, obs):
+        return np.zeros(7)
+
+
+def test_success_from_demo_starts_replays_each_demos_own_scene(lift_default):
+    assert success_from_demo_starts(_DemoReplay(lift_default), lift_default, "Lift", Viewpoint(0, 0)) == [True] * 3
+    assert success_from_demo_starts(_Still(), lift_default, "Lift", Viewpoint(0, 0)) == [False] * 3
