@@ -264,8 +264,12 @@ BC `cpu` preset fine-tune settings ({FinetuneSettings(**settings).describe()}),
 |---|---|---|---|---:|
 {chr(10).join(rows)}
 
-Reproduce: `{command}` (writes `benchmarks/results/finetune.json`).
+Reproduce: `{command}` (writes `benchmarks/results/{results_name(result.get("epochs"))}.json`).
 """
+
+
+def results_name(epochs: int | None) -> str:
+    return "finetune" if epochs is None else f"finetune_epochs{epochs}"
 
 
 def main() -> None:
@@ -281,7 +285,7 @@ def main() -> None:
     result = probe(args) if args.probe else preset_run(args)
     result["machine"] = machine()
     command = reproduce_command("finetune.py", parser, args)
-    name = "finetune_probe" if args.probe else "finetune" if args.epochs is None else f"finetune_epochs{args.epochs}"
+    name = "finetune_probe" if args.probe else results_name(args.epochs)
     write_json(RESULTS / f"{name}.json", result)
     markdown = (probe_markdown if args.probe else preset_markdown)(result, command)
     update_section(name, markdown)
