@@ -14,7 +14,7 @@ Results go to ``benchmarks/results/finetune[_probe].json`` and BENCHMARKS.md; ev
 seed 0 (never a demonstration's scene), the same for every arm.
 
     .venv/bin/python benchmarks/finetune.py --probe [--rollouts 30]
-    .venv/bin/python benchmarks/finetune.py [--rollouts 30] [--base-rollouts 50] [--epochs 6]
+    .venv/bin/python benchmarks/finetune.py [--rollouts 30] [--base-rollouts 50] [--epochs 6] [--base-fraction 0.25]
 """
 
 from __future__ import annotations
@@ -181,7 +181,7 @@ def probe(args: argparse.Namespace) -> dict:
 
 
 def preset_run(args: argparse.Namespace) -> dict:
-    overrides = {} if args.epochs is None else {"epochs": args.epochs}
+    overrides = variant(args)
     n, nb = args.rollouts, args.base_rollouts
     subset = subset26()
     jobs: list[tuple] = [
@@ -189,12 +189,15 @@ def preset_run(args: argparse.Namespace) -> dict:
         ("preset", None, overrides, {"default view": ([DEFAULT_VIEW], nb)}),
     ]
     for view in VIEWS:
-        evaluations = {"at θ": ([view], n), "default view": ([DEFAULT_VIEW], n), "subset26": (subset, 2)}
+        evaluations = {"at θ": ([view], n), "default view": ([DEFAULT_VIEW], n)}
+        if not args.skip_subset:
+            evaluations["subset26"] = (subset, 2)
         jobs.append(("preset", view, overrides, evaluations))
     arms = run_parallel(jobs, args.workers)
     base, same = arms[0], arms[1]
     z = two_proportion_z(same["default view"], base["default view"])
-    return {"rollouts": n, "base_rollouts": nb, "epochs": args.epochs, "arms": arms, "z_d0_d0": z}
+    return {"rollouts": n, "base_rollouts": nb, "epochs": args.epochs, "overrides": overrides, "arms": arms,
+            "z_d0_d0": z}  # fmt: skip
 
 
 def _ratios(arm_result: dict) -> str:
@@ -247,10 +250,16 @@ def preset_markdown(result: dict, command: str) -> str:
     base, same = arms[0], arms[1]
     settings, n = same["settings"], result["rollouts"]
     rows = [
-        f"| {tuple(a['view'])} | {fmt(a['at θ'])} | {fmt(a['default view'])} | {fmt(a['subset26'])} | {_ratios(a)} |"
+        f"| {tuple(a['view'])} | {fmt(a['at θ'])} | {fmt(a['default view'])} | {fmt(a.get('subset26'))} |"
+        f" {_ratios(a)} |"
         for a in arms[2:]
     ]
-    title = "the preset's settings" if result.get("epochs") is None else f"the preset with {result['epochs']} epochs"
+    overrides = stored_overrides(result)
+    title = (
+        "the preset with " + ", ".join(f"{k} {v}" for k, v in overrides.items())
+        if overrides
+        else "the preset's settings"
+    )
     return f"""## Fine-tuning: {title} on five views
 
 BC `cpu` preset fine-tune settings ({FinetuneSettings(**settings).describe()}),
@@ -264,12 +273,33 @@ BC `cpu` preset fine-tune settings ({FinetuneSettings(**settings).describe()}),
 |---|---|---|---|---:|
 {chr(10).join(rows)}
 
-Reproduce: `{command}` (writes `benchmarks/results/{results_name(result.get("epochs"))}.json`).
+Reproduce: `{command}` (writes `benchmarks/results/{results_name(overrides)}.json`).
 """
 
 
-def results_name(epochs: int | None) -> str:
-    return "finetune" if epochs is None else f"finetune_epochs{epochs}"
+def variant(args: argparse.Namespace) -> dict[str, Any]:
+    """The fine-tune settings this five-view run changes from the preset's."""
+    overrides: dict[str, Any] = {}
+    if args.epochs is not None:
+        overrides["epochs"] = args.epochs
+    if args.base_fraction is not None:
+        overrides["base_fraction"] = args.base_fraction
+    return overrides
+
+
+def stored_overrides(result: dict) -> dict[str, Any]:
+    if "overrides" in result:
+        return result["overrides"]
+    return {} if result.get("epochs") is None else {"epochs": result["epochs"]}  # results written before
+
+
+def results_name(overrides: dict[str, Any]) -> str:
+    parts = ["finetune"]
+    if "epochs" in overrides:
+        parts.append(f"epochs{overrides['epochs']}")
+    if "base_fraction" in overrides:
+        parts.append(f"d0share{overrides['base_fraction']:g}")
+    return "_".join(parts)
 
 
 def main() -> None:
@@ -279,13 +309,15 @@ def main() -> None:
     parser.add_argument("--base-rollouts", type=int, default=50, help="π0 and D0 ∪ D0 at (0, 0)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--epochs", type=int, help="the five views with this fine-tune length instead of the preset's")
+    parser.add_argument("--base-fraction", type=float, help="the five views with this share of D0 in every batch")
+    parser.add_argument("--skip-subset", action="store_true", help="no 26-view evaluation of the five fine-tunes")
     args = parser.parse_args()
     d0 = lift_default_dataset(DATA, 200)
     train("bc", "cpu", [d0], PI0, seed=0, progress=False)  # the capability benchmark's π0 (found by key)
     result = probe(args) if args.probe else preset_run(args)
     result["machine"] = machine()
     command = reproduce_command("finetune.py", parser, args)
-    name = "finetune_probe" if args.probe else results_name(args.epochs)
+    name = "finetune_probe" if args.probe else results_name(variant(args))
     write_json(RESULTS / f"{name}.json", result)
     markdown = (probe_markdown if args.probe else preset_markdown)(result, command)
     update_section(name, markdown)
