@@ -57,7 +57,7 @@ def measure(name: str, preset: str, steps: int, overrides: dict, data, samplers:
             policy.load_state_dict(base.state_dict())
         wins = success_from_demo_starts(policy, data, "Lift", DEFAULT_VIEW)
         rows.append({
-            "family": name, "preset": preset, "data": data.name, "overrides": settings, "sampler": sampler,
+            "family": name, "preset": preset, "data": f"{data.parent.name}/{data.name}", "overrides": settings, "sampler": sampler,
             "successes": sum(wins), "starts": len(wins), "final_loss": checkpoint.meta["final_loss"],
             "train_minutes": None if checkpoint.reused else round(minutes, 1),
         })  # fmt: skip
@@ -72,7 +72,8 @@ def markdown(rows: list[dict]) -> str:
     ]
     return f"""## Policies: memorizing their own demonstrations
 
-Each family trained on the first few scripted Lift demonstrations (collection seed 0, rendered at (0, 0))
+Each family trained on the first few scripted Lift demonstrations (collection seed 0, rendered at (0, 0);
+data `liftN/view_0_0_S.hdf5`: N demos at S px)
 and started from those demonstrations' own initial states, at (0, 0), for twice the longest demo's
 length: a policy whose normalization or action path is broken fails here however low its loss.
 
