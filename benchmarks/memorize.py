@@ -57,7 +57,8 @@ def measure(name: str, preset: str, steps: int, overrides: dict, data, samplers:
             policy.load_state_dict(base.state_dict())
         wins = success_from_demo_starts(policy, data, "Lift", DEFAULT_VIEW)
         rows.append({
-            "family": name, "preset": preset, "data": f"{data.parent.name}/{data.name}", "overrides": settings, "sampler": sampler,
+            "family": name, "preset": preset, "data": f"{data.parent.name}/{data.name}", "overrides": settings,
+            "sampler": sampler,
             "successes": sum(wins), "starts": len(wins), "final_loss": checkpoint.meta["final_loss"],
             "train_minutes": None if checkpoint.reused else round(minutes, 1),
         })  # fmt: skip
