@@ -28,9 +28,9 @@ MEMORIZE_STEPS = 1000
 #: families whose tiny preset does not memorize three demos in MEMORIZE_STEPS, with the measured result
 #: (see memorize_case)
 DOES_NOT_MEMORIZE: dict[str, str] = {
-    "bc": "0/3 at 1,000 steps (loss 0.093); a 4x wider network reached loss 0.018 in 2,000 steps and still 0/3",
+    "bc": "0/3 at 1,000 steps (loss 0.093), also with batch 32; a 4x wider network reached loss 0.018 in "
+    "2,000 steps and still 0/3",
     "bc_rnn": "0/3 at 1,000 steps (loss 0.045)",
-    "bc_transformer": "1/3 at 1,000 steps (loss 0.044)",
     "bcq": "0/3 at 1,000 steps (loss 0.12)",
 }
 

@@ -316,7 +316,8 @@ FAMILIES: dict[str, Family] = {
                 "heads": 8,
                 "gmm": True,
             },
-            "tiny": {**_TINY, "frame_stack": 3, "embed_dim": 32, "layers": 1, "heads": 2},
+            # batch 32: memorizes 3 Lift demos in 1,000 steps (batch 8: 1 of 3)
+            "tiny": {**_TINY, "batch_size": 32, "frame_stack": 3, "embed_dim": 32, "layers": 1, "heads": 2},
         },
     ),
     "bcq": Family(
