@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import time
 
 from _report import RESULTS, ROOT, machine, reproduce_command, update_section
@@ -102,7 +103,9 @@ def main() -> None:
     path = RESULTS / "memorize.json"
     stored = json.loads(path.read_text()) if path.exists() else {"rows": []}
     samplers = [s for s in args.samplers.split(",") if s]
-    command = reproduce_command("memorize.py", parser, args)
+    command = reproduce_command("memorize.py", parser, args).replace(
+        f"--overrides {args.overrides}", f"--overrides {shlex.quote(args.overrides)}"
+    )
     for name in args.families.split(","):
         for steps in map(int, args.steps.split(",")):
             for row in measure(name, args.preset, steps, json.loads(args.overrides), data, samplers):
