@@ -77,8 +77,7 @@ uses (its Base column). Success with its 95% Wilson interval; target ≥ 80% at 
 
 The 26 views × 2 meet the same two scenes at every view (common random numbers), so a policy that
 ignores the camera and solves one of those two scenes scores about 50% there; read that column with
-the default view's. Diffusion Policy did just that: one of its two rollouts succeeded at 25 of the
-26 views and both at the other, while it solved 11 of the 50 scenes at (0, 0).
+the default view's.
 
 | family | preset | training minutes | samples/s | at (0, 0) | over the 26 views × 2 |
 |---|---|---:|---:|---|---|
