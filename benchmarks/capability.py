@@ -93,11 +93,13 @@ def main() -> None:
     parser.add_argument("--rollouts", type=int, default=50)
     args = parser.parse_args()
     path = RESULTS / "capability.json"
-    stored = json.loads(path.read_text()) if path.exists() else {"families": {}}
     for name in args.families.split(","):
         get_family(name)  # an unknown name is a one-line error before any work
     for name in args.families.split(","):
-        stored["families"][name] = family_capability(name, args.rollouts)
+        measured = family_capability(name, args.rollouts)
+        # read again just before writing: another run may have merged its family meanwhile
+        stored = json.loads(path.read_text()) if path.exists() else {"families": {}}
+        stored["families"][name] = measured
         stored["machine"] = machine()
         write_json(path, stored)
         command = reproduce_command("capability.py", parser, args)
