@@ -19,8 +19,8 @@ from vantage.evaluation import CheckpointPolicy, evaluate, success_from_demo_sta
 from vantage.finetuning import finetune
 from vantage.policies import FAMILY_NAMES, get_family
 from vantage.policies.base import Policy
-from vantage.policies.batches import batch_loader, spec_of_dataset, training_dataset
-from vantage.training import load_policy, train
+from vantage.policies.batches import batch_loader, spec_of_dataset
+from vantage.training import load_policy, policy_dataset, train
 from vantage.viewpoints import DEFAULT_VIEW
 
 #: gradient steps of the memorization check (the tiny presets fit three demos in this many)
@@ -41,15 +41,7 @@ def build(name: str, preset: str, spec, **overrides) -> Policy:
 
 
 def first_batch(policy: Policy, dataset: Path, batch_size: int | None = None) -> dict:
-    config = policy.config
-    data = training_dataset(
-        [dataset],
-        policy.spec,
-        frame_stack=config.frame_stack,
-        seq_length=config.seq_length,
-        dataset_keys=getattr(policy, "dataset_keys", ("actions",)),
-    )
-    return next(iter(batch_loader(data, batch_size or config.batch_size, seed=0)))
+    return next(iter(batch_loader(policy_dataset(policy, [dataset]), batch_size or policy.config.batch_size, seed=0)))
 
 
 def demo_observations(dataset: Path, demo: str = "demo_0", steps: int = 6) -> list[dict[str, np.ndarray]]:

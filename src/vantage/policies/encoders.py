@@ -160,11 +160,23 @@ class ImageEncoder(nn.Module):
         return self.fc(self.pool(self.feature_map(images)))
 
 
+@torch.no_grad()
+def add_moments(count: torch.Tensor, mean: torch.Tensor, m2: torch.Tensor, x: torch.Tensor) -> None:
+    """Merge the rows of ``x`` (n, d) into running (count, mean, M2) in place (Chan et al., 1979):
+    ``δ = x̄_b - x̄_a``, ``x̄ ← x̄_a + δ n_b / n``, ``M2 ← M2_a + M2_b + δ² n_a n_b / n``."""
+    n_b, mean_b = x.shape[0], x.mean(0)
+    total = count + n_b
+    delta = mean_b - mean
+    m2 += ((x - mean_b) ** 2).sum(0) + delta**2 * count * n_b / total
+    mean += delta * n_b / total
+    count.copy_(total)
+
+
 class LowDimNormalizer(nn.Module):
     """Per-key standardization ``(x - μ) / max(σ, σ_min)`` of low-dim observations.
 
     The statistics are accumulated over the first ``fit_batches`` training batches (all time
-    steps; Chan et al.'s parallel variance update), then frozen; they are buffers, so they are
+    steps; :func:`add_moments`), then frozen; they are buffers, so they are
     saved and restored with the weights. Before any batch it is the identity.
     """
 
@@ -190,15 +202,7 @@ class LowDimNormalizer(nn.Module):
         """Add a training batch to the statistics (a no-op once ``fit_batches`` were seen)."""
         if int(self.batches) >= self.fit_batches:
             return
-        x = self.concat(obs).reshape(-1, self.dim)
-        n_b, mean_b = x.shape[0], x.mean(0)
-        m2_b = ((x - mean_b) ** 2).sum(0)
-        n_a = self.count.clone()
-        total = n_a + n_b
-        delta = mean_b - self.mean
-        self.mean += delta * n_b / total
-        self.m2 += m2_b + delta**2 * n_a * n_b / total
-        self.count.copy_(total)
+        add_moments(self.count, self.mean, self.m2, self.concat(obs).reshape(-1, self.dim))
         self.batches += 1
 
     def forward(self, obs: dict[str, Any]) -> torch.Tensor:
@@ -242,11 +246,7 @@ class ActionNormalizer(nn.Module):
         if self.mode == "none" or int(self.batches) >= self.fit_batches:
             return
         x = actions.detach().reshape(-1, actions.shape[-1]).to(torch.float64)
-        n_b, mean_b = x.shape[0], x.mean(0)
-        delta, total = mean_b - self.mean, self.count + n_b
-        self.m2 += ((x - mean_b) ** 2).sum(0) + delta**2 * self.count * n_b / total
-        self.mean += delta * n_b / total
-        self.count.copy_(total)
+        add_moments(self.count, self.mean, self.m2, x)
         self.low.copy_(torch.minimum(self.low, x.min(0).values))
         self.high.copy_(torch.maximum(self.high, x.max(0).values))
         self.batches += 1
