@@ -370,8 +370,8 @@ def success_from_demo_starts(
         env.set_camera(view)
         for state in starts:
             obs = env.reset_to(state)
+            torch.manual_seed(0)  # before reset: a sampling policy's episode takes its stream from here
             actor.reset()
-            torch.manual_seed(0)
             success = False
             for _ in range(horizon):
                 obs, *_ = env.step(actor.act(obs))

@@ -80,13 +80,14 @@ def test_act_ensembles_the_predicted_chunks(spec, make_batch, obs_sequence):
     policy = tiny_policy(spec, ensemble_m=0.5)
     observations = obs_sequence(make_batch(policy.config), 4)
     chunks = []
-    predict = policy.predict_chunk
+    predict = policy.predict_chunks
 
     def recording(obs):
-        chunks.append(predict(obs))
-        return chunks[-1]
+        out = predict(obs)
+        chunks.append(out[0])
+        return out
 
-    policy.predict_chunk = recording
+    policy.predict_chunks = recording
     policy.reset()
     actions = [policy.act(o) for o in observations]
     assert len(chunks) == 4  # a chunk every step

@@ -2,9 +2,10 @@
 its policies): a family added to ``FAMILY_NAMES`` is tested here without editing this file.
 
 Each family must build from every preset, train, round-trip its state dict, forget an episode on
-``reset()``, go through checkpoint → ``finetune`` → ``evaluate``, and — the check that catches a broken
-normalization or action path — memorize: its ``tiny`` preset, trained on three demonstrations, must
-succeed when started from those demonstrations' own initial states.
+``reset()``, act for several episodes at once as it acts for each alone, go through checkpoint →
+``finetune`` → ``evaluate``, and — the check that catches a broken normalization or action path —
+memorize: its ``tiny`` preset, trained on three demonstrations, must succeed when started from those
+demonstrations' own initial states.
 """
 
 import os
@@ -50,14 +51,11 @@ def demo_observations(dataset: Path, demo: str = "demo_0", steps: int = 6) -> li
         return [{k: obs[k][t] for k in obs} for t in range(steps)]
 
 
-def actions_of(policy: Policy, observations: list[dict[str, np.ndarray]]) -> list[np.ndarray]:
-    """One episode's actions; the torch seed is fixed per step (BCQ samples candidate actions)."""
+def actions_of(policy: Policy, observations: list[dict[str, np.ndarray]], seed: int = 0) -> list[np.ndarray]:
+    """One episode's actions, torch seeded at its start (BCQ and GMM heads sample their actions)."""
+    torch.manual_seed(seed)
     policy.reset()
-    actions = []
-    for t, obs in enumerate(observations):
-        torch.manual_seed(t)
-        actions.append(policy.act(obs))
-    return actions
+    return [policy.act(obs) for obs in observations]
 
 
 @pytest.fixture(scope="module")
@@ -106,6 +104,32 @@ def test_reset_clears_every_per_rollout_state(name, spec, lift_default):
     second = demo_observations(lift_default, "demo_2")
     for a, b in zip(actions_of(policy, second), actions_of(fresh, second), strict=True):
         assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("name", FAMILY_NAMES)
+def test_batched_actions_are_each_episodes_own(name, spec, lift_default, lift_view):
+    """Four episodes side by side, one restarted midway, act as each does alone (to rounding)."""
+    policy = build(name, "tiny", spec)
+    batch = first_batch(policy, lift_default)
+    for _ in range(5):
+        policy.train_step(batch)
+    episodes = [demo_observations(dataset, f"demo_{i}") for dataset in (lift_default, lift_view) for i in range(3)]
+    alone = [actions_of(policy, obs, seed=100 + i) for i, obs in enumerate(episodes)]
+    policy.reset(4)
+    for slot in range(4):
+        torch.manual_seed(100 + slot)
+        policy.reset_slot(slot)
+    fed = [list(obs) for obs in episodes[:4]]
+    fed[2] = episodes[2][:3] + episodes[4][:3]  # slot 2's episode ends after three steps; demo_4's starts
+    for t in range(6):
+        if t == 3:
+            torch.manual_seed(104)
+            policy.reset_slot(2)
+        actions = policy.act_batch({k: np.stack([fed[s][t][k] for s in range(4)]) for k in fed[0][t]})
+        assert actions.shape == (4, spec.action_dim)
+        for slot in range(4):
+            episode, step = (4, t - 3) if (slot == 2 and t >= 3) else (slot, t)
+            np.testing.assert_allclose(actions[slot], alone[episode][step], atol=1e-5, err_msg=f"slot {slot} t {t}")
 
 
 @pytest.mark.parametrize("name", FAMILY_NAMES)

@@ -67,7 +67,7 @@ def test_replans_every_action_horizon(spec, make_batch, obs_sequence):
     policy.reset()  # a new episode drops the rest of the queue and the frame history
     policy.act(observations[0])
     assert policy.n_plans == math.ceil(10 / 3) + 1
-    assert len(policy._obs) == policy.config.frame_stack
+    assert len(policy._slots[0].obs) == policy.config.frame_stack
 
 
 def test_episode_start_repeats_the_first_frame(spec, make_batch, obs_sequence):
@@ -78,7 +78,7 @@ def test_episode_start_repeats_the_first_frame(spec, make_batch, obs_sequence):
     first = policy.act(obs)
     policy.reset()
     stacked = {k: torch.as_tensor(np.stack([obs[k], obs[k]]))[None] for k in obs}
-    expected = policy.plan(stacked)[0, 0].numpy()
+    expected = policy.plan(stacked, [policy.new_episode().generator])[0, 0].numpy()
     np.testing.assert_array_equal(first, expected)
 
 
@@ -114,8 +114,8 @@ def test_only_the_ancestral_sampler_draws_noise_after_the_first(spec, make_batch
     batch = batch_to_device(make_batch(policy.config, batch_size=2), policy.device)
     obs = {k: v[:, : policy.config.frame_stack] for k, v in batch["obs"].items()}
     reference = torch.Generator().manual_seed(0)
-    torch.randn((2, policy.config.seq_length, spec.action_dim), generator=reference)  # the initial noise only
-    policy._generator = torch.Generator().manual_seed(0)
-    policy.plan(obs)
-    unchanged = torch.equal(policy._generator.get_state(), reference.get_state())
+    torch.randn((1, policy.config.seq_length, spec.action_dim), generator=reference)  # the initial noise only
+    generators = [torch.Generator().manual_seed(0), torch.Generator().manual_seed(0)]
+    policy.plan(obs, generators)
+    unchanged = torch.equal(generators[0].get_state(), reference.get_state())
     assert unchanged == (sampler == "ddim")  # DDIM (η = 0) is deterministic from its initial noise

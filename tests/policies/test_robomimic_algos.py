@@ -48,14 +48,35 @@ def test_state_dict_round_trip_gives_identical_actions(name, lift_default):
     twin.load_state_dict(policy.state_dict())
     obs = observations(batch, policy)
     for actor in (policy, twin):
+        torch.manual_seed(0)  # BCQ samples candidate actions: both episodes start from the same stream
         actor.reset()
-    for t, ob in enumerate(obs):
-        torch.manual_seed(t)  # BCQ samples candidate actions: give both the same draws
-        a = policy.act(ob)
-        torch.manual_seed(t)
-        b = twin.act(ob)
+    for ob in obs:
+        a, b = policy.act(ob), twin.act(ob)
         assert a.shape == (7,) and np.all(np.abs(a) <= 1.0)
         assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("name", ["bc", "bc_rnn", "bcq"])
+def test_acts_as_robomimics_own_rollout_policy(name, lift_default):
+    """Our per-slot acting gives the actions robomimic's ``RolloutPolicy`` gives for one episode
+    (BC-RNN over more steps than its horizon, so its hidden-state restart is compared too)."""
+    from robomimic.algo import RolloutPolicy
+
+    _, policy, batch = make(name, lift_default)
+    for _ in range(3):
+        policy.train_step(batch)
+    obs = observations(batch, policy, steps=policy.config.seq_length + 3)
+    torch.manual_seed(7)
+    policy.reset()
+    ours = [policy.act(ob) for ob in obs]
+    rollout = RolloutPolicy(policy.algo)  # takes one processed observation, as robomimic's env wrappers give
+    processed = [{k: v[0].numpy() for k, v in policy._processed({k: v[None] for k, v in ob.items()}).items()}
+                 for ob in obs]  # fmt: skip
+    torch.manual_seed(7)
+    rollout.start_episode()
+    theirs = [np.clip(rollout(ob=ob), -1, 1) for ob in processed]
+    for a, b in zip(ours, theirs, strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-6)
 
 
 def test_bc_transformer_keeps_its_own_frame_stack(lift_default):
@@ -65,7 +86,7 @@ def test_bc_transformer_keeps_its_own_frame_stack(lift_default):
     first = [policy.act(ob) for ob in obs]
     policy.reset()  # a reset forgets the history: the same sequence gives the same actions again
     assert all(np.array_equal(a, b) for a, b in zip(first, [policy.act(ob) for ob in obs], strict=True))
-    assert len(policy._history) == policy.config.frame_stack
+    assert len(policy._slots[0].history) == policy.config.frame_stack
 
 
 def test_configs_are_locked_and_presets_named():

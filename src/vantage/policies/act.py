@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -203,6 +204,14 @@ class TemporalEnsembler:
         return (weights[:, None] * preds).sum(0) / weights.sum()
 
 
+@dataclass
+class _Episode:
+    """One slot's rollout state: its temporal ensemble, or the rest of its chunk when not ensembling."""
+
+    ensembler: TemporalEnsembler
+    queue: deque[np.ndarray]
+
+
 class ACTPolicy(Policy):
     """ACT: L1 + β·KL training, z = 0 at inference, temporal ensembling over chunks."""
 
@@ -216,7 +225,6 @@ class ACTPolicy(Policy):
         self.optimizer = torch.optim.AdamW(
             self.model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay
         )
-        self.ensembler = TemporalEnsembler(config.ensemble_m)
         self.n_chunks = 0  # chunks predicted by act() (tests count them)
         self.reset()
 
@@ -247,29 +255,35 @@ class ACTPolicy(Policy):
         generator = torch.Generator(device=self.device).manual_seed(0)
         return float(self._loss(batch_to_device(batch, self.device), generator))
 
-    def reset(self) -> None:
-        self.ensembler.reset()
-        self._queue: deque[np.ndarray] = deque()
+    def new_episode(self) -> _Episode:
+        return _Episode(TemporalEnsembler(self.config.ensemble_m), deque())
 
     @torch.no_grad()
-    def predict_chunk(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        """The chunk (k, action_dim) for one observation, z = 0."""
+    def predict_chunks(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """The chunks (B, k, action_dim) for a batch of observations (B, ...), z = 0."""
         self.model.eval()
         keys = (self.spec.image_key, *self.spec.low_dim_keys)
-        one = batch_to_device({"obs": {k: torch.as_tensor(np.asarray(obs[k]))[None] for k in keys}}, self.device)
-        chunk, _, _ = self.model(one["obs"])
-        self.n_chunks += 1
-        return self.model.actions.unnormalize(chunk[0]).cpu().numpy()
+        batch = batch_to_device({"obs": {k: torch.as_tensor(np.asarray(obs[k])) for k in keys}}, self.device)
+        chunks, _, _ = self.model(batch["obs"])
+        self.n_chunks += len(chunks)
+        return self.model.actions.unnormalize(chunks).cpu().numpy()
 
     @torch.no_grad()
-    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+    def act_batch(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """With temporal ensembling every slot predicts a chunk each step (one batched call); without
+        it, only the slots whose chunk is used up do."""
         if self.config.temporal_ensemble:
-            action = self.ensembler.update(self.predict_chunk(obs))
+            chunks = self.predict_chunks(obs)
+            actions = [e.ensembler.update(chunk) for e, chunk in zip(self._slots, chunks, strict=True)]
         else:
-            if not self._queue:
-                self._queue.extend(self.predict_chunk(obs))
-            action = self._queue.popleft()
-        return np.clip(action, -1.0, 1.0).astype(np.float32)
+            empty = [i for i, e in enumerate(self._slots) if not e.queue]
+            if empty:
+                keys = (self.spec.image_key, *self.spec.low_dim_keys)
+                chunks = self.predict_chunks({k: np.asarray(obs[k])[empty] for k in keys})
+                for i, chunk in zip(empty, chunks, strict=True):
+                    self._slots[i].queue.extend(chunk)
+            actions = [e.queue.popleft() for e in self._slots]
+        return np.clip(np.stack(actions), -1.0, 1.0).astype(np.float32)
 
     def optimizers(self) -> list[torch.optim.Optimizer]:
         return [self.optimizer]

@@ -17,7 +17,11 @@ step is ``t = frame_stack - 1``; earlier indices are history (padded by repeatin
 frame at an episode's start), later ones the future actions to predict (padded at its end).
 
 Observations given to :meth:`Policy.act` are one environment step of the same keys, without
-the batch and time axes (image (H, W, 3) uint8).
+the batch and time axes (image (H, W, 3) uint8). :meth:`Policy.act_batch` acts for several episodes
+side by side ("slots", started by :meth:`Policy.reset` and restarted one at a time by
+:meth:`Policy.reset_slot`): the observations carry a leading slot axis, and each slot keeps its own
+frame stack, recurrent state, action queue and random stream, so a slot's actions are those it would
+get alone, up to floating-point rounding.
 """
 
 from __future__ import annotations
@@ -137,13 +141,36 @@ class Policy(ABC):
     def loss(self, batch: dict[str, Any]) -> float:
         """The training loss on a batch without updating anything (eval mode, deterministic)."""
 
-    @abstractmethod
-    def reset(self) -> None:
-        """Start an episode: clear frame stacks, action chunks, recurrent state."""
+    # ----------------------------------------------------------------- acting
+
+    def reset(self, slots: int = 1) -> None:
+        """Start ``slots`` episodes side by side: clear frame stacks, action chunks, recurrent state."""
+        if slots < 1:
+            raise VantageError(f"{self.family}: reset needs at least one slot, got {slots}")
+        self._slots = [self.new_episode() for _ in range(slots)]
+
+    def reset_slot(self, slot: int) -> None:
+        """Start a new episode in one slot (the others go on): a finished rollout hands its slot on."""
+        self._slots[slot] = self.new_episode()
+
+    @property
+    def slots(self) -> int:
+        """How many episodes :meth:`act_batch` acts for."""
+        return len(self._slots)
 
     @abstractmethod
+    def new_episode(self) -> Any:
+        """The per-episode state of one slot at its first step (history, queues, random stream)."""
+
+    @abstractmethod
+    def act_batch(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """The actions (slots, action_dim) in [-1, 1] for one observation per slot (leading slot axis)."""
+
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        """The action (action_dim,) in [-1, 1] for one environment observation."""
+        """The action (action_dim,) in [-1, 1] for one environment observation (one slot)."""
+        if self.slots != 1:
+            raise VantageError(f"{self.family}: act() is for one episode; {self.slots} are running: use act_batch")
+        return self.act_batch({k: np.asarray(v)[None] for k, v in obs.items()})[0]
 
     @abstractmethod
     def optimizers(self) -> list[torch.optim.Optimizer]:

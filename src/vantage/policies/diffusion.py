@@ -37,6 +37,7 @@ import copy
 import itertools
 import math
 from collections import deque
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -228,6 +229,15 @@ class DiffusionModel(nn.Module):
         return self.obs_encoder(obs).flatten(1)
 
 
+@dataclass
+class _Episode:
+    """One slot's rollout state: its last T_o observations, the actions left to execute, its noise."""
+
+    obs: deque[dict[str, np.ndarray]]
+    queue: deque[np.ndarray]
+    generator: torch.Generator
+
+
 class DiffusionPolicy(Policy):
     """Diffusion Policy with a CNN U-Net, DDPM training, DDPM (or DDIM) sampling and EMA weights."""
 
@@ -298,37 +308,41 @@ class DiffusionPolicy(Policy):
         return float(self._loss(self.ema_model.eval(), batch_to_device(batch, self.device), generator))
 
     # ----------------------------------------------------------------- acting
-    def reset(self) -> None:
-        self._obs: deque[dict[str, np.ndarray]] = deque(maxlen=self.config.frame_stack)
-        self._queue: deque[np.ndarray] = deque()
-        self._generator = torch.Generator(device=self.device).manual_seed(self.config.inference_seed)
+    def new_episode(self) -> _Episode:
+        generator = torch.Generator(device=self.device).manual_seed(self.config.inference_seed)
+        return _Episode(deque(maxlen=self.config.frame_stack), deque(), generator)
 
     @torch.no_grad()
-    def plan(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        """Reverse diffusion from Gaussian noise drawn from the episode's generator:
+    def plan(self, obs: dict[str, torch.Tensor], generators: list[torch.Generator]) -> torch.Tensor:
+        """Reverse diffusion from Gaussian noise, row ``i`` drawn from ``generators[i]`` (its episode's):
         obs (B, T_o, ...) -> actions (B, T_p, action_dim) in the environment's units."""
         model = self.ema_model.eval()
         cond = model.condition(obs)
-        shape = (cond.shape[0], self.config.seq_length, self.spec.action_dim)
-        sample = torch.randn(shape, generator=self._generator, device=self.device)
+        shape = (1, self.config.seq_length, self.spec.action_dim)
+        sample = torch.cat([torch.randn(shape, generator=g, device=self.device) for g in generators])
         for k in self.sampler.timesteps:
             eps = model.unet(sample, k.to(self.device).reshape(1), cond)
-            step = self.sampler.step(eps, int(k), sample, generator=self._generator, **self._step_options)
+            # diffusers draws row i of the step's noise from generators[i] when given a list
+            step = self.sampler.step(eps, int(k), sample, generator=generators, **self._step_options)
             sample = step.prev_sample
         self.n_plans += 1
         return model.actions.unnormalize(sample.clamp(-1, 1))
 
     @torch.no_grad()
-    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+    def act_batch(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """Each slot pops its own action queue; the slots whose queue ran out re-plan together."""
         keys = (self.spec.image_key, *self.spec.low_dim_keys)
-        self._obs.append({k: np.asarray(obs[k]) for k in keys})
-        while len(self._obs) < self.config.frame_stack:  # episode start: repeat the first frame
-            self._obs.appendleft(self._obs[0])
-        if not self._queue:
-            stacked = {k: torch.as_tensor(np.stack([o[k] for o in self._obs]))[None] for k in keys}
-            actions = self.plan(batch_to_device({"obs": stacked}, self.device)["obs"])[0].cpu().numpy()
-            self._queue.extend(actions[: self.config.action_horizon])
-        return np.clip(self._queue.popleft(), -1.0, 1.0).astype(np.float32)
+        for i, episode in enumerate(self._slots):
+            episode.obs.append({k: np.asarray(obs[k][i]) for k in keys})
+            while len(episode.obs) < self.config.frame_stack:  # episode start: repeat the first frame
+                episode.obs.appendleft(episode.obs[0])
+        empty = [e for e in self._slots if not e.queue]
+        if empty:
+            stacked = {k: torch.as_tensor(np.stack([np.stack([o[k] for o in e.obs]) for e in empty])) for k in keys}
+            plans = self.plan(batch_to_device({"obs": stacked}, self.device)["obs"], [e.generator for e in empty])
+            for episode, actions in zip(empty, plans.cpu().numpy(), strict=True):
+                episode.queue.extend(actions[: self.config.action_horizon])
+        return np.clip(np.stack([e.queue.popleft() for e in self._slots]), -1.0, 1.0).astype(np.float32)
 
     # ----------------------------------------------------------------- checkpoints
     def optimizers(self) -> list[torch.optim.Optimizer]:

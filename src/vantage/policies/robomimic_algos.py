@@ -1,9 +1,12 @@
 """BC, BC-RNN, BCQ and BC-Transformer through robomimic 0.3.0's own algorithms (not re-implemented).
 
 robomimic builds the networks (``algo_factory``), trains them (``process_batch_for_training``,
-``postprocess_batch_for_training``, ``train_on_batch``) and acts (``RolloutPolicy``); this module
-maps a typed Vantage config onto robomimic's config, feeds it robomimic batches, and keeps the
-per-episode state robomimic's environment wrappers would keep (BC-Transformer's frame stack).
+``postprocess_batch_for_training``, ``train_on_batch``) and acts (``get_action``, as its
+``RolloutPolicy`` does, on a batch of episodes); this module maps a typed Vantage config onto
+robomimic's config, feeds it robomimic batches, and keeps the per-episode state robomimic's rollout
+loop would keep, once per slot: BC-Transformer's frame stack, BC-RNN's hidden state and its reset
+every ``rnn_horizon`` steps, and, for the families that sample their action (BCQ, GMM heads), the
+random stream.
 
 Presets: ``cpu`` (robomimic's ShallowConv encoder, small heads; minutes here) and ``paper``
 (robomimic's published image settings: ResNet-18 conv + spatial softmax with 32 keypoints,
@@ -13,6 +16,7 @@ Presets: ``cpu`` (robomimic's ShallowConv encoder, small heads; minutes here) an
 from __future__ import annotations
 
 import collections
+from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
 import numpy as np
@@ -125,6 +129,16 @@ def robomimic_config(algo: str, cfg: RobomimicConfig, spec: ObsSpec):
     return config
 
 
+@dataclass
+class _Episode:
+    """One slot's rollout state: its frame stack, its random stream, BC-RNN's hidden state and step count."""
+
+    history: collections.deque[dict[str, torch.Tensor]]
+    rng: torch.Tensor
+    rnn_state: Any = None
+    step: int = 0
+
+
 class RobomimicPolicy(Policy):
     """A robomimic algorithm behind Vantage's Policy interface."""
 
@@ -140,7 +154,7 @@ class RobomimicPolicy(Policy):
             )
         with quiet_stdout():  # robomimic prints a macro-file notice on import
             import robomimic.utils.obs_utils as ObsUtils
-            from robomimic.algo import RolloutPolicy, algo_factory
+            from robomimic.algo import algo_factory
 
         self._rm_config = robomimic_config(self.algo_name, config, spec)
         with quiet_stdout():
@@ -153,9 +167,8 @@ class RobomimicPolicy(Policy):
             ac_dim=spec.action_dim,
             device=self.device,
         )
-        self._rollout = RolloutPolicy(self.algo)
-        self._history: collections.deque[dict[str, np.ndarray]] = collections.deque(maxlen=config.frame_stack)
         self._epoch = 0
+        self.reset()
 
     # ----------------------------------------------------------------- training
 
@@ -187,30 +200,56 @@ class RobomimicPolicy(Policy):
 
     # ----------------------------------------------------------------- acting
 
-    def reset(self) -> None:
-        self._rollout.start_episode()
-        self._history.clear()
+    @property
+    def samples_actions(self) -> bool:
+        """Whether an action is drawn at random in eval mode (BCQ's candidates, a GMM head's mode)."""
+        return bool(self._rm_config.algo.gmm.enabled) if "gmm" in self._rm_config.algo else False
 
-    def _processed(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    def new_episode(self) -> _Episode:
+        # the random stream starts from torch's global one, as robomimic's rollout loop draws from it
+        return _Episode(collections.deque(maxlen=self.config.frame_stack), torch.get_rng_state())
+
+    def _processed(self, obs: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
+        """One step's observations (slots, ...) as the network's float inputs (images CHW in [0, 1])."""
         import robomimic.utils.obs_utils as ObsUtils
 
-        out = {
-            self.spec.image_key: ObsUtils.process_obs(np.asarray(obs[self.spec.image_key]), obs_key=self.spec.image_key)
-        }
+        image = np.asarray(obs[self.spec.image_key])
+        out = {self.spec.image_key: torch.from_numpy(ObsUtils.process_obs(image, obs_key=self.spec.image_key))}
         for key in self.spec.low_dim_keys:
-            out[key] = np.asarray(obs[key], dtype=np.float32)
-        return out
+            out[key] = torch.as_tensor(np.asarray(obs[key], dtype=np.float32))
+        return {k: v.float().to(self.device) for k, v in out.items()}
 
-    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+    def _stacked(self, current: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """Each slot's last ``frame_stack`` observations (slots, frame_stack, ...); padded at its start."""
+        for i, episode in enumerate(self._slots):
+            step = {k: v[i] for k, v in current.items()}
+            if not episode.history:
+                episode.history.extend([step] * self.config.frame_stack)  # pad like the dataset does
+            episode.history.append(step)
+        return {k: torch.stack([torch.stack([f[k] for f in e.history]) for e in self._slots]) for k in current}
+
+    def _actions(self, obs: dict[str, torch.Tensor], episodes: list[_Episode]) -> torch.Tensor:
+        """robomimic's actions for the given slots' observations at once (the stateless families)."""
+        return self.algo.get_action(obs_dict=obs)
+
+    def _sampled_actions(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
+        """One slot at a time, each from its own random stream: a slot draws what it would alone."""
+        actions = []
+        for i, episode in enumerate(self._slots):
+            with torch.random.fork_rng(devices=[]):
+                torch.set_rng_state(episode.rng)
+                actions.append(self._actions({k: v[i : i + 1] for k, v in obs.items()}, [episode]))
+                episode.rng = torch.get_rng_state()
+        return torch.cat(actions)
+
+    @torch.no_grad()
+    def act_batch(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        self.algo.set_eval()
         current = self._processed(obs)
         if self.config.frame_stack > 1:
-            if not self._history:
-                self._history.extend([current] * self.config.frame_stack)  # pad like the dataset does
-            self._history.append(current)
-            current = {k: np.stack([frame[k] for frame in self._history]) for k in current}
-        with torch.no_grad():
-            action = self._rollout(ob=current)
-        return np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+            current = self._stacked(current)
+        actions = self._sampled_actions(current) if self.samples_actions else self._actions(current, self._slots)
+        return np.clip(actions.cpu().numpy().astype(np.float64), -1.0, 1.0)
 
     # ----------------------------------------------------------------- weights
 
@@ -241,6 +280,27 @@ class BCRNNPolicy(RobomimicPolicy):
     algo_name = "bc"
     config_class = BCRNNConfig
 
+    def _actions(self, obs: dict[str, torch.Tensor], episodes: list[_Episode]) -> torch.Tensor:
+        """One recurrent step for the given slots, each with its own hidden state, which (as robomimic's
+        ``BC_RNN.get_action``) restarts from zeros every ``rnn_horizon`` steps of its episode."""
+        net = self.algo.nets["policy"]
+        horizon = self._rm_config.algo.rnn.horizon
+        for episode in episodes:
+            if episode.rnn_state is None or episode.step % horizon == 0:
+                episode.rnn_state = _as_tuple(net.get_rnn_init_state(batch_size=1, device=self.device))
+            episode.step += 1
+        parts = zip(*(e.rnn_state for e in episodes), strict=True)
+        joined = tuple(torch.cat(part, dim=1) for part in parts)  # each (layers, slots, hidden)
+        actions, state = net.forward_step(obs, rnn_state=joined if len(joined) > 1 else joined[0])
+        for i, episode in enumerate(episodes):
+            episode.rnn_state = tuple(part[:, i : i + 1] for part in _as_tuple(state))
+        return actions
+
+
+def _as_tuple(state: torch.Tensor | tuple[torch.Tensor, ...]) -> tuple[torch.Tensor, ...]:
+    """An RNN state as a tuple: an LSTM's (h, c), or a GRU's h alone."""
+    return state if isinstance(state, tuple) else (state,)
+
 
 class BCTransformerPolicy(RobomimicPolicy):
     family = "bc_transformer"
@@ -253,6 +313,7 @@ class BCQPolicy(RobomimicPolicy):
     algo_name = "bcq"
     config_class = BCQConfig
     dataset_keys = ("actions", "rewards", "dones")
+    samples_actions = True  # candidate actions from the VAE, the critic picks one
 
     def _robomimic_batch(self, batch: dict[str, Any]) -> dict[str, Any]:
         # (s, a, r, s'): the dataset gives two consecutive steps; the second is the next observation.
