@@ -8,18 +8,26 @@ so a stopped run resumes; families run one after another, and each finished fami
 ``benchmarks/results/capability.json`` and its BENCHMARKS.md table at once.
 
     .venv/bin/python benchmarks/capability.py --families diffusion,act [--rollouts 50]
+
+A probe changes the preset: ``--set learning_rate=1e-3 --set epochs=30 --label "lr 1e-3, 30 epochs"``
+trains its own π0 (``runs/capability/<family>-<label>``) and goes into the "tried" table, not the main one.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import re
 import time
+from typing import Any
 
-from _report import RESULTS, ROOT, machine, reproduce_command, update_section
+import yaml
+
+from _report import RESULTS, ROOT, machine, update_section
 from finetune import DATA, PI0, fmt, subset26, success
 from finetune import WORK as EVALUATED  # evaluations are keyed by the policy: BC's π0 is evaluated there
 from policies import lift_default_dataset
+from vantage.errors import VantageError
 from vantage.fileio import write_json
 from vantage.policies import FAMILY_NAMES, get_family
 from vantage.training import train
@@ -29,21 +37,26 @@ WORK = ROOT / "runs" / "capability"
 TARGET = 0.8
 
 
-def pi0_folder(name: str):
+def pi0_folder(name: str, label: str | None = None):
+    if label:
+        return WORK / f"{name}-{re.sub(r'[^A-Za-z0-9.]+', '_', label).strip('_')}"
     return PI0 if name == "bc" else WORK / name  # BC's π0 is the fine-tune benchmark's
 
 
-def family_capability(name: str, rollouts: int) -> dict:
+def family_capability(name: str, rollouts: int, overrides: dict[str, Any], label: str | None) -> dict:
     d0 = lift_default_dataset(DATA, 200)
     started = time.perf_counter()
-    checkpoint = train(name, "cpu", [d0], pi0_folder(name), seed=0, progress=False)
+    checkpoint = train(name, "cpu", [d0], pi0_folder(name, label), overrides=overrides, seed=0, progress=False)
     wall = time.perf_counter() - started
     meta = checkpoint.meta
-    config = get_family(name).config("cpu")
+    config = get_family(name).config("cpu", overrides)
+    shown = {"epochs", "learning_rate", *overrides}
     return {
         "family": name,
         "preset": "cpu",
-        "settings": {k: v for k, v in config.model_dump(mode="json").items() if k in ("epochs", "learning_rate")},
+        "overrides": overrides,
+        "label": label,
+        "settings": {k: v for k, v in config.model_dump(mode="json").items() if k in shown},
         "steps": meta["steps"],
         "train_minutes": round(meta["train_seconds"] / 60, 1),
         "samples_per_s": meta["samples_per_s"],
@@ -55,7 +68,37 @@ def family_capability(name: str, rollouts: int) -> dict:
     }
 
 
-def markdown(results: dict[str, dict], command: str) -> str:
+def parse_overrides(pairs: list[str]) -> dict[str, Any]:
+    """``key=value`` pairs, each value read as YAML (``1e-3`` a float, ``[64, 128]`` a list)."""
+    overrides = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--set {pair!r}: write it as key=value, e.g. --set learning_rate=1e-3")
+        overrides[key] = yaml.safe_load(value)
+    return overrides
+
+
+def tried_markdown(probes: dict[str, dict]) -> str:
+    """The probes: each family's preset changes with what they measured."""
+    if not probes:
+        return ""
+    rows = [
+        f"| `{r['family']}` | {r['label']} | {r['steps']} | {r['train_minutes']:.1f} | {fmt(r['default view'])} |"
+        f" {fmt(r['subset26'])} |"
+        for r in sorted(probes.values(), key=lambda r: (r["family"], r["label"]))
+    ]
+    return f"""
+Tried on the way (the `cpu` preset with the changes shown, same data, seeds and evaluation; the
+command of each is `capability.py --families F --set key=value … --label "…"`):
+
+| family | change to the `cpu` preset | steps | training minutes | at (0, 0) | over the 26 views × 2 |
+|---|---|---:|---:|---|---|
+{chr(10).join(rows)}
+"""
+
+
+def markdown(results: dict[str, dict], probes: dict[str, dict], command: str) -> str:
     rows = []
     for name in FAMILY_NAMES:
         if name not in results:
@@ -83,6 +126,7 @@ the default view's.
 |---|---|---:|---:|---|---|
 {chr(10).join(rows)}
 
+{tried_markdown(probes)}
 Reproduce: `{command}` (merges into `benchmarks/results/capability.json`).
 """
 
@@ -91,20 +135,36 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--families", default=",".join(FAMILY_NAMES))
     parser.add_argument("--rollouts", type=int, default=50)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change the cpu preset")
+    parser.add_argument("--label", help="the probe's name in the tried table (needed with --set)")
     args = parser.parse_args()
+    overrides = parse_overrides(args.set)
+    if overrides and not args.label:
+        raise SystemExit('--set needs --label, the probe\'s name in the tried table, e.g. --label "lr 1e-3"')
     path = RESULTS / "capability.json"
     for name in args.families.split(","):
-        get_family(name)  # an unknown name is a one-line error before any work
+        try:  # an unknown name or key is a one-line error before any work
+            get_family(name).config("cpu", overrides)
+        except VantageError as exc:
+            raise SystemExit(f"error: {exc}") from None
     for name in args.families.split(","):
-        measured = family_capability(name, args.rollouts)
+        measured = family_capability(name, args.rollouts, overrides, args.label)
+        measured["command"] = " ".join(
+            [".venv/bin/python benchmarks/capability.py", f"--families {name}", f"--rollouts {args.rollouts}"]
+            + [f"--set {pair}" for pair in args.set]
+            + ([f'--label "{args.label}"'] if args.label else [])
+        )
         # read again just before writing: another run may have merged its family meanwhile
         stored = json.loads(path.read_text()) if path.exists() else {"families": {}}
-        stored["families"][name] = measured
+        if args.label:
+            stored.setdefault("probes", {})[f"{name}: {args.label}"] = measured
+        else:
+            stored["families"][name] = measured
         stored["machine"] = machine()
         write_json(path, stored)
-        command = reproduce_command("capability.py", parser, args)
-        update_section("capability", markdown(stored["families"], command))
-        print(json.dumps(stored["families"][name]), flush=True)
+        command = ".venv/bin/python benchmarks/capability.py"  # every family, the cpu presets
+        update_section("capability", markdown(stored["families"], stored.get("probes", {}), command))
+        print(json.dumps(measured), flush=True)
 
 
 if __name__ == "__main__":
