@@ -10,10 +10,16 @@ Two parts, one command each (both resume: fine-tunes are found by key, every eva
   over Θ, each fine-tuned on D0 ∪ Dθ and evaluated at θ, at (0, 0) and over the 26-view subset of
   grid67 that the Lift comparison's objective uses (× 2 rollouts), with π0 over the same subset.
 
-Results go to ``benchmarks/results/finetune[_probe].json`` and BENCHMARKS.md; evaluation scenes are
-seed 0 (never a demonstration's scene), the same for every arm.
+* ``--ceiling``: how well the family learns each of the five views at all. BC ``cpu`` trained from
+  scratch on Dθ alone (θ's 200 demos, π0's preset and seed), evaluated at θ: the fine-tune's target
+  "θ ≥ 80% of π0 at (0, 0)" assumes θ can be learnt as well as (0, 0) can; this measures whether it can.
+  Views run one after another, farthest first, each merged into the results as it finishes.
+
+Results go to ``benchmarks/results/finetune[_probe|_ceiling].json`` and BENCHMARKS.md; evaluation
+scenes are seed 0 (never a demonstration's scene), the same for every arm.
 
     .venv/bin/python benchmarks/finetune.py --probe [--rollouts 30]
+    .venv/bin/python benchmarks/finetune.py --ceiling [--rollouts 30]
     .venv/bin/python benchmarks/finetune.py [--rollouts 30] [--base-rollouts 50] [--epochs 6] [--base-fraction 0.25]
 """
 
@@ -200,6 +206,57 @@ def preset_run(args: argparse.Namespace) -> dict:
             "z_d0_d0": z}  # fmt: skip
 
 
+#: the five views, those the preset's fine-tune learnt worst first (16, 20, 22, 26, 26 of 30 at θ)
+CEILING_ORDER = [VIEWS[4], VIEWS[0], VIEWS[2], VIEWS[1], VIEWS[3]]
+
+
+def ceiling_run(args: argparse.Namespace) -> dict:
+    """BC ``cpu`` from scratch on each view's own 200 demos, evaluated there; merged view by view."""
+    path = RESULTS / "finetune_ceiling.json"
+    for view in CEILING_ORDER:
+        started = time.perf_counter()
+        checkpoint = train("bc", "cpu", [render(view)], WORK / "scratch" / view_name(view), seed=0, progress=False)
+        row = {
+            "view": view.as_list(),
+            "train_minutes": round(checkpoint.meta["train_seconds"] / 60, 1),
+            "steps": checkpoint.meta["steps"],
+            "reused": checkpoint.reused,
+            "wall_minutes_this_run": round((time.perf_counter() - started) / 60, 1),
+            "at θ": success(checkpoint.path, [view], args.rollouts, WORK),
+        }
+        stored = json.loads(path.read_text()) if path.exists() else {"rollouts": args.rollouts, "views": {}}
+        stored["views"][view_name(view)] = row
+        stored["machine"] = machine()
+        write_json(path, stored)
+        update_section("finetune_ceiling", ceiling_markdown(stored))
+        print(json.dumps(row), flush=True)
+    return stored
+
+
+def ceiling_markdown(result: dict) -> str:
+    preset = json.loads((RESULTS / "finetune.json").read_text())
+    tuned = {tuple(a["view"]): a["at θ"] for a in preset["arms"][2:]}
+    base = preset["arms"][0]["default view"]
+    bar = 0.8 * base["successes"] / base["trials"]
+    rows = []
+    for row in result["views"].values():
+        view = tuple(row["view"])
+        scratch, ft = row["at θ"], tuned.get(view)
+        rows.append(f"| {view} | {fmt(scratch)} | {fmt(ft)} | {row['train_minutes']:.1f} |")
+    return f"""## Fine-tuning: can θ be learnt at all? BC from scratch at each view
+
+BC `cpu` (π0's preset, seed and 30 epochs) trained from scratch on θ's own 200 demos, evaluated at θ
+(evaluation seed 0, {result["rollouts"]} rollouts), beside the preset's fine-tune of π0 on D0 ∪ Dθ at θ.
+The fine-tune's target at θ is 80% of π0's success at (0, 0): {100 * bar:.0f}% ({fmt(base)} × 0.8).
+
+| θ | from scratch on Dθ, at θ | fine-tune on D0 ∪ Dθ, at θ | training minutes (scratch) |
+|---|---|---|---:|
+{chr(10).join(rows)}
+
+Reproduce: `.venv/bin/python benchmarks/finetune.py --ceiling` (writes `benchmarks/results/finetune_ceiling.json`).
+"""
+
+
 def _ratios(arm_result: dict) -> str:
     ratios = arm_result["d0_loss"]
     return f"{ratios['valid']:.2f} / {ratios['train']:.2f}"
@@ -305,6 +362,7 @@ def results_name(overrides: dict[str, Any]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--probe", action="store_true", help="compare the fine-tune settings (ARMS)")
+    parser.add_argument("--ceiling", action="store_true", help="BC from scratch at each of the five views")
     parser.add_argument("--rollouts", type=int, default=30)
     parser.add_argument("--base-rollouts", type=int, default=50, help="π0 and D0 ∪ D0 at (0, 0)")
     parser.add_argument("--workers", type=int, default=2)
@@ -314,6 +372,9 @@ def main() -> None:
     args = parser.parse_args()
     d0 = lift_default_dataset(DATA, 200)
     train("bc", "cpu", [d0], PI0, seed=0, progress=False)  # the capability benchmark's π0 (found by key)
+    if args.ceiling:
+        ceiling_run(args)
+        return
     result = probe(args) if args.probe else preset_run(args)
     result["machine"] = machine()
     command = reproduce_command("finetune.py", parser, args)
