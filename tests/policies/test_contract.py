@@ -108,7 +108,8 @@ def test_reset_clears_every_per_rollout_state(name, spec, lift_default):
 
 @pytest.mark.parametrize("name", FAMILY_NAMES)
 def test_batched_actions_are_each_episodes_own(name, spec, lift_default, lift_view):
-    """Four episodes side by side, one restarted midway, act as each does alone (to rounding)."""
+    """Four episodes side by side act as each does alone (to rounding), while one is restarted midway
+    (slot 2: a new episode after three steps) and one sits out a step (slot 3 at t = 1)."""
     policy = build(name, "tiny", spec)
     batch = first_batch(policy, lift_default)
     for _ in range(5):
@@ -116,20 +117,24 @@ def test_batched_actions_are_each_episodes_own(name, spec, lift_default, lift_vi
     episodes = [demo_observations(dataset, f"demo_{i}") for dataset in (lift_default, lift_view) for i in range(3)]
     alone = [actions_of(policy, obs, seed=100 + i) for i, obs in enumerate(episodes)]
     policy.reset(4)
+    playing = {}  # slot -> [episode, its next step]
     for slot in range(4):
         torch.manual_seed(100 + slot)
         policy.reset_slot(slot)
-    fed = [list(obs) for obs in episodes[:4]]
-    fed[2] = episodes[2][:3] + episodes[4][:3]  # slot 2's episode ends after three steps; demo_4's starts
+        playing[slot] = [slot, 0]
     for t in range(6):
         if t == 3:
             torch.manual_seed(104)
             policy.reset_slot(2)
-        actions = policy.act_batch({k: np.stack([fed[s][t][k] for s in range(4)]) for k in fed[0][t]})
-        assert actions.shape == (4, spec.action_dim)
-        for slot in range(4):
-            episode, step = (4, t - 3) if (slot == 2 and t >= 3) else (slot, t)
-            np.testing.assert_allclose(actions[slot], alone[episode][step], atol=1e-5, err_msg=f"slot {slot} t {t}")
+            playing[2] = [4, 0]
+        active = [0, 1, 2] if t == 1 else [0, 1, 2, 3]
+        feed = [episodes[playing[s][0]][playing[s][1]] for s in active]
+        actions = policy.act_batch({k: np.stack([f[k] for f in feed]) for k in feed[0]}, slots=active)
+        assert actions.shape == (len(active), spec.action_dim)
+        for row, slot in enumerate(active):
+            episode, step = playing[slot]
+            np.testing.assert_allclose(actions[row], alone[episode][step], atol=1e-5, err_msg=f"slot {slot}, t {t}")
+            playing[slot][1] += 1
 
 
 @pytest.mark.parametrize("name", FAMILY_NAMES)

@@ -269,20 +269,20 @@ class ACTPolicy(Policy):
         return self.model.actions.unnormalize(chunks).cpu().numpy()
 
     @torch.no_grad()
-    def act_batch(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+    def act_episodes(self, obs: dict[str, np.ndarray], episodes: list[_Episode]) -> np.ndarray:
         """With temporal ensembling every slot predicts a chunk each step (one batched call); without
         it, only the slots whose chunk is used up do."""
         if self.config.temporal_ensemble:
             chunks = self.predict_chunks(obs)
-            actions = [e.ensembler.update(chunk) for e, chunk in zip(self._slots, chunks, strict=True)]
+            actions = [e.ensembler.update(chunk) for e, chunk in zip(episodes, chunks, strict=True)]
         else:
-            empty = [i for i, e in enumerate(self._slots) if not e.queue]
+            empty = [i for i, e in enumerate(episodes) if not e.queue]
             if empty:
                 keys = (self.spec.image_key, *self.spec.low_dim_keys)
                 chunks = self.predict_chunks({k: np.asarray(obs[k])[empty] for k in keys})
                 for i, chunk in zip(empty, chunks, strict=True):
-                    self._slots[i].queue.extend(chunk)
-            actions = [e.queue.popleft() for e in self._slots]
+                    episodes[i].queue.extend(chunk)
+            actions = [e.queue.popleft() for e in episodes]
         return np.clip(np.stack(actions), -1.0, 1.0).astype(np.float32)
 
     def optimizers(self) -> list[torch.optim.Optimizer]:

@@ -27,6 +27,7 @@ get alone, up to floating-point rounding.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
@@ -162,9 +163,15 @@ class Policy(ABC):
     def new_episode(self) -> Any:
         """The per-episode state of one slot at its first step (history, queues, random stream)."""
 
+    def act_batch(self, obs: dict[str, np.ndarray], slots: Sequence[int] | None = None) -> np.ndarray:
+        """The actions (n, action_dim) in [-1, 1] for one observation per slot (leading axis n): for every
+        slot, or for the listed ones (row i is slot ``slots[i]``; the others wait, their state untouched)."""
+        episodes = self._slots if slots is None else [self._slots[i] for i in slots]
+        return self.act_episodes(obs, episodes)
+
     @abstractmethod
-    def act_batch(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        """The actions (slots, action_dim) in [-1, 1] for one observation per slot (leading slot axis)."""
+    def act_episodes(self, obs: dict[str, np.ndarray], episodes: list[Any]) -> np.ndarray:
+        """:meth:`act_batch` for the given slots' episode states (row i of ``obs`` is ``episodes[i]``'s)."""
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         """The action (action_dim,) in [-1, 1] for one environment observation (one slot)."""

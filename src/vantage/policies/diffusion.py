@@ -329,20 +329,20 @@ class DiffusionPolicy(Policy):
         return model.actions.unnormalize(sample.clamp(-1, 1))
 
     @torch.no_grad()
-    def act_batch(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+    def act_episodes(self, obs: dict[str, np.ndarray], episodes: list[_Episode]) -> np.ndarray:
         """Each slot pops its own action queue; the slots whose queue ran out re-plan together."""
         keys = (self.spec.image_key, *self.spec.low_dim_keys)
-        for i, episode in enumerate(self._slots):
+        for i, episode in enumerate(episodes):
             episode.obs.append({k: np.asarray(obs[k][i]) for k in keys})
             while len(episode.obs) < self.config.frame_stack:  # episode start: repeat the first frame
                 episode.obs.appendleft(episode.obs[0])
-        empty = [e for e in self._slots if not e.queue]
+        empty = [e for e in episodes if not e.queue]
         if empty:
             stacked = {k: torch.as_tensor(np.stack([np.stack([o[k] for o in e.obs]) for e in empty])) for k in keys}
             plans = self.plan(batch_to_device({"obs": stacked}, self.device)["obs"], [e.generator for e in empty])
             for episode, actions in zip(empty, plans.cpu().numpy(), strict=True):
                 episode.queue.extend(actions[: self.config.action_horizon])
-        return np.clip(np.stack([e.queue.popleft() for e in self._slots]), -1.0, 1.0).astype(np.float32)
+        return np.clip(np.stack([e.queue.popleft() for e in episodes]), -1.0, 1.0).astype(np.float32)
 
     # ----------------------------------------------------------------- checkpoints
     def optimizers(self) -> list[torch.optim.Optimizer]:

@@ -219,23 +219,23 @@ class RobomimicPolicy(Policy):
             out[key] = torch.as_tensor(np.asarray(obs[key], dtype=np.float32))
         return {k: v.float().to(self.device) for k, v in out.items()}
 
-    def _stacked(self, current: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def _stacked(self, current: dict[str, torch.Tensor], episodes: list[_Episode]) -> dict[str, torch.Tensor]:
         """Each slot's last ``frame_stack`` observations (slots, frame_stack, ...); padded at its start."""
-        for i, episode in enumerate(self._slots):
+        for i, episode in enumerate(episodes):
             step = {k: v[i] for k, v in current.items()}
             if not episode.history:
                 episode.history.extend([step] * self.config.frame_stack)  # pad like the dataset does
             episode.history.append(step)
-        return {k: torch.stack([torch.stack([f[k] for f in e.history]) for e in self._slots]) for k in current}
+        return {k: torch.stack([torch.stack([f[k] for f in e.history]) for e in episodes]) for k in current}
 
     def _actions(self, obs: dict[str, torch.Tensor], episodes: list[_Episode]) -> torch.Tensor:
         """robomimic's actions for the given slots' observations at once (the stateless families)."""
         return self.algo.get_action(obs_dict=obs)
 
-    def _sampled_actions(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
+    def _sampled_actions(self, obs: dict[str, torch.Tensor], episodes: list[_Episode]) -> torch.Tensor:
         """One slot at a time, each from its own random stream: a slot draws what it would alone."""
         actions = []
-        for i, episode in enumerate(self._slots):
+        for i, episode in enumerate(episodes):
             with torch.random.fork_rng(devices=[]):
                 torch.set_rng_state(episode.rng)
                 actions.append(self._actions({k: v[i : i + 1] for k, v in obs.items()}, [episode]))
@@ -243,12 +243,13 @@ class RobomimicPolicy(Policy):
         return torch.cat(actions)
 
     @torch.no_grad()
-    def act_batch(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+    def act_episodes(self, obs: dict[str, np.ndarray], episodes: list[_Episode]) -> np.ndarray:
         self.algo.set_eval()
         current = self._processed(obs)
         if self.config.frame_stack > 1:
-            current = self._stacked(current)
-        actions = self._sampled_actions(current) if self.samples_actions else self._actions(current, self._slots)
+            current = self._stacked(current, episodes)
+        sample = self.samples_actions
+        actions = self._sampled_actions(current, episodes) if sample else self._actions(current, episodes)
         return np.clip(actions.cpu().numpy().astype(np.float64), -1.0, 1.0)
 
     # ----------------------------------------------------------------- weights
