@@ -145,3 +145,79 @@ class _Still:
 def test_success_from_demo_starts_replays_each_demos_own_scene(lift_default):
     assert success_from_demo_starts(_DemoReplay(lift_default), lift_default, "Lift", Viewpoint(0, 0)) == [True] * 3
     assert success_from_demo_starts(_Still(), lift_default, "Lift", Viewpoint(0, 0)) == [False] * 3
+
+
+def test_lockstep_environments_give_the_results_of_one_for_any_workers():
+    """envs = 3 (slots refilled as rollouts of different lengths end) against envs = 1, and 1 against 2
+    workers at envs = 3: the same successes and steps for every rollout."""
+    expert, settings = ExpertPolicy("Lift"), {"rollouts": 4, "horizon": 70, "progress": False}
+    runs = {
+        (envs, workers): evaluate(expert, "Lift", VIEWS, envs=envs, workers=workers, **settings)
+        for envs, workers in ((1, 1), (3, 1), (3, 2))
+    }
+    tables = {key: ([c.as_dict() for c in run.cameras], run.rollouts) for key, run in runs.items()}
+    assert tables[(1, 1)] == tables[(3, 1)] == tables[(3, 2)]
+    assert len({r["steps"] for r in runs[(1, 1)].rollouts}) > 1  # episodes of different lengths
+    assert runs[(3, 2)].settings["envs"] == 3
+
+
+def test_rollout_chunks_depend_on_the_environments_only():
+    from vantage.evaluation import ROLLOUTS_PER_SLOT, Rollout, rollout_chunks
+
+    jobs = [Rollout(c, i) for i in range(7) for c in range(3)]
+    chunks = rollout_chunks(jobs, 2)
+    assert [len(c) for c in chunks] == [2 * ROLLOUTS_PER_SLOT] * 2 + [21 - 4 * ROLLOUTS_PER_SLOT]
+    assert [job for chunk in chunks for job in chunk] == jobs  # in order, none lost
+    with pytest.raises(VantageError, match="--envs 0"):
+        evaluate(ExpertPolicy("Lift"), "Lift", VIEWS, rollouts=1, envs=0, progress=False)
+
+
+@dataclass
+class LoggedCheckpoint:
+    """A trained checkpoint whose batched actions are logged per episode, in the order episodes start."""
+
+    path: str
+    log: list
+
+    def build(self, env):
+        from vantage.training import load_policy
+
+        return _LoggedPolicy(load_policy(self.path)[0], self.log)
+
+    def describe(self) -> str:
+        return self.path
+
+
+class _LoggedPolicy:
+    def __init__(self, policy, log):
+        self.policy, self.log, self.spec, self.current = policy, log, policy.spec, {}
+
+    def reset(self, slots=1):
+        self.policy.reset(slots)
+
+    def reset_slot(self, slot):
+        self.policy.reset_slot(slot)
+        self.current[slot] = []
+        self.log.append(self.current[slot])
+
+    def act_batch(self, obs, slots=None):
+        actions = self.policy.act_batch(obs, slots)
+        for slot, action in zip(slots, actions, strict=True):
+            self.current[slot].append(action)
+        return actions
+
+
+@pytest.mark.parametrize("family", ["bc_rnn", "diffusion"])
+def test_a_policy_acts_on_the_batch_of_environments_as_on_each_alone(family, lift_default, tmp_path):
+    """Four environments in lockstep, one network call per step: each rollout's actions are those it
+    gets alone (to rounding), for a recurrent family and one with an action queue and sampling noise."""
+    from vantage.training import train
+
+    pi0 = train(family, "tiny", [lift_default], tmp_path / "pi0", overrides={"steps": 5}, progress=False)
+    logs = {envs: [] for envs in (1, 4)}
+    for envs, log in logs.items():
+        evaluate(LoggedCheckpoint(str(pi0.path), log), "Lift", VIEWS, rollouts=3, horizon=9, envs=envs,
+                 image_size=48, progress=False)  # fmt: skip
+    assert len(logs[1]) == len(logs[4]) == 6
+    for alone, batched in zip(logs[1], logs[4], strict=True):
+        np.testing.assert_allclose(np.stack(batched), np.stack(alone), atol=1e-5)

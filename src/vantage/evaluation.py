@@ -11,12 +11,19 @@ Protocol (fair between policies, reproducible):
 * torch is seeded with the scene seed before each rollout, so stochastic policies repeat;
 * a rollout stops at success or at the task horizon.
 
-Results are therefore identical for any number of workers. The mean over a view set weighs
-views equally; its standard error is the binomial one, √(Σ_j p_j(1−p_j)/n_j) / K.
+Each worker steps ``envs`` environments in lockstep and runs the policy once per step on the batch
+of their observations (:meth:`vantage.policies.base.Policy.act_batch`, one slot per environment); a
+rollout that ends hands its slot to the next rollout of the worker's chunk. Rollouts are cut into
+chunks of ``ROLLOUTS_PER_SLOT × envs`` in a fixed order and a chunk always runs the same way, so which
+rollouts share a batch depends on ``envs`` only: results are identical for any number of workers at
+a given ``envs`` (and agree with ``envs = 1`` up to the floating-point rounding of batched inference).
+
+The mean over a view set weighs views equally; its standard error is the binomial one, √(Σ_j p_j(1−p_j)/n_j) / K.
 """
 
 from __future__ import annotations
 
+import collections
 import math
 import multiprocessing
 import os
@@ -192,8 +199,59 @@ def scene_seed(seed: int, rollout: int) -> int:
     return EVAL_SEED_BASE + seed * 100_000 + rollout
 
 
+#: a worker takes this many rollouts per environment slot at a time: enough that the last, longest
+#: rollouts of a chunk leave few slots idle, few enough that two workers share short evaluations
+ROLLOUTS_PER_SLOT = 4
+
+
+def rollout_chunks(jobs: Sequence[Rollout], envs: int) -> list[list[Rollout]]:
+    """The jobs cut, in order, into chunks of ``ROLLOUTS_PER_SLOT × envs`` (the last may be shorter)."""
+    size = ROLLOUTS_PER_SLOT * envs
+    return [list(jobs[i : i + size]) for i in range(0, len(jobs), size)]
+
+
+class _SlotActors:
+    """The actors of ``len(envs)`` side-by-side rollouts: one policy acting on the batch (a slot per
+    environment), or, for actors that act alone (the scripted experts), one actor per environment."""
+
+    def __init__(self, source: PolicySource, envs: Sequence[Any]) -> None:
+        first = source.build(envs[0])
+        self.policy = first if callable(getattr(first, "act_batch", None)) else None
+        if self.policy is not None:
+            self.policy.reset(len(envs))
+            self.keys = (self.policy.spec.image_key, *self.policy.spec.low_dim_keys)
+        else:
+            self.alone = [first, *(source.build(env) for env in envs[1:])]
+
+    def start(self, slot: int) -> None:
+        """A new episode in ``slot`` (torch already seeded with its scene seed)."""
+        if self.policy is not None:
+            self.policy.reset_slot(slot)
+        else:
+            self.alone[slot].reset()
+
+    def act(self, observations: Sequence[dict[str, np.ndarray]], slots: Sequence[int]) -> Sequence[np.ndarray]:
+        if self.policy is None:
+            return [self.alone[slot].act(obs) for obs, slot in zip(observations, slots, strict=True)]
+        stacked = {k: np.stack([obs[k] for obs in observations]) for k in self.keys}
+        return self.policy.act_batch(stacked, slots)
+
+
+@dataclass
+class _Live:
+    """A rollout in progress in one slot."""
+
+    job: Rollout
+    obs: dict[str, np.ndarray]
+    executed: list[float] | None
+    frames: list[np.ndarray] | None
+    steps: int = 0
+    policy_seconds: float = 0.0
+    step_seconds: float = 0.0
+
+
 class _Evaluator:
-    """One environment and one policy, reused for every rollout a process runs."""
+    """``envs`` environments and one policy, reused for every rollout a process runs."""
 
     def __init__(self, source: PolicySource, task: str, cameras: Sequence[Camera], settings: dict[str, Any]) -> None:
         import torch
@@ -203,12 +261,15 @@ class _Evaluator:
         torch.set_num_threads(settings["torch_threads"])
         self.cameras = list(cameras)
         self.settings = settings
-        self.env = ViewpointEnv(task, seed=settings["seed"], image_size=settings["image_size"])
-        self.actor = source.build(self.env)
+        self.envs = [
+            ViewpointEnv(task, seed=settings["seed"], image_size=settings["image_size"])
+            for _ in range(settings["envs"])
+        ]
+        self.actors = _SlotActors(source, self.envs)
         noise = settings.get("noise")
         self.noise = PlacementNoise(**noise) if noise else None
 
-    def run(self, job: Rollout) -> RolloutResult:
+    def _start(self, slot: int, job: Rollout) -> _Live:
         import torch
 
         camera = self.cameras[job.camera_index]
@@ -218,36 +279,57 @@ class _Evaluator:
             camera = self.noise.perturb(camera, rng)
             executed = camera.as_list()
         seed = scene_seed(self.settings["seed"], job.rollout)
-        torch.manual_seed(seed)
-        self.env.set_camera(camera)
-        timing = {"policy": 0.0, "step": 0.0}
-        obs = self.env.reset(seed=seed)
-        self.actor.reset()
-        self.env.timing.clear()
+        torch.manual_seed(seed)  # before the episode starts: a sampling policy's slot takes its stream from here
+        env = self.envs[slot]
+        env.set_camera(camera)
+        obs = env.reset(seed=seed)
+        self.actors.start(slot)
+        env.timing.clear()
         video_dir = self.settings.get("video_dir")
-        frames = [obs[self.env.image_key]] if video_dir and job.rollout < self.settings["video_rollouts"] else None
-        success, steps = False, 0
-        for steps in range(1, self.settings["horizon"] + 1):  # noqa: B007  (steps is reported)
-            start = time.perf_counter()
-            action = self.actor.act(obs)
-            mid = time.perf_counter()
-            obs, _, _, _ = self.env.step(action)
-            timing["policy"] += mid - start
-            timing["step"] += time.perf_counter() - mid
-            if frames is not None:
-                frames.append(obs[self.env.image_key])
-            if self.env.is_success():
-                success = True
-                break
-        if frames is not None:
+        frames = [obs[env.image_key]] if video_dir and job.rollout < self.settings["video_rollouts"] else None
+        return _Live(job, obs, executed, frames)
+
+    def _finish(self, slot: int, live: _Live, success: bool) -> RolloutResult:
+        env, job = self.envs[slot], live.job
+        if live.frames is not None:
             name = f"{_label(self.cameras[job.camera_index]).replace(',', '_')}_rollout{job.rollout}.mp4"
-            write_video(frames, Path(video_dir) / name)
-        render = self.env.timing.get("render", 0.0)
-        seconds = {"policy": timing["policy"], "render": render, "physics": timing["step"] - render}
-        return RolloutResult(job.camera_index, job.rollout, success, steps, executed, seconds)
+            write_video(live.frames, Path(self.settings["video_dir"]) / name)
+        render = env.timing.get("render", 0.0)
+        seconds = {"policy": live.policy_seconds, "render": render, "physics": live.step_seconds - render}
+        return RolloutResult(job.camera_index, job.rollout, success, live.steps, live.executed, seconds)
+
+    def run(self, jobs: Sequence[Rollout], record: Any = None) -> list[RolloutResult]:
+        """Every job's rollout, the environments in lockstep; ``record(result)`` as each ends."""
+        queue = collections.deque(jobs)
+        live = {slot: self._start(slot, queue.popleft()) for slot in range(min(len(self.envs), len(queue)))}
+        results = []
+        while live:
+            slots = sorted(live)
+            start = time.perf_counter()
+            actions = self.actors.act([live[slot].obs for slot in slots], slots)
+            share = (time.perf_counter() - start) / len(slots)
+            for slot, action in zip(slots, actions, strict=True):
+                rollout, env = live[slot], self.envs[slot]
+                start = time.perf_counter()
+                rollout.obs, _, _, _ = env.step(action)
+                rollout.step_seconds += time.perf_counter() - start
+                rollout.policy_seconds += share
+                rollout.steps += 1
+                if rollout.frames is not None:
+                    rollout.frames.append(rollout.obs[env.image_key])
+                success = env.is_success()
+                if success or rollout.steps >= self.settings["horizon"]:
+                    results.append(self._finish(slot, rollout, success))
+                    if record is not None:
+                        record(results[-1])
+                    del live[slot]
+                    if queue:
+                        live[slot] = self._start(slot, queue.popleft())
+        return results
 
     def close(self) -> None:
-        self.env.close()
+        for env in self.envs:
+            env.close()
 
 
 _worker: dict[str, _Evaluator] = {}
@@ -259,8 +341,8 @@ def _init_worker(source: PolicySource, task: str, cameras: list[Camera], setting
     _worker["evaluator"] = _Evaluator(source, task, cameras, settings)
 
 
-def _run(job: Rollout) -> RolloutResult:
-    return _worker["evaluator"].run(job)
+def _run(chunk: list[Rollout]) -> list[RolloutResult]:
+    return _worker["evaluator"].run(chunk)
 
 
 def _label(camera: Camera) -> str:
@@ -275,6 +357,7 @@ def evaluate(
     rollouts: int,
     seed: int = 0,
     workers: int = 1,
+    envs: int = 1,
     horizon: int | None = None,
     image_size: int = 84,
     noise: PlacementNoise | None = None,
@@ -283,12 +366,15 @@ def evaluate(
     progress: bool = True,
     label: str = "evaluate",
 ) -> Evaluation:
-    """Success of ``source`` from each camera (static views or moving paths), ``rollouts`` each."""
+    """Success of ``source`` from each camera (static views or moving paths), ``rollouts`` each; ``envs``
+    environments per worker in lockstep, the policy acting on their batch."""
     task = get_task(task_name)
     if rollouts < 1:
         raise VantageError(f"--rollouts {rollouts}: give at least 1")
     if workers < 1:
         raise VantageError(f"--workers {workers}: give at least 1")
+    if envs < 1:
+        raise VantageError(f"--envs {envs}: give at least 1 environment per worker")
     if not cameras:
         raise VantageError("no views to evaluate: give a view set, e.g. --views grid67")
     settings = {
@@ -299,6 +385,7 @@ def evaluate(
         "horizon": horizon or task.horizon,
         "image_size": image_size,
         "noise": asdict(noise) if noise else None,
+        "envs": envs,
         "torch_threads": 1,  # per process; more threads were measured slower on a shared CPU
         "video_dir": str(video_dir) if video_dir else None,
         "video_rollouts": video_rollouts,
@@ -312,19 +399,21 @@ def evaluate(
         bar.update(1)
         bar.set_postfix(success=f"{np.mean([r.success for r in results]):.2f}")
 
+    chunks = rollout_chunks(jobs, envs)
     if workers == 1:
         evaluator = _Evaluator(source, task.name, cameras, settings)
         try:
-            for job in jobs:
-                record(evaluator.run(job))
+            for chunk in chunks:
+                evaluator.run(chunk, record)
         finally:
             evaluator.close()
     else:
         context = multiprocessing.get_context("spawn")
         init = (source, task.name, list(cameras), settings)
-        with context.Pool(min(workers, len(jobs)), initializer=_init_worker, initargs=init) as pool:
-            for result in pool.imap_unordered(_run, jobs, chunksize=1):
-                record(result)
+        with context.Pool(min(workers, len(chunks)), initializer=_init_worker, initargs=init) as pool:
+            for done in pool.imap_unordered(_run, chunks, chunksize=1):
+                for result in done:
+                    record(result)
     bar.close()
     per_camera = []
     for index, camera in enumerate(cameras):

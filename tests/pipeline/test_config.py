@@ -58,6 +58,7 @@ def test_wrong_types_and_values() -> None:
     assert "study.strategy" in _error({"study": {"strategy": "greedy"}})
     assert "unknown task 'Stack'" in _error({"task": "Stack"})
     assert "execution.workers" in _error({"execution": {"workers": 0}})
+    assert "evaluation.envs" in _error({"evaluation": {"envs": 0}})
 
 
 def test_impossible_budgets_and_names() -> None:

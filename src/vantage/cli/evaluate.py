@@ -15,6 +15,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ev.add_argument("--views", default="grid67", help=VIEW_SET_HELP)
     ev.add_argument("--rollouts", type=int, default=2, help="rollouts per view (and per path)")
     ev.add_argument("--workers", type=int, default=1, help="parallel processes (results do not depend on it)")
+    ev.add_argument("--envs", type=int, default=1, help="environments per process in lockstep, one batched policy call")
     ev.add_argument("--seed", type=int, default=0, help="evaluation seed: fixes every initial scene")
     ev.add_argument("--dynamic", action="store_true", help="also the six moving-camera reference paths")
     ev.add_argument("--path", action="append", default=[], help="custom moving camera dv,dh[@h,v]; repeatable")
@@ -45,6 +46,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         "rollouts": args.rollouts,
         "seed": args.seed,
         "workers": args.workers,
+        "envs": args.envs,
         "horizon": args.horizon,
         "image_size": args.size,
     }

@@ -88,6 +88,7 @@ class EvaluationConfig(_Locked):
     final_rollouts: int | None = Field(None, ge=1, description="default: rollouts")
     dynamic: bool = Field(True, description="evaluate the selected policies under the six moving-camera paths")
     horizon: int | None = Field(None, ge=1, description="steps per rollout (default: the task's)")
+    envs: int = Field(1, ge=1, description="environments an evaluation job steps in lockstep (batched policy)")
     seed: int = Field(0, ge=0, description="fixes every initial scene: the same for every strategy")
     final_seed: int | None = Field(
         None, ge=0, description="scenes of the final evaluation (default: seed; another gives held-out scenes)"

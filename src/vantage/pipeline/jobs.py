@@ -212,7 +212,7 @@ class EvaluationJob:
                 ev = evaluate(
                     CheckpointPolicy(self.policy, cfg.policy.device), cfg.task, missing,
                     rollouts=self.rollouts, seed=self.seed, horizon=cfg.evaluation.horizon,
-                    image_size=cfg.image_size, workers=1, progress=False,
+                    image_size=cfg.image_size, workers=1, envs=cfg.evaluation.envs, progress=False,
                 )  # fmt: skip
                 for j, i in enumerate(todo):
                     record = ev.cameras[j].as_dict()
