@@ -15,7 +15,15 @@ from pathlib import Path
 import pytest
 from pydantic import ValidationError
 
-from vantage.execution import ExecutionConfig, JobOutcome, LocalExecutor, RayExecutor, make_executor
+from vantage.execution import (
+    ExecutionConfig,
+    JobOutcome,
+    LocalExecutor,
+    RayExecutor,
+    make_executor,
+    map_ordered,
+    torch_threads,
+)
 
 TESTS_DIR = Path(__file__).resolve().parent
 JOBS = [3, 1, 4, 1, 5, 9, 2, 6]
@@ -61,17 +69,23 @@ def exit_worker(code: int) -> None:
     os._exit(code)
 
 
+def write_pid(path: str) -> None:
+    """The worker's pid, written whole (a reader polling for the file never sees it empty)."""
+    Path(path + ".tmp").write_text(str(os.getpid()))
+    os.replace(path + ".tmp", path)
+
+
 def write_pid_and_sleep(path: str) -> None:
     if not path:
         return
-    Path(path).write_text(str(os.getpid()))
+    write_pid(path)
     time.sleep(60)
 
 
 def write_pid_sleep_then_mark_done(path: str) -> None:
     if not path:
         return
-    Path(path).write_text(str(os.getpid()))
+    write_pid(path)
     time.sleep(20)
     Path(path + ".done").write_text("finished")
 
@@ -192,6 +206,76 @@ def test_local_interrupt_in_the_callers_loop_stops_running_jobs_on_exit(tmp_path
     assert not Path(f"{pid_file}.done").exists(), "the executor waited for the running job to finish"
     pid = int(pid_file.read_text())
     wait_for(lambda: process_gone(pid), f"worker {pid} to be killed")
+
+
+# map_ordered: the worker mechanism of collection, rendering and evaluation
+
+
+class Offset:
+    """Per-process state: built once per process, it records its pid and how many items it saw."""
+
+    def __init__(self, offset: int) -> None:
+        self.offset, self.seen, self.pid = offset, 0, os.getpid()
+
+    def add(self, x: int) -> tuple[int, int, int]:
+        self.seen += 1
+        if x == 3:
+            time.sleep(0.3)  # finishes after the items behind it: the results still come back in order
+        if x < 0:
+            raise ValueError(f"negative item {x}")
+        return x + self.offset, self.pid, self.seen
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_map_ordered_keeps_the_order_and_builds_state_once_per_process(workers: int) -> None:
+    from functools import partial
+
+    results = map_ordered(Offset.add, JOBS, partial(Offset, 10), workers=workers, progress=False)
+    assert [r[0] for r in results] == [x + 10 for x in JOBS]
+    pids = {r[1] for r in results}
+    assert len(pids) == workers and (workers == 2 or pids == {os.getpid()})
+    for pid in pids:  # each process's state saw its items one after another: built once, reused
+        counts = sorted(r[2] for r in results if r[1] == pid)
+        assert counts == list(range(1, len(counts) + 1))
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_map_ordered_passes_a_failure_to_the_caller(workers: int) -> None:
+    from functools import partial
+
+    with pytest.raises(ValueError, match="negative item -1"):
+        map_ordered(Offset.add, [1, -1, 2], partial(Offset, 0), workers=workers, progress=False)
+
+
+def test_map_ordered_limits_threads_in_process_and_restores_them() -> None:
+    from functools import partial
+
+    import torch
+
+    with torch_threads(2):  # the caller runs two threads; the map one, and the caller's two come back
+        seen = map_ordered(threads_seen, [0, 1], partial(Offset, 0), progress=False)
+        assert seen == [1, 1] and torch.get_num_threads() == 2
+    assert map_ordered(threads_seen, [0, 1], partial(Offset, 0), workers=2, progress=False) == [1, 1]
+    with pytest.raises(Exception, match="--workers 0"):
+        map_ordered(threads_seen, [0], partial(Offset, 0), workers=0, progress=False)
+
+
+def threads_seen(state: Offset, _: int) -> int:
+    import torch
+
+    return torch.get_num_threads()
+
+
+def test_torch_threads_are_set_for_the_block_and_restored():
+    import torch
+
+    before = torch.get_num_threads()
+    inside = 2 if before == 1 else 1
+    with torch_threads(inside):
+        assert torch.get_num_threads() == inside
+    assert torch.get_num_threads() == before
+    with torch_threads(None):
+        assert torch.get_num_threads() == before
 
 
 # Config

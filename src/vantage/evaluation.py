@@ -25,18 +25,18 @@ from __future__ import annotations
 
 import collections
 import math
-import multiprocessing
 import os
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any, Literal, Protocol
 
 import numpy as np
-from tqdm import tqdm
 
 from vantage.errors import VantageError
+from vantage.execution import map_ordered
 from vantage.sim.tasks import get_task
 from vantage.viewpoints import H_RANGE, V_RANGE, CameraPath, Viewpoint
 
@@ -254,11 +254,8 @@ class _Evaluator:
     """``envs`` environments and one policy, reused for every rollout a process runs."""
 
     def __init__(self, source: PolicySource, task: str, cameras: Sequence[Camera], settings: dict[str, Any]) -> None:
-        import torch
-
         from vantage.sim.env import ViewpointEnv
 
-        torch.set_num_threads(settings["torch_threads"])
         self.cameras = list(cameras)
         self.settings = settings
         self.envs = [
@@ -298,8 +295,8 @@ class _Evaluator:
         seconds = {"policy": live.policy_seconds, "render": render, "physics": live.step_seconds - render}
         return RolloutResult(job.camera_index, job.rollout, success, live.steps, live.executed, seconds)
 
-    def run(self, jobs: Sequence[Rollout], record: Any = None) -> list[RolloutResult]:
-        """Every job's rollout, the environments in lockstep; ``record(result)`` as each ends."""
+    def run(self, jobs: Sequence[Rollout]) -> list[RolloutResult]:
+        """Every job's rollout, the environments in lockstep, in the order they end."""
         queue = collections.deque(jobs)
         live = {slot: self._start(slot, queue.popleft()) for slot in range(min(len(self.envs), len(queue)))}
         results = []
@@ -320,8 +317,6 @@ class _Evaluator:
                 success = env.is_success()
                 if success or rollout.steps >= self.settings["horizon"]:
                     results.append(self._finish(slot, rollout, success))
-                    if record is not None:
-                        record(results[-1])
                     del live[slot]
                     if queue:
                         live[slot] = self._start(slot, queue.popleft())
@@ -330,19 +325,6 @@ class _Evaluator:
     def close(self) -> None:
         for env in self.envs:
             env.close()
-
-
-_worker: dict[str, _Evaluator] = {}
-
-
-def _init_worker(source: PolicySource, task: str, cameras: list[Camera], settings: dict[str, Any]) -> None:
-    # Each worker process renders on one llvmpipe thread: N workers on N cores, not N × N threads.
-    os.environ.setdefault("LP_NUM_THREADS", "1")
-    _worker["evaluator"] = _Evaluator(source, task, cameras, settings)
-
-
-def _run(chunk: list[Rollout]) -> list[RolloutResult]:
-    return _worker["evaluator"].run(chunk)
 
 
 def _label(camera: Camera) -> str:
@@ -386,35 +368,22 @@ def evaluate(
         "image_size": image_size,
         "noise": asdict(noise) if noise else None,
         "envs": envs,
-        "torch_threads": 1,  # per process; more threads were measured slower on a shared CPU
         "video_dir": str(video_dir) if video_dir else None,
         "video_rollouts": video_rollouts,
     }
     jobs = [Rollout(c, i) for i in range(rollouts) for c in range(len(cameras))]
-    results: list[RolloutResult] = []
-    bar = tqdm(total=len(jobs), desc=label, unit="rollout", disable=not progress)
-
-    def record(result: RolloutResult) -> None:
-        results.append(result)
-        bar.update(1)
-        bar.set_postfix(success=f"{np.mean([r.success for r in results]):.2f}")
-
-    chunks = rollout_chunks(jobs, envs)
-    if workers == 1:
-        evaluator = _Evaluator(source, task.name, cameras, settings)
-        try:
-            for chunk in chunks:
-                evaluator.run(chunk, record)
-        finally:
-            evaluator.close()
-    else:
-        context = multiprocessing.get_context("spawn")
-        init = (source, task.name, list(cameras), settings)
-        with context.Pool(min(workers, len(chunks)), initializer=_init_worker, initargs=init) as pool:
-            for done in pool.imap_unordered(_run, chunks, chunksize=1):
-                for result in done:
-                    record(result)
-    bar.close()
+    done = map_ordered(
+        _Evaluator.run,
+        rollout_chunks(jobs, envs),
+        partial(_Evaluator, source, task.name, list(cameras), settings),
+        workers=workers,
+        desc=label,
+        unit="rollout",
+        progress=progress,
+        weight=len,
+        postfix=lambda chunks: {"success": f"{np.mean([r.success for c in chunks for r in c]):.2f}"},
+    )
+    results = [result for chunk in done for result in chunk]
     per_camera = []
     for index, camera in enumerate(cameras):
         mine = [r for r in results if r.camera_index == index]

@@ -7,6 +7,11 @@ reference, so worker processes import its module) and jobs and results must pick
 
 Every job process gets ``MUJOCO_GL=egl`` (unless set), ``LP_NUM_THREADS=1`` and ``OMP_NUM_THREADS=1``
 (N jobs on N cores, not N x N render threads), then the executor's ``env``.
+
+Inside one job, :func:`map_ordered` is the worker mechanism of demonstration collection, re-rendering
+and evaluation: per-process state built once from a factory (a simulator, a renderer, a policy), an
+ordered map over items in this process or in spawned ones, one progress bar, one place that sets
+thread counts (:func:`torch_threads`, :func:`one_thread_per_process`).
 """
 
 from __future__ import annotations
@@ -22,9 +27,11 @@ from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import partial
 from typing import TYPE_CHECKING, Any, Generic, Literal, Self, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field
+from tqdm import tqdm
 
 from vantage.errors import VantageError
 
@@ -33,6 +40,7 @@ if TYPE_CHECKING:
 
 J = TypeVar("J")
 R = TypeVar("R")
+S = TypeVar("S")
 
 
 class ExecutionConfig(BaseModel):
@@ -106,6 +114,107 @@ def _environ(env: Mapping[str, str]) -> Iterator[None]:
                 os.environ.pop(key, None)
             else:
                 os.environ[key] = value
+
+
+@contextmanager
+def torch_threads(n: int | None) -> Iterator[None]:
+    """Run a block with ``n`` torch CPU threads (None: leave them) and restore the previous count after it.
+
+    One is the default everywhere: on a shared 2-core machine two threads were measured up to 25×
+    slower than one for training and 7× for a BO step (both cores contend with rendering and other
+    processes).
+    """
+    if n is None:
+        yield
+        return
+    if n < 1:
+        raise VantageError(f"--threads {n}: give at least 1")
+    import torch
+
+    previous = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
+
+
+def one_thread_per_process() -> None:
+    """The limits of a worker process that shares the cores with others: one llvmpipe render thread and
+    one OpenMP thread (unless set; read when the first GL context and thread pool start), one torch thread."""
+    os.environ.setdefault("LP_NUM_THREADS", "1")
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import torch
+
+    torch.set_num_threads(1)
+
+
+_process_state: dict[str, Any] = {}  # map_ordered's per-process state, in its spawned workers
+
+
+def _start_process(factory: Callable[[], Any]) -> None:
+    one_thread_per_process()
+    _process_state["state"] = factory()
+
+
+def _apply_in_process(work: Callable[[Any, J], R], indexed: tuple[int, J]) -> tuple[int, R]:
+    index, item = indexed
+    return index, work(_process_state["state"], item)
+
+
+def map_ordered(
+    work: Callable[[S, J], R],
+    items: Sequence[J],
+    state: Callable[[], S],
+    *,
+    workers: int = 1,
+    desc: str = "",
+    unit: str = "item",
+    progress: bool = True,
+    weight: Callable[[J], int] | None = None,
+    postfix: Callable[[list[R]], dict[str, Any]] | None = None,
+) -> list[R]:
+    """``[work(state, item) for item in items]``, with ``state = state()`` built once per process.
+
+    ``workers == 1`` (or a single item) runs in this process, with one torch thread for the map and the
+    previous count restored after it; otherwise in ``workers`` spawned processes (no GL context or
+    torch state crosses a fork), each limited to one thread (:func:`one_thread_per_process`), items
+    handed out one at a time as workers free up. Results come back in the order of ``items`` whatever
+    the order they finish in. ``work`` and ``state`` must pickle (module-level functions, classes or
+    ``functools.partial`` of them). The bar counts ``weight(item)`` per item (default 1) and shows
+    ``postfix(results so far)``. An exception in ``work`` stops the map and reaches the caller; the
+    state's ``close()``, if it has one, is called in this process (worker processes end with the pool).
+    """
+    if workers < 1:
+        raise VantageError(f"--workers {workers}: give at least 1")
+    done: dict[int, R] = {}
+    total = sum(weight(item) for item in items) if weight else len(items)
+    bar = tqdm(total=total, desc=desc, unit=unit, disable=not progress)
+
+    def record(index: int, result: R) -> None:
+        done[index] = result
+        bar.update(weight(items[index]) if weight else 1)
+        if postfix is not None:
+            bar.set_postfix(postfix(list(done.values())))
+
+    try:
+        if workers == 1 or len(items) == 1:
+            with torch_threads(1):
+                local = state()
+                try:
+                    for index, item in enumerate(items):
+                        record(index, work(local, item))
+                finally:
+                    if callable(getattr(local, "close", None)):
+                        local.close()
+        elif items:
+            context = multiprocessing.get_context("spawn")
+            with context.Pool(min(workers, len(items)), initializer=_start_process, initargs=(state,)) as pool:
+                for index, result in pool.imap_unordered(partial(_apply_in_process, work), enumerate(items)):
+                    record(index, result)
+    finally:
+        bar.close()
+    return [done[i] for i in range(len(items))]
 
 
 class Executor(ABC):

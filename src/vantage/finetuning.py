@@ -27,6 +27,7 @@ import torch
 
 from vantage.data.hdf5 import open_dataset, read_mask
 from vantage.errors import VantageError
+from vantage.execution import torch_threads
 from vantage.policies import get_family
 from vantage.policies.base import FinetuneSettings, Policy
 from vantage.policies.batches import batch_loader
@@ -43,7 +44,6 @@ from vantage.training import (
     resolve_device,
     run_key,
     seed_everything,
-    set_threads,
     weights_digest,
     write_checkpoint,
 )
@@ -140,51 +140,51 @@ def finetune(
     key = run_key({"base": base_ckpt.key, "datasets": record, "seed": seed, "settings": settings.model_dump()})
     if found := existing_checkpoint(Path(out), key):
         return found
-    set_threads(threads)
-    seed_everything(seed)
-    start = weights_digest(policy)
-    if start != meta0.get("weights_sha256", start):
-        raise VantageError(f"{base}: {WEIGHTS} changed since it was trained: retrain π0")
-    if settings.optimizer_state == "base":
-        _load_base_optimizer_state(policy, base_ckpt.path)
-    peak = settings.learning_rate or policy.config.learning_rate
-    split = held_out_split(paths[0])
-    check_batches = d0_batches(policy, paths[0], split)
-    before = mean_loss(policy, check_batches)
-    with curves_folder(Path(out)) as curves:
-        fitted = fit(
-            policy,
-            paths,
-            settings.steps,
-            settings.epochs,
-            seed,
-            progress,
-            f"finetune {meta0['family']}",
-            learning_rate=learning_rate_schedule(settings, peak),
-            base_fraction=settings.base_fraction,
-            curves=curves,
-        )
-        after = mean_loss(policy, check_batches)
-        ratio = after / before if before > 0 else math.inf
-        meta = {
-            **{k: meta0[k] for k in ("family", "preset", "config", "spec")},
-            "seed": seed,
-            "datasets": record,
-            "base": {"path": str(base_ckpt.path), "key": base_ckpt.key},
-            "finetune": settings.model_dump(mode="json"),
-            "learning_rate": peak,
-            "initial_weights_sha256": start,
-            "key": key,
-            "d0_loss": {
-                "split": split,
-                "base": before,
-                "finetune": after,
-                "ratio": ratio,
-                "forgetting": bool(ratio > FORGETTING_RATIO),
-            },
-            **fitted,
-        }
-        return write_checkpoint(Path(out), policy, meta, curves=curves)
+    with torch_threads(threads):  # the user's --threads for this run, restored after it
+        seed_everything(seed)
+        start = weights_digest(policy)
+        if start != meta0.get("weights_sha256", start):
+            raise VantageError(f"{base}: {WEIGHTS} changed since it was trained: retrain π0")
+        if settings.optimizer_state == "base":
+            _load_base_optimizer_state(policy, base_ckpt.path)
+        peak = settings.learning_rate or policy.config.learning_rate
+        split = held_out_split(paths[0])
+        check_batches = d0_batches(policy, paths[0], split)
+        before = mean_loss(policy, check_batches)
+        with curves_folder(Path(out)) as curves:
+            fitted = fit(
+                policy,
+                paths,
+                settings.steps,
+                settings.epochs,
+                seed,
+                progress,
+                f"finetune {meta0['family']}",
+                learning_rate=learning_rate_schedule(settings, peak),
+                base_fraction=settings.base_fraction,
+                curves=curves,
+            )
+            after = mean_loss(policy, check_batches)
+            ratio = after / before if before > 0 else math.inf
+            meta = {
+                **{k: meta0[k] for k in ("family", "preset", "config", "spec")},
+                "seed": seed,
+                "datasets": record,
+                "base": {"path": str(base_ckpt.path), "key": base_ckpt.key},
+                "finetune": settings.model_dump(mode="json"),
+                "learning_rate": peak,
+                "initial_weights_sha256": start,
+                "key": key,
+                "d0_loss": {
+                    "split": split,
+                    "base": before,
+                    "finetune": after,
+                    "ratio": ratio,
+                    "forgetting": bool(ratio > FORGETTING_RATIO),
+                },
+                **fitted,
+            }
+            return write_checkpoint(Path(out), policy, meta, curves=curves)
 
 
 def forgetting_warning(checkpoint: Checkpoint) -> str | None:

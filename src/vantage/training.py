@@ -34,6 +34,7 @@ from torch.utils.data import ConcatDataset
 from tqdm import tqdm
 
 from vantage.errors import VantageError
+from vantage.execution import torch_threads
 from vantage.fileio import file_digest, write_json
 from vantage.policies import get_family
 from vantage.policies.base import ObsSpec, Policy
@@ -56,14 +57,6 @@ class Checkpoint:
     @property
     def key(self) -> str:
         return self.meta["key"]
-
-
-def set_threads(threads: int) -> None:
-    """Torch CPU threads. One is the default: on a shared 2-core machine two threads were measured
-    up to 25× slower than one (both cores contend with rendering and other processes)."""
-    if threads < 1:
-        raise VantageError(f"--threads {threads}: give at least 1")
-    torch.set_num_threads(threads)
 
 
 def seed_everything(seed: int) -> None:
@@ -325,20 +318,21 @@ def train(
     key = run_key(payload)
     if found := existing_checkpoint(Path(out), key):
         return found
-    set_threads(threads)
-    seed_everything(seed)
-    policy = family.policy_class(config, spec, resolve_device(device))
-    with curves_folder(Path(out)) as curves:
-        fitted = fit(policy, paths, config.steps, config.epochs, seed, progress, f"train {family.name}", curves=curves)
-        meta = {
-            "family": family.name,
-            "preset": preset,
-            "config": config.model_dump(mode="json"),
-            "spec": spec.as_dict(),
-            "seed": seed,
-            "datasets": record,
-            "base": None,
-            "key": key,
-            **fitted,
-        }
-        return write_checkpoint(Path(out), policy, meta, with_optimizer=True, curves=curves)
+    with torch_threads(threads):  # the user's --threads for this run, restored after it
+        seed_everything(seed)
+        policy = family.policy_class(config, spec, resolve_device(device))
+        with curves_folder(Path(out)) as curves:
+            label = f"train {family.name}"
+            fitted = fit(policy, paths, config.steps, config.epochs, seed, progress, label, curves=curves)
+            meta = {
+                "family": family.name,
+                "preset": preset,
+                "config": config.model_dump(mode="json"),
+                "spec": spec.as_dict(),
+                "seed": seed,
+                "datasets": record,
+                "base": None,
+                "key": key,
+                **fitted,
+            }
+            return write_checkpoint(Path(out), policy, meta, with_optimizer=True, curves=curves)

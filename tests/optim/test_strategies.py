@@ -147,17 +147,3 @@ def test_tell_rejects_impossible_results_and_best_picks_highest_rate():
     strat.tell(a, 3, 10)
     strat.tell(b, 4, 10)
     assert strat.best().view == b and strat.pending == []
-
-
-def test_torch_threads_are_set_for_the_block_and_restored():
-    import torch
-
-    from vantage.optim.strategies import torch_threads
-
-    before = torch.get_num_threads()
-    inside = 2 if before == 1 else 1
-    with torch_threads(inside):
-        assert torch.get_num_threads() == inside
-    assert torch.get_num_threads() == before
-    with torch_threads(None):
-        assert torch.get_num_threads() == before

@@ -8,14 +8,13 @@ every demo shares one model) and records many episodes in it.
 
 from __future__ import annotations
 
-import multiprocessing
 import os
+from functools import partial
 from pathlib import Path
-
-from tqdm import tqdm
 
 from vantage.data.demos import Episode, record_episode, write_demos
 from vantage.errors import VantageError
+from vantage.execution import map_ordered
 from vantage.sim.tasks import get_task
 
 SEED_STRIDE = 100_000
@@ -40,16 +39,8 @@ class _Collector:
     def record(self, index: int) -> Episode:
         return record_episode(self.env, self.expert, episode_seed(self.seed, index))
 
-
-_worker: dict[str, _Collector] = {}  # per worker process
-
-
-def _init_worker(task: str, seed: int) -> None:
-    _worker["collector"] = _Collector(task, seed)
-
-
-def _record(index: int) -> tuple[int, Episode]:
-    return index, _worker["collector"].record(index)
+    def close(self) -> None:
+        self.env.close()
 
 
 def collect_demos(
@@ -69,25 +60,15 @@ def collect_demos(
         raise VantageError(f"--workers {workers}: give at least 1")
     if seed < 0:
         raise VantageError(f"--seed {seed}: give a non-negative seed")
-    results: dict[int, Episode] = {}
-    bar = tqdm(total=episodes, desc=f"demos {task.name}", unit="ep", disable=not progress)
-    if workers == 1:
-        collector = _Collector(task.name, seed)
-        try:
-            for index in range(episodes):
-                results[index] = collector.record(index)
-                bar.update(1)
-                bar.set_postfix(kept=sum(ep.success for ep in results.values()))
-        finally:
-            collector.env.close()
-    else:
-        context = multiprocessing.get_context("spawn")
-        with context.Pool(min(workers, episodes), initializer=_init_worker, initargs=(task.name, seed)) as pool:
-            for index, episode in pool.imap_unordered(_record, range(episodes)):
-                results[index] = episode
-                bar.update(1)
-                bar.set_postfix(kept=sum(ep.success for ep in results.values()))
-    bar.close()
-    ordered = [results[i] for i in range(episodes)]
+    ordered = map_ordered(
+        _Collector.record,
+        range(episodes),
+        partial(_Collector, task.name, seed),
+        workers=workers,
+        desc=f"demos {task.name}",
+        unit="ep",
+        progress=progress,
+        postfix=lambda done: {"kept": sum(ep.success for ep in done)},
+    )
     path = write_demos(out, task, ordered, attempted=episodes, seed=seed)
     return path, episodes, sum(ep.success for ep in ordered)

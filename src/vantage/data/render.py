@@ -11,18 +11,18 @@ from __future__ import annotations
 
 import hashlib
 import json
-import multiprocessing
 import os
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import h5py
 import mujoco
 import numpy as np
-from tqdm import tqdm
 
 from vantage.data.hdf5 import FORMAT_VERSION, IMAGE_KEY, demo_names, env_args, open_dataset, validate
 from vantage.errors import VantageError
+from vantage.execution import map_ordered
 from vantage.fileio import atomic_path, file_digest
 from vantage.sim.render import FastRenderer
 from vantage.sim.tasks import get_task
@@ -115,26 +115,14 @@ class DemoRenderer:
         self._xml = self._model = self._renderer = None
 
 
-_worker: dict[str, object] = {}  # per worker process: its DemoRenderer and source path
-
-
-def _init_worker(task: str, view: Viewpoint, size: int, source: str) -> None:
-    os.environ.setdefault("LP_NUM_THREADS", "1")  # one llvmpipe thread per worker process
-    _worker["renderer"] = DemoRenderer(task, view, size)
-    _worker["source"] = source
-
-
 def _read_demo(source: str, name: str) -> tuple[str, np.ndarray]:
     with h5py.File(source, "r") as f:
         group = f["data"][name]
         return str(group.attrs["model_file"]), group["states"][()]
 
 
-def _render_one(name: str) -> tuple[str, np.ndarray]:
-    renderer = _worker["renderer"]
-    assert isinstance(renderer, DemoRenderer)
-    xml, states = _read_demo(str(_worker["source"]), name)
-    return name, renderer.render(name, xml, states)
+def _render_demo(source: str, renderer: DemoRenderer, name: str) -> np.ndarray:
+    return renderer.render(name, *_read_demo(source, name))
 
 
 def render_dataset(
@@ -161,24 +149,16 @@ def render_dataset(
     if out.exists() and _existing_key(out) == key:
         return RenderResult(out, reused=True, demos=len(names), frames=frame_count)
 
-    images: dict[str, np.ndarray] = {}
-    bar = tqdm(total=len(names), desc=f"render {view}", unit="demo", disable=not progress)
-    if workers == 1 or len(names) == 1:
-        renderer = DemoRenderer(task, view, size)
-        try:
-            for name in names:
-                images[name] = renderer.render(name, *_read_demo(str(source), name))
-                bar.update(1)
-        finally:
-            renderer.close()
-    else:
-        context = multiprocessing.get_context("spawn")  # no GL context or robosuite state crosses a fork
-        init = (task, view, size, str(source))
-        with context.Pool(min(workers, len(names)), initializer=_init_worker, initargs=init) as pool:
-            for name, demo_images in pool.imap_unordered(_render_one, names):
-                images[name] = demo_images
-                bar.update(1)
-    bar.close()
+    rendered = map_ordered(
+        partial(_render_demo, str(source)),
+        names,
+        partial(DemoRenderer, task, view, size),
+        workers=workers,
+        desc=f"render {view}",
+        unit="demo",
+        progress=progress,
+    )
+    images = dict(zip(names, rendered, strict=True))
 
     with atomic_path(out) as tmp, open_dataset(source) as src, h5py.File(tmp, "w") as dst:
         for name in src:

@@ -20,8 +20,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -31,6 +30,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from scipy.stats import qmc
 
 from vantage.errors import VantageError
+from vantage.execution import torch_threads
 from vantage.optim.acquisition import AcquisitionConfig, optimize_qucb
 from vantage.optim.models import GPConfig, fit_gp, hyperparameters, posterior_mean_std
 from vantage.optim.stopping import StoppingConfig
@@ -97,24 +97,6 @@ def preset_config(name: str, **overrides: object) -> StrategyConfig:
         else:
             merged[key] = value
     return StrategyConfig.model_validate(merged)
-
-
-@contextmanager
-def torch_threads(n: int | None) -> Iterator[None]:
-    """Run a block with ``n`` torch threads and restore the previous count after it.
-
-    A 2-D GP with ~100 points gains nothing from more threads, and on a shared 2-core machine two
-    threads made one BO step 7x slower than one (``benchmarks/bo_step.py --threads 2``).
-    """
-    if n is None:
-        yield
-        return
-    previous = torch.get_num_threads()
-    torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(previous)
 
 
 @dataclass(frozen=True)
