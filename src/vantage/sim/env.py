@@ -22,6 +22,7 @@ import mujoco
 import numpy as np
 
 from vantage.errors import VantageError
+from vantage.sim.meshes import check_profile
 from vantage.sim.render import FastRenderer, load_triton_before_gl, robosuite_flips_images
 from vantage.sim.tasks import TaskSpec, get_task
 from vantage.viewpoints import DEFAULT_VIEW, CameraPath, CameraPose, Viewpoint
@@ -93,6 +94,7 @@ class ViewpointEnv:
         hard_reset: rebuild the model on every reset (robosuite's default; slow, rarely needed).
         images: put the camera image into observations; False for state-only work such as
             recording demonstrations (``render()`` still works).
+        profile: the fast renderer's render profile (:mod:`vantage.sim.meshes`; ``full``: robosuite's meshes).
     """
 
     def __init__(
@@ -105,8 +107,13 @@ class ViewpointEnv:
         renderer: RendererName = "fast",
         hard_reset: bool = False,
         images: bool = True,
+        profile: str = "full",
     ) -> None:
         self.task = get_task(task) if isinstance(task, str) else task
+        check_profile(profile)
+        if profile != "full" and renderer == "robosuite":
+            raise VantageError(f"render profile {profile!r} is the fast renderer's: use renderer='fast'")
+        self.profile = profile
         if renderer not in ("fast", "robosuite"):
             raise VantageError(f"unknown renderer {renderer!r}: use fast or robosuite")
         if renderer == "robosuite" and not images:
@@ -185,7 +192,8 @@ class ViewpointEnv:
         if self._renderer is None or self._renderer_model is not model:
             if self._renderer is not None:
                 self._renderer.close()
-            self._renderer = FastRenderer(model, self.task.camera, self.image_size, self.image_size)
+            size = self.image_size
+            self._renderer = FastRenderer(model, self.task.camera, size, size, profile=self.profile)
             self._renderer_model = model
         data = self.sim.data._data
         # After mj_step the kinematics describe the state before the last substep; bring them up to

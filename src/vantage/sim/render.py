@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 
 from vantage.errors import VantageError
+from vantage.sim.meshes import render_model
 
 
 @functools.cache
@@ -48,6 +49,9 @@ class FastRenderer:
         height, width: image size in pixels.
         visual_only: hide geom group 0 (robosuite's collision geoms).
         fast: turn off reflections and multisampling (the speed-up; a small pixel difference).
+        profile: the render profile (:mod:`vantage.sim.meshes`): ``full`` draws robosuite's meshes,
+            ``faces50`` / ``faces25`` / ``faces10`` simplified ones (physics untouched: only the
+            renderer's copy of the model changes).
     """
 
     def __init__(
@@ -59,10 +63,13 @@ class FastRenderer:
         *,
         visual_only: bool = True,
         fast: bool = True,
+        profile: str = "full",
     ) -> None:
         if height < 1 or width < 1:
             raise VantageError(f"image size {width}x{height} is empty: give a positive size, e.g. 84")
         load_triton_before_gl()
+        model = render_model(model, profile)
+        self.profile = profile
         self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
         if self.camera_id < 0:
             raise VantageError(f"camera {camera!r} is not in the model: use one of its cameras, e.g. agentview")
@@ -87,7 +94,8 @@ class FastRenderer:
         self.height, self.width = height, width
 
     def render(self, data: mujoco.MjData) -> np.ndarray:
-        """The upright camera image (H, W, 3) uint8 of ``data`` (its kinematics must be current)."""
+        """The upright camera image (H, W, 3) uint8 of ``data`` (its kinematics must be current; the data
+        of the simulator's model, which a profile's copy matches in every size)."""
         self._renderer.update_scene(data, camera=self.camera_id, scene_option=self._option)
         return self._renderer.render()
 
