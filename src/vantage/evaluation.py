@@ -65,6 +65,13 @@ class CheckpointPolicy:
     path: str
     device: str = "cpu"
 
+    @property
+    def render_profile(self) -> str:
+        """The render profile of the images the policy was trained on: evaluation draws the same way."""
+        from vantage.training import read_checkpoint
+
+        return str(read_checkpoint(self.path).meta["spec"].get("render_profile", "full"))
+
     def build(self, env: Any) -> Actor:
         from vantage.training import load_policy
 
@@ -73,6 +80,11 @@ class CheckpointPolicy:
             raise VantageError(
                 f"{self.path}: trained on {policy.spec.image_size}px images, evaluated at {env.image_size}px: "
                 f"use --size {policy.spec.image_size}"
+            )
+        if policy.spec.render_profile != env.profile:
+            raise VantageError(
+                f"{self.path}: trained on images of render profile {policy.spec.render_profile!r}, "
+                f"evaluated with {env.profile!r}: evaluate with the policy's own profile"
             )
         return policy
 
@@ -259,7 +271,7 @@ class _Evaluator:
         self.cameras = list(cameras)
         self.settings = settings
         self.envs = [
-            ViewpointEnv(task, seed=settings["seed"], image_size=settings["image_size"])
+            ViewpointEnv(task, seed=settings["seed"], image_size=settings["image_size"], profile=settings["profile"])
             for _ in range(settings["envs"])
         ]
         self.actors = _SlotActors(source, self.envs)
@@ -368,6 +380,8 @@ def evaluate(
         "image_size": image_size,
         "noise": asdict(noise) if noise else None,
         "envs": envs,
+        # the policy's training images' profile (its checkpoint says); the scripted expert sees full ones
+        "profile": getattr(source, "render_profile", "full"),
         "video_dir": str(video_dir) if video_dir else None,
         "video_rollouts": video_rollouts,
     }
@@ -415,7 +429,7 @@ def success_from_demo_starts(
     """
     import torch
 
-    from vantage.data.hdf5 import demo_names, open_dataset
+    from vantage.data.hdf5 import demo_names, open_dataset, render_profile_of
     from vantage.sim.env import ViewpointEnv
 
     with open_dataset(dataset) as f:
@@ -423,8 +437,9 @@ def success_from_demo_starts(
         starts = [np.asarray(f[f"data/{n}/states"][0]) for n in names]
         horizon = math.ceil(horizon_factor * max(len(f[f"data/{n}/actions"]) for n in names))
         size = next(int(v.shape[1]) for k, v in f[f"data/{names[0]}/obs"].items() if k.endswith("_image"))
+        profile = render_profile_of(f)
     results = []
-    with ViewpointEnv(task_name, seed=0, image_size=size) as env:
+    with ViewpointEnv(task_name, seed=0, image_size=size, profile=profile) as env:
         env.set_camera(view)
         for state in starts:
             obs = env.reset_to(state)

@@ -70,3 +70,55 @@ def test_states_that_do_not_fit_the_model_are_refused(lift_raw, tmp_path):
     with pytest.raises(VantageError, match="do not fit"):
         render_dataset(broken, Viewpoint(0, 0), out, size=32, progress=False)
     assert not out.exists() and list(tmp_path.iterdir()) == [broken]
+
+
+@pytest.fixture(scope="module")
+def lift_light(lift_raw):
+    """The demos at (30, 15), 48 px, drawn with the faces25 render profile."""
+    out = lift_raw.parent / "view_30_15_faces25.hdf5"
+    return render_dataset(lift_raw, Viewpoint(30, 15), out, size=48, profile="faces25", progress=False).path
+
+
+def test_a_profile_is_recorded_and_its_images_are_the_live_cameras(lift_raw, lift_view, lift_light):
+    """A faces25 file says so, has its own key, holds what a faces25 live camera shows, and is close to
+    the full profile's images."""
+    from vantage.policies.batches import spec_of_dataset
+
+    with h5py.File(lift_light) as f, h5py.File(lift_view) as g:
+        assert f["data"].attrs["vantage_render_profile"] == "faces25"
+        assert g["data"].attrs["vantage_render_profile"] == "full"
+        assert f["data"].attrs["vantage_render_key"] != g["data"].attrs["vantage_render_key"]
+        seed = int(f["data/demo_0"].attrs["vantage_seed"])
+    assert spec_of_dataset(lift_light).render_profile == "faces25"
+    light, full = images(lift_light), images(lift_view)
+    assert 0 < np.abs(light.astype(int) - full.astype(int)).mean() < 4.0
+    with ViewpointEnv("Lift", seed=0, camera=Viewpoint(30, 15), image_size=48, profile="faces25") as env:
+        live = env.reset(seed=seed)[env.image_key].astype(int)
+    # the saved model's geom poses differ from the live one's in the 7th digit (robosuite writes rounded XML),
+    # which with the simplified meshes moves the odd edge pixel by one grey level
+    difference = np.abs(live - light[0].astype(int))
+    assert difference.max() <= 1 and (difference > 0).mean() < 0.002
+    with pytest.raises(VantageError, match="unknown render profile"):
+        render_dataset(lift_raw, Viewpoint(30, 15), lift_raw.parent / "x.hdf5", size=48, profile="half", progress=False)
+
+
+def test_datasets_of_two_profiles_are_never_mixed(lift_default, lift_light, tmp_path):
+    """Merging, training on both, and fine-tuning a full-profile π0 on a faces25 Dθ are refused in one line;
+    a policy trained on faces25 images is evaluated with faces25 frames."""
+    from vantage.data.merge import merge_datasets
+    from vantage.evaluation import CheckpointPolicy, evaluate
+    from vantage.finetuning import finetune
+    from vantage.training import train
+
+    with pytest.raises(VantageError, match="render profile 'faces25', not 'full'"):
+        merge_datasets([lift_default, lift_light], tmp_path / "merged.hdf5")
+    with pytest.raises(VantageError, match=r"profile 'faces25'.*--profile full"):
+        train("bc", "tiny", [lift_default, lift_light], tmp_path / "both", overrides={"steps": 1}, progress=False)
+    pi0 = train("bc", "tiny", [lift_default], tmp_path / "pi0", overrides={"steps": 1}, progress=False)
+    with pytest.raises(VantageError, match="profile 'faces25'"):
+        finetune(pi0.path, [lift_default, lift_light], tmp_path / "ft", overrides={"steps": 1}, progress=False)
+    light = train("bc", "tiny", [lift_light], tmp_path / "light", overrides={"steps": 1}, progress=False)
+    source = CheckpointPolicy(str(light.path))
+    assert source.render_profile == "faces25" and CheckpointPolicy(str(pi0.path)).render_profile == "full"
+    result = evaluate(source, "Lift", [Viewpoint(30, 15)], rollouts=1, horizon=2, image_size=48, progress=False)
+    assert result.settings["profile"] == "faces25"

@@ -59,6 +59,7 @@ def test_wrong_types_and_values() -> None:
     assert "unknown task 'Stack'" in _error({"task": "Stack"})
     assert "execution.workers" in _error({"execution": {"workers": 0}})
     assert "evaluation.envs" in _error({"evaluation": {"envs": 0}})
+    assert "render_profile" in _error({"render_profile": "half"})
 
 
 def test_impossible_budgets_and_names() -> None:

@@ -23,6 +23,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     render.add_argument("--view", required=True, help="h,v in degrees, e.g. 30,15")
     render.add_argument("--out", required=True, help="HDF5 file to write")
     render.add_argument("--size", type=int, default=84, help="square image size in pixels")
+    render.add_argument(
+        "--profile", default="full", help="render profile: full (robosuite's meshes), faces50, faces25 or faces10"
+    )
     render.add_argument("--workers", type=int, default=1, help="parallel processes")
     render.set_defaults(func=run_render)
 
@@ -55,7 +58,7 @@ def run_render(args: argparse.Namespace) -> int:
     from vantage.data.render import render_dataset
 
     view = Viewpoint.parse(args.view)
-    result = render_dataset(args.dataset, view, args.out, size=args.size, workers=args.workers)
+    result = render_dataset(args.dataset, view, args.out, size=args.size, profile=args.profile, workers=args.workers)
     verb = "found existing" if result.reused else "wrote"
     print(f"{verb} {result.path}: {result.demos} demos, {result.frames} frames from view ({view})")
     return 0

@@ -67,6 +67,12 @@ def env_args(f: h5py.File) -> dict[str, Any]:
     return json.loads(f["data"].attrs["env_args"])
 
 
+def render_profile_of(f: h5py.File) -> str:
+    """The render profile of a file's images: ``full`` (robosuite's meshes) unless Vantage recorded
+    another when it rendered them; imported robomimic datasets are robosuite's own rendering."""
+    return str(f["data"].attrs.get("vantage_render_profile", "full"))
+
+
 @dataclass
 class DatasetInfo:
     """What `vantage dataset info` prints."""

@@ -16,16 +16,25 @@ from pathlib import Path
 
 import h5py
 
-from vantage.data.hdf5 import IMAGE_KEY, demo_names, env_args, open_dataset, read_mask, validate, write_masks
+from vantage.data.hdf5 import (
+    IMAGE_KEY,
+    demo_names,
+    env_args,
+    open_dataset,
+    read_mask,
+    render_profile_of,
+    validate,
+    write_masks,
+)
 from vantage.errors import VantageError
 from vantage.fileio import atomic_path
 
 
-def _signature(f: h5py.File) -> tuple[str, tuple, tuple]:
-    """What must agree between parts: task, observation keys with shapes, action shape."""
+def _signature(f: h5py.File) -> tuple[str, tuple, tuple, str]:
+    """What must agree between parts: task, observation keys with shapes, action shape, render profile."""
     first = f["data"][demo_names(f)[0]]
     obs = tuple(sorted((k, first["obs"][k].shape[1:]) for k in first.get("obs", {})))
-    return env_args(f)["env_name"], obs, first["actions"].shape[1:]
+    return env_args(f)["env_name"], obs, first["actions"].shape[1:], render_profile_of(f)
 
 
 def merge_datasets(parts: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str]) -> Path:
@@ -48,6 +57,7 @@ def merge_datasets(parts: Sequence[str | os.PathLike[str]], out: str | os.PathLi
                 if reference is None:
                     reference = (path, signature)
                     data.attrs["env_args"] = src["data"].attrs["env_args"]
+                    data.attrs["vantage_render_profile"] = signature[3]
                 elif signature != reference[1]:
                     raise VantageError(f"{path}: {_mismatch(signature, reference[1])} (first part: {reference[0]})")
                 valid = set(read_mask(src, "valid"))
@@ -75,4 +85,6 @@ def _mismatch(got: tuple, want: tuple) -> str:
         return f"actions of shape {got[2]}, not {want[2]}: merge datasets made with one controller"
     if any(k == IMAGE_KEY for k, _ in got[1]) != any(k == IMAGE_KEY for k, _ in want[1]):
         return "rendered and unrendered parts mixed: render every part with `vantage render` first"
+    if got[3] != want[3]:
+        return f"images of render profile {got[3]!r}, not {want[3]!r}: render every part with one --profile"
     return f"other observation keys or shapes {dict(got[1])}: render every part at the same --size"

@@ -24,6 +24,7 @@ from vantage.data.hdf5 import FORMAT_VERSION, IMAGE_KEY, demo_names, env_args, o
 from vantage.errors import VantageError
 from vantage.execution import map_ordered
 from vantage.fileio import atomic_path, file_digest
+from vantage.sim.meshes import check_profile
 from vantage.sim.render import FastRenderer
 from vantage.sim.tasks import get_task
 from vantage.viewpoints import Viewpoint
@@ -37,9 +38,12 @@ class RenderResult:
     frames: int
 
 
-def render_key(source_digest: str, view: Viewpoint, size: int) -> str:
-    payload = json.dumps({"source": source_digest, "view": view.as_list(), "size": size, "format": FORMAT_VERSION})
-    return hashlib.sha256(payload.encode()).hexdigest()[:24]
+def render_key(source_digest: str, view: Viewpoint, size: int, profile: str = "full") -> str:
+    fields: dict[str, object] = {"source": source_digest, "view": view.as_list(), "size": size}
+    fields["format"] = FORMAT_VERSION
+    if profile != "full":  # files rendered before profiles existed keep their keys
+        fields["profile"] = profile
+    return hashlib.sha256(json.dumps(fields).encode()).hexdigest()[:24]
 
 
 def _existing_key(path: Path) -> str | None:
@@ -74,8 +78,9 @@ class DemoRenderer:
     same XML (all demos recorded by one environment share it).
     """
 
-    def __init__(self, task: str, view: Viewpoint, size: int) -> None:
+    def __init__(self, task: str, view: Viewpoint, size: int, profile: str = "full") -> None:
         self.task = get_task(task)
+        self.profile = profile
         self.pose = self.task.rig.pose_for(view)
         self.size = size
         self._xml: str | None = None
@@ -86,9 +91,11 @@ class DemoRenderer:
         if xml != self._xml or self._model is None or self._renderer is None:
             self.close()
             model = load_saved_model(xml)
-            renderer = FastRenderer(model, self.task.camera, self.size, self.size)
-            model.cam_pos[renderer.camera_id] = self.pose.pos
-            model.cam_quat[renderer.camera_id] = self.pose.quat_wxyz
+            camera = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, self.task.camera)
+            if camera >= 0:  # placed before the renderer is made: a render profile copies the model then
+                model.cam_pos[camera] = self.pose.pos
+                model.cam_quat[camera] = self.pose.quat_wxyz
+            renderer = FastRenderer(model, self.task.camera, self.size, self.size, profile=self.profile)
             self._xml, self._model, self._renderer = xml, model, renderer
         return self._model, self._renderer
 
@@ -131,10 +138,12 @@ def render_dataset(
     out: str | os.PathLike[str],
     *,
     size: int = 84,
+    profile: str = "full",
     workers: int = 1,
     progress: bool = True,
 ) -> RenderResult:
-    """Write a copy of ``source`` whose demos hold ``obs/agentview_image`` rendered from ``view``."""
+    """Write a copy of ``source`` whose demos hold ``obs/agentview_image`` rendered from ``view`` with the
+    render ``profile`` (recorded in the file: training and evaluation take it from there)."""
     source, out = Path(source), Path(out)
     if size < 8:
         raise VantageError(f"image size {size} is too small: give at least 8, e.g. 84")
@@ -145,14 +154,15 @@ def render_dataset(
         task = env_args(f)["env_name"]
         names = demo_names(f)
         frame_count = int(sum(f["data"][n]["states"].shape[0] for n in names))
-    key = render_key(file_digest(source), view, size)
+    check_profile(profile)
+    key = render_key(file_digest(source), view, size, profile)
     if out.exists() and _existing_key(out) == key:
         return RenderResult(out, reused=True, demos=len(names), frames=frame_count)
 
     rendered = map_ordered(
         partial(_render_demo, str(source)),
         names,
-        partial(DemoRenderer, task, view, size),
+        partial(DemoRenderer, task, view, size, profile),
         workers=workers,
         desc=f"render {view}",
         unit="demo",
@@ -173,6 +183,7 @@ def render_dataset(
         data.attrs["vantage_views"] = json.dumps([view.as_list()])
         data.attrs["vantage_render_key"] = key
         data.attrs["vantage_image_size"] = size
+        data.attrs["vantage_render_profile"] = profile
         data.attrs["vantage_source"] = source.name
         dst.flush()
     return RenderResult(out, reused=False, demos=len(names), frames=frame_count)

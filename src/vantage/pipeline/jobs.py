@@ -37,7 +37,9 @@ def base_key(cfg: RunConfig) -> str:
     p = cfg.policy
     if p.checkpoint:
         return content_key("checkpoint", str(Path(p.checkpoint).resolve()))
-    return content_key(demos_key(cfg), cfg.image_size, p.family, p.preset, p.overrides, p.epochs, p.steps, cfg.seed)
+    profile = [cfg.render_profile] if cfg.render_profile != "full" else []  # keys from before profiles stay
+    return content_key(demos_key(cfg), cfg.image_size, *profile, p.family, p.preset, p.overrides, p.epochs, p.steps,
+                       cfg.seed)  # fmt: skip
 
 
 def finetune_key(cfg: RunConfig, views: list[Viewpoint]) -> str:
@@ -84,7 +86,7 @@ class DemosJob:
                     if kept == 0:
                         demos.unlink()
                         raise VantageError(f"the {cfg.task} expert kept 0 of {attempted} demos: check the task")
-        return str(render_view(run, key, demos, DEFAULT_VIEW, cfg.image_size, self.workers))
+        return str(render_view(run, key, demos, DEFAULT_VIEW, cfg.image_size, cfg.render_profile, self.workers))
 
 
 def _check_task(path: Path, task: str, source: str) -> None:
@@ -97,13 +99,13 @@ def _check_task(path: Path, task: str, source: str) -> None:
         raise VantageError(f"demos.source {source} holds {found} demos, not {task}: set task: {found}")
 
 
-def render_view(run: RunDir, key: str, demos: Path, view: Viewpoint, size: int, workers: int = 1) -> Path:
-    """Dθ: the demos re-rendered from ``view`` (found by its render key when done already)."""
+def render_view(run: RunDir, key: str, demos: Path, view: Viewpoint, size: int, profile: str, workers: int = 1) -> Path:
+    """Dθ: the demos re-rendered from ``view`` with ``profile`` (found by its render key when done already)."""
     from vantage.data.render import render_dataset
 
     out = run.render(key, view)
     started = time.perf_counter()
-    result = render_dataset(demos, view, out, size=size, workers=workers, progress=False)
+    result = render_dataset(demos, view, out, size=size, profile=profile, workers=workers, progress=False)
     if not result.reused:
         run.log_work("render", f"{key}/{out.name}", time.perf_counter() - started)
     return result.path
@@ -163,7 +165,8 @@ class CandidateJob:
         cfg, run = self.cfg, RunDir(self.run_dir)
         key = demos_key(cfg)
         demos = run.demos(key)
-        parts = [Path(self.d0)] + [render_view(run, key, demos, v, cfg.image_size) for v in sorted_views(self.views)]
+        parts = [Path(self.d0)] + [render_view(run, key, demos, v, cfg.image_size, cfg.render_profile)
+                                  for v in sorted_views(self.views)]  # fmt: skip
         ft_key = finetune_key(cfg, list(self.views))
         out = run.policy("ft", ft_key)  # = finetune_dir(run, cfg, views); the key also names the logged work
         if not (out / "policy.json").exists():

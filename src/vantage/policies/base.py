@@ -46,6 +46,8 @@ class ObsSpec:
     image_size: int = 84
     low_dim: tuple[tuple[str, int], ...] = (("robot0_eef_pos", 3), ("robot0_eef_quat", 4), ("robot0_gripper_qpos", 2))
     action_dim: int = 7
+    #: how the images were drawn (:mod:`vantage.sim.meshes`); evaluation renders the same way
+    render_profile: str = "full"
 
     @property
     def low_dim_keys(self) -> tuple[str, ...]:
@@ -57,6 +59,7 @@ class ObsSpec:
             "image_size": self.image_size,
             "low_dim": [list(item) for item in self.low_dim],
             "action_dim": self.action_dim,
+            "render_profile": self.render_profile,
         }
 
     @classmethod
@@ -66,6 +69,7 @@ class ObsSpec:
             image_size=int(data["image_size"]),
             low_dim=tuple((str(k), int(d)) for k, d in data["low_dim"]),
             action_dim=int(data["action_dim"]),
+            render_profile=str(data.get("render_profile", "full")),  # checkpoints from before profiles
         )
 
 

@@ -15,7 +15,7 @@ import h5py
 import torch
 from torch.utils.data import ConcatDataset, DataLoader, Dataset, WeightedRandomSampler
 
-from vantage.data.hdf5 import demo_names, open_dataset, read_mask, validate
+from vantage.data.hdf5 import demo_names, open_dataset, read_mask, render_profile_of, validate
 from vantage.errors import VantageError
 from vantage.policies.base import ObsSpec
 
@@ -48,11 +48,16 @@ def spec_of_dataset(path: str | os.PathLike[str], image_key: str = "agentview_im
         if missing:
             raise VantageError(f"{path}: no obs/{missing[0]}: record demos with `vantage demos`")
         low_dim = tuple((key, int(obs[key].shape[1])) for key in base.low_dim_keys)
-        return ObsSpec(image_key, size, low_dim, int(demo["actions"].shape[1]))
+        return ObsSpec(image_key, size, low_dim, int(demo["actions"].shape[1]), render_profile_of(f))
 
 
 def check_compatible(path: str | os.PathLike[str], spec: ObsSpec) -> None:
     got = spec_of_dataset(path, spec.image_key)
+    if got.render_profile != spec.render_profile:
+        raise VantageError(
+            f"{path}: rendered with profile {got.render_profile!r}, the policy's images with "
+            f"{spec.render_profile!r}: re-render it with `vantage render --profile {spec.render_profile}`"
+        )
     if got != spec:
         raise VantageError(
             f"{path}: observations {got.image_size}px / actions {got.action_dim} do not match the policy's "
