@@ -16,6 +16,7 @@ trains its own π0 (``runs/capability/<family>-<label>``) and goes into the "tri
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import re
 import time
@@ -75,7 +76,11 @@ def parse_overrides(pairs: list[str]) -> dict[str, Any]:
         key, sep, value = pair.partition("=")
         if not sep or not key:
             raise SystemExit(f"--set {pair!r}: write it as key=value, e.g. --set learning_rate=1e-3")
-        overrides[key] = yaml.safe_load(value)
+        parsed = yaml.safe_load(value)
+        if isinstance(parsed, str):  # YAML 1.1 reads 1e-3 (no dot) as text
+            with contextlib.suppress(ValueError):
+                parsed = float(parsed)
+        overrides[key] = parsed
     return overrides
 
 
