@@ -1,4 +1,4 @@
-"""Shared by the benchmark scripts: machine facts, and writing a named section of BENCHMARKS.md."""
+"""Shared by the benchmark scripts: machine facts, and writing results and a named section of BENCHMARKS.md."""
 
 from __future__ import annotations
 
@@ -6,9 +6,11 @@ import argparse
 import os
 import platform
 import re
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
-from vantage.fileio import atomic_path
+from vantage.fileio import atomic_path, write_json
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCHMARKS_MD = ROOT / "BENCHMARKS.md"
@@ -44,3 +46,19 @@ def update_section(name: str, markdown: str) -> None:
     text = pattern.sub(lambda _: block, text) if pattern.search(text) else text.rstrip() + "\n\n" + block + "\n"
     with atomic_path(BENCHMARKS_MD) as tmp:
         tmp.write_text(text)
+
+
+def publish(
+    section: str,
+    script: str,
+    result: dict[str, Any],
+    markdown: Callable[[dict[str, Any], str], str],
+    parser: argparse.ArgumentParser,
+    args: argparse.Namespace,
+) -> None:
+    """Write ``results/<section>.json``, replace BENCHMARKS.md's ``section`` with ``markdown(result,
+    command)`` (``command``: the run's own reproduce line) and print that section."""
+    write_json(RESULTS / f"{section}.json", result)
+    text = markdown(result, reproduce_command(script, parser, args))
+    update_section(section, text)
+    print(text)

@@ -18,11 +18,10 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from _report import RESULTS, machine, reproduce_command, update_section
+from _report import machine, publish
 from vantage.data.collect import collect_demos
 from vantage.data.hdf5 import demo_names
 from vantage.data.render import render_dataset
-from vantage.fileio import write_json
 from vantage.viewpoints import Viewpoint
 
 
@@ -106,10 +105,7 @@ def main() -> None:
     for r in experts:
         r.pop("path")
     result = {"episodes": args.episodes, "experts": experts, "render": render, "machine": machine()}
-    write_json(RESULTS / "data.json", result)
-    command = reproduce_command("data.py", parser, args)
-    update_section("data", markdown(result, command))
-    print(markdown(result, command))
+    publish("data", "data.py", result, markdown, parser, args)
 
 
 if __name__ == "__main__":

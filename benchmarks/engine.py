@@ -16,11 +16,10 @@ from __future__ import annotations
 import argparse
 import time
 
-from _report import RESULTS, ROOT, machine, reproduce_command, update_section
+from _report import ROOT, machine, publish
 from evaluation import THROUGHPUT_VIEWS
 from finetune import fmt, two_proportion_z
 from vantage.evaluation import CheckpointPolicy, evaluate
-from vantage.fileio import write_json
 
 
 def one_run(source: CheckpointPolicy, envs: int, rollouts: int, horizon: int | None) -> dict:
@@ -96,10 +95,7 @@ def main() -> None:
         "envs": measure(source, envs_list, args.rollouts, args.horizon, args.repeats),
         "machine": machine(),
     }
-    write_json(RESULTS / "engine.json", result)
-    command = reproduce_command("engine.py", parser, args)
-    update_section("engine", markdown(result, command))
-    print(markdown(result, command))
+    publish("engine", "engine.py", result, markdown, parser, args)
 
 
 if __name__ == "__main__":

@@ -23,11 +23,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from _report import RESULTS, ROOT, machine, reproduce_command, update_section
+from _report import ROOT, machine, publish
 from vantage.data.collect import collect_demos
 from vantage.data.render import render_dataset
 from vantage.evaluation import CheckpointPolicy, evaluate
-from vantage.fileio import write_json
 from vantage.policies import FAMILY_NAMES, get_family
 from vantage.training import train
 from vantage.viewpoints import Viewpoint
@@ -123,10 +122,7 @@ def cuda_speed(args: argparse.Namespace, parser: argparse.ArgumentParser, datase
         ]
     result = {"speed": speed, "speed_steps": args.speed_steps, "gpu": torch.cuda.get_device_name(0),
               "machine": machine()}  # fmt: skip
-    write_json(RESULTS / "policies_cuda.json", result)
-    command = reproduce_command("policies.py", parser, args)
-    update_section("policies_cuda", cuda_markdown(result, command))
-    print(cuda_markdown(result, command))
+    publish("policies_cuda", "policies.py", result, cuda_markdown, parser, args)
 
 
 def markdown(result: dict, command: str) -> str:
@@ -181,10 +177,7 @@ def main() -> None:
         speed = [family_speed(n, dataset, args.speed_steps, Path(tmp)) for n in args.families.split(",")]
     cap["demos"] = args.demos
     result = {"capability": cap, "speed": speed, "speed_steps": args.speed_steps, "machine": machine()}
-    write_json(RESULTS / "policies.json", result)
-    command = reproduce_command("policies.py", parser, args)
-    update_section("policies", markdown(result, command))
-    print(markdown(result, command))
+    publish("policies", "policies.py", result, markdown, parser, args)
 
 
 if __name__ == "__main__":

@@ -16,8 +16,7 @@ import time
 
 import numpy as np
 
-from _report import RESULTS, machine, reproduce_command, update_section
-from vantage.fileio import write_json
+from _report import machine, publish
 from vantage.sim.env import ViewpointEnv
 from vantage.viewpoints import Viewpoint
 
@@ -103,10 +102,7 @@ def main() -> None:
     parser.add_argument("--size", type=int, default=84)
     args = parser.parse_args()
     result = measure(args.task, args.steps, args.rounds, args.size, Viewpoint(0, 0))
-    write_json(RESULTS / "render.json", result)
-    command = reproduce_command("render.py", parser, args)
-    update_section("render", markdown(result, command))
-    print(markdown(result, command))
+    publish("render", "render.py", result, markdown, parser, args)
 
 
 if __name__ == "__main__":

@@ -18,8 +18,7 @@ import time
 import h5py
 import numpy as np
 
-from _report import RESULTS, ROOT, machine, reproduce_command, update_section
-from vantage.fileio import write_json
+from _report import ROOT, machine, publish
 from vantage.sim.env import ViewpointEnv
 from vantage.sim.meshes import RENDER_PROFILES, triangles, visual_meshes
 from vantage.sim.render import FastRenderer
@@ -143,10 +142,7 @@ def main() -> None:
     result = measure(args.demos, args.stride, args.repeats)
     result["fastest_within_bound"] = fastest_within_bound(result["profiles"])
     result["machine"] = machine()
-    write_json(RESULTS / "render_profiles.json", result)
-    command = reproduce_command("render_profiles.py", parser, args)
-    update_section("render_profiles", markdown(result, command))
-    print(markdown(result, command))
+    publish("render_profiles", "render_profiles.py", result, markdown, parser, args)
 
 
 if __name__ == "__main__":
