@@ -231,7 +231,6 @@ class _SlotActors:
         self.policy = first if callable(getattr(first, "act_batch", None)) else None
         if self.policy is not None:
             self.policy.reset(len(envs))
-            self.keys = (self.policy.spec.image_key, *self.policy.spec.low_dim_keys)
         else:
             self.alone = [first, *(source.build(env) for env in envs[1:])]
 
@@ -245,7 +244,7 @@ class _SlotActors:
     def act(self, observations: Sequence[dict[str, np.ndarray]], slots: Sequence[int]) -> Sequence[np.ndarray]:
         if self.policy is None:
             return [self.alone[slot].act(obs) for obs, slot in zip(observations, slots, strict=True)]
-        stacked = {k: np.stack([obs[k] for obs in observations]) for k in self.keys}
+        stacked = {k: np.stack([obs[k] for obs in observations]) for k in self.policy.spec.obs_keys}
         return self.policy.act_batch(stacked, slots)
 
 

@@ -262,8 +262,8 @@ class ACTPolicy(Policy):
     def predict_chunks(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         """The chunks (B, k, action_dim) for a batch of observations (B, ...), z = 0."""
         self.model.eval()
-        keys = (self.spec.image_key, *self.spec.low_dim_keys)
-        batch = batch_to_device({"obs": {k: torch.as_tensor(np.asarray(obs[k])) for k in keys}}, self.device)
+        tensors = {k: torch.as_tensor(np.asarray(obs[k])) for k in self.spec.obs_keys}
+        batch = batch_to_device({"obs": tensors}, self.device)
         chunks, _, _ = self.model(batch["obs"])
         self.n_chunks += len(chunks)
         return self.model.actions.unnormalize(chunks).cpu().numpy()
@@ -278,8 +278,7 @@ class ACTPolicy(Policy):
         else:
             empty = [i for i, e in enumerate(episodes) if not e.queue]
             if empty:
-                keys = (self.spec.image_key, *self.spec.low_dim_keys)
-                chunks = self.predict_chunks({k: np.asarray(obs[k])[empty] for k in keys})
+                chunks = self.predict_chunks({k: np.asarray(obs[k])[empty] for k in self.spec.obs_keys})
                 for i, chunk in zip(empty, chunks, strict=True):
                     episodes[i].queue.extend(chunk)
             actions = [e.queue.popleft() for e in episodes]

@@ -53,6 +53,11 @@ class ObsSpec:
     def low_dim_keys(self) -> tuple[str, ...]:
         return tuple(key for key, _ in self.low_dim)
 
+    @property
+    def obs_keys(self) -> tuple[str, ...]:
+        """Every observation key the policy reads: the image, then the low-dim keys."""
+        return (self.image_key, *self.low_dim_keys)
+
     def as_dict(self) -> dict[str, Any]:
         return {
             "image_key": self.image_key,
@@ -181,7 +186,7 @@ class Policy(ABC):
         """The action (action_dim,) in [-1, 1] for one environment observation (one slot)."""
         if self.slots != 1:
             raise VantageError(f"{self.family}: act() is for one episode; {self.slots} are running: use act_batch")
-        return self.act_batch({k: np.asarray(v)[None] for k, v in obs.items()})[0]
+        return self.act_batch({k: np.asarray(obs[k])[None] for k in self.spec.obs_keys})[0]
 
     @abstractmethod
     def optimizers(self) -> list[torch.optim.Optimizer]:

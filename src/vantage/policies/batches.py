@@ -93,7 +93,7 @@ def training_dataset(
             parts.append(
                 SequenceDataset(
                     hdf5_path=str(path),
-                    obs_keys=(spec.image_key, *spec.low_dim_keys),
+                    obs_keys=spec.obs_keys,
                     dataset_keys=dataset_keys,
                     load_next_obs=False,
                     frame_stack=frame_stack,

@@ -331,7 +331,7 @@ class DiffusionPolicy(Policy):
     @torch.no_grad()
     def act_episodes(self, obs: dict[str, np.ndarray], episodes: list[_Episode]) -> np.ndarray:
         """Each slot pops its own action queue; the slots whose queue ran out re-plan together."""
-        keys = (self.spec.image_key, *self.spec.low_dim_keys)
+        keys = self.spec.obs_keys
         for i, episode in enumerate(episodes):
             episode.obs.append({k: np.asarray(obs[k][i]) for k in keys})
             while len(episode.obs) < self.config.frame_stack:  # episode start: repeat the first frame
