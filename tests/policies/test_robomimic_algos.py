@@ -110,3 +110,22 @@ def test_a_crop_larger_than_the_images_is_refused(lift_default):
     spec = spec_of_dataset(lift_default)  # 48 px images
     with pytest.raises(VantageError, match="crop 76 px does not fit 48 px"):
         family.policy_class(family.config("cpu"), spec)
+
+
+@pytest.mark.parametrize("samples", [3, 10])
+def test_bcq_scores_as_many_candidate_actions_as_its_config_asks(samples, lift_default):
+    """``rollout_samples`` is the number of VAE proposals the critic ranks at each control step."""
+    family = get_family("bcq")
+    config = family.config("tiny", {"rollout_samples": samples})
+    policy = family.policy_class(config, spec_of_dataset(lift_default))
+    assert policy.algo.algo_config.critic.num_action_samples_rollout == samples
+    seen = []
+    critic = policy.algo.nets["critic"][0]
+    handle = critic.register_forward_hook(lambda _m, inputs, _o: seen.append(len(inputs[1])))
+    try:
+        _, _, batch = make("bcq", lift_default)
+        policy.reset()
+        policy.act(observations(batch, policy, steps=1)[0])
+    finally:
+        handle.remove()
+    assert seen == [samples]

@@ -61,6 +61,9 @@ class BCQConfig(RobomimicConfig):
     seq_length: int = Field(2, description="2: the step and the next one (for the critic target)")
     critic_layers: tuple[int, ...] = (256, 256)
     discount: float = Field(0.99, gt=0, le=1)
+    rollout_samples: int = Field(
+        100, ge=1, description="candidate actions the VAE proposes per control step, the critic picks one"
+    )
 
     @model_validator(mode="after")
     def _two_steps(self) -> BCQConfig:
@@ -109,6 +112,7 @@ def robomimic_config(algo: str, cfg: RobomimicConfig, spec: ObsSpec):
             algo_cfg.action_sampler.vae.encoder_layer_dims = list(cfg.actor_layers)
             algo_cfg.action_sampler.vae.decoder_layer_dims = list(cfg.actor_layers)
             algo_cfg.discount = cfg.discount
+            algo_cfg.critic.num_action_samples_rollout = cfg.rollout_samples
         else:
             algo_cfg.optim_params.policy.learning_rate.initial = cfg.learning_rate
             algo_cfg.actor_layer_dims = list(cfg.actor_layers)
@@ -386,9 +390,11 @@ FAMILIES: dict[str, Family] = {
         "bcq",
         BCQPolicy,
         {
-            "cpu": {**_CPU_ENCODER, "batch_size": 16, "epochs": 2, "actor_layers": (128, 128)},
+            # cpu departs from robomimic in one more place: 10 candidate actions per step instead of 100 (each
+            # candidate runs the critic's image encoder; with 100 a rollout step took 0.4-0.8 s here)
+            "cpu": {**_CPU_ENCODER, "batch_size": 16, "epochs": 2, "actor_layers": (128, 128), "rollout_samples": 10},
             "paper": {**_PAPER_ENCODER, "batch_size": 16, "epochs": 600, "actor_layers": (300, 400)},
-            "tiny": {**_TINY, "critic_layers": (32, 32)},
+            "tiny": {**_TINY, "critic_layers": (32, 32), "rollout_samples": 10},
         },
     ),
 }
