@@ -79,7 +79,8 @@ def subset26() -> list[Viewpoint]:
 
 
 def render(view: Viewpoint) -> Path:
-    return render_dataset(DATA / "demos.hdf5", view, DATA / f"{view_name(view)}.hdf5", workers=1, progress=False).path
+    out = DATA / f"{view_name(view)}.hdf5"
+    return render_dataset(DATA / "demos.hdf5", view, out, profile="full", workers=1, progress=False).path  # as D0
 
 
 def success(policy: Path, views: list[Viewpoint], rollouts: int, work: Path, seed: int = 0) -> dict[str, int]:

@@ -38,7 +38,7 @@ def dataset(demos: int, size: int):
     if not raw.exists():
         collect_demos("Lift", demos, 0, raw, workers=1, progress=False)
     return render_dataset(
-        raw, DEFAULT_VIEW, folder / f"view_0_0_{size}.hdf5", size=size, workers=1, progress=False
+        raw, DEFAULT_VIEW, folder / f"view_0_0_{size}.hdf5", size=size, profile="full", workers=1, progress=False
     ).path
 
 

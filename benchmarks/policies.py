@@ -45,7 +45,9 @@ def lift_default_dataset(folder: Path, episodes: int) -> Path:
     demos = folder / "demos.hdf5"
     if not demos.exists():
         collect_demos("Lift", episodes, 0, demos, workers=2, progress=False)
-    return render_dataset(demos, Viewpoint(0, 0), folder / "view_0_0.hdf5", workers=2, progress=False).path
+    # robosuite's meshes: every result recorded on this dataset was drawn so (the default profile is faces50)
+    out = folder / "view_0_0.hdf5"
+    return render_dataset(demos, Viewpoint(0, 0), out, profile="full", workers=2, progress=False).path
 
 
 def capability(dataset: Path, rollouts: int) -> dict:

@@ -23,7 +23,7 @@ from vantage.viewpoints import Viewpoint
 
 def measure(task: str, steps: int, rounds: int, size: int, view: Viewpoint) -> dict:
     envs = {
-        "fast": ViewpointEnv(task, seed=0, image_size=size, camera=view),
+        "fast": ViewpointEnv(task, seed=0, image_size=size, camera=view, profile="full"),  # robosuite's meshes
         "robosuite": ViewpointEnv(task, seed=0, image_size=size, camera=view, renderer="robosuite"),
     }
     rng = np.random.default_rng(0)

@@ -7,6 +7,7 @@ name: lift_cpu_table1
 task: Lift
 seed: 0
 image_size: 84
+render_profile: full     # robosuite's meshes: the recorded results were drawn so (the default is faces50)
 demos:
   episodes: 200
   seed: 0

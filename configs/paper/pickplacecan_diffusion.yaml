@@ -4,6 +4,7 @@ name: paper_pickplacecan_diffusion
 task: PickPlaceCan
 seed: 0
 image_size: 84
+render_profile: full     # robosuite's own meshes, as the paper's images (a GPU draws them cheaply)
 demos:
   episodes: 200
   seed: 0

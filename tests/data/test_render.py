@@ -14,6 +14,13 @@ def images(path, name="demo_0"):
         return f["data"][name]["obs"][IMAGE_KEY][()]
 
 
+def assert_as_live(live: np.ndarray, rendered: np.ndarray) -> None:
+    """Re-rendered = live, up to the odd edge pixel: the saved model's geom poses differ from the live one's
+    in the 7th digit (robosuite writes rounded XML), which now and then moves a pixel by one grey level."""
+    difference = np.abs(live.astype(int) - rendered.astype(int))
+    assert difference.max() <= 1 and (difference > 0).mean() < 0.002
+
+
 def test_rendered_images_are_what_the_live_camera_sees(lift_raw, lift_view):
     """Re-rendering a state from its saved model gives the pixels the camera at θ showed live."""
     with h5py.File(lift_raw) as f:
@@ -26,7 +33,7 @@ def test_rendered_images_are_what_the_live_camera_sees(lift_raw, lift_view):
         for action in actions[:5]:
             live.append(env.step(action)[0][env.image_key])
     for t, frame in enumerate(live[:6]):
-        assert np.array_equal(frame, rendered[t]), t
+        assert_as_live(frame, rendered[t])
 
 
 def test_views_give_different_images_and_keep_the_rest(lift_raw, lift_default, lift_view):
@@ -81,23 +88,20 @@ def lift_light(lift_raw):
 
 def test_a_profile_is_recorded_and_its_images_are_the_live_cameras(lift_raw, lift_view, lift_light):
     """A faces25 file says so, has its own key, holds what a faces25 live camera shows, and is close to
-    the full profile's images."""
+    the default profile's images."""
     from vantage.policies.batches import spec_of_dataset
 
     with h5py.File(lift_light) as f, h5py.File(lift_view) as g:
         assert f["data"].attrs["vantage_render_profile"] == "faces25"
-        assert g["data"].attrs["vantage_render_profile"] == "full"
+        assert g["data"].attrs["vantage_render_profile"] == "faces50"
         assert f["data"].attrs["vantage_render_key"] != g["data"].attrs["vantage_render_key"]
         seed = int(f["data/demo_0"].attrs["vantage_seed"])
     assert spec_of_dataset(lift_light).render_profile == "faces25"
-    light, full = images(lift_light), images(lift_view)
-    assert 0 < np.abs(light.astype(int) - full.astype(int)).mean() < 4.0
+    light, default = images(lift_light), images(lift_view)
+    assert 0 < np.abs(light.astype(int) - default.astype(int)).mean() < 4.0
     with ViewpointEnv("Lift", seed=0, camera=Viewpoint(30, 15), image_size=48, profile="faces25") as env:
         live = env.reset(seed=seed)[env.image_key].astype(int)
-    # the saved model's geom poses differ from the live one's in the 7th digit (robosuite writes rounded XML),
-    # which with the simplified meshes moves the odd edge pixel by one grey level
-    difference = np.abs(live - light[0].astype(int))
-    assert difference.max() <= 1 and (difference > 0).mean() < 0.002
+    assert_as_live(live, light[0])
     with pytest.raises(VantageError, match="unknown render profile"):
         render_dataset(lift_raw, Viewpoint(30, 15), lift_raw.parent / "x.hdf5", size=48, profile="half", progress=False)
 
@@ -110,15 +114,15 @@ def test_datasets_of_two_profiles_are_never_mixed(lift_default, lift_light, tmp_
     from vantage.finetuning import finetune
     from vantage.training import train
 
-    with pytest.raises(VantageError, match="render profile 'faces25', not 'full'"):
+    with pytest.raises(VantageError, match="render profile 'faces25', not 'faces50'"):
         merge_datasets([lift_default, lift_light], tmp_path / "merged.hdf5")
-    with pytest.raises(VantageError, match=r"profile 'faces25'.*--profile full"):
+    with pytest.raises(VantageError, match=r"profile 'faces25'.*--profile faces50"):
         train("bc", "tiny", [lift_default, lift_light], tmp_path / "both", overrides={"steps": 1}, progress=False)
     pi0 = train("bc", "tiny", [lift_default], tmp_path / "pi0", overrides={"steps": 1}, progress=False)
     with pytest.raises(VantageError, match="profile 'faces25'"):
         finetune(pi0.path, [lift_default, lift_light], tmp_path / "ft", overrides={"steps": 1}, progress=False)
     light = train("bc", "tiny", [lift_light], tmp_path / "light", overrides={"steps": 1}, progress=False)
     source = CheckpointPolicy(str(light.path))
-    assert source.render_profile == "faces25" and CheckpointPolicy(str(pi0.path)).render_profile == "full"
+    assert source.render_profile == "faces25" and CheckpointPolicy(str(pi0.path)).render_profile == "faces50"
     result = evaluate(source, "Lift", [Viewpoint(30, 15)], rollouts=1, horizon=2, image_size=48, progress=False)
     assert result.settings["profile"] == "faces25"

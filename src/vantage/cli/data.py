@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from vantage.sim.meshes import DEFAULT_RENDER_PROFILE
 from vantage.sim.tasks import TASKS
 from vantage.viewpoints import Viewpoint
 
@@ -24,7 +25,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     render.add_argument("--out", required=True, help="HDF5 file to write")
     render.add_argument("--size", type=int, default=84, help="square image size in pixels")
     render.add_argument(
-        "--profile", default="full", help="render profile: full (robosuite's meshes), faces50, faces25 or faces10"
+        "--profile",
+        default=DEFAULT_RENDER_PROFILE,
+        help="render profile: faces50 (the default: half of each mesh's faces), faces25, faces10 or full (robosuite's)",
     )
     render.add_argument("--workers", type=int, default=1, help="parallel processes")
     render.set_defaults(func=run_render)

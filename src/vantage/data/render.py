@@ -24,7 +24,7 @@ from vantage.data.hdf5 import FORMAT_VERSION, IMAGE_KEY, demo_names, env_args, o
 from vantage.errors import VantageError
 from vantage.execution import map_ordered
 from vantage.fileio import atomic_path, file_digest
-from vantage.sim.meshes import check_profile
+from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, ROBOSUITE_PROFILE, check_profile
 from vantage.sim.render import FastRenderer
 from vantage.sim.tasks import get_task
 from vantage.viewpoints import Viewpoint
@@ -38,10 +38,10 @@ class RenderResult:
     frames: int
 
 
-def render_key(source_digest: str, view: Viewpoint, size: int, profile: str = "full") -> str:
+def render_key(source_digest: str, view: Viewpoint, size: int, profile: str) -> str:
     fields: dict[str, object] = {"source": source_digest, "view": view.as_list(), "size": size}
     fields["format"] = FORMAT_VERSION
-    if profile != "full":  # files rendered before profiles existed keep their keys
+    if profile != ROBOSUITE_PROFILE:  # files rendered before profiles existed keep their keys
         fields["profile"] = profile
     return hashlib.sha256(json.dumps(fields).encode()).hexdigest()[:24]
 
@@ -78,7 +78,7 @@ class DemoRenderer:
     same XML (all demos recorded by one environment share it).
     """
 
-    def __init__(self, task: str, view: Viewpoint, size: int, profile: str = "full") -> None:
+    def __init__(self, task: str, view: Viewpoint, size: int, profile: str = DEFAULT_RENDER_PROFILE) -> None:
         self.task = get_task(task)
         self.profile = profile
         self.pose = self.task.rig.pose_for(view)
@@ -138,7 +138,7 @@ def render_dataset(
     out: str | os.PathLike[str],
     *,
     size: int = 84,
-    profile: str = "full",
+    profile: str = DEFAULT_RENDER_PROFILE,
     workers: int = 1,
     progress: bool = True,
 ) -> RenderResult:

@@ -19,7 +19,7 @@ from vantage.errors import VantageError
 from vantage.execution import ExecutionConfig
 from vantage.optim.strategies import PRESETS, StrategyConfig, preset_config
 from vantage.policies.base import FinetuneSettings
-from vantage.sim.meshes import RenderProfileName
+from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, RenderProfileName
 from vantage.sim.tasks import TASKS
 from vantage.viewpoints import Viewpoint, resolve_view_set
 
@@ -148,7 +148,9 @@ class RunConfig(_Locked):
     name: str = "run"
     task: str = "Lift"
     image_size: int = Field(84, ge=8)
-    render_profile: RenderProfileName = Field("full", description="how D0 and every Dθ are drawn (sim/meshes.py)")
+    render_profile: RenderProfileName = Field(
+        DEFAULT_RENDER_PROFILE, description="how D0 and every Dθ are drawn (sim/meshes.py); full: robosuite's meshes"
+    )
     seed: int = Field(0, ge=0, description="seed of π0 training and of every fine-tune")
     demos: DemosConfig = DemosConfig()
     policy: PolicyConfig = PolicyConfig()

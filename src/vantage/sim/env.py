@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from vantage.errors import VantageError
-from vantage.sim.meshes import check_profile
+from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, ROBOSUITE_PROFILE, check_profile
 from vantage.sim.render import FastRenderer, load_triton_before_gl, robosuite_flips_images
 from vantage.sim.tasks import TaskSpec, get_task
 from vantage.viewpoints import DEFAULT_VIEW, CameraPath, CameraPose, Viewpoint
@@ -107,11 +107,13 @@ class ViewpointEnv:
         renderer: RendererName = "fast",
         hard_reset: bool = False,
         images: bool = True,
-        profile: str = "full",
+        profile: str | None = None,
     ) -> None:
         self.task = get_task(task) if isinstance(task, str) else task
+        if profile is None:
+            profile = ROBOSUITE_PROFILE if renderer == "robosuite" else DEFAULT_RENDER_PROFILE
         check_profile(profile)
-        if profile != "full" and renderer == "robosuite":
+        if profile != ROBOSUITE_PROFILE and renderer == "robosuite":
             raise VantageError(f"render profile {profile!r} is the fast renderer's: use renderer='fast'")
         self.profile = profile
         if renderer not in ("fast", "robosuite"):

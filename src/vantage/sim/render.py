@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 
 from vantage.errors import VantageError
-from vantage.sim.meshes import render_model
+from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, render_model
 
 
 @functools.cache
@@ -49,8 +49,8 @@ class FastRenderer:
         height, width: image size in pixels.
         visual_only: hide geom group 0 (robosuite's collision geoms).
         fast: turn off reflections and multisampling (the speed-up; a small pixel difference).
-        profile: the render profile (:mod:`vantage.sim.meshes`): ``full`` draws robosuite's meshes,
-            ``faces50`` / ``faces25`` / ``faces10`` simplified ones (physics untouched: only the
+        profile: the render profile (:mod:`vantage.sim.meshes`; default ``faces50``): ``full`` draws
+            robosuite's meshes, ``faces50`` / ``faces25`` / ``faces10`` simplified ones (physics untouched: only the
             renderer's copy of the model changes).
     """
 
@@ -63,7 +63,7 @@ class FastRenderer:
         *,
         visual_only: bool = True,
         fast: bool = True,
-        profile: str = "full",
+        profile: str = DEFAULT_RENDER_PROFILE,
     ) -> None:
         if height < 1 or width < 1:
             raise VantageError(f"image size {width}x{height} is empty: give a positive size, e.g. 84")
