@@ -1,98 +1,133 @@
-"""The lockstep evaluator: rollouts per CPU-second for N environments per worker, side by side.
+"""The lockstep evaluator: rollouts per CPU-second for N environments per worker and a render profile, side by side.
 
-One worker process, the same policy, views, scenes and horizon for every N; each N runs
-``--repeats`` times, the N values alternating so that a busy spell of the shared machine falls on
-all of them. Reported per N: rollouts per second of wall time on one core (the best repeat, start-up
-included), its ratio to N = 1, the per-step cost split (physics, render, policy; the policy's time
-per rollout-step, a batched call shared among the slots it served), and the success count with a
-two-proportion z against N = 1 (the same scenes: the counts may differ only where batched
-inference's rounding changes an outcome).
+An arm is ``N:profile``: N environments per worker in lockstep, the cameras drawing with that
+render profile. The first arm is the baseline, by default the old path (one environment, robosuite's
+full meshes). One worker process, the same policy, views, scenes and horizon for every arm; each
+arm runs ``--repeats`` times, the arms alternating so that a busy spell of the shared machine falls
+on all of them. Reported per arm: rollouts per second of wall time on one core (the best repeat,
+start-up included), its ratio to the baseline, the per-step cost split (physics, render, policy; the
+policy's time per rollout-step, a batched call shared among the slots it served), and the success
+count with a two-proportion z against the baseline (the same scenes: counts may differ where batched
+inference's rounding, or a profile's slightly different pixels, changes an outcome).
 
-    .venv/bin/python benchmarks/engine.py [--policy runs/lift_bc0] [--envs 1,4,8] [--rollouts 4] [--repeats 2]
+    .venv/bin/python benchmarks/engine.py [--policy runs/lift_bc0] [--arms 1:full,4:full,4:faces50] [--rollouts 4]
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import dataclass
+from typing import Any
 
 from _report import ROOT, machine, publish
 from evaluation import THROUGHPUT_VIEWS
 from finetune import fmt, two_proportion_z
 from vantage.evaluation import CheckpointPolicy, evaluate
+from vantage.sim.meshes import RENDER_PROFILES
+from vantage.training import load_policy
 
 
-def one_run(source: CheckpointPolicy, envs: int, rollouts: int, horizon: int | None) -> dict:
+@dataclass(frozen=True)
+class DrawnWith(CheckpointPolicy):
+    """A checkpoint evaluated with a render profile other than its training images' (a speed measurement:
+    ``vantage evaluate`` refuses that, since the policy then sees images a little unlike its own)."""
+
+    profile: str = "full"
+
+    @property
+    def render_profile(self) -> str:
+        return self.profile
+
+    def build(self, env: Any) -> Any:
+        return load_policy(self.path, self.device)[0]
+
+
+def one_run(source: CheckpointPolicy, arm: tuple[int, str], rollouts: int, horizon: int | None) -> dict:
+    envs, profile = arm
+    drawn = DrawnWith(source.path, source.device, profile)
     started = time.perf_counter()
-    result = evaluate(source, "Lift", THROUGHPUT_VIEWS, rollouts=rollouts, horizon=horizon, envs=envs, progress=False)
+    result = evaluate(drawn, "Lift", THROUGHPUT_VIEWS, rollouts=rollouts, horizon=horizon, envs=envs, progress=False)
     seconds = time.perf_counter() - started
     count = {"successes": sum(c.successes for c in result.cameras), "trials": sum(c.trials for c in result.cameras)}
     steps = sum(r["steps"] for r in result.rollouts)
     return {"rollouts_per_s": count["trials"] / seconds, "steps": steps, "count": count, "split": result.step_seconds}
 
 
-def measure(source: CheckpointPolicy, envs_list: list[int], rollouts: int, horizon: int | None, repeats: int) -> dict:
-    runs: dict[int, list[dict]] = {n: [] for n in envs_list}
+def measure(source: CheckpointPolicy, arms: list[tuple[int, str]], rollouts: int, horizon: int | None,
+            repeats: int) -> dict:  # fmt: skip
+    runs: dict[tuple[int, str], list[dict]] = {arm: [] for arm in arms}
     for _ in range(repeats):
-        for n in envs_list:
-            runs[n].append(one_run(source, n, rollouts, horizon))
-    best = {n: max(runs[n], key=lambda r: r["rollouts_per_s"]) for n in envs_list}
-    base = best[envs_list[0]]
+        for arm in arms:
+            runs[arm].append(one_run(source, arm, rollouts, horizon))
+    best = {arm: max(runs[arm], key=lambda r: r["rollouts_per_s"]) for arm in arms}
+    base = best[arms[0]]
     rows = {}
-    for n in envs_list:
-        r = best[n]
-        rows[str(n)] = {
+    for n, profile in arms:
+        r = best[n, profile]
+        rows[f"{n}:{profile}"] = {
+            "envs": n,
+            "profile": profile,
             "rollouts_per_s": r["rollouts_per_s"],
-            "all_rollouts_per_s": [run["rollouts_per_s"] for run in runs[n]],
+            "all_rollouts_per_s": [run["rollouts_per_s"] for run in runs[n, profile]],
             "ratio": r["rollouts_per_s"] / base["rollouts_per_s"],
             "split_ms": r["split"],
             "count": r["count"],
             "z_vs_first": two_proportion_z(r["count"], base["count"]),
-            "counts_identical_across_repeats": len({str(run["count"]) for run in runs[n]}) == 1,
+            "counts_identical_across_repeats": len({str(run["count"]) for run in runs[n, profile]}) == 1,
         }
     return rows
 
 
 def markdown(result: dict, command: str) -> str:
     rows = []
-    for n, r in result["envs"].items():
+    for r in result["arms"].values():
         split = r["split_ms"]
         rows.append(
-            f"| {n} | {r['rollouts_per_s']:.3f} | {r['ratio']:.2f}× | {split['physics_ms']:.1f} |"
-            f" {split['render_ms']:.1f} | {split['policy_ms']:.1f} | {fmt(r['count'])} | {r['z_vs_first']:+.2f} |"
+            f"| {r['envs']} | `{r['profile']}` | {r['rollouts_per_s']:.3f} | {r['ratio']:.2f}× |"
+            f" {split['physics_ms']:.1f} | {split['render_ms']:.1f} | {split['policy_ms']:.1f} |"
+            f" {fmt(r['count'])} | {r['z_vs_first']:+.2f} |"
         )
-    return f"""## Evaluation engine: environments per worker in lockstep
+    return f"""## Evaluation engine: environments per worker in lockstep, render profiles
 
-π0 = `{result["policy"]}` on {len(result["views"])} views × {result["rollouts"]} rollouts (the same scenes for every N),
-one worker process on one core, {result["repeats"]} alternating repeats (best shown; start-up included).
-Per-step split in ms per rollout-step; the policy's batched call is shared among the slots it served.
+π0 = `{result["policy"]}` on {len(result["views"])} views × {result["rollouts"]} rollouts (the same scenes for
+every arm), one worker process on one core, {result["repeats"]} alternating repeats (best shown; start-up included).
+The first row is the baseline. Per-step split in ms per rollout-step; the policy's batched call is
+shared among the slots it served.
 
-| envs N | rollouts/s | vs N = 1 | physics | render | policy | successes | z vs N = 1 |
-|---:|---:|---:|---:|---:|---:|---|---:|
+| envs N | render profile | rollouts/s | vs baseline | physics | render | policy | successes | z vs baseline |
+|---:|---|---:|---:|---:|---:|---:|---|---:|
 {chr(10).join(rows)}
 
 Reproduce: `{command}` (writes `benchmarks/results/engine.json`).
 """
 
 
+def parse_arm(text: str) -> tuple[int, str]:
+    envs, sep, profile = text.partition(":")
+    if not sep or not envs.isdigit() or int(envs) < 1 or profile not in RENDER_PROFILES:
+        raise SystemExit(f"--arms {text!r}: write N:profile, N ≥ 1, profile one of {', '.join(RENDER_PROFILES)}")
+    return int(envs), profile
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--policy", default="runs/lift_bc0")
-    parser.add_argument("--envs", default="1,4,8", help="environments per worker, the first is the baseline")
+    parser.add_argument(
+        "--arms", default="1:full,4:full,4:faces50,8:faces50", help="N:profile arms, the first is the baseline"
+    )
     parser.add_argument("--rollouts", type=int, default=4, help="per view")
     parser.add_argument("--horizon", type=int, help="steps per rollout (default: the task's)")
     parser.add_argument("--repeats", type=int, default=2)
     args = parser.parse_args()
-    envs_list = [int(n) for n in args.envs.split(",")]
-    if any(n < 1 for n in envs_list):
-        raise SystemExit(f"--envs {args.envs}: every value must be at least 1")
+    arms = [parse_arm(text) for text in args.arms.split(",")]
     source = CheckpointPolicy(str(ROOT / args.policy))
     result = {
         "policy": args.policy,
         "views": [v.as_list() for v in THROUGHPUT_VIEWS],
         "rollouts": args.rollouts,
         "repeats": args.repeats,
-        "envs": measure(source, envs_list, args.rollouts, args.horizon, args.repeats),
+        "arms": measure(source, arms, args.rollouts, args.horizon, args.repeats),
         "machine": machine(),
     }
     publish("engine", "engine.py", result, markdown, parser, args)
