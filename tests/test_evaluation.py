@@ -63,7 +63,8 @@ def test_first_frame_comes_from_the_target_view_and_scenes_do_not_depend_on_it()
     log: list = []
     evaluate(Recorder(log), "Lift", VIEWS, rollouts=2, horizon=2, progress=False)
     assert len(log) == 4  # jobs run rollout-major: (view 0, r0), (view 1, r0), (view 0, r1), (view 1, r1)
-    with ViewpointEnv("Lift", seed=0, camera=VIEWS[1]) as env:
+    # a source that names no render profile is shown robosuite's full meshes, as a file without a record is
+    with ViewpointEnv("Lift", seed=0, camera=VIEWS[1], profile="full") as env:
         expected = env.reset(seed=scene_seed(0, 0))[env.image_key]
     assert np.array_equal(log[1]["frames"][0], expected)
     assert not np.array_equal(log[0]["frames"][0], log[1]["frames"][0])
