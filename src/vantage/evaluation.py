@@ -37,6 +37,7 @@ import numpy as np
 
 from vantage.errors import VantageError
 from vantage.execution import map_ordered
+from vantage.sim.meshes import ROBOSUITE_PROFILE
 from vantage.sim.tasks import get_task
 from vantage.viewpoints import H_RANGE, V_RANGE, CameraPath, Viewpoint
 
@@ -70,7 +71,7 @@ class CheckpointPolicy:
         """The render profile of the images the policy was trained on: evaluation draws the same way."""
         from vantage.training import read_checkpoint
 
-        return str(read_checkpoint(self.path).meta["spec"].get("render_profile", "full"))
+        return str(read_checkpoint(self.path).meta["spec"].get("render_profile", ROBOSUITE_PROFILE))
 
     def build(self, env: Any) -> Actor:
         from vantage.training import load_policy
@@ -380,7 +381,7 @@ def evaluate(
         "noise": asdict(noise) if noise else None,
         "envs": envs,
         # the policy's training images' profile (its checkpoint says); the scripted expert sees full ones
-        "profile": getattr(source, "render_profile", "full"),
+        "profile": getattr(source, "render_profile", ROBOSUITE_PROFILE),
         "video_dir": str(video_dir) if video_dir else None,
         "video_rollouts": video_rollouts,
     }

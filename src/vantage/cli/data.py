@@ -27,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     render.add_argument(
         "--profile",
         default=DEFAULT_RENDER_PROFILE,
-        help="render profile: faces50 (the default: half of each mesh's faces), faces25, faces10 or full (robosuite's)",
+        help=f"render profile (default {DEFAULT_RENDER_PROFILE}): faces50, faces25, faces10 or full (robosuite's)",
     )
     render.add_argument("--workers", type=int, default=1, help="parallel processes")
     render.set_defaults(func=run_render)

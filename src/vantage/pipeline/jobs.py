@@ -18,6 +18,7 @@ from vantage.errors import VantageError
 from vantage.fileio import file_digest, write_json
 from vantage.pipeline.artifacts import Camera, RunDir, camera_spec, content_key, sorted_views, timed_work
 from vantage.pipeline.config import RunConfig
+from vantage.sim.meshes import ROBOSUITE_PROFILE
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
 
 
@@ -37,7 +38,7 @@ def base_key(cfg: RunConfig) -> str:
     p = cfg.policy
     if p.checkpoint:
         return content_key("checkpoint", str(Path(p.checkpoint).resolve()))
-    profile = [cfg.render_profile] if cfg.render_profile != "full" else []  # keys from before profiles stay
+    profile = [cfg.render_profile] if cfg.render_profile != ROBOSUITE_PROFILE else []  # keys from before profiles stay
     return content_key(demos_key(cfg), cfg.image_size, *profile, p.family, p.preset, p.overrides, p.epochs, p.steps,
                        cfg.seed)  # fmt: skip
 
