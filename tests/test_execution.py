@@ -108,8 +108,8 @@ def values(outcomes: list[JobOutcome]) -> dict[int, object]:
     return {i: o.value for i, o in by_index(outcomes).items()}
 
 
-def wait_for(condition, what: str) -> None:
-    for _ in range(300):
+def wait_for(condition, what: str, seconds: float = 30) -> None:
+    for _ in range(int(seconds * 10)):
         if condition():
             return
         time.sleep(0.1)
@@ -212,13 +212,23 @@ def test_local_interrupt_in_the_callers_loop_stops_running_jobs_on_exit(tmp_path
 
 
 class Offset:
-    """Per-process state: built once per process, it records its pid and how many items it saw."""
+    """Per-process state: built once per process, it records its pid and how many items it saw.
 
-    def __init__(self, offset: int) -> None:
+    Given ``arrivals`` (a folder), each process's state leaves its pid there and holds its first item
+    until ``expected`` processes have arrived, so every worker gets items however slowly the others
+    start (a loaded machine can spawn one worker seconds after the first has taken every item).
+    """
+
+    def __init__(self, offset: int, arrivals: str = "", expected: int = 1) -> None:
         self.offset, self.seen, self.pid = offset, 0, os.getpid()
+        self.arrivals, self.expected = arrivals, expected
+        if arrivals:
+            (Path(arrivals) / str(self.pid)).touch()
 
     def add(self, x: int) -> tuple[int, int, int]:
         self.seen += 1
+        if self.arrivals and self.seen == 1:
+            wait_for(lambda: len(os.listdir(self.arrivals)) >= self.expected, "every worker to start", seconds=120)
         if x == 3:
             time.sleep(0.3)  # finishes after the items behind it: the results still come back in order
         if x < 0:
@@ -227,10 +237,11 @@ class Offset:
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-def test_map_ordered_keeps_the_order_and_builds_state_once_per_process(workers: int) -> None:
+def test_map_ordered_keeps_the_order_and_builds_state_once_per_process(workers: int, tmp_path: Path) -> None:
     from functools import partial
 
-    results = map_ordered(Offset.add, JOBS, partial(Offset, 10), workers=workers, progress=False)
+    state = partial(Offset, 10, str(tmp_path), workers)
+    results = map_ordered(Offset.add, JOBS, state, workers=workers, progress=False)
     assert [r[0] for r in results] == [x + 10 for x in JOBS]
     pids = {r[1] for r in results}
     assert len(pids) == workers and (workers == 2 or pids == {os.getpid()})
