@@ -31,15 +31,8 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from vantage.errors import VantageError
-from vantage.optim.stopping import StopState, check_stopping
-from vantage.optim.strategies import (
-    Observation,
-    Strategy,
-    StrategyConfig,
-    VantageStrategy,
-    make_strategy,
-    views_to_unit,
-)
+from vantage.optim.stopping import StopState, strategy_stopping
+from vantage.optim.strategies import Observation, Strategy, StrategyConfig, make_strategy, strategy_class
 from vantage.viewpoints import CameraPose, CameraRig, Viewpoint
 
 FORMAT = "vantage-study"
@@ -314,6 +307,11 @@ class Study:
         rows = self._conn.execute("SELECT round, n_obs, data, created_at FROM snapshots ORDER BY id").fetchall()
         return [{"round": r["round"], "n_obs": r["n_obs"], **json.loads(r["data"])} for r in rows]
 
+    @property
+    def strategy_class(self) -> type[Strategy]:
+        """The registered class of the study's strategy (its facts: grouped, single_round, …)."""
+        return strategy_class(self.config.optimizer.strategy)
+
     def strategy(self) -> Strategy:
         """The study's strategy with its state rebuilt from the stored records."""
         strat = make_strategy(self.config.optimizer)
@@ -346,19 +344,7 @@ class Study:
             if any(t.state == "pending" for t in rounds[r]):
                 break
             completed.append([t.success_rate for t in rounds[r] if t.state == "done"])
-        model = X_obs = X_dom = None
-        strat = self.strategy()
-        if isinstance(strat, VantageStrategy) and len(strat.observations) >= 2:
-            model = strat.fit_model(seed=0)
-            X_obs = views_to_unit([o.view for o in strat.observations])
-            if self.config.optimizer.candidates:
-                X_dom = views_to_unit([Viewpoint(h, v) for h, v in self.config.optimizer.candidates])
-            else:
-                import torch
-
-                g = torch.linspace(0, 1, 41, dtype=torch.double)
-                X_dom = torch.cartesian_prod(g, g)
-        return check_stopping(completed, self.config.optimizer.stopping, model, X_obs, X_dom)
+        return strategy_stopping(completed, self.strategy())
 
     # ------------------------------------------------------------------ writing
 
@@ -375,7 +361,7 @@ class Study:
         try:
             rnd = conn.execute("SELECT COALESCE(MAX(round), 0) + 1 FROM suggestions").fetchone()[0]
             first = conn.execute("SELECT COALESCE(MAX(id), 0) + 1 FROM suggestions").fetchone()[0]
-            grouped = self.config.optimizer.strategy == "vr"
+            grouped = strat.grouped  # one group id for all the views: one fine-tune on them together
             ids = []
             for i, view in enumerate(views):
                 cur = conn.execute(

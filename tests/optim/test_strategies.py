@@ -2,14 +2,8 @@ import pytest
 from pydantic import ValidationError
 
 from vantage.errors import VantageError
-from vantage.optim.strategies import (
-    PRESETS,
-    StrategyConfig,
-    grid_shape,
-    make_strategy,
-    preset_config,
-    space_filling_grid,
-)
+from vantage.optim.space import grid_shape, space_filling_grid
+from vantage.optim.strategies import PRESETS, StrategyConfig, make_strategy, preset_config
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
 
 

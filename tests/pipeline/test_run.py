@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from toy_strategy import diagonal_view
 from vantage.errors import VantageError
 from vantage.pipeline.artifacts import RunDir
 from vantage.pipeline.config import config_from_dict
@@ -104,6 +105,22 @@ def test_larger_budget_reuses_every_finished_job(local_run, tmp_path: Path) -> N
     assert max(work.values()) == 1
     kinds = collections.Counter(kind for kind, _ in work)
     assert kinds["finetune"] == 4 and kinds["train"] == 1 and kinds["demos"] == 1
+
+
+def test_a_registered_toy_strategy_runs_through_vantage_run(local_run, tmp_path: Path) -> None:
+    """A strategy defined outside the package (tests/toy_strategy.py) joins a comparison by its name."""
+    out, _ = local_run
+    copy = tmp_path / "run"
+    shutil.copytree(out, copy)
+    compare = [{"name": "vantage", "strategy": "vantage"}, {"name": "diagonal", "strategy": "diagonal"}]
+    both = run_pipeline(config_from_dict({**TINY, "compare": compare}), copy, resume=True, progress=False)
+    toy = next(s for s in both["strategies"] if s["strategy"] == "diagonal")
+    assert [t["views"] for t in toy["trials"]] == [[diagonal_view(k).as_list()] for k in range(3)]
+    assert all(t["state"] == "done" for t in toy["trials"]) and toy["final"] is not None
+    assert both["tables"]["table1"]["columns"] == ["base", "diagonal", "vantage"]  # its table_order: before the method
+    assert (copy / "report" / "report.html").exists()
+    work = _done_work(copy)
+    assert max(work.values()) == 1 and collections.Counter(k for k, _ in work)["finetune"] == 6
 
 
 def test_final_seed_reevaluates_on_held_out_scenes_only(local_run, tmp_path: Path) -> None:

@@ -16,8 +16,6 @@ from types import ModuleType
 
 from vantage.errors import VantageError
 
-_STRATEGIES = ("vantage", "random", "grid", "default", "vr")
-
 
 def _load() -> ModuleType:
     """Import the study store (torch, BoTorch) without their import-time deprecation noise on stderr."""
@@ -51,7 +49,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     create.add_argument("--pivot-v", help="pivot of the vertical rotation x,y,z (default 0,0,0.85)")
     create.add_argument("--pivot-h", help="pivot of the horizontal rotation x,y,z (default 0,0,1.35)")
     create.add_argument("--preset", default="vantage", help="settings to start from: vantage (default) or paper")
-    create.add_argument("--strategy", choices=_STRATEGIES, help="search strategy (default vantage)")
+    create.add_argument(
+        "--strategy", help="search strategy: vantage (default) or a baseline; an unknown name lists the registered ones"
+    )
     create.add_argument("--q", type=int, help="views per round")
     create.add_argument("--init", type=int, help="views of the initial design")
     create.add_argument("--init-design", choices=("sobol", "random"), help="initial design")
@@ -194,6 +194,7 @@ def run_suggest(args: argparse.Namespace) -> int:
 
     with Study.open(args.store) as study:
         trials = study.suggest(args.q)
+        grouped = study.strategy_class.grouped
         records = []
         for t in trials:
             rec: dict[str, object] = {
@@ -201,7 +202,7 @@ def run_suggest(args: argparse.Namespace) -> int:
                 "view": t.view.as_list(),
                 "camera": study.rig.pose_for(t.view).as_dict(),
             }
-            if study.config.optimizer.strategy == "vr":
+            if grouped:
                 rec["group"] = t.group
             records.append(rec)
     if args.json:

@@ -12,17 +12,18 @@ from vantage.optim.models import GPConfig, fit_gp
 from vantage.optim.stopping import StoppingConfig, StopState, check_stopping
 from vantage.optim.strategies import (
     PRESETS,
-    STRATEGIES,
     Observation,
     Strategy,
     StrategyConfig,
     make_strategy,
     preset_config,
+    register_strategy,
+    strategy_class,
+    strategy_names,
 )
 
 __all__ = [
     "PRESETS",
-    "STRATEGIES",
     "AcquisitionConfig",
     "GPConfig",
     "Observation",
@@ -35,4 +36,7 @@ __all__ = [
     "make_strategy",
     "optimize_qucb",
     "preset_config",
+    "register_strategy",
+    "strategy_class",
+    "strategy_names",
 ]

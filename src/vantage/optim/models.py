@@ -19,6 +19,7 @@ import math
 import warnings
 from typing import Literal
 
+import numpy as np
 import torch
 from botorch.fit import fit_gpytorch_mll
 from botorch.models import SingleTaskGP
@@ -116,3 +117,25 @@ def posterior_mean_std(model: SingleTaskGP, X: Tensor) -> tuple[Tensor, Tensor]:
     with torch.no_grad():
         post = model.posterior(torch.as_tensor(X, dtype=DTYPE))
         return post.mean.reshape(-1), post.variance.clamp_min(0).sqrt().reshape(-1)
+
+
+def posterior_snapshot(
+    model: SingleTaskGP, n_obs: int, acq_value: float | None, n_h: int = 19, n_v: int = 10
+) -> dict[str, object]:
+    """A small JSON-able picture of the GP: hyperparameters and the posterior on an n_h × n_v grid of Θ.
+
+    The study store keeps one per BO round; the report draws its posterior maps from them.
+    """
+    hs = np.linspace(0.0, 1.0, n_h)
+    vs = np.linspace(0.0, 1.0, n_v)
+    grid = torch.tensor([(h, v) for v in vs for h in hs], dtype=DTYPE)
+    mu, sd = posterior_mean_std(model, grid)
+    return {
+        "n_obs": n_obs,
+        "acq_value": acq_value,
+        "hyperparameters": hyperparameters(model),
+        "grid_h": [float(x) for x in (hs - 0.5) * 180.0],
+        "grid_v": [float(x) for x in (vs - 0.5) * 90.0],
+        "mean": [round(float(x), 5) for x in mu],
+        "std": [round(float(x), 5) for x in sd],
+    }

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
+from typing import Any, Protocol
 
 import torch
 from pydantic import BaseModel, ConfigDict, Field
@@ -94,3 +95,28 @@ def check_stopping(
             return state
     state.message = "keep going"
     return state
+
+
+class _Searcher(Protocol):
+    """What :func:`strategy_stopping` reads of a strategy (``optim.strategies.Strategy`` has it)."""
+
+    config: Any
+    observations: Sequence[Any]
+
+    def fit_model(self, seed: int = 0): ...
+
+    def search_domain(self) -> torch.Tensor: ...
+
+
+def strategy_stopping(round_rates: Sequence[Sequence[float]], strategy: _Searcher) -> StopState:
+    """Both rules for a strategy's search: the UCB/LCB rule reads the strategy's own surrogate.
+
+    A strategy without one (``fit_model`` gives None) is judged by the no-improvement rule alone.
+    The domain is the strategy's :meth:`search_domain` (its candidates, or a dense grid over Θ).
+    """
+    config = strategy.config.stopping
+    model = strategy.fit_model(seed=0)
+    if model is None:
+        return check_stopping(round_rates, config)
+    observed = torch.tensor([o.view.to_unit() for o in strategy.observations], dtype=torch.double).reshape(-1, 2)
+    return check_stopping(round_rates, config, model, observed, strategy.search_domain())

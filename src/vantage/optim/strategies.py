@@ -14,30 +14,78 @@ Strategies (the paper's method and its baselines, Sec. IV):
 * ``grid``: a cell-centred grid with as many views as the budget, in space-filling order.
 * ``default``: the default view only (the base policy π0, nothing to search).
 * ``vr``: viewpoint randomization: each ask is one fine-tune on ``vr_views`` random views at once.
+
+Strategies register themselves with :func:`register_strategy` and carry their own facts (see
+:class:`Strategy`); configs, the CLI, the study store and the reports read those facts from the
+registry, so a new strategy is one class in one file.
 """
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import ClassVar, Literal, TypeVar
 
 import numpy as np
 import torch
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
-from scipy.stats import qmc
 
 from vantage.errors import VantageError
 from vantage.execution import torch_threads
 from vantage.optim.acquisition import AcquisitionConfig, optimize_qucb
-from vantage.optim.models import GPConfig, fit_gp, hyperparameters, posterior_mean_std
+from vantage.optim.models import GPConfig, fit_gp, posterior_snapshot
+from vantage.optim.space import (
+    DEGREE_SCALE,
+    VIEW_DECIMALS,
+    dense_domain,
+    derived_seed,
+    design_points,
+    farthest_point_order,
+    round_view,
+    space_filling_grid,
+    unit_to_views,
+    views_to_unit,
+)
 from vantage.optim.stopping import StoppingConfig
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
 
-STRATEGIES = ("vantage", "random", "grid", "default", "vr")
-VIEW_DECIMALS = 2  # views are rounded to 0.01° so that they print, store and replay exactly
+_REGISTRY: dict[str, type[Strategy]] = {}
+S = TypeVar("S", bound="type[Strategy]")
+
+
+def register_strategy(cls: S) -> S:
+    """Class decorator: make ``cls`` available by its ``name`` to configs, the CLI and ``vantage run``."""
+    if not cls.name or not cls.name.replace("_", "").isalnum():
+        raise VantageError(f"strategy class {cls.__name__} needs a name of letters, digits and underscores")
+    known = _REGISTRY.get(cls.name)
+    if known is not None and (known.__module__, known.__qualname__) != (cls.__module__, cls.__qualname__):
+        raise VantageError(f"strategy name {cls.name!r} is taken by {known.__qualname__}: rename {cls.__qualname__}")
+    _REGISTRY[cls.name] = cls
+    return cls
+
+
+def strategy_names() -> tuple[str, ...]:
+    """Every registered strategy's name, in registration order."""
+    return tuple(_REGISTRY)
+
+
+def strategy_class(name: str) -> type[Strategy]:
+    """The registered strategy called ``name`` (a one-line error naming the choices otherwise)."""
+    if name not in _REGISTRY:
+        raise VantageError(f"unknown strategy {name!r}: choose one of {', '.join(_REGISTRY)}")
+    return _REGISTRY[name]
+
+
+def known_strategy(name: object) -> type[Strategy] | None:
+    """The registered class called ``name``, or None (results written by a strategy not registered here)."""
+    return _REGISTRY.get(str(name))
+
+
+def table_strategies(table: str) -> tuple[str, ...]:
+    """The registered strategies that ``table`` ("table1" or "table2") compares, in column order."""
+    chosen = [cls for cls in _REGISTRY.values() if table in cls.tables]
+    return tuple(cls.name for cls in sorted(chosen, key=lambda cls: cls.table_order))
 
 
 class StrategyConfig(BaseModel):
@@ -45,7 +93,7 @@ class StrategyConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    strategy: Literal["vantage", "random", "grid", "default", "vr"] = "vantage"
+    strategy: str = Field("vantage", description="a registered strategy's name (strategy_names())")
     q: int = Field(4, ge=1, le=64, description="views per round")
     n_init: int = Field(4, ge=1, le=256, description="views of the initial design (vantage)")
     init: Literal["random", "sobol"] = "sobol"
@@ -60,6 +108,15 @@ class StrategyConfig(BaseModel):
         1, ge=1, description="torch threads while fitting and optimizing (None: leave torch's setting)"
     )
 
+    @field_validator("strategy")
+    @classmethod
+    def _registered(cls, value: str) -> str:
+        try:
+            strategy_class(value)
+        except VantageError as exc:
+            raise ValueError(str(exc)) from None
+        return value
+
     @field_validator("candidates")
     @classmethod
     def _candidates_in_theta(cls, value: list[tuple[float, float]] | None) -> list[tuple[float, float]] | None:
@@ -72,8 +129,8 @@ class StrategyConfig(BaseModel):
 
     @model_validator(mode="after")
     def _grid_needs_budget(self) -> StrategyConfig:
-        if self.strategy == "grid" and self.budget is None:
-            raise ValueError("strategy grid needs a budget (the number of grid views)")
+        if strategy_class(self.strategy).needs_budget and self.budget is None:
+            raise ValueError(f"strategy {self.strategy} needs a budget (the number of views it lays out)")
         return self
 
 
@@ -110,72 +167,39 @@ class Observation:
         return self.successes / self.trials
 
 
-def round_view(view: Viewpoint) -> Viewpoint:
-    return Viewpoint(round(view.h, VIEW_DECIMALS), round(view.v, VIEW_DECIMALS))
-
-
-def derived_seed(*parts: int) -> int:
-    """A 31-bit seed derived from integers (numpy SeedSequence: independent streams per tuple)."""
-    return int(np.random.SeedSequence([int(p) for p in parts]).generate_state(1)[0] & 0x7FFFFFFF)
-
-
-def unit_to_views(nu: np.ndarray) -> list[Viewpoint]:
-    return [round_view(Viewpoint.from_unit(np.clip(row, 0.0, 1.0))) for row in np.asarray(nu, dtype=float)]
-
-
-def views_to_unit(views: Sequence[Viewpoint]) -> torch.Tensor:
-    return torch.tensor([v.to_unit() for v in views], dtype=torch.double).reshape(-1, 2)
-
-
-def design_points(kind: str, n: int, seed: int) -> np.ndarray:
-    """The first n points (n × 2 in [0, 1]²) of a seeded random or scrambled-Sobol sequence; prefixes agree."""
-    if kind == "sobol":
-        m = max(1, math.ceil(math.log2(max(n, 1))))
-        return qmc.Sobol(d=2, scramble=True, seed=seed).random_base2(m)[:n]
-    return np.random.default_rng(seed).random((n, 2))
-
-
-def grid_shape(budget: int) -> tuple[int, int]:
-    """n_h × n_v ≥ budget with cells as square in degrees as possible (h spans 180°, v 90°)."""
-    best: tuple[float, int, int] | None = None
-    for n_v in range(1, budget + 1):
-        n_h = math.ceil(budget / n_v)
-        waste = n_h * n_v - budget
-        aspect = abs(math.log((180.0 / n_h) / (90.0 / n_v)))
-        score = waste / budget + aspect
-        if best is None or score < best[0]:
-            best = (score, n_h, n_v)
-    assert best is not None
-    return best[1], best[2]
-
-
-def farthest_point_order(nu: np.ndarray, start: int) -> list[int]:
-    """Greedy maximin ordering of points (in degrees-scaled coordinates), starting at index ``start``."""
-    pts = np.asarray(nu, dtype=float) * np.array([2.0, 1.0])
-    order = [start]
-    dist = np.linalg.norm(pts - pts[start], axis=1)
-    while len(order) < len(pts):
-        nxt = int(np.argmax(dist))
-        order.append(nxt)
-        dist = np.minimum(dist, np.linalg.norm(pts - pts[nxt], axis=1))
-    return order
-
-
-def space_filling_grid(budget: int) -> list[Viewpoint]:
-    """A cell-centred grid of ``budget`` views, ordered so that every prefix is spread over Θ."""
-    n_h, n_v = grid_shape(budget)
-    hs = (np.arange(n_h) + 0.5) / n_h
-    vs = (np.arange(n_v) + 0.5) / n_v
-    nu = np.array([(h, v) for v in vs for h in hs])
-    centre = int(np.argmin(np.linalg.norm(nu - 0.5, axis=1)))
-    order = farthest_point_order(nu, centre)[:budget]
-    return unit_to_views(nu[order])
-
-
 class Strategy(ABC):
-    """One viewpoint-search strategy: ``ask`` views, ``tell`` their success."""
+    """One viewpoint-search strategy: ``ask`` views, ``tell`` their success.
 
-    name: str = ""
+    A subclass sets ``name``, implements :meth:`_propose`, states its facts below where they differ
+    from the defaults, and is made available by :func:`register_strategy`:
+
+    * ``grouped``: each ask is *one* fine-tune on all its views together (viewpoint randomization),
+      not one fine-tune per view; the store gives the views one group and a run one job.
+    * ``single_round``: it has nothing to search; a run asks it once (the default view's π0).
+    * ``needs_budget``: it lays out ``config.budget`` views in advance (a grid).
+    * ``surrogate``: it fits a model of the landscape (:meth:`fit_model`); the stopping rules read
+      it and each BO round stores a posterior snapshot for the report's maps.
+    * ``tables``: which of the paper's tables compare it: ``"table1"`` (one view per fine-tune)
+      and/or ``"table2"`` (viewpoint randomization against the method).
+    * ``table_order``: its place among a table's columns (ascending; the method last).
+    * ``column``: its column header in Table 1 (default: its name).
+    * ``colour``: its matplotlib colour in the convergence figures.
+    """
+
+    name: ClassVar[str] = ""
+    grouped: ClassVar[bool] = False
+    single_round: ClassVar[bool] = False
+    needs_budget: ClassVar[bool] = False
+    surrogate: ClassVar[bool] = False
+    tables: ClassVar[tuple[str, ...]] = ()
+    table_order: ClassVar[int] = 50
+    column: ClassVar[str] = ""
+    colour: ClassVar[str] = "tab:gray"
+
+    @classmethod
+    def column_label(cls) -> str:
+        """The strategy's column header in the paper's tables."""
+        return cls.column or cls.name
 
     def __init__(self, config: StrategyConfig) -> None:
         self.config = config
@@ -222,7 +246,16 @@ class Strategy(ABC):
         return views
 
     @abstractmethod
-    def _propose(self, q: int, seed: int) -> list[Viewpoint]: ...
+    def _propose(self, q: int, seed: int) -> list[Viewpoint]:
+        """``q`` new views (fewer, or none, when the strategy has no more), with ``seed`` for any random choice."""
+
+    def fit_model(self, seed: int = 0):
+        """The surrogate of the success landscape on the observations; None for a strategy without one."""
+        return None
+
+    def search_domain(self) -> torch.Tensor:
+        """ν of the views the strategy may suggest: its candidate set, else a dense grid over Θ."""
+        return views_to_unit(self._candidates) if self._candidates is not None else dense_domain()
 
     # ------------------------------------------------------------------ helpers
 
@@ -255,11 +288,11 @@ class Strategy(ABC):
         """Map views to the nearest unused candidates (identity without a candidate set)."""
         if self._candidates is None:
             return list(views)
-        cand = views_to_unit(self._candidates).numpy() * np.array([2.0, 1.0])
+        cand = views_to_unit(self._candidates).numpy() * DEGREE_SCALE
         used = {v for v in self.pending} | {o.view for o in self.observations}
         out: list[Viewpoint] = []
         for view in views:
-            d = np.linalg.norm(cand - np.array(view.to_unit()) * np.array([2.0, 1.0]), axis=1)
+            d = np.linalg.norm(cand - np.array(view.to_unit()) * DEGREE_SCALE, axis=1)
             for i in np.argsort(d, kind="stable"):
                 c = self._candidates[int(i)]
                 if c not in used or len(used) >= len(self._candidates):
@@ -269,10 +302,15 @@ class Strategy(ABC):
         return out
 
 
+@register_strategy
 class VantageStrategy(Strategy):
     """Initial design, then GP + batch q-UCB with pending views (the paper's Algorithm 1)."""
 
     name = "vantage"
+    surrogate = True
+    tables = ("table1", "table2")
+    table_order = 99
+    colour = "tab:red"
 
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         cfg = self.config
@@ -311,40 +349,33 @@ class VantageStrategy(Strategy):
         if self._candidates is not None:
             candidates = views_to_unit(self._unused_candidates(extra_pending))
         X, value = optimize_qucb(model, q, self.config.acquisition, seed, X_pending=X_pending, candidates=candidates)
-        self.last_fit = snapshot(model, len(self.observations), value)
+        self.last_fit = posterior_snapshot(model, len(self.observations), value)
         return unit_to_views(X.numpy())  # with candidates, X already is a subset of them
 
 
-def snapshot(model, n_obs: int, acq_value: float | None, n_h: int = 19, n_v: int = 10) -> dict[str, object]:
-    """A small JSON-able picture of the GP: hyperparameters and the posterior on an n_h × n_v grid of Θ."""
-    hs = np.linspace(0.0, 1.0, n_h)
-    vs = np.linspace(0.0, 1.0, n_v)
-    grid = torch.tensor([(h, v) for v in vs for h in hs], dtype=torch.double)
-    mu, sd = posterior_mean_std(model, grid)
-    return {
-        "n_obs": n_obs,
-        "acq_value": acq_value,
-        "hyperparameters": hyperparameters(model),
-        "grid_h": [float(x) for x in (hs - 0.5) * 180.0],
-        "grid_v": [float(x) for x in (vs - 0.5) * 90.0],
-        "mean": [round(float(x), 5) for x in mu],
-        "std": [round(float(x), 5) for x in sd],
-    }
-
-
+@register_strategy
 class RandomStrategy(Strategy):
     """Seeded uniform random views: view k of the stream depends only on (seed, k)."""
 
     name = "random"
+    tables = ("table1",)
+    table_order = 2
+    column = "standard"  # the paper's name for fine-tuning on random views
+    colour = "tab:blue"
 
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         return self._random_views(self.n_suggested, q)
 
 
+@register_strategy
 class GridStrategy(Strategy):
     """A cell-centred grid of ``budget`` views in space-filling order (or the candidates in that order)."""
 
     name = "grid"
+    needs_budget = True
+    tables = ("table1",)
+    table_order = 1
+    colour = "tab:green"
 
     def _grid(self) -> list[Viewpoint]:
         assert self.config.budget is not None
@@ -363,29 +394,32 @@ class GridStrategy(Strategy):
         return grid[self.n_suggested : self.n_suggested + q]
 
 
+@register_strategy
 class DefaultStrategy(Strategy):
     """The base policy π0 at its own view: one evaluation of the default view, then nothing."""
 
     name = "default"
+    single_round = True
 
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         return [DEFAULT_VIEW] if self.n_suggested == 0 else []
 
 
+@register_strategy
 class VRStrategy(Strategy):
     """Viewpoint randomization: each ask is one fine-tune on ``vr_views`` random views at once (q is ignored)."""
 
     name = "vr"
+    grouped = True
+    single_round = True
+    tables = ("table2",)
+    table_order = 10
+    colour = "tab:purple"
 
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         return self._random_views(self.n_suggested, self.config.vr_views)
 
 
-_CLASSES: dict[str, type[Strategy]] = {
-    cls.name: cls for cls in (VantageStrategy, RandomStrategy, GridStrategy, DefaultStrategy, VRStrategy)
-}
-
-
 def make_strategy(config: StrategyConfig) -> Strategy:
     """The strategy object named by ``config.strategy``."""
-    return _CLASSES[config.strategy](config)
+    return strategy_class(config.strategy)(config)

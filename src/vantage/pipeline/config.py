@@ -10,20 +10,29 @@ from __future__ import annotations
 import hashlib
 import json
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from vantage.errors import VantageError
 from vantage.execution import ExecutionConfig
-from vantage.optim.strategies import PRESETS, StrategyConfig, preset_config
+from vantage.optim.strategies import PRESETS, StrategyConfig, preset_config, strategy_class
 from vantage.policies.base import FinetuneSettings
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, RenderProfileName
 from vantage.sim.tasks import TASKS
 from vantage.viewpoints import Viewpoint, resolve_view_set
 
-StrategyName = Literal["vantage", "random", "grid", "vr", "default"]
+
+def _registered_strategy(value: str) -> str:
+    try:
+        strategy_class(value)
+    except VantageError as exc:
+        raise ValueError(str(exc)) from None
+    return value
+
+
+StrategyName = Annotated[str, AfterValidator(_registered_strategy)]  # a registered strategy's name
 
 
 class _Locked(BaseModel):
@@ -125,7 +134,7 @@ class StudyConfig(_Locked):
     rounds: int = Field(2, ge=0)
     q: int = Field(4, ge=1)
     seed: int = Field(0, ge=0, description="seeds the initial design and random views")
-    vr_views: int = Field(8, ge=1, description="views per fine-tune for strategy vr")
+    vr_views: int = Field(8, ge=1, description="views per fine-tune of a grouped strategy (vr)")
     optimizer: dict[str, Any] = Field(default_factory=dict, description="StrategyConfig keys, e.g. acquisition")
 
     @property
@@ -201,9 +210,10 @@ class RunConfig(_Locked):
         study = self.study
         overrides: dict[str, Any] = {**study.optimizer, **entry.optimizer}
         overrides.update(strategy=entry.strategy, q=study.q, n_init=study.n_init, seed=study.seed)
-        if entry.strategy == "grid":
+        cls = strategy_class(entry.strategy)
+        if cls.needs_budget:
             overrides["budget"] = study.budget
-        if entry.strategy == "vr":
+        if cls.grouped:
             overrides["vr_views"] = entry.vr_views or study.vr_views
         try:
             return preset_config(study.preset, **overrides)
@@ -211,8 +221,8 @@ class RunConfig(_Locked):
             raise VantageError(f"strategy {entry.name}: {_first_error(exc)}") from None
 
     def rounds_of(self, entry: StrategyEntry) -> int:
-        """Suggestion rounds a strategy gets: VR and default are one fine-tune each."""
-        return 1 if entry.strategy in ("vr", "default") else 1 + self.study.rounds
+        """Suggestion rounds a strategy gets: a single-round one (vr, default) asks once."""
+        return 1 if strategy_class(entry.strategy).single_round else 1 + self.study.rounds
 
     def batch_size(self, entry: StrategyEntry, round_index: int) -> int:
         return self.study.n_init if round_index == 0 else self.study.q

@@ -14,11 +14,11 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+from vantage.optim.strategies import known_strategy, table_strategies
+
 FORMAT = "vantage-run"
 VERSION = 1
 
-#: Table 1's columns (the paper's): base π0, then these strategies in this order, under their labels.
-TABLE1_STRATEGIES = ("grid", "random", "vantage")
 TABLE_ROWS = ("default view", "over Θ", "dynamic")
 
 
@@ -88,23 +88,28 @@ def _table(title: str, columns: list[tuple[str, dict[str, Any] | None]]) -> dict
 
 
 def _column(strategy: dict[str, Any]) -> str:
-    """The paper calls random views "standard"."""
-    return "standard" if strategy["name"] == "random" else strategy["name"]
+    """A strategy's Table 1 header: its class's ``column`` when the entry keeps the strategy's name."""
+    cls = known_strategy(strategy["strategy"])
+    return cls.column_label() if cls is not None and strategy["name"] == cls.name else strategy["name"]
+
+
+def _columns(table: str, strategies: Sequence[dict[str, Any]], label=lambda s: s["name"]) -> list[tuple[str, Any]]:
+    return [(label(s), s["final"]) for kind in table_strategies(table) for s in strategies if s["strategy"] == kind]
 
 
 def tables(base_final: dict[str, Any] | None, strategies: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Table 1 (base, grid, standard, vantage) and Table 2 (VR entries against vantage), as present."""
-    t1 = [("base", base_final)]
-    t1 += [(_column(s), s["final"]) for kind in TABLE1_STRATEGIES for s in strategies if s["strategy"] == kind]
-    vr = [(s["name"], s["final"]) for s in strategies if s["strategy"] == "vr"]
-    vantage = [(s["name"], s["final"]) for s in strategies if s["strategy"] == "vantage"]
+    """Table 1 (base, grid, standard, vantage) and Table 2 (VR entries against vantage), as present.
+
+    Which strategies each table compares, and in what order, is their registered classes' facts.
+    """
+    t1 = [("base", base_final), *_columns("table1", strategies, _column)]
+    t2 = _columns("table2", strategies)
+    grouped = any((cls := known_strategy(s["strategy"])) is not None and cls.grouped for s in strategies)
     return {
         "table1": _table("Success rates: base policy, grid, standard (random) and Vantage views", t1)
         if len(t1) > 1
         else None,
-        "table2": _table("Viewpoint randomization against Vantage", [("base", base_final), *vr, *vantage])
-        if vr
-        else None,
+        "table2": _table("Viewpoint randomization against Vantage", [("base", base_final), *t2]) if grouped else None,
     }
 
 

@@ -30,6 +30,7 @@ from matplotlib.ticker import MaxNLocator
 from matplotlib.tri import Triangulation
 
 from vantage.fileio import atomic_path
+from vantage.optim.strategies import known_strategy
 from vantage.viewpoints import H_RANGE, V_RANGE
 
 DPI = 120
@@ -41,7 +42,6 @@ H_LABEL = "h (°)"
 V_LABEL = "v (°), −45 = overhead at top"
 RATE_LABEL = "success rate"
 _PANEL_W, _PANEL_H = 5.4, 3.1  # inches of one (h, v) panel with its labels
-_STRATEGY_COLOURS = {"vantage": "tab:red", "random": "tab:blue", "grid": "tab:green", "vr": "tab:purple"}
 _SPARE_COLOURS = ("tab:orange", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray")
 
 Record = Mapping[str, Any]
@@ -125,10 +125,11 @@ def snapshot_arrays(snap: Record) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
 
 
 def strategy_colours(strategies: Sequence[Record]) -> list[str]:
-    """One colour per strategy: vantage red, random blue, grid green, vr purple; repeats get spare colours."""
+    """One colour per strategy: its registered colour (vantage red, random blue, …); repeats get spare colours."""
     used: list[str] = []
     for strat in strategies:
-        colour = _STRATEGY_COLOURS.get(str(strat.get("strategy")))
+        known = known_strategy(strat.get("strategy"))
+        colour = known.colour if known is not None else None
         if colour is None or colour in used:
             free = [c for c in _SPARE_COLOURS if c not in used]
             colour = free[0] if free else _SPARE_COLOURS[len(used) % len(_SPARE_COLOURS)]

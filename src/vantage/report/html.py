@@ -21,6 +21,7 @@ import yaml
 
 from vantage.errors import VantageError
 from vantage.fileio import atomic_path
+from vantage.optim.strategies import known_strategy, strategy_class, table_strategies
 from vantage.report import figures
 
 RESULTS_FORMAT = "vantage-run"
@@ -147,16 +148,23 @@ def _counts(trial: Record) -> str:
 # --------------------------------------------------------------------------- what is missing
 
 
-#: The strategies each table compares; without any of them in the run, the table is not expected.
-_TABLE_STRATEGIES = {"table1": ("grid", "random", "vantage"), "table2": ("vr",)}
+def _table_needs(key: str) -> tuple[str, ...]:
+    """The strategies whose presence makes a table expected: any of Table 1's, a grouped one of Table 2's."""
+    names = table_strategies(key)
+    return names if key == "table1" else tuple(n for n in names if strategy_class(n).grouped)
+
+
+def _has_surrogate(strat: Record) -> bool:
+    cls = known_strategy(strat.get("strategy"))
+    return cls is not None and cls.surrogate
 
 
 def table_absence(results: Record, key: str) -> str:
     """Why a table is missing: the run has none of its strategies, or it is not finished yet."""
     label = "Table 1" if key == "table1" else "Table 2"
     kinds = {s.get("strategy") for s in results.get("strategies") or []}
-    if results.get("strategies") and not kinds & set(_TABLE_STRATEGIES[key]):
-        wanted = " / ".join(_TABLE_STRATEGIES[key])
+    if results.get("strategies") and not kinds & set(_table_needs(key)):
+        wanted = " / ".join(_table_needs(key))
         return f"{label} needs a {wanted} strategy in the run (add one to `compare`)."
     return f"{label} is not in the results yet (it is built once the final evaluations are done)."
 
@@ -176,7 +184,7 @@ def missing_parts(results: Record) -> list[str]:
             notes.append(table_absence(results, key))
     if not results.get("strategies"):
         notes.append("The results hold no strategies: no trials, progression or convergence to show.")
-    elif not any(s.get("strategy") == "vantage" or _usable_snapshots(s) for s in results["strategies"]):
+    elif not any(_has_surrogate(s) or _usable_snapshots(s) for s in results["strategies"]):
         notes.append("No GP snapshots: no strategy of this run fits a GP, so there are no GP-round figures.")
     if not _success_panels(results):
         notes.append("No per-view final results: the success map over Θ is omitted.")
@@ -199,7 +207,7 @@ def _strategy_gaps(strat: Record) -> list[str]:
         notes.append(f"Strategy {name} has no best trial yet.")
     if not strat.get("final"):
         notes.append(f"Strategy {name} has no final evaluation of its best trial yet.")
-    if strat.get("strategy") == "vantage" and not _usable_snapshots(strat):
+    if _has_surrogate(strat) and not _usable_snapshots(strat):
         notes.append(f"Strategy {name} has no usable GP snapshots yet.")
     return notes
 

@@ -1,0 +1,95 @@
+"""The strategy registry: built-in facts, one-line errors, and a toy strategy used through `vantage study`."""
+
+import json
+
+import pytest
+from pydantic import ValidationError
+
+from toy_strategy import DiagonalStrategy, diagonal_view
+from vantage.cli.main import main
+from vantage.errors import VantageError
+from vantage.optim.strategies import (
+    Strategy,
+    StrategyConfig,
+    make_strategy,
+    register_strategy,
+    strategy_class,
+    strategy_names,
+    table_strategies,
+)
+from vantage.pipeline.config import config_from_dict
+from vantage.viewpoints import Viewpoint
+
+
+def test_builtin_strategies_carry_their_facts() -> None:
+    assert set(strategy_names()) >= {"vantage", "random", "grid", "default", "vr"}
+    facts = {name: strategy_class(name) for name in ("vantage", "random", "grid", "default", "vr")}
+    assert [n for n, c in facts.items() if c.grouped] == ["vr"]
+    assert [n for n, c in facts.items() if c.single_round] == ["default", "vr"]
+    assert [n for n, c in facts.items() if c.needs_budget] == ["grid"]
+    assert [n for n, c in facts.items() if c.surrogate] == ["vantage"]
+    assert strategy_class("random").column_label() == "standard"
+    assert table_strategies("table1")[-1] == "vantage" and table_strategies("table1")[:2] == ("grid", "random")
+    assert table_strategies("table2") == ("vr", "vantage")
+
+
+def test_unknown_strategy_is_one_line_naming_the_choices() -> None:
+    with pytest.raises(VantageError, match=r"unknown strategy 'bayes': choose one of vantage, random"):
+        strategy_class("bayes")
+    with pytest.raises(ValidationError, match="unknown strategy 'bayes'"):
+        StrategyConfig(strategy="bayes")
+    with pytest.raises(VantageError, match="unknown strategy 'bayes'"):
+        config_from_dict({"study": {"strategy": "bayes"}})
+
+
+def test_a_taken_name_is_refused() -> None:
+    class Impostor(Strategy):
+        name = "vantage"
+
+        def _propose(self, q: int, seed: int) -> list[Viewpoint]:
+            return []
+
+    with pytest.raises(VantageError, match="strategy name 'vantage' is taken by VantageStrategy"):
+        register_strategy(Impostor)
+    assert strategy_class("vantage") is not Impostor
+
+
+def test_a_registered_toy_strategy_is_known_to_configs_and_study_without_other_edits(tmp_path, capsys) -> None:
+    assert strategy_class("diagonal") is DiagonalStrategy
+    toy = make_strategy(StrategyConfig(strategy="diagonal", q=2))
+    assert toy.ask() == [diagonal_view(0), diagonal_view(1)]
+    assert config_from_dict({"study": {"strategy": "diagonal"}}).entries()[0].strategy == "diagonal"
+
+    store = str(tmp_path / "S.db")
+    assert main(["study", "create", "--store", store, "--task", "Lift", "--strategy", "diagonal", "--q", "2"]) == 0
+    capsys.readouterr()
+    assert main(["study", "suggest", "--store", store, "--json"]) == 0
+    records = json.loads(capsys.readouterr().out)
+    assert [tuple(r["view"]) for r in records] == [tuple(diagonal_view(k).as_list()) for k in (0, 1)]
+    for rec, successes in zip(records, (7, 12), strict=True):
+        assert (
+            main(
+                [
+                    "study",
+                    "observe",
+                    "--store",
+                    store,
+                    "--id",
+                    str(rec["id"]),
+                    "--successes",
+                    str(successes),
+                    "--trials",
+                    "20",
+                ]
+            )
+            == 0
+        )
+    capsys.readouterr()
+    assert main(["study", "suggest", "--store", store, "--json"]) == 0
+    assert [tuple(r["view"]) for r in json.loads(capsys.readouterr().out)] == [
+        tuple(diagonal_view(k).as_list()) for k in (2, 3)
+    ]
+    assert main(["study", "best", "--store", store, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["view"] == diagonal_view(1).as_list()
+    assert main(["study", "status", "--store", store, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["stopping"]["rule"] is None  # no surrogate: no UCB/LCB verdict
