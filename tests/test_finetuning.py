@@ -142,7 +142,7 @@ def test_forgetting_check_flags_a_broken_finetune_and_passes_a_gentle_one(pi0, l
 
 
 def test_bad_settings_are_one_line_errors(pi0, lift_default, tmp_path):
-    with pytest.raises(VantageError, match=r"bc fine-tune: lerning_rate: Extra inputs"):
+    with pytest.raises(VantageError, match=r"bc fine-tune: unknown key 'lerning_rate': remove it or fix its spelling"):
         finetune(pi0.path, [lift_default], tmp_path / "x", overrides={"lerning_rate": 1e-4}, progress=False)
     with pytest.raises(VantageError, match=r"bc fine-tune: base_fraction"):
         finetune(pi0.path, [lift_default], tmp_path / "x", overrides={"base_fraction": 2}, progress=False)

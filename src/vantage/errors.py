@@ -7,3 +7,20 @@ class VantageError(Exception):
     Everything user-facing raises this (or a subclass) instead of letting a
     library traceback escape; ``vantage.cli.main`` prints ``vantage: error: <msg>``.
     """
+
+
+def validation_message(exc: Exception) -> str:
+    """A pydantic ``ValidationError`` as one line naming the key and the fix (its first problem).
+
+    A typo shows as an unknown key *and* a missing one; the unknown key is named, since that is the fix.
+    """
+    errors = exc.errors() if callable(getattr(exc, "errors", None)) else []  # type: ignore[attr-defined]
+    if not errors:
+        return str(exc).splitlines()[0]
+    err = sorted(errors, key=lambda e: e["type"] != "extra_forbidden")[0]
+    where = ".".join(str(p) for p in err["loc"]) or "config"
+    if err["type"] == "extra_forbidden":
+        return f"unknown key {where!r}: remove it or fix its spelling"
+    if err["type"] == "missing":
+        return f"missing key {where!r}"
+    return f"{where}: {str(err['msg']).removeprefix('Value error, ')}"

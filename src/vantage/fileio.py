@@ -1,6 +1,9 @@
-"""Crash-safe file writing: write to a temporary path beside the target, then rename.
+"""Crash-safe file writing, and artifacts that can prove they are whole.
 
-A reader never sees a half-written file: either the old file (or none) or the new one.
+Writing goes to a temporary path beside the target, then renames: a reader never sees a
+half-written file, either the old file (or none) or the new one. An artifact that is reused later
+records its digest when written (a ``<name>.sha256`` file beside it, or a ``sha256`` field inside
+a JSON record), and reuse checks it: a file truncated or edited since is recomputed, never used.
 """
 
 from __future__ import annotations
@@ -9,8 +12,9 @@ import contextlib
 import hashlib
 import json
 import os
+import sys
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +46,15 @@ def atomic_path(target: str | os.PathLike[str], suffix: str = ".tmp") -> Iterato
             tmp.unlink()
 
 
+def json_digest(value: Any, length: int | None = None, *, sort_keys: bool = True) -> str:
+    """SHA-256 (hex, its first ``length`` digits) of ``value`` as JSON; the one hash of every key and record.
+
+    Keys sort by default; ``sort_keys=False`` keeps insertion order, for keys first made that way.
+    """
+    text = json.dumps(value, sort_keys=sort_keys, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:length]
+
+
 def file_digest(path: str | os.PathLike[str]) -> str:
     """SHA-256 of a file's bytes (the identity of a dataset for caching)."""
     digest = hashlib.sha256()
@@ -62,3 +75,75 @@ def write_json(target: str | os.PathLike[str], payload: Any) -> Path:
     with atomic_path(target) as tmp:
         tmp.write_text(json.dumps(payload, indent=2) + "\n")
     return Path(target)
+
+
+DIGEST_SUFFIX = ".sha256"
+
+
+def digest_path(path: str | os.PathLike[str]) -> Path:
+    """Where the digest of the artifact ``path`` is recorded: ``<name>.sha256`` beside it."""
+    path = Path(path)
+    return path.with_name(path.name + DIGEST_SUFFIX)
+
+
+def seal(path: str | os.PathLike[str]) -> Path:
+    """Record the SHA-256 of the finished file ``path`` beside it (atomically), for :func:`verified`."""
+    with atomic_path(digest_path(path)) as tmp:
+        tmp.write_text(file_digest(path) + "\n")
+    return Path(path)
+
+
+def verified(path: str | os.PathLike[str], unsealed_ok: Callable[[Path], bool] | None = None) -> bool:
+    """Whether the artifact ``path`` is whole: present, and matching the digest recorded when it was written.
+
+    A file without a recorded digest (made before digests were, or by a process killed between the
+    rename and the seal: complete either way, since writes are atomic) is accepted when
+    ``unsealed_ok(path)`` says it is readable, and sealed now. A mismatch prints one line and gives
+    False: the caller recomputes the artifact.
+    """
+    path = Path(path)
+    if not path.is_file():
+        return False
+    try:
+        recorded = digest_path(path).read_text().strip()
+    except FileNotFoundError:
+        if unsealed_ok is not None and unsealed_ok(path):
+            seal(path)
+            return True
+        return False
+    if file_digest(path) == recorded:
+        return True
+    print(f"note: {path.name} does not match the digest recorded when it was written: recomputing it", file=sys.stderr)
+    return False
+
+
+def record_digest(record: dict[str, Any]) -> str:
+    """SHA-256 of a JSON record without its ``sha256`` field (keys sorted)."""
+    return json_digest({k: v for k, v in record.items() if k != "sha256"})
+
+
+def write_sealed_json(target: str | os.PathLike[str], record: dict[str, Any]) -> Path:
+    """Write ``record`` atomically with its own digest in the field ``sha256``."""
+    return write_json(target, {**record, "sha256": record_digest(record)})
+
+
+def read_sealed_json(path: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """The record at ``path`` (without its ``sha256`` field) if it is whole; None when missing, unreadable or edited.
+
+    A record without a ``sha256`` field (written before records carried one) is accepted as read.
+    """
+    path = Path(path)
+    try:
+        record = json.loads(path.read_text())
+    except FileNotFoundError:
+        return None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        print(f"note: {path.name} is not readable JSON (truncated?): recomputing it", file=sys.stderr)
+        return None
+    if not isinstance(record, dict):
+        return None
+    if "sha256" in record and record["sha256"] != record_digest(record):
+        print(f"note: {path.name} does not match the digest recorded when it was written: recomputing it",
+              file=sys.stderr)  # fmt: skip
+        return None
+    return {k: v for k, v in record.items() if k != "sha256"}

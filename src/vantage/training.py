@@ -21,6 +21,7 @@ import math
 import os
 import random
 import shutil
+import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -33,9 +34,10 @@ import torch
 from torch.utils.data import ConcatDataset
 from tqdm import tqdm
 
+from vantage import protocols
 from vantage.errors import VantageError
 from vantage.execution import torch_threads
-from vantage.fileio import file_digest, write_json
+from vantage.fileio import file_digest, json_digest, write_json
 from vantage.policies import get_family
 from vantage.policies.base import ObsSpec, Policy
 from vantage.policies.batches import batch_loader, infinite_batches, spec_of_dataset, training_dataset
@@ -107,7 +109,10 @@ def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> tuple[Poli
 
 
 def run_key(payload: dict[str, Any]) -> str:
-    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:24]
+    """The key of a training or fine-tuning run: its inputs, and the policy protocol past version 1."""
+    if protocols.key_parts("policy"):
+        payload = {**payload, "protocol": protocols.version("policy")}
+    return json_digest(payload, 24)
 
 
 def write_checkpoint(
@@ -120,8 +125,10 @@ def write_checkpoint(
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
         torch.save(policy.state_dict(), tmp / WEIGHTS)
+        meta["weights_file_sha256"] = file_digest(tmp / WEIGHTS)
         if with_optimizer:
             torch.save([o.state_dict() for o in policy.optimizers()], tmp / OPTIMIZER)
+            meta["optimizer_sha256"] = file_digest(tmp / OPTIMIZER)
         if curves is not None and curves.exists():
             shutil.move(curves, tmp / TENSORBOARD)
         write_json(tmp / META, meta)
@@ -154,11 +161,43 @@ def existing_checkpoint(out: Path, key: str) -> Checkpoint | None:
             f"{out}: holds another run ({checkpoint.meta['family']}, key {checkpoint.key}): "
             "choose another --out or remove it"
         )
+    if not checkpoint_intact(out):
+        print(f"note: {out.name}: its weights do not match the digest recorded when they were written "
+              "(truncated or edited): training again", file=sys.stderr)  # fmt: skip
+        return None
     return Checkpoint(checkpoint.path, checkpoint.meta, reused=True)
+
+
+def checkpoint_intact(path: str | os.PathLike[str]) -> bool:
+    """Whether the checkpoint folder ``path`` is whole: its metadata reads and its weights (and the
+    optimizer state, where recorded) match the digests written beside them at training time."""
+    path = Path(path)
+    try:
+        meta = json.loads((path / META).read_text())
+        if not isinstance(meta, dict):
+            return False
+        if "weights_file_sha256" in meta:
+            if file_digest(path / WEIGHTS) != meta["weights_file_sha256"]:
+                return False
+        else:  # written before file digests: the digest of the tensors it loads to
+            state = torch.load(path / WEIGHTS, map_location="cpu", weights_only=False)
+            if state_digest(state) != meta.get("weights_sha256"):
+                return False
+    except Exception:  # missing, truncated or foreign: json's, torch's and pickle's errors are many
+        return False
+    optimizer_digest = meta.get("optimizer_sha256")
+    return optimizer_digest is None or (
+        (path / OPTIMIZER).is_file() and file_digest(path / OPTIMIZER) == optimizer_digest
+    )
 
 
 def weights_digest(policy: Policy) -> str:
     """SHA-256 over a policy's tensors, to show which weights a run started from."""
+    return state_digest(policy.state_dict())
+
+
+def state_digest(state: Any) -> str:
+    """SHA-256 (24 hex digits) over a state dict's keys and tensors, as saved in ``weights.pt``."""
     digest = hashlib.sha256()
 
     def visit(value: Any) -> None:
@@ -176,7 +215,7 @@ def weights_digest(policy: Policy) -> str:
         else:
             digest.update(repr(value).encode())
 
-    visit(policy.state_dict())
+    visit(state)
     return digest.hexdigest()[:24]
 
 

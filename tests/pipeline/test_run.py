@@ -17,6 +17,7 @@ import pytest
 import yaml
 
 from toy_strategy import diagonal_view
+from vantage import protocols
 from vantage.errors import VantageError
 from vantage.pipeline.artifacts import RunDir
 from vantage.pipeline.config import config_from_dict
@@ -121,6 +122,35 @@ def test_a_registered_toy_strategy_runs_through_vantage_run(local_run, tmp_path:
     assert (copy / "report" / "report.html").exists()
     work = _done_work(copy)
     assert max(work.values()) == 1 and collections.Counter(k for k, _ in work)["finetune"] == 6
+
+
+def test_artifacts_of_an_older_protocol_are_refused_then_recomputed(local_run, tmp_path: Path, monkeypatch) -> None:
+    out, results = local_run
+    copy = tmp_path / "run"
+    shutil.copytree(out, copy)
+    monkeypatch.setitem(protocols.PROTOCOLS, "evaluation", (2, "a changed evaluation protocol"))
+    cfg = config_from_dict({**TINY, "execution": {"executor": "local", "workers": 1}})  # in-process: sees the patch
+    with pytest.raises(VantageError, match=r"evaluation \(made with protocol 1, now 2\).*--recompute-stale"):
+        run_pipeline(cfg, copy, resume=True, progress=False)
+    before = _done_work(copy)
+    again = run_pipeline(cfg, copy, resume=True, recompute_stale=True, progress=False)
+    redone = collections.Counter(kind for kind, _ in _done_work(copy) - before)
+    assert redone["evaluate"] > 0 and redone["finetune"] == redone["train"] == redone["demos"] == 0
+    assert _observed(again) == _observed(results)  # the same policies and scenes: the same counts again
+    assert json.loads((copy / "run.json").read_text())["protocols"]["evaluation"] == 2
+
+
+def test_an_edited_evaluation_is_recomputed_not_used(local_run, tmp_path: Path) -> None:
+    out, results = local_run
+    copy = tmp_path / "run"
+    shutil.copytree(out, copy)
+    edited = sorted((copy / "evals").glob("*.json"))[0]
+    record = json.loads(edited.read_text())
+    edited.write_text(json.dumps({**record, "trials": record["trials"] + 1}))  # an edit the reader cannot see
+    again = run_pipeline(config_from_dict(TINY), copy, resume=True, progress=False)
+    assert _observed(again) == _observed(results) and _finals(again) == _finals(results)
+    assert json.loads(edited.read_text())["trials"] == record["trials"]
+    assert collections.Counter(k for k, _ in _done_work(copy) - _done_work(out))["evaluate"] == 1
 
 
 def test_final_seed_reevaluates_on_held_out_scenes_only(local_run, tmp_path: Path) -> None:

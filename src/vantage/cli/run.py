@@ -10,6 +10,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument("config", help="YAML run config, e.g. configs/quickstart.yaml")
     run.add_argument("--out", help="run folder (default: runs/<config name>)")
     run.add_argument("--resume", action="store_true", help="continue the run in --out, reusing finished work")
+    run.add_argument(
+        "--recompute-stale",
+        action="store_true",
+        help="with --resume: recompute the artifacts an older protocol of the code made (instead of refusing)",
+    )
     run.add_argument("--executor", choices=["local", "ray"], help="override execution.executor")
     run.add_argument("--workers", type=int, help="override execution.workers (jobs in parallel)")
     run.add_argument("--ray-address", help="join this Ray cluster (e.g. auto or ray://head:10001)")
@@ -50,7 +55,7 @@ def run_run(args: argparse.Namespace) -> int:
         return 0
     from vantage.pipeline.run import run_pipeline
 
-    results = run_pipeline(cfg, out, resume=args.resume)
+    results = run_pipeline(cfg, out, resume=args.resume, recompute_stale=args.recompute_stale)
     for table in ("table1", "table2"):
         if results["tables"].get(table):
             from vantage.report import tables_markdown

@@ -14,7 +14,7 @@ import warnings
 from pathlib import Path
 from types import ModuleType
 
-from vantage.errors import VantageError
+from vantage.errors import VantageError, validation_message
 
 
 def _load() -> ModuleType:
@@ -162,9 +162,7 @@ def _optimizer_config(args: argparse.Namespace):
     try:
         return preset_config(args.preset, **over)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        where = ".".join(str(x) for x in err["loc"]) or "config"
-        raise VantageError(f"invalid setting {where}: {err['msg']}") from None
+        raise VantageError(f"invalid setting {validation_message(exc)}") from None
 
 
 def run_create(args: argparse.Namespace) -> int:

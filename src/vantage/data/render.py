@@ -9,7 +9,6 @@ any number of workers, and a repeated call with the same inputs finds the file i
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from dataclasses import dataclass
@@ -20,10 +19,11 @@ import h5py
 import mujoco
 import numpy as np
 
+from vantage import protocols
 from vantage.data.hdf5 import FORMAT_VERSION, IMAGE_KEY, demo_names, env_args, open_dataset, validate
 from vantage.errors import VantageError
 from vantage.execution import map_ordered
-from vantage.fileio import atomic_path, file_digest
+from vantage.fileio import atomic_path, file_digest, json_digest, seal, verified
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, ROBOSUITE_PROFILE, check_profile
 from vantage.sim.render import FastRenderer
 from vantage.sim.tasks import get_task
@@ -43,7 +43,9 @@ def render_key(source_digest: str, view: Viewpoint, size: int, profile: str) -> 
     fields["format"] = FORMAT_VERSION
     if profile != ROBOSUITE_PROFILE:  # files rendered before profiles existed keep their keys
         fields["profile"] = profile
-    return hashlib.sha256(json.dumps(fields).encode()).hexdigest()[:24]
+    if protocols.key_parts("render"):
+        fields["protocol"] = protocols.version("render")
+    return json_digest(fields, 24, sort_keys=False)  # insertion order: the keys of files rendered so far
 
 
 def _existing_key(path: Path) -> str | None:
@@ -156,7 +158,7 @@ def render_dataset(
         frame_count = int(sum(f["data"][n]["states"].shape[0] for n in names))
     check_profile(profile)
     key = render_key(file_digest(source), view, size, profile)
-    if out.exists() and _existing_key(out) == key:
+    if _existing_key(out) == key and verified(out, unsealed_ok=lambda path: _existing_key(path) == key):
         return RenderResult(out, reused=True, demos=len(names), frames=frame_count)
 
     rendered = map_ordered(
@@ -186,4 +188,5 @@ def render_dataset(
         data.attrs["vantage_render_profile"] = profile
         data.attrs["vantage_source"] = source.name
         dst.flush()
+    seal(out)
     return RenderResult(out, reused=False, demos=len(names), frames=frame_count)

@@ -14,12 +14,13 @@ A run folder::
 
 Every key hashes the inputs of its artifact, chained (a fine-tune's key includes π0's key and
 its views), so a resume or a rerun with a larger budget finds every finished artifact, and a
-changed input (another seed, more epochs) gets a new one instead of a stale one.
+changed input (another seed, more epochs) gets a new one instead of a stale one. The keys also
+carry the protocol version of their kind (:mod:`vantage.protocols`), which ``run.json`` records,
+and each artifact its digest (:mod:`vantage.fileio`), checked when it is found again.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import time
@@ -28,6 +29,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from vantage.fileio import json_digest
 from vantage.viewpoints import CameraPath, Viewpoint
 
 Camera = Viewpoint | CameraPath
@@ -35,8 +37,7 @@ Camera = Viewpoint | CameraPath
 
 def content_key(*parts: Any) -> str:
     """A 16-hex-digit SHA-256 of JSON-encoded ``parts`` (stable across runs and machines)."""
-    text = json.dumps(parts, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    return json_digest(parts, 16)
 
 
 def view_name(view: Viewpoint) -> str:

@@ -8,14 +8,14 @@ torch thread: several jobs side by side use the cores better than one job with s
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from vantage import protocols
 from vantage.errors import VantageError
-from vantage.fileio import file_digest, write_json
+from vantage.fileio import file_digest, read_sealed_json, seal, verified, write_sealed_json
 from vantage.pipeline.artifacts import Camera, RunDir, camera_spec, content_key, sorted_views, timed_work
 from vantage.pipeline.config import RunConfig
 from vantage.sim.meshes import ROBOSUITE_PROFILE
@@ -30,8 +30,8 @@ def execute(job: Any) -> Any:
 def demos_key(cfg: RunConfig) -> str:
     """Key of the demonstrations: the expert settings, or the imported file's SHA-256."""
     if cfg.demos.source:
-        return content_key("import", file_digest(cfg.demos.source))
-    return content_key("expert", cfg.task, cfg.demos.episodes, cfg.demos.seed)
+        return content_key("import", file_digest(cfg.demos.source), *protocols.key_parts("demos"))
+    return content_key("expert", cfg.task, cfg.demos.episodes, cfg.demos.seed, *protocols.key_parts("demos"))
 
 
 def base_key(cfg: RunConfig) -> str:
@@ -40,7 +40,7 @@ def base_key(cfg: RunConfig) -> str:
         return content_key("checkpoint", str(Path(p.checkpoint).resolve()))
     profile = [cfg.render_profile] if cfg.render_profile != ROBOSUITE_PROFILE else []  # keys from before profiles stay
     return content_key(demos_key(cfg), cfg.image_size, *profile, p.family, p.preset, p.overrides, p.epochs, p.steps,
-                       cfg.seed)  # fmt: skip
+                       cfg.seed, *protocols.key_parts("render"), *protocols.key_parts("policy"))  # fmt: skip
 
 
 def finetune_key(cfg: RunConfig, views: list[Viewpoint]) -> str:
@@ -56,7 +56,8 @@ def finetune_dir(run: RunDir, cfg: RunConfig, views: list[Viewpoint]) -> Path:
 
 def evaluation_key(cfg: RunConfig, policy_key: str, camera: Camera, rollouts: int, seed: int) -> str:
     """The key of ``rollouts`` evaluation rollouts of a policy from one camera, scenes seeded by ``seed``."""
-    return content_key(policy_key, camera_spec(camera), rollouts, seed, cfg.evaluation.horizon, cfg.image_size)
+    return content_key(policy_key, camera_spec(camera), rollouts, seed, cfg.evaluation.horizon, cfg.image_size,
+                       *protocols.key_parts("evaluation"))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -74,7 +75,7 @@ class DemosJob:
         run, cfg = RunDir(self.run_dir), self.cfg
         key = demos_key(cfg)
         demos = run.demos(key)
-        if not demos.exists():
+        if not verified(demos, unsealed_ok=_readable_dataset):
             with timed_work(run, "demos", key):
                 demos.parent.mkdir(parents=True, exist_ok=True)
                 if cfg.demos.source:
@@ -87,7 +88,18 @@ class DemosJob:
                     if kept == 0:
                         demos.unlink()
                         raise VantageError(f"the {cfg.task} expert kept 0 of {attempted} demos: check the task")
+                seal(demos)
         return str(render_view(run, key, demos, DEFAULT_VIEW, cfg.image_size, cfg.render_profile, self.workers))
+
+
+def _readable_dataset(path: Path) -> bool:
+    from vantage.data.hdf5 import demo_names, open_dataset
+
+    try:
+        with open_dataset(path) as f:
+            return bool(demo_names(f))
+    except (OSError, KeyError, VantageError):
+        return False
 
 
 def _check_task(path: Path, task: str, source: str) -> None:
@@ -121,7 +133,7 @@ class BaseJob:
     d0: str
 
     def run(self) -> str:
-        from vantage.training import read_checkpoint, train
+        from vantage.training import checkpoint_intact, read_checkpoint, train
 
         cfg, run = self.cfg, RunDir(self.run_dir)
         if cfg.policy.checkpoint:
@@ -131,7 +143,7 @@ class BaseJob:
             return str(ckpt.path)
         key = base_key(cfg)
         out = run.policy("pi0", key)
-        if (out / "policy.json").exists():
+        if checkpoint_intact(out):
             return str(out)
         p = cfg.policy
         overrides = {
@@ -162,6 +174,7 @@ class CandidateJob:
 
     def run(self) -> dict[str, Any]:
         from vantage.finetuning import finetune
+        from vantage.training import checkpoint_intact
 
         cfg, run = self.cfg, RunDir(self.run_dir)
         key = demos_key(cfg)
@@ -170,7 +183,7 @@ class CandidateJob:
                                   for v in sorted_views(self.views)]  # fmt: skip
         ft_key = finetune_key(cfg, list(self.views))
         out = run.policy("ft", ft_key)  # = finetune_dir(run, cfg, views); the key also names the logged work
-        if not (out / "policy.json").exists():
+        if not checkpoint_intact(out):
             with timed_work(run, "finetune", ft_key, views=[v.as_list() for v in self.views]):
                 # D0 ∪ Dθ: the trainer takes the union of the files' train masks (what `dataset merge` writes),
                 # without a copy of D0 per candidate on disk
@@ -208,7 +221,8 @@ class EvaluationJob:
         cfg, run = self.cfg, RunDir(self.run_dir)
         policy_key = read_checkpoint(self.policy).key
         paths = [run.evaluation(evaluation_key(cfg, policy_key, c, self.rollouts, self.seed)) for c in self.cameras]
-        todo = [i for i, p in enumerate(paths) if not p.exists()]
+        records = [read_sealed_json(p) for p in paths]
+        todo = [i for i, r in enumerate(records) if r is None]
         if todo:
             missing = [self.cameras[i] for i in todo]
             # logged once every camera's file is written: a job killed half-way is not counted as done
@@ -222,5 +236,6 @@ class EvaluationJob:
                     record = ev.cameras[j].as_dict()
                     record["rollouts"] = [r for r in ev.rollouts if r["camera"] == j]
                     record["spec"] = camera_spec(self.cameras[i])
-                    write_json(paths[i], record)
-        return [json.loads(p.read_text()) for p in paths]
+                    write_sealed_json(paths[i], record)
+                    records[i] = read_sealed_json(paths[i])
+        return records

@@ -24,6 +24,7 @@ from typing import Any
 import yaml
 from tqdm import tqdm
 
+from vantage import protocols
 from vantage.errors import VantageError
 from vantage.execution import Executor, make_executor
 from vantage.fileio import atomic_path, write_json
@@ -45,11 +46,18 @@ from vantage.study import RigConfig, Study, StudyConfig, Trial
 from vantage.viewpoints import DEFAULT_VIEW, REFERENCE_PATHS, Viewpoint
 
 
-def run_pipeline(cfg: RunConfig, run_dir: str | Path, *, resume: bool = False, progress: bool = True) -> dict:
-    """Run (or resume) the study of ``cfg`` in ``run_dir``; returns the results dict (also written)."""
+def run_pipeline(
+    cfg: RunConfig, run_dir: str | Path, *, resume: bool = False, recompute_stale: bool = False, progress: bool = True
+) -> dict:
+    """Run (or resume) the study of ``cfg`` in ``run_dir``; returns the results dict (also written).
+
+    A folder whose artifacts an older protocol of the code made (:mod:`vantage.protocols`) is refused
+    on ``resume`` unless ``recompute_stale``: then those artifacts' keys no longer match, and they are
+    made again; nothing stale enters the results.
+    """
     run = RunDir(run_dir)
     preflight(cfg)
-    started_at, sittings = _start(run, cfg, resume)
+    started_at, sittings = _start(run, cfg, resume, recompute_stale)
     t0 = time.perf_counter()
     with make_executor(cfg.execution) as executor:
         workers = cfg.execution.workers if cfg.execution.executor == "local" else 1
@@ -71,7 +79,7 @@ def run_pipeline(cfg: RunConfig, run_dir: str | Path, *, resume: bool = False, p
 
     report = write_report(results, run.root)
     finished = {"state": "finished", "started": started_at, "finished": _now(), "report": str(report)}
-    write_json(run.state, {**finished, "sittings": sittings})
+    write_json(run.state, {**finished, "sittings": sittings, "protocols": protocols.current()})
     return results
 
 
@@ -92,7 +100,7 @@ def preflight(cfg: RunConfig) -> None:
         read_checkpoint(cfg.policy.checkpoint)
 
 
-def _start(run: RunDir, cfg: RunConfig, resume: bool) -> tuple[str, list[dict[str, Any]]]:
+def _start(run: RunDir, cfg: RunConfig, resume: bool, recompute_stale: bool) -> tuple[str, list[dict[str, Any]]]:
     """Claim ``run`` for this config: a new folder, or (with ``resume``) a run started before.
 
     Returns when the run first started and its sittings so far, this one last: each sitting is
@@ -109,13 +117,22 @@ def _start(run: RunDir, cfg: RunConfig, resume: bool) -> tuple[str, list[dict[st
         state = json.loads(run.state.read_text())
         started = state.get("started", started)
         sittings = list(state.get("sittings", []))
+        stale = protocols.stale(state.get("protocols"))
+        if stale and not recompute_stale:
+            kinds = ", ".join(f"{kind} (made with protocol {old}, now {new})" for kind, (old, new) in stale.items())
+            raise VantageError(
+                f"{run.root} holds artifacts an older version of the code made: {kinds}; "
+                "pass --recompute-stale to make them again, or choose another --out"
+            )
         if run.config.exists() and yaml.safe_load(run.config.read_text()) != cfg.model_dump(mode="json"):
             print(f"note: the config differs from {run.config.name}: finished work with the same inputs is reused",
                   file=sys.stderr)  # fmt: skip
     with atomic_path(run.config) as tmp:
         tmp.write_text(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False))
     sittings.append({"started": _now(), "finished": None, "wall_seconds": None})
-    write_json(run.state, {"state": "running", "started": started, "sittings": sittings})
+    write_json(
+        run.state, {"state": "running", "started": started, "sittings": sittings, "protocols": protocols.current()}
+    )
     return started, sittings
 
 
@@ -135,7 +152,8 @@ def _open_study(run: RunDir, cfg: RunConfig, entry: StrategyEntry) -> Study:
     optimizer = cfg.strategy_config(entry)
     ev = cfg.evaluation
     objective = ([v.as_list() for v in ev.objective_views()], ev.rollouts, ev.seed, ev.horizon)
-    key = content_key(optimizer.model_dump(mode="json"), base_key(cfg), objective, cfg.finetune.model_dump())
+    key = content_key(optimizer.model_dump(mode="json"), base_key(cfg), objective, cfg.finetune.model_dump(),
+                      *protocols.key_parts("evaluation"))  # fmt: skip
     path = run.study(entry.name, key)
     if path.exists():
         return Study.open(path)

@@ -35,7 +35,7 @@ import numpy as np
 import torch
 from pydantic import BaseModel, ConfigDict, Field
 
-from vantage.errors import VantageError
+from vantage.errors import VantageError, validation_message
 
 
 @dataclass(frozen=True)
@@ -232,6 +232,4 @@ def _validated(model: type[BaseModel], values: dict[str, Any], what: str) -> Any
     try:
         return model(**values)
     except ValueError as exc:  # pydantic.ValidationError
-        first = exc.errors()[0] if hasattr(exc, "errors") else {"loc": ("?",), "msg": str(exc)}
-        key = ".".join(str(p) for p in first["loc"])
-        raise VantageError(f"{what}: {key}: {first['msg']}") from None
+        raise VantageError(f"{what}: {validation_message(exc)}") from None

@@ -360,7 +360,8 @@ class DiffusionPolicy(Policy):
 
 
 # cpu: ~190 samples/s at 84 px with one torch thread here: 50 Lift demos (~2,600 samples) × 20 epochs ≈ 4–5 min
-# (two threads on this busy shared machine were ~25× slower). paper: the paper's settings, for GPUs.
+# (one thread: see execution.torch_threads for what two cost on a shared 2-core machine). paper: the paper's
+# settings, for GPUs.
 PRESETS: dict[str, dict[str, Any]] = {
     "cpu": {
         "encoder": "small_conv",
