@@ -1,7 +1,8 @@
 """Crash-safe file writing, and artifacts that can prove they are whole.
 
 Writing goes to a temporary path beside the target, then renames: a reader never sees a
-half-written file, either the old file (or none) or the new one. An artifact that is reused later
+half-written file, either the old file (or none) or the new one; a full disk is one line naming the
+file, and leaves nothing behind. An artifact that is reused later
 records its digest when written (a ``<name>.sha256`` file beside it, or a ``sha256`` field inside
 a JSON record), and reuse checks it: a file truncated or edited since is recomputed, never used.
 """
@@ -9,6 +10,7 @@ a JSON record), and reuse checks it: a file truncated or edited since is recompu
 from __future__ import annotations
 
 import contextlib
+import errno
 import hashlib
 import json
 import os
@@ -19,6 +21,25 @@ from pathlib import Path
 from typing import Any
 
 from vantage.errors import VantageError
+
+#: errno values that mean the *writing* side failed (not the data being read)
+_WRITE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG}
+
+
+def is_write_failure(exc: BaseException) -> bool:
+    """Whether ``exc`` says the disk refused a write (full, over quota, read-only, file too large).
+
+    h5py reports a failed write as an ``OSError`` without ``errno`` but with the C library's message.
+    """
+    return isinstance(exc, OSError) and (
+        exc.errno in _WRITE_ERRNOS or any(os.strerror(e) in str(exc) for e in _WRITE_ERRNOS)
+    )
+
+
+def write_failure(target: str | os.PathLike[str], exc: BaseException) -> VantageError:
+    """The one-line error for a write of ``target`` the disk refused."""
+    reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc).splitlines()[0][:120]
+    return VantageError(f"cannot write {target}: {reason}: free some space or write somewhere else (nothing was kept)")
 
 
 @contextlib.contextmanager
@@ -41,6 +62,10 @@ def atomic_path(target: str | os.PathLike[str], suffix: str = ".tmp") -> Iterato
         yield tmp
         tmp.chmod(0o666 & ~_umask())  # mkstemp makes 0600; give the file the permissions open() would
         os.replace(tmp, target)
+    except OSError as exc:
+        if is_write_failure(exc):
+            raise write_failure(target, exc) from None
+        raise
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()

@@ -37,7 +37,7 @@ from tqdm import tqdm
 from vantage import protocols
 from vantage.errors import VantageError
 from vantage.execution import torch_threads
-from vantage.fileio import file_digest, json_digest, write_json
+from vantage.fileio import file_digest, is_write_failure, json_digest, write_failure, write_json
 from vantage.policies import get_family
 from vantage.policies.base import ObsSpec, Policy
 from vantage.policies.batches import batch_loader, infinite_batches, spec_of_dataset, training_dataset
@@ -139,6 +139,10 @@ def write_checkpoint(
             shutil.rmtree(old, ignore_errors=True)
         else:
             os.replace(tmp, out)
+    except OSError as exc:
+        if is_write_failure(exc):
+            raise write_failure(out, exc) from None
+        raise
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)

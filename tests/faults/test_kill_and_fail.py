@@ -137,15 +137,15 @@ def test_a_full_disk_while_writing_leaves_no_file_that_looks_complete(lift_raw, 
 
     with monkeypatch.context() as patch:
         patch.setattr(Path, "write_text", no_space)
-        with pytest.raises(OSError, match="No space"):
+        with pytest.raises(VantageError, match=r"cannot write .*eval.json: No space left on device: free some space"):
             write_sealed_json(tmp_path / "eval.json", {"successes": 1, "trials": 1})
     with monkeypatch.context() as patch:
         patch.setattr(h5py.Group, "create_dataset", no_space)
-        with pytest.raises(OSError, match="No space"):
+        with pytest.raises(VantageError, match=r"cannot write .*view.hdf5: No space left on device"):
             render_dataset(lift_raw, Viewpoint(30, 0), tmp_path / "view.hdf5", size=16, progress=False)
     with monkeypatch.context() as patch:
         patch.setattr(torch, "save", no_space)
-        with pytest.raises(OSError, match="No space"):
+        with pytest.raises(VantageError, match=r"cannot write .*pi0: No space left on device"):
             tiny = {"batch_size": 8, "feature_dim": 16, "keypoints": 8, "actor_layers": (32, 32), "steps": 2}
             train("bc", "cpu", [lift_default], tmp_path / "pi0", overrides={**tiny, "crop": None}, progress=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == [], "a failed write left a file behind"

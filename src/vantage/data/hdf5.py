@@ -27,6 +27,7 @@ import h5py
 import numpy as np
 
 from vantage.errors import VantageError
+from vantage.fileio import is_write_failure
 
 IMAGE_KEY = "agentview_image"
 LOW_DIM_KEYS = ("robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos", "object")
@@ -48,6 +49,8 @@ def open_dataset(path: str | os.PathLike[str], mode: str = "r") -> Iterator[h5py
     try:
         yield handle
     except (KeyError, OSError) as exc:
+        if is_write_failure(exc):  # a file written meanwhile ran out of space: not this dataset's fault
+            raise
         raise VantageError(f"{path}: unreadable content ({_short(exc)}): regenerate or re-download it") from None
     finally:
         handle.close()
