@@ -31,7 +31,7 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
-from typing import Any, Literal, Protocol
+from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 import numpy as np
 
@@ -41,14 +41,11 @@ from vantage.sim.meshes import ROBOSUITE_PROFILE
 from vantage.sim.tasks import get_task
 from vantage.viewpoints import H_RANGE, V_RANGE, CameraPath, Viewpoint
 
+if TYPE_CHECKING:
+    from vantage.sim.env import Actor
+
 EVAL_SEED_BASE = 1_000_000_000
 NoiseKind = Literal["gaussian", "uniform"]
-
-
-class Actor(Protocol):
-    def reset(self) -> None: ...
-
-    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray: ...
 
 
 class PolicySource(Protocol):
@@ -102,21 +99,10 @@ class ExpertPolicy:
     def build(self, env: Any) -> Actor:
         from vantage.sim.experts import make_expert
 
-        return _BoundExpert(make_expert(self.task), env)
+        return make_expert(self.task, env)
 
     def describe(self) -> str:
         return f"expert:{self.task}"
-
-
-class _BoundExpert:
-    def __init__(self, expert: Any, env: Any) -> None:
-        self.expert, self.env = expert, env
-
-    def reset(self) -> None:
-        self.expert.reset(self.env)
-
-    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        return self.expert.act(self.env, obs)
 
 
 @dataclass(frozen=True)

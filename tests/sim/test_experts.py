@@ -18,7 +18,7 @@ SEEDS = (0, 1, 2)
 def recorded(request) -> tuple[ViewpointEnv, dict[int, Episode]]:
     """One environment per task and its expert's episodes on a few seeds (shared: episodes cost seconds)."""
     env = ViewpointEnv(request.param, seed=0, images=False)
-    expert = make_expert(request.param)
+    expert = make_expert(request.param, env)
     records = {seed: record_episode(env, expert, seed) for seed in SEEDS}
     yield env, records
     env.close()
@@ -69,7 +69,7 @@ def test_recorded_state_and_obs_come_before_each_action(recorded):
 
 def test_same_seed_gives_identical_actions_and_states(recorded):
     env, records = recorded
-    again = record_episode(env, make_expert(env.task.name), SEEDS[0])
+    again = record_episode(env, make_expert(env.task.name, env), SEEDS[0])
     first = records[SEEDS[0]]
     assert np.array_equal(again.actions, first.actions)
     assert np.array_equal(again.states, first.states)
@@ -97,7 +97,7 @@ def test_replaying_actions_from_the_first_state_reproduces_the_states(recorded):
 
 def test_expert_holds_still_after_success(recorded):
     env, records = recorded
-    expert = make_expert(env.task.name)
+    expert = make_expert(env.task.name, env)
     record = record_episode(env, expert, SEEDS[2], hold=5)
     assert len(record) == len(records[SEEDS[2]]) + 5
     assert np.all(record.actions[-5:, :6] == 0.0)
@@ -107,13 +107,13 @@ def test_expert_holds_still_after_success(recorded):
 def test_an_empty_grasp_goes_back_to_approach(recorded):
     """Closing on nothing (here: in the air, far above the object) must not carry on to lift."""
     env, _ = recorded
-    expert = make_expert(env.task.name)
+    expert = make_expert(env.task.name, env)
     obs = env.reset(seed=SEEDS[0])
-    expert.reset(env)
+    expert.reset()
     expert._goto("grasp")
     phases = []
     for _ in range(expert.grasp_steps + 1):
-        obs, *_ = env.step(expert.act(env, obs))
+        obs, *_ = env.step(expert.act(obs))
         phases.append(expert.phase)
     assert phases[-1] == "approach"
     assert "lift" not in phases
@@ -121,10 +121,39 @@ def test_an_empty_grasp_goes_back_to_approach(recorded):
 
 def test_unknown_task_is_a_vantage_error():
     with pytest.raises(VantageError, match="no scripted expert"):
-        make_expert("Stack")
+        make_expert("Stack", None)
 
 
 def test_nearest_equivalent_picks_the_closest_symmetric_angle():
     assert nearest_equivalent(0.1, np.pi / 2, np.pi / 2) == pytest.approx(0.1 + np.pi / 2)
     assert nearest_equivalent(-3.0, 0.0, 2 * np.pi) == pytest.approx(-3.0)
     assert nearest_equivalent(3.0, -3.0, 2 * np.pi) == pytest.approx(3.0 - 2 * np.pi)
+
+
+def test_experts_read_the_scene_only_through_the_envs_readings():
+    """No robosuite field in the experts: the env's readings are the one place that knows them."""
+    import inspect
+
+    from vantage.sim import experts
+
+    source = inspect.getsource(experts)
+    for field in ("env.sim", "env.env", "_ref_", "robots[", "body_id", "getattr("):
+        assert field not in source, f"sim/experts.py reaches past the env's readings: {field!r}"
+
+
+def test_env_readings_match_robosuites_own_fields(recorded):
+    env, _ = recorded
+    env.reset(seed=SEEDS[0])
+    robot = env.env.robots[0]
+    fingers = env.sim.data.qpos[robot._ref_gripper_joint_pos_indexes["right"]]
+    assert env.finger_opening() == pytest.approx(float(fingers[0] - fingers[1]), abs=0)
+    pos, rot = env.grip_site_pose()
+    site = env.sim.model.site_name2id("gripper0_right_grip_site")
+    assert np.array_equal(pos, env.sim.data.site_xpos[site]) and np.allclose(rot @ rot.T, np.eye(3))
+    pos[0] += 1.0  # a copy: editing it leaves the simulation alone
+    assert not np.allclose(env.grip_site_pose()[0], pos)
+    if env.task.name == "PickPlaceCan":
+        assert env.placement_goal("can").shape == (3,)
+    else:
+        with pytest.raises(VantageError, match="has no placement goals"):
+            env.placement_goal("can")

@@ -33,7 +33,7 @@ class _Collector:
         from vantage.sim.experts import make_expert
 
         self.env = ViewpointEnv(task, seed=seed, images=False)
-        self.expert = make_expert(task)
+        self.expert = make_expert(task, self.env)
         self.seed = seed
 
     def record(self, index: int) -> Episode:

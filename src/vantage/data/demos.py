@@ -12,7 +12,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import h5py
 import numpy as np
@@ -47,27 +47,20 @@ def low_dim(obs: dict[str, Any]) -> dict[str, np.ndarray]:
     return {key: np.asarray(obs[_OBS_SOURCE.get(key, key)], dtype=np.float64) for key in LOW_DIM_KEYS}
 
 
-class Demonstrator(Protocol):
-    """Anything that acts from simulator state: the scripted experts, or a test's random policy."""
-
-    def reset(self, env: Any) -> None: ...
-
-    def act(self, env: Any, obs: dict[str, Any]) -> np.ndarray: ...
-
-
-def record_episode(env: Any, policy: Demonstrator, seed: int, *, hold: int = 0) -> Episode:
-    """Roll out ``policy`` in a :class:`~vantage.sim.env.ViewpointEnv` from the scene of ``seed``.
+def record_episode(env: Any, policy: Any, seed: int, *, hold: int = 0) -> Episode:
+    """Roll out ``policy`` (an :class:`~vantage.sim.env.Actor` acting in ``env``, e.g. a scripted
+    expert) in a :class:`~vantage.sim.env.ViewpointEnv` from the scene of ``seed``.
 
     The episode ends at success (after ``hold`` more steps, so the success is stable in the
     data) or at the task horizon.
     """
     obs = env.reset(seed=seed)
-    policy.reset(env)
+    policy.reset()
     xml = env.sim.model.get_xml()
     states, actions, rewards, dones, observed = [], [], [], [], []
     success, after = False, 0
     for _ in range(env.task.horizon):
-        action = np.asarray(policy.act(env, obs), dtype=np.float64)
+        action = np.asarray(policy.act(obs), dtype=np.float64)
         states.append(env.get_state())
         observed.append(low_dim(obs))
         obs, reward, done, _ = env.step(action)

@@ -10,13 +10,19 @@ with an OSC_POSE arm) and owns three things robosuite gets wrong for Vantage:
   reseeding ``env.rng`` alone does nothing; :func:`seed_robosuite_env` reseeds them all;
 * speed: images come from :class:`~vantage.sim.render.FastRenderer` (or, for checks,
   from robosuite's own camera observation with ``renderer="robosuite"``).
+
+It also offers the few readings of privileged state the scripted experts act on (the grip site's
+pose and velocity, the fingers' opening, a body's pose, a site's position, a pick-and-place
+goal), so that this module is the one that knows robosuite's robot and task fields.
+
+Whatever acts in it (a scripted expert, a trained policy) is an :class:`Actor`.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Iterator
-from typing import Any, Literal
+from typing import Any, Literal, Protocol
 
 import mujoco
 import numpy as np
@@ -29,6 +35,19 @@ from vantage.viewpoints import DEFAULT_VIEW, CameraPath, CameraPose, Viewpoint
 
 IMAGE_KEY_SUFFIX = "_image"
 RendererName = Literal["fast", "robosuite"]
+
+
+class Actor(Protocol):
+    """What acts in an environment, one episode at a time: recorded demonstrators and evaluated policies.
+
+    ``reset`` starts an episode (after the environment's own reset); ``act`` maps its observation
+    to the next action. A scripted expert is bound to its environment when it is made, so it reads
+    privileged state there; a policy sees only the observation.
+    """
+
+    def reset(self) -> None: ...
+
+    def act(self, obs: dict[str, Any]) -> np.ndarray: ...
 
 
 def make_robosuite_env(task: TaskSpec, *, seed: int, image_size: int | None, hard_reset: bool = False) -> Any:
@@ -261,6 +280,45 @@ class ViewpointEnv:
 
     def is_success(self) -> bool:
         return bool(self.env._check_success())
+
+    # ----------------------------------------------------------------- readings (privileged state)
+    # World frame, metres and rotation matrices; copies, so a caller cannot edit the simulation.
+
+    def grip_site_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Position (3,) and orientation (3 × 3: x closes the fingers, z is the approach) of the grip site."""
+        sid = self._robot.eef_site_id["right"]
+        return np.array(self.sim.data.site_xpos[sid]), np.array(self.sim.data.site_xmat[sid]).reshape(3, 3)
+
+    def grip_site_velocity(self) -> np.ndarray:
+        """The grip site's linear velocity (m/s)."""
+        sid = self._robot.eef_site_id["right"]
+        return np.array(self.sim.data.get_site_xvelp(self.sim.model.site_id2name(sid)))
+
+    def finger_opening(self) -> float:
+        """The distance the fingers' joints hold apart (m): ~1 mm closed on nothing, more on an object."""
+        joints = self._robot.gripper["right"].joints
+        q = [self.sim.data.qpos[self.sim.model.get_joint_qpos_addr(name)] for name in joints]
+        return float(q[0] - q[1])
+
+    def body_pose(self, body: str) -> tuple[np.ndarray, np.ndarray]:
+        """Position (3,) and orientation (3 × 3) of the model's body named ``body``."""
+        bid = self.sim.model.body_name2id(body)
+        return np.array(self.sim.data.body_xpos[bid]), np.array(self.sim.data.body_xmat[bid]).reshape(3, 3)
+
+    def site_position(self, site: str) -> np.ndarray:
+        """Position (3,) of the model's site named ``site``."""
+        return np.array(self.sim.data.site_xpos[self.sim.model.site_name2id(site)])
+
+    def placement_goal(self, obj: str) -> np.ndarray:
+        """Where a pick-and-place task wants ``obj`` (e.g. ``"can"``): its compartment's centre (3,)."""
+        placements = getattr(self.env, "target_bin_placements", None)
+        if placements is None:
+            raise VantageError(f"{self.task.name} has no placement goals: only pick-and-place tasks do")
+        return np.array(placements[self.env.object_to_id[obj]], dtype=float)
+
+    @property
+    def _robot(self) -> Any:
+        return self.env.robots[0]
 
     @property
     def action_dim(self) -> int:

@@ -1,14 +1,17 @@
 """Scripted experts: demonstrators that read privileged simulator state (object poses) and act.
 
-One class per task behind one small interface (:class:`ScriptedExpert`): ``reset`` reads the new
-scene, ``act`` returns the next 7-number action for the BASIC composite controller
+One class per task, each an :class:`~vantage.sim.env.Actor` bound to its environment when it is
+made (:func:`make_expert`): ``reset`` reads the new scene, ``act`` returns the next 7-number action
+for the BASIC composite controller
 (OSC_POSE arm, deltas in the robot base frame, which is aligned with the world frame):
 ``[dx, dy, dz]`` × 0.05 m, an axis-angle rotation × 0.5 rad, and the gripper (+1 closes).
 
 Each expert is a small state machine whose phases have readable names (``approach``,
 ``descend``, ``grasp``, ``lift``, …). Every phase servoes the gripper towards a target pose with a
 speed limit, so trajectories are short, smooth and deterministic: the same scene gives the same
-actions. Once the task succeeds the expert holds still.
+actions. Once the task succeeds the expert holds still. The experts read the scene only through
+:class:`~vantage.sim.env.ViewpointEnv`'s readings (grip site, fingers, named bodies and sites,
+placement goals); thresholds are named class attributes whose names end in their unit.
 
 Episodes are recorded by :func:`vantage.data.demos.record_episode` (robomimic's convention: the
 simulator state *before* each action, so T states for T actions).
@@ -17,7 +20,8 @@ simulator state *before* each action, so T states for T actions).
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar, Protocol
+from collections.abc import Callable
+from typing import Any, ClassVar
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -31,13 +35,7 @@ OPEN, CLOSE = -1.0, 1.0
 EMPTY_HAND = 0.01  # m between the Panda's fingers below which a closed hand holds nothing
 FINGERS_STILL = 2e-4  # m of finger travel in one step below which closing fingers have stopped
 
-
-class ScriptedExpert(Protocol):
-    """A demonstrator: plans from the scene at ``reset`` and returns one action per ``act``."""
-
-    def reset(self, env: ViewpointEnv) -> None: ...
-
-    def act(self, env: ViewpointEnv, obs: dict[str, Any]) -> np.ndarray: ...
+Phase = Callable[[], np.ndarray]  # one step of a phase: the action
 
 
 # --------------------------------------------------------------------------- geometry
@@ -74,10 +72,6 @@ def _limit(vector: np.ndarray, norm: float) -> np.ndarray:
     return vector * (norm / length) if length > norm else vector
 
 
-def body_rotation(sim: Any, body_id: int) -> np.ndarray:
-    return np.array(sim.data.body_xmat[body_id]).reshape(3, 3)
-
-
 # --------------------------------------------------------------------------- base machine
 
 
@@ -88,118 +82,123 @@ class _PhaseExpert:
     fingers open, yaw set), ``descend`` (slowly, to the grasp point) and ``grasp`` (close and
     wait). An empty grasp, or an object that slips out later, sends the machine back to
     ``approach`` with a fresh plan. Subclasses say where to grasp (``_plan``, ``_grasp_point``)
-    and add their own phases after ``grasp``: one ``_<phase>`` method each, which returns the
-    action and moves on with :meth:`_goto`. Once the task succeeds the phase is ``done``: hold.
+    and add their own phases after ``grasp`` in :meth:`_phases`: one method each, which returns
+    the action and moves on with :meth:`_goto`. Once the task succeeds the phase is ``done``: hold.
     """
 
-    hover = 0.08  # m above the grasp point before descending
-    descend_speed = 0.02  # m per step
+    hover_m = 0.08  # above the grasp point before descending
+    approach_tolerance_m = 0.01  # hovering this close (and this square) ends the approach
+    approach_tolerance_rad = 0.05
+    approach_max_steps = 80
+    descend_speed_m = 0.02  # per step
+    descend_tolerance_m = 0.005
+    descend_max_steps = 50
     grasp_steps = 15  # at most this many steps for the fingers to close
     release_steps = 10  # steps the fingers get to open before retreating
     after_grasp = "lift"  # the phase that follows a good grasp
     done_gripper = CLOSE  # the gripper command while holding still after success
     carrying: frozenset[str] = frozenset({"lift"})  # phases in which the object must be in the hand
 
-    def __init__(self) -> None:
+    def __init__(self, env: ViewpointEnv) -> None:
+        self.env = env
         self.phase = "approach"
         self.phase_steps = 0
         self.last_width = 0.0
         self.rot = down_rotation(math.pi / 2)  # the Panda's home: fingers close along world y
+        self.steps = self._phases()
 
     # -- interface
-    def reset(self, env: ViewpointEnv) -> None:
+    def reset(self) -> None:
         """Read the new scene and start from ``approach``."""
         self._goto("approach")
-        self._plan(env)
+        self._plan()
 
-    def act(self, env: ViewpointEnv, obs: dict[str, Any]) -> np.ndarray:
+    def act(self, obs: dict[str, Any]) -> np.ndarray:
         """The next action (reads privileged simulator state; ``obs`` is not needed)."""
-        if self.phase != "done" and env.is_success():
+        if self.phase != "done" and self.env.is_success():
             self._goto("done")
-        elif self.phase in self.carrying and not self._holding(env):
-            self._regrasp(env)
-        action = np.clip(getattr(self, "_" + self.phase)(env), -1.0, 1.0)
+        elif self.phase in self.carrying and not self._holding():
+            self._regrasp()
+        action = np.clip(self.steps[self.phase](), -1.0, 1.0)
         self.phase_steps += 1
         return action
 
     # -- what subclasses provide
-    def _plan(self, env: ViewpointEnv) -> None:
-        """Read the scene: object ids, the grasp yaw (``self.rot``), goals."""
+    def _phases(self) -> dict[str, Phase]:
+        """Each phase's step by name; a subclass adds its phases after ``grasp`` to these."""
+        return {
+            "approach": self._approach,
+            "descend": self._descend,
+            "grasp": self._grasp,
+            "release": self._release,
+            "done": self._done,
+        }
+
+    def _plan(self) -> None:
+        """Read the scene: the grasp yaw (``self.rot``), goals."""
         raise NotImplementedError
 
-    def _grasp_point(self, env: ViewpointEnv) -> np.ndarray:
+    def _grasp_point(self) -> np.ndarray:
         """Where the grip site closes on the object (world frame)."""
         raise NotImplementedError
 
     # -- shared phases
-    def _approach(self, env: ViewpointEnv) -> np.ndarray:
-        action, dist, angle = self._servo(env, above(self._grasp_point(env), self.hover), self.rot, OPEN)
-        if (dist < 0.01 and angle < 0.05) or self.phase_steps > 80:
+    def _approach(self) -> np.ndarray:
+        action, dist, angle = self._servo(above(self._grasp_point(), self.hover_m), self.rot, OPEN)
+        close = dist < self.approach_tolerance_m and angle < self.approach_tolerance_rad
+        if close or self.phase_steps > self.approach_max_steps:
             self._goto("descend")
         return action
 
-    def _descend(self, env: ViewpointEnv) -> np.ndarray:
-        action, dist, _ = self._servo(env, self._grasp_point(env), self.rot, OPEN, speed=self.descend_speed)
-        if dist < 0.005 or self.phase_steps > 50:
+    def _descend(self) -> np.ndarray:
+        action, dist, _ = self._servo(self._grasp_point(), self.rot, OPEN, speed=self.descend_speed_m)
+        if dist < self.descend_tolerance_m or self.phase_steps > self.descend_max_steps:
             self._goto("grasp")
         return action
 
-    def _grasp(self, env: ViewpointEnv) -> np.ndarray:
+    def _grasp(self) -> np.ndarray:
         # Move on as soon as the fingers have stopped on the object, not after a fixed wait: a
         # policy can see the closed fingers but not a timer, so a fixed wait is unlearnable.
-        width = self._finger_width(env)
+        width = self.env.finger_opening()
         stalled = self.phase_steps > 0 and abs(width - self.last_width) < FINGERS_STILL
         self.last_width = width
         if (stalled and width > EMPTY_HAND) or self.phase_steps >= self.grasp_steps:
-            if self._holding(env):
-                self.grasped_at = self._grip_site(env)[0]
+            if self._holding():
+                self.grasped_at = self.env.grip_site_pose()[0]
                 self._goto(self.after_grasp)
             else:
-                self._regrasp(env)
+                self._regrasp()
         return self._hold(CLOSE)
 
-    def _release(self, env: ViewpointEnv) -> np.ndarray:
+    def _release(self) -> np.ndarray:
         """Open the fingers in place for ``release_steps``, then ``retreat`` (place-and-leave tasks)."""
         if self.phase_steps >= self.release_steps:
             self._goto("retreat")
         return self._hold(OPEN)
 
-    def _done(self, env: ViewpointEnv) -> np.ndarray:
+    def _done(self) -> np.ndarray:
         return self._hold(self.done_gripper)
 
     # -- helpers
     def _goto(self, phase: str) -> None:
+        if phase not in self.steps:
+            raise VantageError(f"{type(self).__name__} has no phase {phase!r}: add it to _phases")
         self.phase = phase
         self.phase_steps = 0
 
-    def _regrasp(self, env: ViewpointEnv) -> None:
-        self._plan(env)
+    def _regrasp(self) -> None:
+        self._plan()
         self._goto("approach")
 
-    def _grip_site(self, env: ViewpointEnv) -> tuple[np.ndarray, np.ndarray]:
-        sid = env.env.robots[0].eef_site_id["right"]
-        return np.array(env.sim.data.site_xpos[sid]), np.array(env.sim.data.site_xmat[sid]).reshape(3, 3)
+    def _hand_speed(self) -> float:
+        return float(np.linalg.norm(self.env.grip_site_velocity()))
 
-    def _hand_velocity(self, env: ViewpointEnv) -> np.ndarray:
-        """The grip site's linear velocity (m/s)."""
-        sid = env.env.robots[0].eef_site_id["right"]
-        return np.array(env.sim.data.get_site_xvelp(env.sim.model.site_id2name(sid)))
-
-    def _hand_speed(self, env: ViewpointEnv) -> float:
-        return float(np.linalg.norm(self._hand_velocity(env)))
-
-    def _finger_width(self, env: ViewpointEnv) -> float:
-        robot = env.env.robots[0]
-        fingers = env.sim.data.qpos[robot._ref_gripper_joint_pos_indexes["right"]]
-        return float(fingers[0] - fingers[1])
-
-    def _holding(self, env: ViewpointEnv) -> bool:
+    def _holding(self) -> bool:
         """Whether the closed fingers stopped on something (an empty hand closes to ~1 mm)."""
-        return self._finger_width(env) > EMPTY_HAND
+        return self.env.finger_opening() > EMPTY_HAND
 
     def _servo(
         self,
-        env: ViewpointEnv,
         target_pos: np.ndarray,
         target_rot: np.ndarray,
         gripper: float,
@@ -219,10 +218,10 @@ class _PhaseExpert:
         not slow down the horizontal alignment. Returns the action and the remaining position (m)
         and orientation (rad) errors.
         """
-        pos, rot = self._grip_site(env)
+        pos, rot = self.env.grip_site_pose()
         delta = np.asarray(target_pos, dtype=float) - pos
         dist = float(np.linalg.norm(delta))
-        delta = gain * delta - damping * self._hand_velocity(env)
+        delta = gain * delta - damping * self.env.grip_site_velocity()
         if z_speed is None:
             delta = _limit(delta, speed)
         else:
@@ -244,19 +243,24 @@ class _PhaseExpert:
 class LiftExpert(_PhaseExpert):
     """Lift the cube: fingers square to its faces, grasp at its centre, lift straight up."""
 
+    cube = "cube_main"  # the cube's body
     grasp_steps = 8
-    lift_height = 0.12
+    grasp_below_centre_m = 0.003
+    lift_height_m = 0.12
+    lift_speed_m = 0.02
 
-    def _plan(self, env: ViewpointEnv) -> None:
-        self.cube_id = env.env.cube_body_id
-        cube_yaw = yaw_of(body_rotation(env.sim, self.cube_id))
+    def _phases(self) -> dict[str, Phase]:
+        return {**super()._phases(), "lift": self._lift}
+
+    def _plan(self) -> None:
+        cube_yaw = yaw_of(self.env.body_pose(self.cube)[1])
         self.rot = down_rotation(nearest_equivalent(cube_yaw, math.pi / 2, math.pi / 2))
 
-    def _grasp_point(self, env: ViewpointEnv) -> np.ndarray:
-        return above(env.sim.data.body_xpos[self.cube_id], -0.003)
+    def _grasp_point(self) -> np.ndarray:
+        return above(self.env.body_pose(self.cube)[0], -self.grasp_below_centre_m)
 
-    def _lift(self, env: ViewpointEnv) -> np.ndarray:
-        action, _, _ = self._servo(env, above(self.grasped_at, self.lift_height), self.rot, CLOSE, speed=0.02)
+    def _lift(self) -> np.ndarray:
+        action, _, _ = self._servo(above(self.grasped_at, self.lift_height_m), self.rot, CLOSE, speed=self.lift_speed_m)
         return action
 
 
@@ -266,46 +270,54 @@ class LiftExpert(_PhaseExpert):
 class PickPlaceCanExpert(_PhaseExpert):
     """Pick the can from the left bin, carry it above the bin walls, lower it into its compartment."""
 
-    hover = 0.10  # the open fingers stay above the bin walls
-    carry_z = 1.05  # grip-site height for the transfer, clear of the bin walls
-    release_z = 0.93  # grip-site height above the target where the can is let go
+    can = "Can_main"  # the can's body
+    hover_m = 0.10  # the open fingers stay above the bin walls
+    grasp_above_centre_m = 0.01
+    carry_z_m = 1.05  # grip-site height for the transfer, clear of the bin walls
+    release_z_m = 0.93  # grip-site height above the target where the can is let go
     # robosuite's target is the compartment's centre, at the edge of the Panda's reach: aim at a
     # point nearer the robot that still leaves the can's radius and a margin to the walls
-    reach_margin = np.array([0.04, 0.05, 0.0])
+    reach_margin_m = np.array([0.04, 0.05, 0.0])
+    lift_speed_m, lift_tolerance_m, lift_max_steps = 0.025, 0.02, 60
+    carry_speed_m, carry_tolerance_m, carry_max_steps = 0.03, 0.015, 120
+    lower_speed_m, lower_tolerance_m, lower_max_steps = 0.02, 0.01, 60
+    retreat_speed_m = 0.02
     grasp_steps = 8
     done_gripper = OPEN
     carrying = frozenset({"lift", "carry", "lower"})
 
-    def _plan(self, env: ViewpointEnv) -> None:
-        e = env.env
-        self.can_id = e.obj_body_id["Can"]
-        self.target = np.array(e.target_bin_placements[e.object_to_id["can"]], dtype=float) - self.reach_margin
+    def _phases(self) -> dict[str, Phase]:
+        return {**super()._phases(), "lift": self._lift, "carry": self._carry, "lower": self._lower,
+                "retreat": self._retreat}  # fmt: skip
+
+    def _plan(self) -> None:
+        self.target = self.env.placement_goal("can") - self.reach_margin_m
         self.rot = down_rotation(math.pi / 2)  # a cylinder: any yaw grips; keep the home one
 
-    def _grasp_point(self, env: ViewpointEnv) -> np.ndarray:
-        return above(env.sim.data.body_xpos[self.can_id], 0.01)
+    def _grasp_point(self) -> np.ndarray:
+        return above(self.env.body_pose(self.can)[0], self.grasp_above_centre_m)
 
-    def _lift(self, env: ViewpointEnv) -> np.ndarray:
-        target = np.array([*self.grasped_at[:2], self.carry_z])
-        action, dist, _ = self._servo(env, target, self.rot, CLOSE, speed=0.025)
-        if dist < 0.02 or self.phase_steps > 60:
+    def _lift(self) -> np.ndarray:
+        target = np.array([*self.grasped_at[:2], self.carry_z_m])
+        action, dist, _ = self._servo(target, self.rot, CLOSE, speed=self.lift_speed_m)
+        if dist < self.lift_tolerance_m or self.phase_steps > self.lift_max_steps:
             self._goto("carry")
         return action
 
-    def _carry(self, env: ViewpointEnv) -> np.ndarray:
-        action, dist, _ = self._servo(env, [*self.target[:2], self.carry_z], self.rot, CLOSE, speed=0.03)
-        if dist < 0.015 or self.phase_steps > 120:
+    def _carry(self) -> np.ndarray:
+        action, dist, _ = self._servo([*self.target[:2], self.carry_z_m], self.rot, CLOSE, speed=self.carry_speed_m)
+        if dist < self.carry_tolerance_m or self.phase_steps > self.carry_max_steps:
             self._goto("lower")
         return action
 
-    def _lower(self, env: ViewpointEnv) -> np.ndarray:
-        action, dist, _ = self._servo(env, [*self.target[:2], self.release_z], self.rot, CLOSE, speed=0.02)
-        if dist < 0.01 or self.phase_steps > 60:
+    def _lower(self) -> np.ndarray:
+        action, dist, _ = self._servo([*self.target[:2], self.release_z_m], self.rot, CLOSE, speed=self.lower_speed_m)
+        if dist < self.lower_tolerance_m or self.phase_steps > self.lower_max_steps:
             self._goto("release")
         return action
 
-    def _retreat(self, env: ViewpointEnv) -> np.ndarray:
-        action, _, _ = self._servo(env, [*self.target[:2], self.carry_z], self.rot, OPEN, speed=0.02)
+    def _retreat(self) -> np.ndarray:
+        action, _, _ = self._servo([*self.target[:2], self.carry_z_m], self.rot, OPEN, speed=self.retreat_speed_m)
         return action
 
 
@@ -321,9 +333,16 @@ class NutAssemblySquareExpert(_PhaseExpert):
     once the peg is well inside the hole.
     """
 
-    descend_speed = 0.015
-    carry_nut_z = 1.0  # nut-centre height for the transfer (the peg's top is at 0.95)
-    release_nut_z = 0.90  # nut-centre height where the nut is let go around the peg
+    nut, handle, peg_body = "SquareNut_main", "SquareNut_handle_site", "peg1"  # body, site, body
+    descend_speed_m = 0.015
+    carry_nut_z_m = 1.0  # nut-centre height for the transfer (the peg's top is at 0.95)
+    release_nut_z_m = 0.90  # nut-centre height where the nut is let go around the peg
+    centred_m = 0.003  # nut centre this close to the peg's axis counts as over it (the hole leaves ~6 mm)
+    settled_speed_m_s = 0.02  # hand speed below which the nut hangs still over the peg
+    lift_speed_m, lift_tolerance_m, lift_max_steps = 0.02, 0.02, 60
+    carry_speed_m, carry_max_steps = 0.025, 120
+    lower_speed_m, lower_z_speed_m, lower_max_steps = 0.02, 0.01, 80
+    retreat_rise_m, retreat_speed_m = 0.05, 0.02
     # nut yaws at the peg (handle to +y, to the robot, to -y): with the handle pointing away from
     # the robot (+x) the gripper would be beyond the arm's reach
     goal_yaws = (math.pi / 2, math.pi, -math.pi / 2)
@@ -333,66 +352,68 @@ class NutAssemblySquareExpert(_PhaseExpert):
     done_gripper = OPEN
     carrying = frozenset({"lift", "carry", "lower"})
 
-    def _plan(self, env: ViewpointEnv) -> None:
-        e = env.env
-        nut = e.nuts[0]
-        self.nut_id = e.obj_body_id[nut.name]
-        self.handle_id = e.sim.model.site_name2id(nut.important_sites["handle"])
-        self.peg = np.array(e.sim.data.body_xpos[e.peg1_body_id], dtype=float)
-        nut_yaw = yaw_of(body_rotation(e.sim, self.nut_id))
+    def _phases(self) -> dict[str, Phase]:
+        return {**super()._phases(), "lift": self._lift, "carry": self._carry, "lower": self._lower,
+                "retreat": self._retreat}  # fmt: skip
+
+    def _plan(self) -> None:
+        self.peg = self.env.body_pose(self.peg_body)[0]
+        nut_yaw = yaw_of(self.env.body_pose(self.nut)[1])
         # the handle runs along the nut's x axis: close the fingers across it, along the nut's y
         self.rot = down_rotation(nearest_equivalent(nut_yaw + math.pi / 2, math.pi / 2, math.pi))
         goals = [nearest_equivalent(g, nut_yaw, 2 * math.pi) for g in self.goal_yaws]
         self.nut_goal = Rotation.from_euler("z", min(goals, key=lambda g: abs(g - nut_yaw))).as_matrix()
 
-    def _grasp_point(self, env: ViewpointEnv) -> np.ndarray:
-        return np.array(env.sim.data.site_xpos[self.handle_id])
+    def _grasp_point(self) -> np.ndarray:
+        return self.env.site_position(self.handle)
 
-    def _nut_servo(
-        self, env: ViewpointEnv, nut_target: np.ndarray, speed: float, z_speed: float | None = None, **servo: float
-    ) -> tuple[np.ndarray, float]:
+    def _nut_servo(self, nut_target: np.ndarray, speed: float, z_speed: float | None = None, **servo: float
+                   ) -> tuple[np.ndarray, float]:  # fmt: skip
         """The action taking the held nut's centre to ``nut_target``, level and at its goal yaw."""
-        pos, rot = self._grip_site(env)
-        nut_pos = np.array(env.sim.data.body_xpos[self.nut_id])
-        hand_goal = self.nut_goal @ body_rotation(env.sim, self.nut_id).T @ rot  # turns the nut, and the hand with it
+        pos, rot = self.env.grip_site_pose()
+        nut_pos, nut_rot = self.env.body_pose(self.nut)
+        hand_goal = self.nut_goal @ nut_rot.T @ rot  # turns the nut, and the hand with it
         target = pos + (nut_target - nut_pos)
-        action, dist, _ = self._servo(env, target, hand_goal, CLOSE, speed=speed, z_speed=z_speed, **servo)
+        action, dist, _ = self._servo(target, hand_goal, CLOSE, speed=speed, z_speed=z_speed, **servo)
         return action, dist
 
-    def _off_peg(self, env: ViewpointEnv) -> float:
+    def _off_peg(self) -> float:
         """Horizontal distance (m) from the nut's centre to the peg's axis."""
-        return float(np.linalg.norm(env.sim.data.body_xpos[self.nut_id][:2] - self.peg[:2]))
+        return float(np.linalg.norm(self.env.body_pose(self.nut)[0][:2] - self.peg[:2]))
 
-    def _lift(self, env: ViewpointEnv) -> np.ndarray:
-        nut_pos = env.sim.data.body_xpos[self.nut_id]
-        action, dist = self._nut_servo(env, np.array([nut_pos[0], nut_pos[1], self.carry_nut_z]), 0.02)
-        if dist < 0.02 or self.phase_steps > 60:
+    def _lift(self) -> np.ndarray:
+        nut_pos = self.env.body_pose(self.nut)[0]
+        action, dist = self._nut_servo(np.array([nut_pos[0], nut_pos[1], self.carry_nut_z_m]), self.lift_speed_m)
+        if dist < self.lift_tolerance_m or self.phase_steps > self.lift_max_steps:
             self._goto("carry")
         return action
 
-    def _carry(self, env: ViewpointEnv) -> np.ndarray:
-        action, _ = self._nut_servo(env, np.array([*self.peg[:2], self.carry_nut_z]), 0.025, damping=0.1)
-        if (self._off_peg(env) < 0.003 and self._hand_speed(env) < 0.02) or self.phase_steps > 120:
+    def _carry(self) -> np.ndarray:
+        target = np.array([*self.peg[:2], self.carry_nut_z_m])
+        action, _ = self._nut_servo(target, self.carry_speed_m, damping=0.1)
+        settled = self._off_peg() < self.centred_m and self._hand_speed() < self.settled_speed_m_s
+        if settled or self.phase_steps > self.carry_max_steps:
             self._goto("lower")
         return action
 
-    def _lower(self, env: ViewpointEnv) -> np.ndarray:
+    def _lower(self) -> np.ndarray:
         # descend only while the nut is centred on the peg (the hole leaves ~6 mm each side)
-        nut_pos = env.sim.data.body_xpos[self.nut_id]
-        centred = self._off_peg(env) < 0.003
-        z = self.release_nut_z - 0.01 if centred else min(nut_pos[2], self.carry_nut_z)
-        action, _ = self._nut_servo(env, np.array([*self.peg[:2], z]), 0.02, z_speed=0.01, **self.align)
-        if nut_pos[2] < self.release_nut_z or self.phase_steps > 80:
+        nut_pos = self.env.body_pose(self.nut)[0]
+        centred = self._off_peg() < self.centred_m
+        z = self.release_nut_z_m - 0.01 if centred else min(nut_pos[2], self.carry_nut_z_m)
+        target = np.array([*self.peg[:2], z])
+        action, _ = self._nut_servo(target, self.lower_speed_m, z_speed=self.lower_z_speed_m, **self.align)
+        if nut_pos[2] < self.release_nut_z_m or self.phase_steps > self.lower_max_steps:
             self._goto("release")
         return action
 
-    def _retreat(self, env: ViewpointEnv) -> np.ndarray:
-        pos, rot = self._grip_site(env)
-        action, _, _ = self._servo(env, above(pos, 0.05), rot, OPEN, speed=0.02)
+    def _retreat(self) -> np.ndarray:
+        pos, rot = self.env.grip_site_pose()
+        action, _, _ = self._servo(above(pos, self.retreat_rise_m), rot, OPEN, speed=self.retreat_speed_m)
         return action
 
 
-# --------------------------------------------------------------------------- registry and recording
+# --------------------------------------------------------------------------- registry
 
 EXPERTS: dict[str, type[_PhaseExpert]] = {
     "Lift": LiftExpert,
@@ -401,9 +422,10 @@ EXPERTS: dict[str, type[_PhaseExpert]] = {
 }
 
 
-def make_expert(task_name: str) -> ScriptedExpert:
-    """The scripted expert of a task (exact robosuite spelling)."""
+def make_expert(task_name: str, env: ViewpointEnv) -> _PhaseExpert:
+    """The scripted expert of a task (exact robosuite spelling), acting in ``env``."""
     try:
-        return EXPERTS[task_name]()
+        expert = EXPERTS[task_name]
     except KeyError:
         raise VantageError(f"no scripted expert for task {task_name!r}: choose one of {', '.join(EXPERTS)}") from None
+    return expert(env)
