@@ -67,7 +67,9 @@ class RunDir:
 
     @property
     def results(self) -> Path:
-        return self.root / "results.json"
+        from vantage.pipeline.results import RESULTS_FILE
+
+        return self.root / RESULTS_FILE
 
     @property
     def report(self) -> Path:

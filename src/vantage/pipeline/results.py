@@ -10,14 +10,19 @@ at 0% or 100%: 2/2 successes give [34%, 100%], not "100 ± 0".
 
 from __future__ import annotations
 
+import json
 import math
+import os
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
+from vantage.errors import VantageError
 from vantage.optim.strategies import known_strategy, table_strategies
 
-FORMAT = "vantage-run"
-VERSION = 1
+FORMAT = "vantage-run"  # the results file's format tag
+VERSION = 1  # and its version: a reader refuses newer ones
+RESULTS_FILE = "results.json"  # its name in a run folder
 
 TABLE_ROWS = ("default view", "over Θ", "dynamic")
 
@@ -134,3 +139,27 @@ def trial_record(trials: Sequence[Any], policies: dict[int, str]) -> list[dict[s
             }
         )
     return out
+
+
+def load_results(run_dir: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read ``run_dir/results.json`` (or the given file) and check it is a vantage-run results file."""
+    path = Path(run_dir)
+    if path.is_dir() or not path.suffix:
+        path = path / RESULTS_FILE
+    if not path.is_file():
+        raise VantageError(f"no results file {path}: run `vantage run` into this folder first, or give the run folder")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise VantageError(f"{path} is not readable JSON ({exc}): rerun `vantage run` to write it again") from None
+    fmt = data.get("format") if isinstance(data, dict) else None
+    if fmt != FORMAT:
+        raise VantageError(
+            f"{path} is not a vantage-run results file (format {fmt!r}): give the results.json that `vantage run` wrote"
+        )
+    version = data.get("version")
+    if not isinstance(version, int) or version > VERSION:
+        raise VantageError(
+            f"{path} has results version {version!r}, this vantage reads version {VERSION}: upgrade vantage"
+        )
+    return data

@@ -19,14 +19,11 @@ from typing import Any, NamedTuple
 
 import yaml
 
-from vantage.errors import VantageError
 from vantage.fileio import atomic_path
 from vantage.optim.strategies import known_strategy, strategy_class, table_strategies
+from vantage.pipeline.results import load_results  # noqa: F401 - the report's entry point reads results with it
 from vantage.report import figures
 
-RESULTS_FORMAT = "vantage-run"
-RESULTS_VERSION = 1
-RESULTS_FILE = "results.json"
 REPORT_DIR = "report"
 REPORT_FILE = "report.html"
 SUCCESS_MAP = "success_map.png"
@@ -35,33 +32,6 @@ CONVERGENCE = "convergence.png"
 BASE_LABEL = "base π0"
 
 Record = Mapping[str, Any]
-
-
-# --------------------------------------------------------------------------- loading
-
-
-def load_results(run_dir: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read ``run_dir/results.json`` (or the given file) and check it is a vantage-run results file."""
-    path = Path(run_dir)
-    if path.is_dir() or not path.suffix:
-        path = path / RESULTS_FILE
-    if not path.is_file():
-        raise VantageError(f"no results file {path}: run `vantage run` into this folder first, or give the run folder")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise VantageError(f"{path} is not readable JSON ({exc}): rerun `vantage run` to write it again") from None
-    fmt = data.get("format") if isinstance(data, dict) else None
-    if fmt != RESULTS_FORMAT:
-        raise VantageError(
-            f"{path} is not a vantage-run results file (format {fmt!r}): give the results.json that `vantage run` wrote"
-        )
-    version = data.get("version")
-    if not isinstance(version, int) or version > RESULTS_VERSION:
-        raise VantageError(
-            f"{path} has results version {version!r}, this vantage reads version {RESULTS_VERSION}: upgrade vantage"
-        )
-    return data
 
 
 # --------------------------------------------------------------------------- formatting
@@ -500,26 +470,7 @@ def _notes(notes: Sequence[str]) -> str:
     return f'<section class="notes"><h2>Incomplete or missing in these results</h2><ul>{items}</ul></section>'
 
 
-_CSS = """
-body { font-family: system-ui, -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; color: #222;
-       max-width: 1180px; margin: 2em auto; padding: 0 1em; line-height: 1.45; }
-h1 { font-size: 1.6em; margin-bottom: .3em; }
-h2 { border-bottom: 1px solid #ddd; padding-bottom: .2em; margin-top: 1.8em; }
-ul.meta { list-style: none; padding: 0; display: flex; flex-wrap: wrap; gap: .4em 1.6em; color: #444; }
-table { border-collapse: collapse; margin: .6em 0 1.2em; font-size: .92em; }
-th, td { border: 1px solid #d6d6d6; padding: .3em .7em; text-align: right; font-variant-numeric: tabular-nums; }
-thead th { background: #f2f2f2; text-align: center; } tbody th { text-align: left; font-weight: 600; }
-table.trials td:nth-child(3) { text-align: left; }
-tbody tr:nth-child(even) { background: #fafafa; }
-.notes { background: #fff8e5; border: 1px solid #f0d890; padding: .2em 1em; border-radius: 4px; }
-.notes h2 { border: none; font-size: 1.1em; margin-top: .6em; }
-.missing { color: #8a6d00; font-style: italic; } .hint { color: #555; font-size: .9em; }
-figure { margin: 1.2em 0 2em; } figure img { max-width: 100%; height: auto; border: 1px solid #eee; }
-figcaption { color: #555; font-size: .9em; margin-top: .3em; }
-pre { background: #f6f6f6; padding: .8em; overflow-x: auto; font-size: .85em; }
-.views { font-family: ui-monospace, monospace; font-size: .85em; }
-footer { color: #888; font-size: .8em; margin-top: 3em; }
-"""
+_CSS = (Path(__file__).with_name("page.css")).read_text(encoding="utf-8")  # inlined into every page
 
 
 def render_html(results: Record, figs: Sequence[FigureEntry]) -> str:
