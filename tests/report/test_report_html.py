@@ -14,7 +14,8 @@ from report_data import make_results
 
 from vantage.errors import VantageError
 from vantage.report import load_results, tables_markdown, write_report
-from vantage.report.html import format_cell, format_duration, missing_parts
+from vantage.report.notes import missing_parts
+from vantage.report.tables import format_cell, format_duration
 
 
 def _img_sources(page: str) -> list[str]:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import html
 import json
-import math
 import os
 import re
 from collections.abc import Mapping, Sequence
@@ -20,16 +19,15 @@ from typing import Any, NamedTuple
 import yaml
 
 from vantage.fileio import atomic_path
-from vantage.optim.strategies import known_strategy, strategy_class, table_strategies
-from vantage.pipeline.results import load_results  # noqa: F401 - the report's entry point reads results with it
 from vantage.report import figures
+from vantage.report.notes import BASE_LABEL, missing_parts, success_panels, table_absence, usable_snapshots
+from vantage.report.tables import best_columns, cell_mean, format_cell, format_duration, format_views
 
 REPORT_DIR = "report"
 REPORT_FILE = "report.html"
 SUCCESS_MAP = "success_map.png"
 PROGRESSION = "bo_progression.png"
 CONVERGENCE = "convergence.png"
-BASE_LABEL = "base π0"
 
 Record = Mapping[str, Any]
 
@@ -45,66 +43,6 @@ def _e(text: object) -> str:
     return text if isinstance(text, _Html) else html.escape(str(text))
 
 
-def cell_mean(cell: Record | None) -> float | None:
-    """A CELL's mean success in [0, 1] (``mean``, else successes/trials); None when missing."""
-    return figures.stored_rate(cell, "mean") if cell else None
-
-
-def format_cell(cell: Record | None) -> str:
-    """A table cell in percent with one decimal: "mean [low, high]" (the 95% interval), e.g. "25.0 [15.2, 38.2]".
-
-    Results written before the Wilson interval carry a half-width ``ci95`` instead: "58.0 ± 13.7".
-    "—" when missing.
-    """
-    mean = cell_mean(cell)
-    if mean is None:
-        return "—"
-    low, high, ci = (_finite(cell, key) for key in ("low", "high", "ci95"))
-    if low is not None and high is not None:
-        return f"{100 * mean:.1f} [{100 * low:.1f}, {100 * high:.1f}]"
-    if ci is None:
-        return f"{100 * mean:.1f}"
-    return f"{100 * mean:.1f} ± {100 * ci:.1f}"
-
-
-def _finite(record: Record | None, key: str) -> float | None:
-    """``record[key]`` as a finite float; None when missing, None or not finite."""
-    value = record.get(key) if record else None
-    if value is None or not math.isfinite(float(value)):
-        return None
-    return float(value)
-
-
-def _best_columns(row: Sequence[Record | None]) -> set[int]:
-    """Columns holding the highest mean of a row (as printed), when the row has at least two numbers."""
-    means = {i: round(100 * m, 1) for i, c in enumerate(row) if (m := cell_mean(c)) is not None}
-    if len(means) < 2:
-        return set()
-    top = max(means.values())
-    return {i for i, m in means.items() if m == top}
-
-
-def format_views(views: Sequence[Sequence[float]] | None) -> str:
-    """Views as "(30, 15)" or "(30, 15), (−45, 0.5)": at most one decimal, enough for a camera mount."""
-    return ", ".join(f"({_degrees(h)}, {_degrees(v)})" for h, v in views or []) or "—"
-
-
-def _degrees(value: float) -> str:
-    return f"{round(float(value), 1):g}"
-
-
-def format_duration(seconds: float | None) -> str:
-    """A wall time as "12.3 s", "4 min 05 s" or "2 h 03 min"; "not recorded" when None."""
-    if seconds is None or not math.isfinite(float(seconds)):
-        return "not recorded"
-    seconds = float(seconds)
-    if seconds < 60:
-        return f"{seconds:.1f} s"
-    if seconds < 3600:
-        return f"{int(seconds // 60)} min {int(seconds % 60):02d} s"
-    return f"{int(seconds // 3600)} h {int(seconds % 3600 // 60):02d} min"
-
-
 def _rate_text(trial: Record) -> str:
     rate = figures.trial_rate(trial)
     return "—" if rate is None else f"{100 * rate:.1f}"
@@ -115,101 +53,11 @@ def _counts(trial: Record) -> str:
     return "—" if s is None or n is None else f"{s}/{n}"
 
 
-# --------------------------------------------------------------------------- what is missing
-
-
-def _table_needs(key: str) -> tuple[str, ...]:
-    """The strategies whose presence makes a table expected: any of Table 1's, a grouped one of Table 2's."""
-    names = table_strategies(key)
-    return names if key == "table1" else tuple(n for n in names if strategy_class(n).grouped)
-
-
-def _has_surrogate(strat: Record) -> bool:
-    cls = known_strategy(strat.get("strategy"))
-    return cls is not None and cls.surrogate
-
-
-def table_absence(results: Record, key: str) -> str:
-    """Why a table is missing: the run has none of its strategies, or it is not finished yet."""
-    label = "Table 1" if key == "table1" else "Table 2"
-    kinds = {s.get("strategy") for s in results.get("strategies") or []}
-    if results.get("strategies") and not kinds & set(_table_needs(key)):
-        wanted = " / ".join(_table_needs(key))
-        return f"{label} needs a {wanted} strategy in the run (add one to `compare`)."
-    return f"{label} is not in the results yet (it is built once the final evaluations are done)."
-
-
-def missing_parts(results: Record) -> list[str]:
-    """One sentence per part of a full report that these results do not (yet) have."""
-    notes: list[str] = []
-    if results.get("wall_seconds") is None:
-        notes.append("Wall time is not recorded: the run may still be in progress.")
-    if not (results.get("base") or {}).get("final"):
-        notes.append(f"The {BASE_LABEL} policy has no final evaluation yet.")
-    for strat in results.get("strategies") or []:
-        notes += _strategy_gaps(strat)
-    tables = results.get("tables") or {}
-    for key in ("table1", "table2"):
-        if not tables.get(key):
-            notes.append(table_absence(results, key))
-    if not results.get("strategies"):
-        notes.append("The results hold no strategies: no trials, progression or convergence to show.")
-    elif not any(_has_surrogate(s) or _usable_snapshots(s) for s in results["strategies"]):
-        notes.append("No GP snapshots: no strategy of this run fits a GP, so there are no GP-round figures.")
-    if not _success_panels(results):
-        notes.append("No per-view final results: the success map over Θ is omitted.")
-    if not results.get("config"):
-        notes.append("The run config is not recorded.")
-    return notes
-
-
-def _strategy_gaps(strat: Record) -> list[str]:
-    name = strat.get("name", "?")
-    trials = strat.get("trials") or []
-    notes = []
-    if not trials:
-        notes.append(f"Strategy {name} has no trials yet.")
-    for state, what in (("pending", "still pending"), ("failed", "failed")):
-        count = sum(1 for t in trials if t.get("state") == state)
-        if count:
-            notes.append(f"Strategy {name}: {count} trial{'s' * (count != 1)} {what}.")
-    if trials and not strat.get("best"):
-        notes.append(f"Strategy {name} has no best trial yet.")
-    if not strat.get("final"):
-        notes.append(f"Strategy {name} has no final evaluation of its best trial yet.")
-    if _has_surrogate(strat) and not _usable_snapshots(strat):
-        notes.append(f"Strategy {name} has no usable GP snapshots yet.")
-    return notes
-
-
-def _usable_snapshots(strat: Record) -> list[Record]:
-    return [s for s in strat.get("snapshots") or [] if figures.snapshot_arrays(s) is not None]
-
-
 # --------------------------------------------------------------------------- figures
 
 
 def _slug(name: str) -> str:
     return re.sub(r"[^a-z0-9]+", "-", name.lower()).strip("-")[:40] or "strategy"
-
-
-def _success_panels(results: Record) -> dict[str, list[Record]]:
-    """Panel label → per-view list: base π0 first, then each strategy's selected policy."""
-    panels: dict[str, list[Record]] = {}
-    base = (results.get("base") or {}).get("final") or {}
-    if base.get("per_view"):
-        panels[BASE_LABEL] = base["per_view"]
-    for strat in results.get("strategies") or []:
-        final = strat.get("final") or {}
-        if not final.get("per_view"):
-            continue
-        views = figures.trial_views(strat.get("best") or {})
-        where = f"best view {format_views(views)}" if len(views) == 1 else f"{len(views)} views" if views else "best"
-        label = f"{strat.get('name', '?')}, {where}"
-        while label in panels:
-            label += "'"
-        panels[label] = final["per_view"]
-    return panels
 
 
 def _base_rate(results: Record) -> float | None:
@@ -263,7 +111,7 @@ def write_figures(results: Record, out_dir: Path) -> list[FigureEntry]:
     """Write the report's PNGs into ``out_dir``, only those the results have data for."""
     out: list[FigureEntry] = []
     strategies = list(results.get("strategies") or [])
-    if panels := _success_panels(results):
+    if panels := success_panels(results):
         figures.success_map(panels, out_dir / SUCCESS_MAP)
         out.append(FigureEntry(SUCCESS_MAP, *_CAPTIONS[SUCCESS_MAP]))
     if strategies:
@@ -272,7 +120,7 @@ def write_figures(results: Record, out_dir: Path) -> list[FigureEntry]:
         figures.convergence(strategies, out_dir / CONVERGENCE, base_rate=_base_rate(results))
         out.append(FigureEntry(CONVERGENCE, *_CAPTIONS[CONVERGENCE]))
     for strat, name in zip(strategies, _gp_file_names(strategies), strict=True):
-        if snaps := _usable_snapshots(strat):
+        if snaps := usable_snapshots(strat):
             label = str(strat.get("name", "?"))
             figures.gp_rounds(
                 snaps, strat.get("trials") or [], out_dir / name, title=f"{label}: GP posterior per round"
@@ -299,7 +147,7 @@ def _result_table(table: Record) -> str:
     """Table 1 / 2: cells "mean [95% interval]" in percent, the best of each row in bold, counts in the tooltip."""
     rows = []
     for label, cells in zip(table.get("rows") or [], table.get("cells") or [], strict=False):
-        best = _best_columns(cells)
+        best = best_columns(cells)
         out: list[object] = [label]
         for j, cell in enumerate(cells):
             text = _e(format_cell(cell))
@@ -502,38 +350,3 @@ def write_report(results: dict[str, Any], run_dir: str | os.PathLike[str]) -> Pa
     with atomic_path(target, suffix=".html") as tmp:
         tmp.write_text(render_html(results, figs), encoding="utf-8")
     return target
-
-
-# --------------------------------------------------------------------------- markdown
-
-
-def _md(text: object) -> str:
-    return str(text).replace("|", "\\|").replace("\n", " ")
-
-
-def _markdown_table(table: Record) -> list[str]:
-    columns = list(table.get("columns") or [])
-    lines = ["| " + " | ".join(["", *map(_md, columns)]) + " |", "|---|" + "---:|" * len(columns)]
-    for label, cells in zip(table.get("rows") or [], table.get("cells") or [], strict=False):
-        best = _best_columns(cells)
-        texts = [f"**{format_cell(c)}**" if j in best else format_cell(c) for j, c in enumerate(cells)]
-        lines.append("| " + " | ".join([_md(label), *texts]) + " |")
-    return lines
-
-
-def tables_markdown(results: Record) -> str:
-    """Tables 1 and 2 as GitHub markdown (success %, mean [95% interval], best of a row in bold)."""
-    tables = results.get("tables") or {}
-    out: list[str] = []
-    for key, label in (("table1", "Table 1"), ("table2", "Table 2")):
-        table = tables.get(key)
-        if not table:
-            out += [f"*{table_absence(results, key)}*", ""]
-            continue
-        out += [
-            f"**{label}.** {_md(table.get('title', ''))} (success %, mean [95% Wilson interval])",
-            "",
-            *_markdown_table(table),
-            "",
-        ]
-    return "\n".join(out).rstrip() + "\n"

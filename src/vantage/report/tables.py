@@ -1,0 +1,75 @@
+"""Numbers as people read them: table cells with their interval, views, durations.
+
+A table cell is the mean success over cameras with its 95% Wilson interval (see
+:mod:`vantage.pipeline.results`); it prints in percent with one decimal, "25.0 [15.2, 38.2]".
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from vantage.report import figures
+
+Record = Mapping[str, Any]
+
+
+def cell_mean(cell: Record | None) -> float | None:
+    """A CELL's mean success in [0, 1] (``mean``, else successes/trials); None when missing."""
+    return figures.stored_rate(cell, "mean") if cell else None
+
+
+def format_cell(cell: Record | None) -> str:
+    """A table cell in percent with one decimal: "mean [low, high]" (the 95% interval), e.g. "25.0 [15.2, 38.2]".
+
+    Results written before the Wilson interval carry a half-width ``ci95`` instead: "58.0 ± 13.7".
+    "—" when missing.
+    """
+    mean = cell_mean(cell)
+    if mean is None:
+        return "—"
+    low, high, ci = (_finite(cell, key) for key in ("low", "high", "ci95"))
+    if low is not None and high is not None:
+        return f"{100 * mean:.1f} [{100 * low:.1f}, {100 * high:.1f}]"
+    if ci is None:
+        return f"{100 * mean:.1f}"
+    return f"{100 * mean:.1f} ± {100 * ci:.1f}"
+
+
+def _finite(record: Record | None, key: str) -> float | None:
+    """``record[key]`` as a finite float; None when missing, None or not finite."""
+    value = record.get(key) if record else None
+    if value is None or not math.isfinite(float(value)):
+        return None
+    return float(value)
+
+
+def best_columns(row: Sequence[Record | None]) -> set[int]:
+    """Columns holding the highest mean of a row (as printed), when the row has at least two numbers."""
+    means = {i: round(100 * m, 1) for i, c in enumerate(row) if (m := cell_mean(c)) is not None}
+    if len(means) < 2:
+        return set()
+    top = max(means.values())
+    return {i for i, m in means.items() if m == top}
+
+
+def format_views(views: Sequence[Sequence[float]] | None) -> str:
+    """Views as "(30, 15)" or "(30, 15), (−45, 0.5)": at most one decimal, enough for a camera mount."""
+    return ", ".join(f"({_degrees(h)}, {_degrees(v)})" for h, v in views or []) or "—"
+
+
+def _degrees(value: float) -> str:
+    return f"{round(float(value), 1):g}"
+
+
+def format_duration(seconds: float | None) -> str:
+    """A wall time as "12.3 s", "4 min 05 s" or "2 h 03 min"; "not recorded" when None."""
+    if seconds is None or not math.isfinite(float(seconds)):
+        return "not recorded"
+    seconds = float(seconds)
+    if seconds < 60:
+        return f"{seconds:.1f} s"
+    if seconds < 3600:
+        return f"{int(seconds // 60)} min {int(seconds % 60):02d} s"
+    return f"{int(seconds // 3600)} h {int(seconds % 3600 // 60):02d} min"
