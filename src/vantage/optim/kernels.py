@@ -69,6 +69,7 @@ class InputNoiseRBFKernel(RBFKernel):
         return torch.sqrt(ratio).prod(dim=-1, keepdim=True)  # (..., 1, 1)
 
     def forward(self, x1: Tensor, x2: Tensor, diag: bool = False, **params) -> Tensor:
+        """k(x1, x2) of the input-noise SE kernel (``diag``: only the diagonal), as GPyTorch calls it."""
         ell = self.effective_lengthscale()
         x1_ = x1.div(ell)
         x2_ = x2.div(ell)

@@ -45,6 +45,7 @@ class StopState:
     message: str = ""
 
     def as_dict(self) -> dict[str, object]:
+        """The state as a JSON-able dict (what ``vantage study status --json`` prints)."""
         return asdict(self)
 
 
@@ -103,9 +104,11 @@ class _Searcher(Protocol):
     config: Any
     observations: Sequence[Any]
 
-    def fit_model(self, seed: int = 0): ...
+    def fit_model(self, seed: int = 0):
+        """The strategy's surrogate fitted with ``seed``, or None."""
 
-    def search_domain(self) -> torch.Tensor: ...
+    def search_domain(self) -> torch.Tensor:
+        """ν of the views the strategy may suggest (n × 2)."""
 
 
 def strategy_stopping(round_rates: Sequence[Sequence[float]], strategy: _Searcher) -> StopState:

@@ -158,12 +158,15 @@ def preset_config(name: str, **overrides: object) -> StrategyConfig:
 
 @dataclass(frozen=True)
 class Observation:
+    """``successes`` out of ``trials`` rollouts of the policy fine-tuned on ``view``."""
+
     view: Viewpoint
     successes: int
     trials: int
 
     @property
     def rate(self) -> float:
+        """The observed success rate successes / trials."""
         return self.successes / self.trials
 
 

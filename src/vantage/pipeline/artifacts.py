@@ -41,6 +41,7 @@ def content_key(*parts: Any) -> str:
 
 
 def view_name(view: Viewpoint) -> str:
+    """The file stem of a view's render, e.g. ``view_30_m15`` for (30, −15)."""
     return f"view_{view.h:g}_{view.v:g}".replace("-", "m")
 
 
@@ -59,45 +60,57 @@ class RunDir:
 
     @property
     def config(self) -> Path:
+        """The config the run was started with."""
         return self.root / "config.yaml"
 
     @property
     def state(self) -> Path:
+        """The run's state file (phase, sittings, protocols)."""
         return self.root / "run.json"
 
     @property
     def results(self) -> Path:
+        """The results file."""
         from vantage.pipeline.results import RESULTS_FILE
 
         return self.root / RESULTS_FILE
 
     @property
     def report(self) -> Path:
+        """The report folder."""
         return self.root / "report"
 
     @property
     def work_log(self) -> Path:
+        """The log of work actually done."""
         return self.root / "work.jsonl"
 
     def data(self, demos_key: str) -> Path:
+        """The folder of the demos with key ``demos_key`` and their renders."""
         return self.root / "data" / demos_key
 
     def demos(self, demos_key: str) -> Path:
+        """The recorded (or imported) demonstrations of ``demos_key``."""
         return self.data(demos_key) / "demos.hdf5"
 
     def render(self, demos_key: str, view: Viewpoint) -> Path:
+        """The demos of ``demos_key`` rendered from ``view``."""
         return self.data(demos_key) / f"{view_name(view)}.hdf5"
 
     def policy(self, kind: str, key: str) -> Path:
+        """The checkpoint folder of a policy: ``kind`` pi0 or ft, and its key."""
         return self.root / "policies" / f"{kind}-{key}"
 
     def evaluation(self, key: str) -> Path:
+        """The record of one camera's evaluation with key ``key``."""
         return self.root / "evals" / f"{key}.json"
 
     def study(self, name: str, key: str) -> Path:
+        """The study store of the strategy entry ``name`` with key ``key``."""
         return self.root / "studies" / f"{name}-{key}.sqlite"
 
     def relative(self, path: str | os.PathLike[str]) -> str:
+        """``path`` relative to the run folder (how results name artifacts)."""
         return os.path.relpath(Path(path), self.root)
 
     def log_work(self, kind: str, key: str, seconds: float, **extra: Any) -> None:
@@ -127,4 +140,5 @@ def timed_work(run: RunDir, kind: str, key: str, **extra: Any) -> Iterator[None]
 
 
 def sorted_views(views: Sequence[Viewpoint]) -> list[Viewpoint]:
+    """The distinct views of ``views`` in (h, v) order (a fine-tune's key does not depend on order)."""
     return sorted(set(views), key=lambda v: (v.h, v.v))

@@ -113,12 +113,15 @@ class EvaluationSection(_Locked):
         return value
 
     def objective_views(self) -> list[Viewpoint]:
+        """The views the BO objective averages success over."""
         return _view_list(self.views, self.seed)
 
     def final_view_list(self) -> list[Viewpoint]:
+        """The views of the final evaluation (the objective's unless ``final_views`` is given)."""
         return _view_list(self.final_views if self.final_views is not None else self.views, self.seed)
 
     def final_rollout_count(self) -> int:
+        """Rollouts per final view (the objective's unless ``final_rollouts`` is given)."""
         return self.final_rollouts or self.rollouts
 
     def final_scene_seed(self) -> int:
@@ -141,6 +144,7 @@ class SearchSection(_Locked):
 
     @property
     def budget(self) -> int:
+        """Fine-tunes each strategy gets in all: n_init + rounds × q."""
         return self.n_init + self.rounds * self.q
 
 
@@ -227,6 +231,7 @@ class RunConfig(_Locked):
         return 1 if strategy_class(entry.strategy).single_round else 1 + self.study.rounds
 
     def batch_size(self, entry: StrategyEntry, round_index: int) -> int:
+        """Views asked in round ``round_index`` (0: the initial design) of ``entry``."""
         return self.study.n_init if round_index == 0 else self.study.q
 
     def digest(self) -> str:
@@ -249,6 +254,7 @@ def load_config(path: str | Path) -> RunConfig:
 
 
 def config_from_dict(data: Any, where: str = "config") -> RunConfig:
+    """A validated RunConfig from parsed YAML ``data`` (``where`` names the source in errors)."""
     if not isinstance(data, dict):
         raise VantageError(f"{where}: expected a mapping of keys (task, policy, study, …) at the top level")
     try:

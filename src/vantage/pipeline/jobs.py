@@ -35,6 +35,7 @@ def demos_key(cfg: RunConfig) -> str:
 
 
 def base_key(cfg: RunConfig) -> str:
+    """Key of π0: the demos, image size, render profile, family, preset, overrides, length and seed."""
     p = cfg.policy
     if p.checkpoint:
         return content_key("checkpoint", str(Path(p.checkpoint).resolve()))
@@ -44,6 +45,7 @@ def base_key(cfg: RunConfig) -> str:
 
 
 def finetune_key(cfg: RunConfig, views: list[Viewpoint]) -> str:
+    """Key of the fine-tune of π0 on D0 ∪ D(``views``): π0's key, the views, the fine-tune settings, the seed."""
     views = sorted_views(views)
     settings = cfg.finetune_settings().model_dump(mode="json")
     return content_key(base_key(cfg), [v.as_list() for v in views], settings, cfg.seed)
@@ -69,6 +71,7 @@ class DemosJob:
     workers: int = 1
 
     def run(self) -> str:
+        """Record or import the demos (unless found whole) and render D0; D0's path."""
         from vantage.data.collect import collect_demos
         from vantage.data.legacy import import_dataset
 
@@ -133,6 +136,7 @@ class BaseJob:
     d0: str
 
     def run(self) -> str:
+        """Train π0 (unless found whole) or check the configured checkpoint; its folder."""
         from vantage.training import checkpoint_intact, read_checkpoint, train
 
         cfg, run = self.cfg, RunDir(self.run_dir)
@@ -173,6 +177,7 @@ class CandidateJob:
     views: tuple[Viewpoint, ...]
 
     def run(self) -> dict[str, Any]:
+        """Render each view, fine-tune (unless found whole) and evaluate the objective; the observation."""
         from vantage.finetuning import finetune
         from vantage.training import checkpoint_intact
 
@@ -215,6 +220,7 @@ class EvaluationJob:
     seed: int
 
     def run(self) -> list[dict[str, Any]]:
+        """Each camera's record, evaluating only the cameras without a whole one."""
         from vantage.evaluation import CheckpointPolicy, evaluate
         from vantage.training import read_checkpoint
 

@@ -51,6 +51,7 @@ class ObsSpec:
 
     @property
     def low_dim_keys(self) -> tuple[str, ...]:
+        """The low-dim observation keys, in order."""
         return tuple(key for key, _ in self.low_dim)
 
     @property
@@ -59,6 +60,7 @@ class ObsSpec:
         return (self.image_key, *self.low_dim_keys)
 
     def as_dict(self) -> dict[str, Any]:
+        """The spec as JSON-able data (a checkpoint's ``spec``)."""
         return {
             "image_key": self.image_key,
             "image_size": self.image_size,
@@ -69,6 +71,7 @@ class ObsSpec:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ObsSpec:
+        """The spec stored by :meth:`as_dict`."""
         return cls(
             image_key=data["image_key"],
             image_size=int(data["image_size"]),
@@ -198,7 +201,8 @@ class Policy(ABC):
         """Everything needed to restore the weights (and EMA / normalization) with load_state_dict."""
 
     @abstractmethod
-    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`state_dict` returned."""
 
 
 @dataclass(frozen=True)

@@ -63,6 +63,7 @@ class Study:
         return cls(StudyStore.open(Path(path), write))
 
     def close(self) -> None:
+        """Close the file and release the writer lock (if held)."""
         self._store.close()
 
     def __enter__(self) -> Study:

@@ -18,6 +18,7 @@ CSV_COLUMNS = ("id", "h", "v", "state", "strategy", "round", "group", "successes
 
 
 def trials_csv(trials: Sequence[Trial], rig: CameraRig) -> str:
+    """One CSV row per trial of ``trials`` with its view's camera pose on ``rig``."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow([*CSV_COLUMNS, "pos_x", "pos_y", "pos_z", "quat_w", "quat_x", "quat_y", "quat_z"])

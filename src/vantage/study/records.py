@@ -24,9 +24,11 @@ class RigConfig(BaseModel):
 
     @classmethod
     def from_rig(cls, rig: CameraRig) -> RigConfig:
+        """The config of ``rig`` (its default pose and pivots)."""
         return cls(pos=rig.default.pos, quat_wxyz=rig.default.quat_wxyz, pivot_v=rig.pivot_v, pivot_h=rig.pivot_h)
 
     def rig(self) -> CameraRig:
+        """The camera rig this config describes."""
         return CameraRig(CameraPose(self.pos, self.quat_wxyz), pivot_v=self.pivot_v, pivot_h=self.pivot_h)
 
 
@@ -55,9 +57,11 @@ class Trial:
 
     @property
     def success_rate(self) -> float | None:
+        """successes / trials, or None before an observation."""
         return None if self.trials is None or self.successes is None else self.successes / self.trials
 
     def as_dict(self, rig: CameraRig | None = None) -> dict[str, object]:
+        """The trial as JSON-able data; with ``rig``, also the camera pose of its view."""
         out: dict[str, object] = {
             "id": self.id,
             "view": self.view.as_list(),

@@ -71,6 +71,7 @@ class StudyLock:
         self._fd: int | None = None
 
     def acquire(self) -> None:
+        """Take the lock, or raise a one-line VantageError naming the process that holds it."""
         try:
             fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
@@ -91,6 +92,7 @@ class StudyLock:
         self._fd = fd
 
     def release(self) -> None:
+        """Release the lock (a no-op when not held)."""
         if self._fd is not None:
             fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
@@ -166,6 +168,7 @@ class StudyStore:
         return cls(path, conn, config, lock)
 
     def close(self) -> None:
+        """Close the connection and release the writer lock (if held)."""
         self._conn.close()
         if self._lock is not None:
             self._lock.release()
@@ -173,9 +176,11 @@ class StudyStore:
 
     @property
     def writable(self) -> bool:
+        """Whether this store holds the writer lock."""
         return self._lock is not None
 
     def require_writer(self) -> None:
+        """Raise a one-line VantageError unless the store was opened for writing."""
         if self._lock is None:
             raise VantageError("this study was opened read-only: open it with write=True to change it")
 

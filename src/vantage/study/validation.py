@@ -27,6 +27,7 @@ def parse_count(value: object, what: str) -> int:
 
 
 def validate_result(successes: object, trials: object) -> tuple[int, int]:
+    """``(successes, trials)`` as counts with 0 ≤ successes ≤ trials and trials ≥ 1, else VantageError."""
     s, n = parse_count(successes, "successes"), parse_count(trials, "trials")
     if n < 1:
         raise VantageError("trials = 0: an observation needs at least one trial")
