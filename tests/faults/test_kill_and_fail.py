@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 import yaml
 
+from run_records import done_work, finals, observed
 from vantage.errors import VantageError
-from vantage.pipeline.artifacts import RunDir
 from vantage.pipeline.config import config_from_dict
 from vantage.pipeline.run import run_pipeline
 
@@ -35,22 +35,6 @@ TINY = {
     "execution": {"executor": "local", "workers": 2},
 }
 KILLS = 10
-
-
-def observed(results: dict) -> list[tuple]:
-    return [
-        (tuple(map(tuple, t["views"])), t["successes"], t["trials"], t["state"])
-        for s in results["strategies"]
-        for t in s["trials"]
-    ]
-
-
-def finals(results: dict) -> list:
-    return [results["base"]["final"], *[s["final"] for s in results["strategies"]]]
-
-
-def done_work(run_dir: Path) -> collections.Counter:
-    return collections.Counter((w["kind"], w["key"]) for w in RunDir(run_dir).work())
 
 
 @pytest.fixture(scope="module")

@@ -16,6 +16,9 @@ from pathlib import Path
 import pytest
 import yaml
 
+from run_records import done_work as _done_work
+from run_records import finals as _finals
+from run_records import observed as _observed
 from toy_strategy import diagonal_view
 from vantage import protocols
 from vantage.errors import VantageError
@@ -36,23 +39,6 @@ TINY = {
     "study": {"strategy": "vantage", "n_init": 2, "rounds": 1, "q": 1},
     "execution": {"executor": "local", "workers": 2},
 }
-
-
-def _observed(results: dict) -> list[tuple]:
-    """What a study observed, in suggestion order: (views, successes, trials) per fine-tune."""
-    return [
-        (tuple(map(tuple, t["views"])), t["successes"], t["trials"], t["state"])
-        for s in results["strategies"]
-        for t in s["trials"]
-    ]
-
-
-def _finals(results: dict) -> list:
-    return [results["base"]["final"], *[s["final"] for s in results["strategies"]]]
-
-
-def _done_work(run_dir: Path) -> collections.Counter:
-    return collections.Counter((w["kind"], w["key"]) for w in RunDir(run_dir).work())
 
 
 @pytest.fixture(scope="module")

@@ -158,7 +158,8 @@ def render_dataset(
         frame_count = int(sum(f["data"][n]["states"].shape[0] for n in names))
     check_profile(profile)
     key = render_key(file_digest(source), view, size, profile)
-    if _existing_key(out) == key and verified(out, unsealed_ok=lambda path: _existing_key(path) == key):
+    # the key check has just opened the file: an unsealed one that has our key is readable, seal it
+    if _existing_key(out) == key and verified(out, unsealed_ok=lambda _path: True):
         return RenderResult(out, reused=True, demos=len(names), frames=frame_count)
 
     rendered = map_ordered(
