@@ -19,6 +19,7 @@ from vantage.fileio import write_json
 from vantage.pipeline.artifacts import RunDir
 from vantage.pipeline.config import load_config
 from vantage.pipeline.run import run_pipeline
+from vantage.pipeline.run_results import EvaluationSummary, RunResults
 from vantage.report import tables_markdown
 
 DOCS = ROOT / "docs" / "lift_cpu"
@@ -39,23 +40,23 @@ def paper_table() -> str:
     return "\n".join(lines)
 
 
-def compute_minutes(results: dict) -> dict[str, float]:
+def compute_minutes(results: RunResults) -> dict[str, float]:
     """Minutes of work by kind, summed over processes (they run side by side), over every sitting:
-    the run's own work summary (``results["work"]``, from the run folder's work log)."""
-    return {kind: round(entry["seconds"] / 60, 1) for kind, entry in results["work"].items()}
+    the run's own work summary (``results.work``, from the run folder's work log)."""
+    return {kind: round(entry.seconds / 60, 1) for kind, entry in results.work.items()}
 
 
-def held_out(ev: dict) -> str:
+def held_out(ev: EvaluationSummary) -> str:
     """How the final evaluation's scenes relate to the objective's."""
-    seed = ev.get("final_seed", ev["seed"])
-    if seed == ev["seed"]:
+    seed = ev.seed if ev.final_seed is None else ev.final_seed
+    if seed == ev.seed:
         return f"the objective's own scenes (seed {seed}: a selection's over-Θ cell is its search score)"
     return f"held-out scenes (seed {seed})"
 
 
-def wall_note(results: dict) -> str:
+def wall_note(results: RunResults) -> str:
     """The wall time of the recorded sittings (a killed sitting has no end, so it is only counted)."""
-    sittings = results.get("sittings") or []
+    sittings = results.sittings
     done = [s["wall_seconds"] for s in sittings if s.get("wall_seconds") is not None]
     killed = len(sittings) - len(done)
     text = f"wall time {sum(done) / 60:.0f} min over {len(done)} recorded sitting(s)"
@@ -87,22 +88,22 @@ def main() -> None:
         shutil.copyfile(png, DOCS / png.name)
     summary = {
         "config": args.config,
-        "tables": results["tables"],
-        "selected": {s["name"]: s["best"] for s in results["strategies"]},
+        "tables": results.tables.as_json(),
+        "selected": {s.name: s.best.as_json() if s.best else None for s in results.strategies},
         "last_sitting_wall_min": round(wall_min, 1),
         "compute_min_by_kind": minutes,
-        "started": results["created"],
-        "finished": results["finished"],
+        "started": results.created,
+        "finished": results.finished,
         "machine": machine(),
     }
     write_json(RESULTS / "lift_table1.json", summary)
     selected = "; ".join(
-        f"{s['name']}: {s['best']['views']} ({s['best']['successes']}/{s['best']['trials']})"
-        for s in results["strategies"]
-        if s["best"]
+        f"{s.name}: {[list(v) for v in s.best.views]} ({s.best.successes}/{s.best.trials})"
+        for s in results.strategies
+        if s.best
     )
     work = ", ".join(f"{k} {v:.0f} min" for k, v in minutes.items())
-    ev = results["evaluation"]
+    ev = results.evaluation
     markdown = f"""## Lift at CPU scale: the paper's Table 1 and Table 2 (BC, `cpu` preset)
 
 `{reproduce_command("lift_table1.py", parser, args)}` = `vantage run {args.config} --out {args.out} --resume`:
@@ -110,13 +111,13 @@ def main() -> None:
 ({cfg.finetune_settings().describe()}); budget {cfg.study.n_init} initial views + {cfg.study.rounds} rounds of
 {cfg.study.q} for grid, standard and vantage, over the config's 21 candidate mounts; VR-1 and VR-8 are one
 fine-tune each on 1 or 8 random mounts. Every strategy shares π0, the demonstrations and the evaluation seeds.
-Objective (what the search maximizes): {len(ev["views"])} views of grid67 (listed in the config) ×
-{ev["rollouts"]} rollouts, scene seed {ev["seed"]}. The tables re-evaluate π0 and each selection on
-{held_out(ev)}: "over Θ" = the same {len(ev["final_views"])} views × {ev["final_rollouts"]} rollouts,
-"dynamic" = the six moving-camera paths × {ev["final_rollouts"]}, "default view" = (0, 0) × {ev["final_rollouts"]}.
-Cells: success % (mean over cameras) [95% Wilson interval]; the default-view cell is {ev["final_rollouts"]}
+Objective (what the search maximizes): {len(ev.views)} views of grid67 (listed in the config) ×
+{ev.rollouts} rollouts, scene seed {ev.seed}. The tables re-evaluate π0 and each selection on
+{held_out(ev)}: "over Θ" = the same {len(ev.final_views)} views × {ev.final_rollouts} rollouts,
+"dynamic" = the six moving-camera paths × {ev.final_rollouts}, "default view" = (0, 0) × {ev.final_rollouts}.
+Cells: success % (mean over cameras) [95% Wilson interval]; the default-view cell is {ev.final_rollouts}
 rollouts, so its interval is wide.
-Run {results["created"]} → {results["finished"]}; {wall_note(results)}. Work done in this run folder,
+Run {results.created} → {results.finished}; {wall_note(results)}. Work done in this run folder,
 summed over worker processes: {work}.{reused_note(minutes)}
 
 {tables_markdown(results)}

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import subprocess
 import sys
 import tempfile
@@ -26,6 +25,7 @@ from _report import RESULTS, ROOT, machine, reproduce_command, update_section
 from vantage.evaluation import CheckpointPolicy, evaluate
 from vantage.fileio import write_json
 from vantage.pipeline.results import wilson_interval
+from vantage.pipeline.run_results import load_results
 from vantage.viewpoints import DEFAULT_VIEW
 
 WALL_TARGET_MIN = 20.0
@@ -54,7 +54,7 @@ def measure(config: Path, out: Path) -> dict[str, object]:
     output = proc.stdout.read() if proc.stdout else ""
     if proc.returncode != 0:
         raise SystemExit(f"vantage run failed ({proc.returncode}):\n{output[-3000:]}")
-    results = json.loads((out / "results.json").read_text())
+    results = load_results(out)
     return {"wall_s": round(wall, 1), "peak_rss_gb": round(peak / 1e9, 2), "results": results}
 
 
@@ -84,23 +84,23 @@ def main() -> None:
         out = Path(args.keep) if args.keep else Path(tmp) / "run"
         m = measure(config, out)
         results = m.pop("results")
-        strategy = results["strategies"][0]
-        tuned = [out / t["policy"] for t in strategy["trials"] if t["policy"]]
-        at_default = default_view_success([out / results["base"]["policy"], *tuned], args.default_rollouts)
-    base, best = results["base"]["final"], strategy["final"]
+        strategy = results.strategies[0]
+        tuned = [out / t.policy for t in strategy.trials if t.policy]
+        at_default = default_view_success([out / results.base.policy, *tuned], args.default_rollouts)
+    base, best = results.base.final, strategy.final
     record = {
         **m,
         "config": args.config,
-        "work": results["work"],
-        "fine_tunes": len(strategy["trials"]),
-        "base_over_views": base["views"]["mean"],
-        "selected_over_views": best["views"]["mean"] if best else None,
-        "selected_view": strategy["best"]["views"] if strategy["best"] else None,
+        "work": {kind: entry.as_json() for kind, entry in results.work.items()},
+        "fine_tunes": len(strategy.trials),
+        "base_over_views": base.views.mean,
+        "selected_over_views": best.views.mean if best else None,
+        "selected_view": [list(v) for v in strategy.best.views] if strategy.best else None,
         "default_view": {"base": at_default[0], "fine_tunes": at_default[1:]},
         "machine": machine(),
     }
     write_json(RESULTS / "quickstart.json", record)
-    work = ", ".join(f"{k} {v['count']}× {v['seconds'] / 60:.1f} min" for k, v in results["work"].items())
+    work = ", ".join(f"{k} {v.count}× {v.seconds / 60:.1f} min" for k, v in results.work.items())
     wall_min = m["wall_s"] / 60
     ok_wall = "meets" if wall_min <= WALL_TARGET_MIN else "misses"
     ok_mem = "meets" if m["peak_rss_gb"] <= MEMORY_TARGET_GB else "misses"

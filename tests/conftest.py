@@ -14,6 +14,8 @@ from vantage.data.collect import collect_demos
 from vantage.data.render import render_dataset
 from vantage.viewpoints import Viewpoint
 
+TESTS_DIR = Path(__file__).resolve().parent
+
 
 @pytest.fixture(scope="session")
 def lift_raw(tmp_path_factory) -> Path:
@@ -37,3 +39,20 @@ def lift_view(lift_raw: Path) -> Path:
 def lift84(lift_raw: Path) -> Path:
     """The demos at 84 px, the size the paper presets' 76 px crops need."""
     return render_dataset(lift_raw, Viewpoint(0, 0), lift_raw.parent / "view_0_0_84.hdf5", size=84, progress=False).path
+
+
+@pytest.fixture(scope="module")
+def ray_instance():
+    """A local Ray instance started by the caller (one per test module), as a notebook or script would;
+    its workers get tests/ on their path, so they import the tests' module-level job functions."""
+    import ray
+
+    ray.init(
+        num_cpus=2,
+        include_dashboard=False,
+        log_to_driver=False,
+        object_store_memory=100 * 2**20,
+        runtime_env={"env_vars": {"PYTHONPATH": str(TESTS_DIR)}},
+    )
+    yield ray
+    ray.shutdown()

@@ -6,20 +6,17 @@ import collections
 from pathlib import Path
 
 from vantage.pipeline.artifacts import RunDir
+from vantage.pipeline.run_results import FinalSummary, RunResults
 
 
-def observed(results: dict) -> list[tuple]:
+def observed(results: RunResults) -> list[tuple]:
     """What a study observed, in suggestion order: (views, successes, trials, state) per fine-tune."""
-    return [
-        (tuple(map(tuple, t["views"])), t["successes"], t["trials"], t["state"])
-        for s in results["strategies"]
-        for t in s["trials"]
-    ]
+    return [(tuple(t.views), t.successes, t.trials, t.state) for s in results.strategies for t in s.trials]
 
 
-def finals(results: dict) -> list:
+def finals(results: RunResults) -> list[FinalSummary | None]:
     """The final evaluations of π0 and of each strategy's selection."""
-    return [results["base"]["final"], *[s["final"] for s in results["strategies"]]]
+    return [results.base.final, *[s.final for s in results.strategies]]
 
 
 def done_work(run_dir: Path) -> collections.Counter:

@@ -356,22 +356,6 @@ def test_ray_executor_stops_the_instance_it_started_and_reports_bad_requests() -
     assert report["after_close"] is False
 
 
-@pytest.fixture(scope="module")
-def ray_instance():
-    """A local Ray instance started by the caller (this test module), as a notebook or script would."""
-    import ray
-
-    ray.init(
-        num_cpus=2,
-        include_dashboard=False,
-        log_to_driver=False,
-        object_store_memory=100 * 2**20,
-        runtime_env={"env_vars": {"PYTHONPATH": str(TESTS_DIR)}},
-    )
-    yield ray
-    ray.shutdown()
-
-
 def test_ray_gives_the_same_results_as_local(ray_instance) -> None:
     with RayExecutor(workers=2) as executor:
         assert values(list(executor.run(square, JOBS))) == {i: x * x for i, x in enumerate(JOBS)}

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import collections
 import errno
-import json
 import os
 import signal
 import subprocess
@@ -20,6 +19,7 @@ from run_records import done_work, finals, observed
 from vantage.errors import VantageError
 from vantage.pipeline.config import config_from_dict
 from vantage.pipeline.run import run_pipeline
+from vantage.pipeline.run_results import RunResults, load_results
 
 pytestmark = pytest.mark.slow
 
@@ -38,7 +38,7 @@ KILLS = 10
 
 
 @pytest.fixture(scope="module")
-def uninterrupted(tmp_path_factory) -> dict:
+def uninterrupted(tmp_path_factory) -> RunResults:
     return run_pipeline(config_from_dict(TINY), tmp_path_factory.mktemp("whole") / "run", progress=False)
 
 
@@ -68,7 +68,7 @@ def test_sigkill_at_ten_random_moments_resumes_to_the_same_results(uninterrupted
     if not (out / "results.json").exists() or killed == KILLS:
         final = subprocess.run([*command, "--resume"], capture_output=True, text=True)
         assert final.returncode == 0, final.stderr[-2000:]
-    results = json.loads((out / "results.json").read_text())
+    results = load_results(out)
     assert observed(results) == observed(uninterrupted) and finals(results) == finals(uninterrupted)
     work = done_work(out)
     assert max(work.values()) == 1, "a piece of work was done twice"
@@ -79,7 +79,7 @@ def test_a_job_that_raises_is_marked_failed_and_the_run_finishes(uninterrupted, 
     from vantage.pipeline import jobs
 
     real = jobs.CandidateJob.run
-    bad_view = tuple(uninterrupted["strategies"][0]["trials"][1]["views"][0])
+    bad_view = uninterrupted.strategies[0].trials[1].views[0]
 
     def fails_at_one_view(self):
         if tuple(self.views[0].as_list()) == bad_view:
@@ -89,9 +89,9 @@ def test_a_job_that_raises_is_marked_failed_and_the_run_finishes(uninterrupted, 
     monkeypatch.setattr(jobs.CandidateJob, "run", fails_at_one_view)
     cfg = config_from_dict({**TINY, "execution": {"executor": "local", "workers": 1}})  # in-process: sees the patch
     results = run_pipeline(cfg, tmp_path / "run", progress=False)
-    states = [t["state"] for t in results["strategies"][0]["trials"]]
+    states = [t.state for t in results.strategies[0].trials]
     assert states.count("failed") == 1 and states.count("done") == 2
-    assert results["strategies"][0]["final"] is not None and (tmp_path / "run" / "report" / "report.html").exists()
+    assert results.strategies[0].final is not None and (tmp_path / "run" / "report" / "report.html").exists()
 
 
 def test_every_job_of_a_round_failing_stops_the_run_with_one_line(tmp_path, monkeypatch) -> None:

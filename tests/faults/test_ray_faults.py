@@ -2,46 +2,12 @@
 
 from __future__ import annotations
 
-import os
-import time
-from pathlib import Path
-
 import pytest
 
+from fault_jobs import dies_on_two, raises_on_two
 from vantage.execution import LocalExecutor, RayExecutor
 
 pytestmark = pytest.mark.slow
-
-HERE = Path(__file__).resolve().parent
-
-
-def dies_on_two(x: int) -> int:
-    """Job 2's worker process exits mid-job, as an out-of-memory kill or a segfault would end it."""
-    if x == 2:
-        time.sleep(0.2)
-        os._exit(1)
-    return x * 10
-
-
-def raises_on_two(x: int) -> int:
-    if x == 2:
-        raise RuntimeError("injected fault")
-    return x * 10
-
-
-@pytest.fixture(scope="module")
-def ray_instance():
-    import ray
-
-    ray.init(
-        num_cpus=2,
-        include_dashboard=False,
-        log_to_driver=False,
-        object_store_memory=100 * 2**20,
-        runtime_env={"env_vars": {"PYTHONPATH": str(HERE)}},
-    )
-    yield ray
-    ray.shutdown()
 
 
 @pytest.mark.parametrize("job", [dies_on_two, raises_on_two])

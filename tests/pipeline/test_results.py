@@ -40,9 +40,9 @@ def test_wilson_interval_narrows_with_trials_and_contains_the_rate() -> None:
 def test_cell_is_the_mean_over_cameras_with_the_pooled_interval() -> None:
     records = [{"successes": 2, "trials": 2}, {"successes": 0, "trials": 2}, {"successes": 1, "trials": 2}]
     out = cell(records)
-    assert out["successes"] == 3 and out["trials"] == 6
-    assert out["mean"] == pytest.approx(0.5)
-    assert (out["low"], out["high"]) == pytest.approx(wilson_interval(0.5, 6))
+    assert out.successes == 3 and out.trials == 6
+    assert out.mean == pytest.approx(0.5)
+    assert (out.low, out.high) == pytest.approx(wilson_interval(0.5, 6))
     assert cell([]) is None
     every = cell([{"successes": 2, "trials": 2}] * 6)  # all paths succeed: still an honest interval
-    assert every["mean"] == 1.0 and every["high"] == 1.0 and 0.6 < every["low"] < 0.8
+    assert every.mean == 1.0 and every.high == 1.0 and 0.6 < every.low < 0.8

@@ -25,6 +25,7 @@ from vantage.errors import VantageError
 from vantage.pipeline.artifacts import RunDir
 from vantage.pipeline.config import config_from_dict
 from vantage.pipeline.run import run_pipeline
+from vantage.pipeline.run_results import RunResults, load_results
 
 pytestmark = pytest.mark.slow
 
@@ -42,27 +43,28 @@ TINY = {
 
 
 @pytest.fixture(scope="module")
-def local_run(tmp_path_factory) -> tuple[Path, dict]:
+def local_run(tmp_path_factory) -> tuple[Path, RunResults]:
     out = tmp_path_factory.mktemp("local") / "run"
     return out, run_pipeline(config_from_dict(TINY), out, progress=False)
 
 
 def test_local_run_writes_results_and_report(local_run) -> None:
     out, results = local_run
-    (vantage,) = results["strategies"]
-    assert len(vantage["trials"]) == 3 and all(t["state"] == "done" for t in vantage["trials"])
-    assert [t["round"] for t in vantage["trials"]] == [1, 1, 2]
-    assert all(t["trials"] == 2 for t in vantage["trials"])  # 2 objective views x 1 rollout
-    assert len(vantage["snapshots"]) == 1  # the BO round fitted a GP on the two initial views
+    (vantage,) = results.strategies
+    assert len(vantage.trials) == 3 and all(t.state == "done" for t in vantage.trials)
+    assert [t.round for t in vantage.trials] == [1, 1, 2]
+    assert all(t.trials == 2 for t in vantage.trials)  # 2 objective views x 1 rollout
+    assert len(vantage.snapshots) == 1  # the BO round fitted a GP on the two initial views
     for final in _finals(results):
-        assert final["default"]["trials"] == 1
-        assert final["views"]["trials"] == 2 and len(final["per_view"]) == 2
-        assert final["dynamic"]["trials"] == 6 and len(final["per_path"]) == 6
-    assert results["tables"]["table1"]["columns"] == ["base", "vantage"]
-    best = vantage["best"]
-    assert best["rate"] == max(t["rate"] for t in vantage["trials"])
-    assert (out / best["policy"] / "policy.json").exists()
-    assert json.loads((out / "results.json").read_text())["strategies"][0]["trials"] == vantage["trials"]
+        assert final.default.trials == 1
+        assert final.views.trials == 2 and len(final.per_view) == 2
+        assert final.dynamic.trials == 6 and len(final.per_path) == 6
+    assert results.tables.table1.columns == ["base", "vantage"]
+    best = vantage.best
+    assert best.rate == max(t.rate for t in vantage.trials)
+    assert (out / best.policy / "policy.json").exists()
+    assert load_results(out) == results  # the file holds what the run returned
+    assert json.loads((out / "results.json").read_text())["strategies"][0]["trials"] == vantage.as_json()["trials"]
     assert (out / "report" / "report.html").exists()
     work = _done_work(out)
     assert max(work.values()) == 1, "a piece of work was done twice"
@@ -77,7 +79,7 @@ def test_rerun_without_resume_is_refused_and_resume_redoes_nothing(local_run) ->
     before = RunDir(out).work()
     again = run_pipeline(config_from_dict(TINY), out, resume=True, progress=False)
     assert RunDir(out).work() == before
-    assert len(results["sittings"]) == 1 and len(again["sittings"]) == 2  # each sitting is recorded
+    assert len(results.sittings) == 1 and len(again.sittings) == 2  # each sitting is recorded
     assert _observed(again) == _observed(results) and _finals(again) == _finals(results)
 
 
@@ -101,10 +103,10 @@ def test_a_registered_toy_strategy_runs_through_vantage_run(local_run, tmp_path:
     shutil.copytree(out, copy)
     compare = [{"name": "vantage", "strategy": "vantage"}, {"name": "diagonal", "strategy": "diagonal"}]
     both = run_pipeline(config_from_dict({**TINY, "compare": compare}), copy, resume=True, progress=False)
-    toy = next(s for s in both["strategies"] if s["strategy"] == "diagonal")
-    assert [t["views"] for t in toy["trials"]] == [[diagonal_view(k).as_list()] for k in range(3)]
-    assert all(t["state"] == "done" for t in toy["trials"]) and toy["final"] is not None
-    assert both["tables"]["table1"]["columns"] == ["base", "diagonal", "vantage"]  # its table_order: before the method
+    toy = next(s for s in both.strategies if s.strategy == "diagonal")
+    assert [t.views for t in toy.trials] == [[tuple(diagonal_view(k).as_list())] for k in range(3)]
+    assert all(t.state == "done" for t in toy.trials) and toy.final is not None
+    assert both.tables.table1.columns == ["base", "diagonal", "vantage"]  # its table_order: before the method
     assert (copy / "report" / "report.html").exists()
     work = _done_work(copy)
     assert max(work.values()) == 1 and collections.Counter(k for k, _ in work)["finetune"] == 6
@@ -147,14 +149,14 @@ def test_final_seed_reevaluates_on_held_out_scenes_only(local_run, tmp_path: Pat
     held_out = {**TINY, "evaluation": {**TINY["evaluation"], "final_seed": 1}}
     again = run_pipeline(config_from_dict(held_out), copy, resume=True, progress=False)
     assert _observed(again) == _observed(results)  # the search itself is untouched
-    assert again["evaluation"]["final_seed"] == 1 and results["evaluation"]["final_seed"] == 0
+    assert again.evaluation.final_seed == 1 and results.evaluation.final_seed == 0
     new = _done_work(copy) - before
     assert {kind for kind, _ in new} == {"evaluate"}, "only the final evaluation runs again"
     cameras = sum(w["cameras"] for w in RunDir(copy).work()[len(RunDir(out).work()) :])
-    distinct_policies = len({results["base"]["policy"], results["strategies"][0]["best"]["policy"]})
+    distinct_policies = len({results.base.policy, results.strategies[0].best.policy})
     assert cameras == distinct_policies * (2 + 6)  # the final views (the default one among them), 6 paths
     for final in _finals(again):
-        assert final["views"]["trials"] == 2 and final["dynamic"]["trials"] == 6
+        assert final.views.trials == 2 and final.dynamic.trials == 6
 
 
 def test_ray_executor_gives_the_same_study(local_run, tmp_path: Path) -> None:
@@ -190,9 +192,9 @@ def test_sigkill_then_resume_completes_without_redoing_work(local_run, tmp_path:
     assert max(after.values()) == 1, "resume redid finished work"
     assert all(after[k] == 1 for k in before)
     assert sum(kind == "finetune" for kind, _ in after) == 3
-    final = json.loads((out / "results.json").read_text())
+    final = load_results(out)
     assert _observed(final) == _observed(results) and _finals(final) == _finals(results)
-    killed, finished = final["sittings"]  # the killed sitting is kept, with no end
+    killed, finished = final.sittings  # the killed sitting is kept, with no end
     assert killed["finished"] is None and killed["started"] <= finished["started"]
-    assert finished["wall_seconds"] == final["wall_seconds"] > 0
-    assert json.loads((out / "run.json").read_text())["sittings"] == final["sittings"]
+    assert finished["wall_seconds"] == final.wall_seconds > 0
+    assert json.loads((out / "run.json").read_text())["sittings"] == final.sittings

@@ -11,8 +11,17 @@ from matplotlib.figure import Figure
 from PIL import Image
 from report_data import base_success, final, snapshot, trial
 
+from vantage.pipeline.run_results import RunResults, StrategyResult, TrialResult, ViewCount
 from vantage.report import figures
 from vantage.viewpoints import uniform_grid
+
+
+def _trials(*records: dict[str, Any]) -> list[TrialResult]:
+    return [TrialResult.model_validate(r) for r in records]
+
+
+def _per_view(rows: list[dict[str, Any]]) -> list[ViewCount]:
+    return [ViewCount.model_validate(r) for r in rows]
 
 
 def _is_png(path: Path, min_size: tuple[int, int] = (300, 200)) -> tuple[int, int]:
@@ -26,15 +35,16 @@ def _is_png(path: Path, min_size: tuple[int, int] = (300, 200)) -> tuple[int, in
 
 def _calls(results: dict[str, Any], out: Path) -> dict[str, tuple]:
     """Every figure function with its arguments (target path first)."""
-    strategies = results["strategies"]
+    typed = RunResults.of(results)
+    strategies = typed.strategies
     vantage = strategies[1]
-    per_view = {"base π0": results["base"]["final"]["per_view"], "vantage": vantage["final"]["per_view"]}
+    per_view = {"base π0": typed.base.final.per_view, "vantage": vantage.final.per_view}
     return {
         "success_map": (figures.success_map, per_view, out / "success.png"),
-        "bo_progression": (figures.bo_progression, vantage["trials"], out / "bo.png", "vantage"),
+        "bo_progression": (figures.bo_progression, vantage.trials, out / "bo.png", "vantage"),
         "bo_progression_grid": (figures.bo_progression_grid, strategies, out / "bo_grid.png"),
         "convergence": (figures.convergence, strategies, out / "conv.png", 0.2),
-        "gp_rounds": (figures.gp_rounds, vantage["snapshots"], vantage["trials"], out / "gp.png"),
+        "gp_rounds": (figures.gp_rounds, vantage.snapshots, vantage.trials, out / "gp.png"),
     }
 
 
@@ -68,14 +78,14 @@ def test_failed_plot_keeps_the_old_file(results, tmp_path: Path, monkeypatch) ->
     target.write_bytes(b"old")
     monkeypatch.setattr(Figure, "savefig", lambda self, fname, **kw: (_ for _ in ()).throw(RuntimeError("boom")))
     with pytest.raises(RuntimeError):
-        figures.convergence(results["strategies"], target)
+        figures.convergence(RunResults.of(results).strategies, target)
     assert target.read_bytes() == b"old"
     assert [p.name for p in tmp_path.iterdir()] == ["conv.png"]
 
 
 def test_figures_are_independent(results, tmp_path: Path) -> None:
     """Colour scales are not shared between figures (a shared norm once broke the second figure)."""
-    per_view = {"base": results["base"]["final"]["per_view"]}
+    per_view = {"base": RunResults.of(results).base.final.per_view}
     figures.success_map(per_view, tmp_path / "s0.png")
     figures.gp_rounds(results["strategies"][1]["snapshots"][:1], [], tmp_path / "g0.png")
     figures.success_map(per_view, tmp_path / "s1.png")
@@ -86,15 +96,17 @@ def test_edge_cases_still_draw(tmp_path: Path) -> None:
     overhead = [(float(v.h), float(v.v)) for v in uniform_grid(5, 3)]  # five views share the overhead point
     cases = [
         figures.success_map({}, tmp_path / "no_policy.png"),
-        figures.success_map({"one view": final([(0, 0)], base_success)["per_view"]}, tmp_path / "one.png"),
-        figures.success_map({"line": final([(0, 0), (30, 0), (60, 0)], base_success)["per_view"]}, tmp_path / "l.png"),
-        figures.success_map({"grid": final(overhead, base_success)["per_view"]}, tmp_path / "overhead.png"),
+        figures.success_map({"one view": _per_view(final([(0, 0)], base_success)["per_view"])}, tmp_path / "one.png"),
+        figures.success_map(
+            {"line": _per_view(final([(0, 0), (30, 0), (60, 0)], base_success)["per_view"])}, tmp_path / "l.png"
+        ),
+        figures.success_map({"grid": _per_view(final(overhead, base_success)["per_view"])}, tmp_path / "overhead.png"),
         figures.bo_progression([], tmp_path / "no_trials.png", "nothing yet"),
-        figures.bo_progression([trial(1, 1, [(0, 0)], None)], tmp_path / "pending.png", "pending only"),
+        figures.bo_progression(_trials(trial(1, 1, [(0, 0)], None)), tmp_path / "pending.png", "pending only"),
         figures.bo_progression_grid([], tmp_path / "no_strategies.png"),
         figures.convergence([], tmp_path / "no_curves.png"),
         figures.convergence(
-            [{"name": "x", "trials": [trial(1, 1, [(0, 0)], None, state="failed")]}], tmp_path / "f.png"
+            [StrategyResult(name="x", trials=_trials(trial(1, 1, [(0, 0)], None, state="failed")))], tmp_path / "f.png"
         ),
         figures.gp_rounds([], [], tmp_path / "no_snaps.png"),
         figures.gp_rounds(
@@ -144,15 +156,15 @@ def test_theta_axes_put_overhead_on_top() -> None:
 
 
 def test_best_so_far_skips_unfinished_trials() -> None:
-    trials = [
+    trials = _trials(
         trial(1, 1, [(0, 0)], 4),
         trial(2, 1, [(0, 0)], None, state="failed"),
         trial(3, 2, [(0, 0)], 2),
         trial(4, 2, [(0, 0)], 10),
         trial(5, 3, [(0, 0)], None),
-    ]
+    )
     assert figures.best_so_far(trials) == [(1, 0.2), (2, 0.2), (3, 0.5)]
-    assert figures.best_trial(trials)["id"] == 4
+    assert figures.best_trial(trials).id == 4
     assert figures.best_so_far([]) == [] and figures.best_trial([]) is None
 
 
@@ -163,13 +175,13 @@ def test_per_view_rates_pool_repeated_views() -> None:
         {"view": [30, 15], "successes": 1, "trials": 4},
         {"view": [60, 0], "successes": 0, "trials": 0},
     ]
-    views, rates = figures.per_view_rates(rows)
+    views, rates = figures.per_view_rates(_per_view(rows))
     assert views.tolist() == [[0, 0], [30, 15]]
     assert rates.tolist() == [0.4, 0.25]
 
 
 def test_strategy_colours_are_distinct() -> None:
-    strategies = [{"strategy": "vantage"}, {"strategy": "vantage"}, {"strategy": "random"}, {"strategy": "default"}]
+    strategies = [StrategyResult(strategy=s) for s in ("vantage", "vantage", "random", "default")]
     colours = figures.strategy_colours(strategies)
     assert colours[0] == "tab:red" and colours[2] == "tab:blue"
     assert len(set(colours)) == 4
@@ -186,7 +198,7 @@ def test_success_map_fills_a_map_where_every_view_succeeds(tmp_path: Path) -> No
     ones = [{"view": view, "successes": 2, "trials": 2} for view in views]
     zeros = [{"view": view, "successes": 0, "trials": 2} for view in views]
     top, bottom = (253, 231, 37), (68, 1, 84)  # viridis at 1 and at 0
-    full = figures.success_map({"all succeed": ones}, tmp_path / "ones.png")
-    empty = figures.success_map({"all fail": zeros}, tmp_path / "zeros.png")
+    full = figures.success_map({"all succeed": _per_view(ones)}, tmp_path / "ones.png")
+    empty = figures.success_map({"all fail": _per_view(zeros)}, tmp_path / "zeros.png")
     assert _share_of_colour(full, top) > 0.05
     assert _share_of_colour(empty, bottom) > 0.05

@@ -13,6 +13,7 @@ from PIL import Image
 from report_data import make_results
 
 from vantage.errors import VantageError
+from vantage.pipeline.run_results import RunResults
 from vantage.report import load_results, tables_markdown, write_report
 from vantage.report.notes import missing_parts
 from vantage.report.tables import format_cell, format_duration
@@ -221,8 +222,31 @@ def test_a_table_without_its_strategies_says_what_to_add(results) -> None:
 
 def test_load_results_round_trip(results, tmp_path: Path) -> None:
     (tmp_path / "results.json").write_text(json.dumps(results))
-    assert load_results(tmp_path) == results
-    assert load_results(tmp_path / "results.json") == results
+    loaded = load_results(tmp_path)
+    assert isinstance(loaded, RunResults) and loaded == load_results(tmp_path / "results.json")
+    assert loaded.strategies[1].best.views == [(20.0, 25.0)] and loaded.tables.table1.cells[1][0].ci95 == 0.137
+    again = tmp_path / "again"
+    again.mkdir()
+    (again / "results.json").write_text(json.dumps(loaded.as_json()))
+    assert load_results(again) == loaded  # what the model writes reads back the same
+
+
+def test_load_results_keeps_unknown_keys_and_fills_missing_ones(results, tmp_path: Path) -> None:
+    """An older or newer writer's extra keys survive; a file without later fields still loads."""
+    results["strategies"][0]["trials"][0]["note"] = "kept"
+    del results["tables"], results["wall_seconds"], results["strategies"][2]["snapshots"]
+    (tmp_path / "results.json").write_text(json.dumps(results))
+    loaded = load_results(tmp_path)
+    assert loaded.tables.table1 is None and loaded.wall_seconds is None and loaded.strategies[2].snapshots == []
+    assert loaded.as_json()["strategies"][0]["trials"][0]["note"] == "kept"
+
+
+def test_load_results_names_a_malformed_field(results, tmp_path: Path) -> None:
+    results["strategies"][1]["trials"][0]["successes"] = "many"
+    (tmp_path / "results.json").write_text(json.dumps(results))
+    with pytest.raises(VantageError, match=r"strategies\.1\.trials\.0\.successes: .*rerun `vantage run`") as info:
+        load_results(tmp_path)
+    assert "\n" not in str(info.value)
 
 
 def test_load_results_missing_file(tmp_path: Path) -> None:

@@ -56,13 +56,11 @@ def run_run(args: argparse.Namespace) -> int:
     from vantage.pipeline.run import run_pipeline
 
     results = run_pipeline(cfg, out, resume=args.resume, recompute_stale=args.recompute_stale)
-    for table in ("table1", "table2"):
-        if results["tables"].get(table):
-            from vantage.report import tables_markdown
+    if results.tables.table1 or results.tables.table2:
+        from vantage.report import tables_markdown
 
-            print(tables_markdown(results))
-            break
-    print(f"wrote {out}/results.json and {out}/report/report.html in {results['wall_seconds'] / 60:.1f} min")
+        print(tables_markdown(results))
+    print(f"wrote {out}/results.json and {out}/report/report.html in {results.wall_seconds / 60:.1f} min")
     return 0
 
 

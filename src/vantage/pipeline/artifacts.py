@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from vantage.fileio import json_digest
+from vantage.pipeline.run_results import RESULTS_FILE
 from vantage.viewpoints import CameraPath, Viewpoint
 
 Camera = Viewpoint | CameraPath
@@ -71,8 +72,6 @@ class RunDir:
     @property
     def results(self) -> Path:
         """The results file."""
-        from vantage.pipeline.results import RESULTS_FILE
-
         return self.root / RESULTS_FILE
 
     @property

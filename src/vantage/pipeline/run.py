@@ -41,6 +41,14 @@ from vantage.pipeline.jobs import (
     finetune_dir,
     finetune_key,
 )
+from vantage.pipeline.run_results import (
+    BaseResult,
+    EvaluationSummary,
+    FinalSummary,
+    RunResults,
+    StrategyResult,
+    WorkCount,
+)
 from vantage.sim.tasks import get_task
 from vantage.study import RigConfig, Study, StudyConfig, Trial
 from vantage.viewpoints import DEFAULT_VIEW, REFERENCE_PATHS, Viewpoint
@@ -48,8 +56,8 @@ from vantage.viewpoints import DEFAULT_VIEW, REFERENCE_PATHS, Viewpoint
 
 def run_pipeline(
     cfg: RunConfig, run_dir: str | Path, *, resume: bool = False, recompute_stale: bool = False, progress: bool = True
-) -> dict:
-    """Run (or resume) the study of ``cfg`` in ``run_dir``; returns the results dict (also written).
+) -> RunResults:
+    """Run (or resume) the study of ``cfg`` in ``run_dir``; returns its results (also written to results.json).
 
     A folder whose artifacts an older protocol of the code made (:mod:`vantage.protocols`) is refused
     on ``resume`` unless ``recompute_stale``: then those artifacts' keys no longer match, and they are
@@ -71,10 +79,10 @@ def run_pipeline(
         finally:
             for study in studies.values():
                 study.close()
-    results["wall_seconds"] = round(time.perf_counter() - t0, 1)
-    sittings[-1].update(finished=_now(), wall_seconds=results["wall_seconds"])
-    results["sittings"] = sittings
-    write_json(run.results, results)
+    results.wall_seconds = round(time.perf_counter() - t0, 1)
+    sittings[-1].update(finished=_now(), wall_seconds=results.wall_seconds)
+    results.sittings = sittings
+    write_json(run.results, results.as_json())
     from vantage.report import write_report  # matplotlib only where a report is written
 
     report = write_report(results, run.root)
@@ -266,7 +274,7 @@ def selected_policy(cfg: RunConfig, run: RunDir, study: Study) -> str | None:
 
 def _final_evaluation(
     executor: Executor, cfg: RunConfig, run: RunDir, studies: dict[str, Study], base: str, progress: bool
-) -> dict[str, dict[str, Any] | None]:
+) -> dict[str, FinalSummary | None]:
     """Evaluate π0 and each strategy's selection on every final camera, spread over the executor."""
     cameras = final_cameras(cfg)
     rollouts = cfg.evaluation.final_rollout_count()
@@ -290,7 +298,7 @@ def _final_evaluation(
             records[job.policy][str(camera_spec(camera))] = record
         bar.update(1)
     bar.close()
-    finals: dict[str, dict[str, Any] | None] = {}
+    finals: dict[str, FinalSummary | None] = {}
     for name, policy in policies.items():
         if policy is None:
             finals[name] = None
@@ -307,9 +315,9 @@ def _results(
     run: RunDir,
     studies: dict[str, Study],
     base: str,
-    finals: dict[str, dict[str, Any] | None],
+    finals: dict[str, FinalSummary | None],
     started_at: str,
-) -> dict[str, Any]:
+) -> RunResults:
     strategies = []
     for name, entry in _by_name(cfg).items():
         study = studies[name]
@@ -320,46 +328,44 @@ def _results(
         best = study.best()
         best_id = groups[best.group][0].id if best else None  # a group's record carries its first trial's id
         strategies.append(
-            {
-                "name": name,
-                "strategy": entry.strategy,
-                "store": run.relative(study.path),
-                "trials": records,
-                "best": next((r for r in records if r["id"] == best_id), None),
-                "final": finals.get(name),
-                "snapshots": study.snapshots(),
-            }
+            StrategyResult(
+                name=name,
+                strategy=entry.strategy,
+                store=run.relative(study.path),
+                trials=records,
+                best=next((r for r in records if r.id == best_id), None),
+                final=finals.get(name),
+                snapshots=study.snapshots(),
+            )
         )
     ev = cfg.evaluation
-    return {
-        "format": res.FORMAT,
-        "version": res.VERSION,
-        "name": cfg.name,
-        "task": cfg.task,
-        "created": started_at,
-        "finished": _now(),
-        "config": cfg.model_dump(mode="json"),
-        "evaluation": {
-            "views": [v.as_list() for v in ev.objective_views()],
-            "rollouts": ev.rollouts,
-            "final_views": [v.as_list() for v in ev.final_view_list()],
-            "final_rollouts": ev.final_rollout_count(),
-            "paths": [p.label() for p in REFERENCE_PATHS] if ev.dynamic else [],
-            "seed": ev.seed,
-            "final_seed": ev.final_scene_seed(),
-        },
-        "base": {"label": "base", "policy": run.relative(base), "final": finals.get("base")},
-        "strategies": strategies,
-        "tables": res.tables(finals.get("base"), strategies),
-        "work": _work_summary(run),
-    }
+    return RunResults(
+        name=cfg.name,
+        task=cfg.task,
+        created=started_at,
+        finished=_now(),
+        config=cfg.model_dump(mode="json"),
+        evaluation=EvaluationSummary(
+            views=[v.as_list() for v in ev.objective_views()],
+            rollouts=ev.rollouts,
+            final_views=[v.as_list() for v in ev.final_view_list()],
+            final_rollouts=ev.final_rollout_count(),
+            paths=[p.label() for p in REFERENCE_PATHS] if ev.dynamic else [],
+            seed=ev.seed,
+            final_seed=ev.final_scene_seed(),
+        ),
+        base=BaseResult(policy=run.relative(base), final=finals.get("base")),
+        strategies=strategies,
+        tables=res.tables(finals.get("base"), strategies),
+        work=_work_summary(run),
+    )
 
 
-def _work_summary(run: RunDir) -> dict[str, Any]:
+def _work_summary(run: RunDir) -> dict[str, WorkCount]:
     """Jobs actually done (not reused) by kind, with their summed seconds."""
-    out: dict[str, Any] = {}
+    out: dict[str, WorkCount] = {}
     for line in run.work():
-        entry = out.setdefault(line["kind"], {"count": 0, "seconds": 0.0})
-        entry["count"] += 1
-        entry["seconds"] = round(entry["seconds"] + line["seconds"], 1)
+        entry = out.setdefault(line["kind"], WorkCount())
+        entry.count += 1
+        entry.seconds = round(entry.seconds + line["seconds"], 1)
     return out

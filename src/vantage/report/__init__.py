@@ -4,7 +4,7 @@
 ``notes`` says what the results do not hold yet, ``markdown`` prints the tables.
 """
 
-from vantage.pipeline.results import load_results
+from vantage.pipeline.run_results import load_results
 from vantage.report.markdown import tables_markdown
 from vantage.report.page import write_report
 

@@ -1,7 +1,8 @@
 """The report's figures: success over Θ, BO progression, convergence and the GP posterior per round.
 
-Each function takes plain data shaped as in ``results.json`` (per-view results, trials, GP snapshots)
-and writes one PNG through :func:`vantage.fileio.atomic_path`, so a reader never sees half an image.
+Each function takes the typed results of :mod:`vantage.pipeline.run_results` (per-view counts, trials,
+strategies; GP snapshots as their plain dicts) and writes one PNG through
+:func:`vantage.fileio.atomic_path`, so a reader never sees half an image.
 Figures are built on :class:`matplotlib.figure.Figure` directly (Agg canvas, no pyplot), so nothing
 here touches matplotlib's global figure manager.
 
@@ -31,6 +32,7 @@ from matplotlib.tri import Triangulation
 
 from vantage.fileio import atomic_path
 from vantage.optim.strategies import known_strategy
+from vantage.pipeline.run_results import StrategyResult, TrialResult, ViewCount
 from vantage.viewpoints import H_RANGE, V_RANGE
 
 DPI = 120
@@ -52,32 +54,12 @@ T = TypeVar("T")
 # --------------------------------------------------------------------------- data helpers
 
 
-def stored_rate(record: Record, key: str) -> float | None:
-    """``record[key]`` as a finite rate, else successes/trials; None when neither is there."""
-    rate = record.get(key)
-    if rate is None and record.get("trials"):
-        rate = (record.get("successes") or 0) / record["trials"]
-    if rate is None or not math.isfinite(float(rate)):
-        return None
-    return float(rate)
-
-
-def trial_rate(trial: Record) -> float | None:
-    """The success rate of a done trial (``rate``, else successes/trials); None while unknown."""
-    return stored_rate(trial, "rate") if trial.get("state") == "done" else None
-
-
-def trial_views(trial: Record) -> list[tuple[float, float]]:
-    """The trial's views as (h, v) pairs (one, or several for a VR fine-tune)."""
-    return [(float(h), float(v)) for h, v in trial.get("views") or []]
-
-
-def best_so_far(trials: Iterable[Record]) -> list[tuple[int, float]]:
+def best_so_far(trials: Iterable[TrialResult]) -> list[tuple[int, float]]:
     """(completed fine-tunes, best rate so far) after each done trial, in suggestion order."""
     out: list[tuple[int, float]] = []
     best = -math.inf
     for trial in trials:
-        rate = trial_rate(trial)
+        rate = trial.done_rate()
         if rate is None:
             continue
         best = max(best, rate)
@@ -85,25 +67,23 @@ def best_so_far(trials: Iterable[Record]) -> list[tuple[int, float]]:
     return out
 
 
-def best_trial(trials: Sequence[Record]) -> Record | None:
+def best_trial(trials: Sequence[TrialResult]) -> TrialResult | None:
     """The done trial with the highest rate (ties: more rollouts, then the earlier one)."""
-    done = [(i, t) for i, t in enumerate(trials) if trial_rate(t) is not None]
+    done = [(i, t) for i, t in enumerate(trials) if t.done_rate() is not None]
     if not done:
         return None
-    return max(done, key=lambda it: (trial_rate(it[1]), it[1].get("trials") or 0, -it[0]))[1]
+    return max(done, key=lambda it: (it[1].done_rate(), it[1].trials or 0, -it[0]))[1]
 
 
-def per_view_rates(per_view: Iterable[Record]) -> tuple[np.ndarray, np.ndarray]:
+def per_view_rates(per_view: Iterable[ViewCount]) -> tuple[np.ndarray, np.ndarray]:
     """Views (n, 2) and success rates (n,) of per-view results; a view measured twice is pooled."""
     pooled: dict[tuple[float, float], list[int]] = {}
     for row in per_view:
-        trials = int(row.get("trials") or 0)
-        if trials <= 0:
+        if row.trials <= 0:
             continue
-        key = (float(row["view"][0]), float(row["view"][1]))
-        acc = pooled.setdefault(key, [0, 0])
-        acc[0] += int(row.get("successes") or 0)
-        acc[1] += trials
+        acc = pooled.setdefault(row.view, [0, 0])
+        acc[0] += row.successes
+        acc[1] += row.trials
     views = np.array(list(pooled), dtype=float).reshape(-1, 2)
     rates = np.array([s / n for s, n in pooled.values()], dtype=float)
     return views, rates
@@ -124,11 +104,11 @@ def snapshot_arrays(snap: Record) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
     return gh, gv, mean.reshape(gv.size, gh.size), std.reshape(gv.size, gh.size)
 
 
-def strategy_colours(strategies: Sequence[Record]) -> list[str]:
+def strategy_colours(strategies: Sequence[StrategyResult]) -> list[str]:
     """One colour per strategy: its registered colour (vantage red, random blue, …); repeats get spare colours."""
     used: list[str] = []
     for strat in strategies:
-        known = known_strategy(strat.get("strategy"))
+        known = known_strategy(strat.strategy)
         colour = known.colour if known is not None else None
         if colour is None or colour in used:
             free = [c for c in _SPARE_COLOURS if c not in used]
@@ -283,7 +263,7 @@ def _spans_plane(xy: np.ndarray) -> bool:
     return len(xy) >= 3 and np.linalg.matrix_rank(xy - xy.mean(axis=0), tol=1e-6) == 2
 
 
-def _draw_success(ax: Axes, per_view: Sequence[Record], title: str) -> None:
+def _draw_success(ax: Axes, per_view: Sequence[ViewCount], title: str) -> None:
     views, rates = per_view_rates(per_view)
     _hemisphere_frame(ax, title)
     if not len(views):
@@ -313,12 +293,13 @@ def _draw_success(ax: Axes, per_view: Sequence[Record], title: str) -> None:
     _mark_default(ax)  # the projection is centred on the default view
 
 
-def success_map(per_view_by_policy: Mapping[str, Sequence[Record]], path: PathLike, title: str | None = None) -> Path:
+def success_map(
+    per_view_by_policy: Mapping[str, Sequence[ViewCount]], path: PathLike, title: str | None = None
+) -> Path:
     """Fig. 3: success over Θ on the viewing hemisphere, one panel per policy, one shared 0–1 scale.
 
-    ``per_view_by_policy`` maps a panel label to that policy's ``per_view`` list
-    (``{"view": [h, v], "successes", "trials"}``). Colour between views is linear interpolation on
-    the projected points; dots are the measured views; the square is the default view (0, 0).
+    ``per_view_by_policy`` maps a panel label to that policy's per-view counts. Colour between views is
+    linear interpolation on the projected points; dots are the measured views; the square is the default view (0, 0).
     """
     labels = list(per_view_by_policy) or ["(no policy)"]
     fig, axes = _figure(len(labels), 2, panel=(5.2, 3.3))
@@ -360,36 +341,37 @@ def _size_legend(ax: Axes, sizes: Mapping[int, float], extra: Sequence[Line2D]) 
     )
 
 
-def _draw_progression(ax: Axes, trials: Sequence[Record], title: str, best: Record | None, ylabel: bool) -> None:
+def _draw_progression(
+    ax: Axes, trials: Sequence[TrialResult], title: str, best: TrialResult | None, ylabel: bool
+) -> None:
     _theta_axes(ax, title, ylabel=ylabel)
     _mark_default(ax)
     if not trials:
         _empty(ax, "no trials yet", -22)
         return
-    sizes = _round_sizes(int(t.get("round") or 0) for t in trials)
+    sizes = _round_sizes(t.round or 0 for t in trials)
     extra: list[Line2D] = []
     # latest rounds (largest dots) first, so the earlier, smaller dots stay visible on top of them
-    for trial in sorted(trials, key=lambda t: -int(t.get("round") or 0)):
-        views = trial_views(trial)
-        if not views:
+    for trial in sorted(trials, key=lambda t: -(t.round or 0)):
+        if not trial.views:
             continue
-        hs, vs = zip(*views, strict=True)
-        size = sizes[int(trial.get("round") or 0)]
-        rate = trial_rate(trial)
+        hs, vs = zip(*trial.views, strict=True)
+        size = sizes[trial.round or 0]
+        rate = trial.done_rate()
         if rate is not None:
             ax.scatter(hs, vs, c=[rate] * len(hs), **_RATE_SCALE, s=size, edgecolors="black", linewidths=0.6, zorder=4)
         else:
-            marker = "x" if trial.get("state") == "failed" else "o"
+            marker = "x" if trial.state == "failed" else "o"
             kw = {"c": "0.45"} if marker == "x" else {"facecolors": "none", "edgecolors": "0.45"}
             ax.scatter(hs, vs, marker=marker, s=size, linewidths=1.0, zorder=4, **kw)
-    states = {t.get("state") for t in trials}
+    states = {t.state for t in trials}
     if "failed" in states:
         extra.append(_key("failed", "x", color="0.45"))
     if "pending" in states:
         extra.append(_key("pending", "o", markerfacecolor="none", color="0.45"))
     best = best if best is not None else best_trial(trials)
     if best is not None:
-        _mark_best(ax, trial_views(best), trial_rate(best))
+        _mark_best(ax, best.views, best.done_rate())
         extra.append(
             _key("best", "*", markersize=12, markerfacecolor="0.75", markeredgecolor="gold", markeredgewidth=1.5)
         )
@@ -397,7 +379,7 @@ def _draw_progression(ax: Axes, trials: Sequence[Record], title: str, best: Reco
     _size_legend(ax, sizes, extra)
 
 
-def bo_progression(trials: Sequence[Record], path: PathLike, title: str, best: Record | None = None) -> Path:
+def bo_progression(trials: Sequence[TrialResult], path: PathLike, title: str, best: TrialResult | None = None) -> Path:
     """Fig. 6 for one strategy: each evaluated view coloured by success, sized by round, best as a star.
 
     A VR trial (one fine-tune on several views) draws all its views in the trial's colour.
@@ -409,15 +391,14 @@ def bo_progression(trials: Sequence[Record], path: PathLike, title: str, best: R
     return _save(fig, path)
 
 
-def bo_progression_grid(strategies: Sequence[Record], path: PathLike, title: str | None = None) -> Path:
-    """Fig. 6 for every strategy, one panel each (``{"name", "trials", "best"?}`` per strategy)."""
-    strategies = list(strategies) or [{"name": "(no strategies)", "trials": []}]
+def bo_progression_grid(strategies: Sequence[StrategyResult], path: PathLike, title: str | None = None) -> Path:
+    """Fig. 6 for every strategy, one panel each (its trials, its best trial starred)."""
+    strategies = list(strategies) or [StrategyResult(name="(no strategies)")]
     fig, axes = _figure(len(strategies), 2, panel=(_PANEL_W, _PANEL_H + 0.55))
     for i, (ax, strat) in enumerate(zip(axes, strategies, strict=True)):
-        trials = list(strat.get("trials") or [])
-        n_views = max((len(trial_views(t)) for t in trials), default=1)
-        label = str(strat.get("name", "?")) + (f" ({n_views} views per fine-tune)" if n_views > 1 else "")
-        _draw_progression(ax, trials, label, strat.get("best"), ylabel=i % 2 == 0)
+        n_views = max((len(t.views) for t in strat.trials), default=1)
+        label = strat.name + (f" ({n_views} views per fine-tune)" if n_views > 1 else "")
+        _draw_progression(ax, strat.trials, label, strat.best, ylabel=i % 2 == 0)
     _rate_colourbar(fig, axes)
     default = "Views evaluated: colour = success, size = round"
     if len(strategies) > 1:
@@ -429,17 +410,17 @@ def bo_progression_grid(strategies: Sequence[Record], path: PathLike, title: str
 # --------------------------------------------------------------------------- convergence (Fig. 7)
 
 
-def convergence(strategies: Sequence[Record], path: PathLike, base_rate: float | None = None) -> Path:
+def convergence(strategies: Sequence[StrategyResult], path: PathLike, base_rate: float | None = None) -> Path:
     """Fig. 7: best success rate so far against completed fine-tunes, one step line per strategy.
 
     Markers sit where a strategy's best improves (and at its last fine-tune).
-    ``strategies`` are ``{"name", "strategy"?, "trials"}``; ``base_rate`` (π0's rate) is drawn dashed.
+    ``base_rate`` (π0's rate) is drawn dashed.
     """
     fig, (ax,) = _figure(1, 1, panel=(6.4, 3.8))
     top = base_rate or 0.0
     drawn = 0
     for strat, colour in zip(strategies, strategy_colours(strategies), strict=True):
-        curve = best_so_far(strat.get("trials") or [])
+        curve = best_so_far(strat.trials)
         if not curve:
             continue
         x, y = zip(*curve, strict=True)
@@ -453,7 +434,7 @@ def convergence(strategies: Sequence[Record], path: PathLike, base_rate: float |
             marker="o",
             markersize=4.5,
             markevery=marks,
-            label=str(strat["name"]),
+            label=strat.name,
         )
         top = max(top, *y)
         drawn += 1
@@ -484,18 +465,18 @@ def _rounds_to_show(snapshots: Sequence[T], max_rows: int) -> list[T]:
     return [snapshots[i] for i in picks]
 
 
-def _overlay(ax: Axes, trials: Sequence[Record], rnd: int, coloured: bool) -> None:
+def _overlay(ax: Axes, trials: Sequence[TrialResult], rnd: int, coloured: bool) -> None:
     """Views observed before round ``rnd`` (dots) and the views proposed in it (open circles)."""
-    seen = [t for t in trials if int(t.get("round") or 0) < rnd and trial_rate(t) is not None]
-    views = [v for t in seen for v in trial_views(t)]
+    seen = [t for t in trials if (t.round or 0) < rnd and t.done_rate() is not None]
+    views = [v for t in seen for v in t.views]
     if views:
         hs, vs = zip(*views, strict=True)
-        rates = [trial_rate(t) for t in seen for _ in trial_views(t)]
+        rates = [t.done_rate() for t in seen for _ in t.views]
         if coloured:
             ax.scatter(hs, vs, c=rates, **_RATE_SCALE, s=30, edgecolors="white", linewidths=0.9, zorder=4)
         else:
             ax.scatter(hs, vs, c="white", s=16, edgecolors="black", linewidths=0.6, zorder=4)
-    proposed = [v for t in trials if int(t.get("round") or 0) == rnd for v in trial_views(t)]
+    proposed = [v for t in trials if (t.round or 0) == rnd for v in t.views]
     if proposed:
         hs, vs = zip(*proposed, strict=True)
         ax.scatter(hs, vs, marker="o", s=55, facecolors="none", edgecolors="white", linewidths=2.2, zorder=5)
@@ -514,7 +495,11 @@ def _hyper_text(snap: Record) -> str:
 
 
 def gp_rounds(
-    snapshots: Sequence[Record], trials: Sequence[Record], path: PathLike, title: str | None = None, max_rows: int = 6
+    snapshots: Sequence[Record],
+    trials: Sequence[TrialResult],
+    path: PathLike,
+    title: str | None = None,
+    max_rows: int = 6,
 ) -> Path:
     """GP posterior mean and std over (h, v), one row per BO round, with the views seen so far.
 

@@ -7,10 +7,10 @@ from collections.abc import Mapping
 from typing import Any
 
 from vantage.optim.strategies import known_strategy, strategy_class, table_strategies
+from vantage.pipeline.run_results import RunResults, StrategyResult, ViewCount
 from vantage.report import figures
 from vantage.report.tables import format_views
 
-Record = Mapping[str, Any]
 BASE_LABEL = "base π0"
 
 
@@ -20,82 +20,80 @@ def _table_needs(key: str) -> tuple[str, ...]:
     return names if key == "table1" else tuple(n for n in names if strategy_class(n).grouped)
 
 
-def _has_surrogate(strat: Record) -> bool:
-    cls = known_strategy(strat.get("strategy"))
+def _has_surrogate(strat: StrategyResult) -> bool:
+    cls = known_strategy(strat.strategy)
     return cls is not None and cls.surrogate
 
 
-def table_absence(results: Record, key: str) -> str:
+def table_absence(results: RunResults, key: str) -> str:
     """Why a table is missing: the run has none of its strategies, or it is not finished yet."""
     label = "Table 1" if key == "table1" else "Table 2"
-    kinds = {s.get("strategy") for s in results.get("strategies") or []}
-    if results.get("strategies") and not kinds & set(_table_needs(key)):
+    kinds = {s.strategy for s in results.strategies}
+    if results.strategies and not kinds & set(_table_needs(key)):
         wanted = " / ".join(_table_needs(key))
         return f"{label} needs a {wanted} strategy in the run (add one to `compare`)."
     return f"{label} is not in the results yet (it is built once the final evaluations are done)."
 
 
-def missing_parts(results: Record) -> list[str]:
+def missing_parts(results: RunResults | Mapping[str, Any]) -> list[str]:
     """One sentence per part of a full report that these results do not (yet) have."""
+    results = RunResults.of(results)
     notes: list[str] = []
-    if results.get("wall_seconds") is None:
+    if results.wall_seconds is None:
         notes.append("Wall time is not recorded: the run may still be in progress.")
-    if not (results.get("base") or {}).get("final"):
+    if not results.base.final:
         notes.append(f"The {BASE_LABEL} policy has no final evaluation yet.")
-    for strat in results.get("strategies") or []:
+    for strat in results.strategies:
         notes += _strategy_gaps(strat)
-    tables = results.get("tables") or {}
     for key in ("table1", "table2"):
-        if not tables.get(key):
+        if not results.tables.get(key):
             notes.append(table_absence(results, key))
-    if not results.get("strategies"):
+    if not results.strategies:
         notes.append("The results hold no strategies: no trials, progression or convergence to show.")
-    elif not any(_has_surrogate(s) or usable_snapshots(s) for s in results["strategies"]):
+    elif not any(_has_surrogate(s) or usable_snapshots(s) for s in results.strategies):
         notes.append("No GP snapshots: no strategy of this run fits a GP, so there are no GP-round figures.")
     if not success_panels(results):
         notes.append("No per-view final results: the success map over Θ is omitted.")
-    if not results.get("config"):
+    if not results.config:
         notes.append("The run config is not recorded.")
     return notes
 
 
-def _strategy_gaps(strat: Record) -> list[str]:
-    name = strat.get("name", "?")
-    trials = strat.get("trials") or []
+def _strategy_gaps(strat: StrategyResult) -> list[str]:
+    name, trials = strat.name, strat.trials
     notes = []
     if not trials:
         notes.append(f"Strategy {name} has no trials yet.")
     for state, what in (("pending", "still pending"), ("failed", "failed")):
-        count = sum(1 for t in trials if t.get("state") == state)
+        count = sum(1 for t in trials if t.state == state)
         if count:
             notes.append(f"Strategy {name}: {count} trial{'s' * (count != 1)} {what}.")
-    if trials and not strat.get("best"):
+    if trials and not strat.best:
         notes.append(f"Strategy {name} has no best trial yet.")
-    if not strat.get("final"):
+    if not strat.final:
         notes.append(f"Strategy {name} has no final evaluation of its best trial yet.")
     if _has_surrogate(strat) and not usable_snapshots(strat):
         notes.append(f"Strategy {name} has no usable GP snapshots yet.")
     return notes
 
 
-def usable_snapshots(strat: Record) -> list[Record]:
-    return [s for s in strat.get("snapshots") or [] if figures.snapshot_arrays(s) is not None]
+def usable_snapshots(strat: StrategyResult) -> list[dict[str, Any]]:
+    """The strategy's GP snapshots that hold a drawable posterior."""
+    return [s for s in strat.snapshots if figures.snapshot_arrays(s) is not None]
 
 
-def success_panels(results: Record) -> dict[str, list[Record]]:
-    """Panel label → per-view list: base π0 first, then each strategy's selected policy."""
-    panels: dict[str, list[Record]] = {}
-    base = (results.get("base") or {}).get("final") or {}
-    if base.get("per_view"):
-        panels[BASE_LABEL] = base["per_view"]
-    for strat in results.get("strategies") or []:
-        final = strat.get("final") or {}
-        if not final.get("per_view"):
+def success_panels(results: RunResults) -> dict[str, list[ViewCount]]:
+    """Panel label → per-view counts: base π0 first, then each strategy's selected policy."""
+    panels: dict[str, list[ViewCount]] = {}
+    if results.base.final and results.base.final.per_view:
+        panels[BASE_LABEL] = results.base.final.per_view
+    for strat in results.strategies:
+        if not strat.final or not strat.final.per_view:
             continue
-        views = figures.trial_views(strat.get("best") or {})
+        views = strat.best.views if strat.best else []
         where = f"best view {format_views(views)}" if len(views) == 1 else f"{len(views)} views" if views else "best"
-        label = f"{strat.get('name', '?')}, {where}"
+        label = f"{strat.name}, {where}"
         while label in panels:
             label += "'"
-        panels[label] = final["per_view"]
+        panels[label] = strat.final.per_view
     return panels

@@ -19,6 +19,7 @@ from typing import Any, NamedTuple
 import yaml
 
 from vantage.fileio import atomic_path
+from vantage.pipeline.run_results import FinalSummary, PathCount, ResultTable, RunResults, StrategyResult, TrialResult
 from vantage.report import figures
 from vantage.report.notes import BASE_LABEL, missing_parts, success_panels, table_absence, usable_snapshots
 from vantage.report.tables import best_columns, cell_mean, format_cell, format_duration, format_views
@@ -28,8 +29,6 @@ REPORT_FILE = "report.html"
 SUCCESS_MAP = "success_map.png"
 PROGRESSION = "bo_progression.png"
 CONVERGENCE = "convergence.png"
-
-Record = Mapping[str, Any]
 
 
 # --------------------------------------------------------------------------- formatting
@@ -43,13 +42,13 @@ def _e(text: object) -> str:
     return text if isinstance(text, _Html) else html.escape(str(text))
 
 
-def _rate_text(trial: Record) -> str:
-    rate = figures.trial_rate(trial)
+def _rate_text(trial: TrialResult) -> str:
+    rate = trial.done_rate()
     return "—" if rate is None else f"{100 * rate:.1f}"
 
 
-def _counts(trial: Record) -> str:
-    s, n = trial.get("successes"), trial.get("trials")
+def _counts(record: TrialResult | PathCount) -> str:
+    s, n = record.successes, record.trials
     return "—" if s is None or n is None else f"{s}/{n}"
 
 
@@ -60,8 +59,8 @@ def _slug(name: str) -> str:
     return re.sub(r"[^a-z0-9]+", "-", name.lower()).strip("-")[:40] or "strategy"
 
 
-def _base_rate(results: Record) -> float | None:
-    return cell_mean(((results.get("base") or {}).get("final") or {}).get("views"))
+def _base_rate(results: RunResults) -> float | None:
+    return cell_mean(results.base.final.views) if results.base.final else None
 
 
 class FigureEntry(NamedTuple):
@@ -94,12 +93,12 @@ _GP_CAPTION = (
 )
 
 
-def _gp_file_names(strategies: Sequence[Record]) -> list[str]:
+def _gp_file_names(strategies: Sequence[StrategyResult]) -> list[str]:
     """One distinct, file-system-safe ``gp_rounds_<name>.png`` per strategy."""
     used: set[str] = set()
     names = []
     for strat in strategies:
-        slug = _slug(str(strat.get("name", "")))
+        slug = _slug(strat.name)
         while slug in used:
             slug += "-x"
         used.add(slug)
@@ -107,10 +106,10 @@ def _gp_file_names(strategies: Sequence[Record]) -> list[str]:
     return names
 
 
-def write_figures(results: Record, out_dir: Path) -> list[FigureEntry]:
+def write_figures(results: RunResults, out_dir: Path) -> list[FigureEntry]:
     """Write the report's PNGs into ``out_dir``, only those the results have data for."""
     out: list[FigureEntry] = []
-    strategies = list(results.get("strategies") or [])
+    strategies = results.strategies
     if panels := success_panels(results):
         figures.success_map(panels, out_dir / SUCCESS_MAP)
         out.append(FigureEntry(SUCCESS_MAP, *_CAPTIONS[SUCCESS_MAP]))
@@ -121,10 +120,8 @@ def write_figures(results: Record, out_dir: Path) -> list[FigureEntry]:
         out.append(FigureEntry(CONVERGENCE, *_CAPTIONS[CONVERGENCE]))
     for strat, name in zip(strategies, _gp_file_names(strategies), strict=True):
         if snaps := usable_snapshots(strat):
-            label = str(strat.get("name", "?"))
-            figures.gp_rounds(
-                snaps, strat.get("trials") or [], out_dir / name, title=f"{label}: GP posterior per round"
-            )
+            label = strat.name
+            figures.gp_rounds(snaps, strat.trials, out_dir / name, title=f"{label}: GP posterior per round")
             out.append(FigureEntry(name, f"GP rounds: {label}", _GP_CAPTION))
     return out
 
@@ -143,70 +140,52 @@ def _table(header: Sequence[object], rows: Sequence[Sequence[object]], cls: str 
     return f'<table class="{_e(cls)}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
 
 
-def _result_table(table: Record) -> str:
+def _result_table(table: ResultTable) -> str:
     """Table 1 / 2: cells "mean [95% interval]" in percent, the best of each row in bold, counts in the tooltip."""
     rows = []
-    for label, cells in zip(table.get("rows") or [], table.get("cells") or [], strict=False):
+    for label, cells in zip(table.rows, table.cells, strict=False):
         best = best_columns(cells)
         out: list[object] = [label]
         for j, cell in enumerate(cells):
             text = _e(format_cell(cell))
-            tip = (
-                f' title="{_e(cell.get("successes"))}/{_e(cell["trials"])} successes"'
-                if cell and "trials" in cell
-                else ""
-            )
+            tip = f' title="{_e(cell.successes)}/{_e(cell.trials)} successes"' if cell and cell.trials else ""
             out.append(_Html(f"<span{tip}>{f'<strong>{text}</strong>' if j in best else text}</span>"))
         rows.append(out)
-    return _table(["", *(table.get("columns") or [])], rows, cls="results")
+    return _table(["", *table.columns], rows, cls="results")
 
 
-def _tables_section(results: Record) -> str:
+def _tables_section(results: RunResults) -> str:
     parts = [
         "<h2>Tables</h2>",
         '<p class="hint">Success rate in %, mean over cameras [95% Wilson interval]; bold: best of the row.</p>',
     ]
-    tables = results.get("tables") or {}
     for key, label in (("table1", "Table 1"), ("table2", "Table 2")):
-        table = tables.get(key)
+        table = results.tables.get(key)
         if not table:
             parts.append(f'<h3>{label}</h3><p class="missing">{_e(table_absence(results, key))}</p>')
             continue
-        parts.append(f"<h3>{label}: {_e(table.get('title', ''))}</h3>{_result_table(table)}")
+        parts.append(f"<h3>{label}: {_e(table.title)}</h3>{_result_table(table)}")
     return "\n".join(parts)
 
 
-def _summary_section(results: Record) -> str:
-    rows: list[list[object]] = []
-    base = results.get("base") or {}
-    bf = base.get("final") or {}
-    rows.append(
-        [
-            BASE_LABEL,
-            "—",
-            "—",
-            "(0, 0)",
-            "—",
-            format_cell(bf.get("default")),
-            format_cell(bf.get("views")),
-            format_cell(bf.get("dynamic")),
-        ]
-    )
-    for strat in results.get("strategies") or []:
-        trials = strat.get("trials") or []
-        done = sum(1 for t in trials if t.get("state") == "done")
-        best = strat.get("best") or {}
-        final = strat.get("final") or {}
+def _final_cells(final: FinalSummary | None) -> list[str]:
+    """The default, Θ and dynamic cells of a final evaluation, formatted ("—" when missing)."""
+    final = final or FinalSummary()
+    return [format_cell(final.default), format_cell(final.views), format_cell(final.dynamic)]
+
+
+def _summary_section(results: RunResults) -> str:
+    rows: list[list[object]] = [[BASE_LABEL, "—", "—", "(0, 0)", "—", *_final_cells(results.base.final)]]
+    for strat in results.strategies:
+        best = strat.best
         rows.append(
             [
-                strat.get("name", "?"),
-                strat.get("strategy", "?"),
-                f"{done}/{len(trials)}",
-                format_views(best.get("views")),
+                strat.name,
+                strat.strategy,
+                f"{strat.done_trials()}/{len(strat.trials)}",
+                format_views(best.views if best else None),
                 _rate_text(best) if best else "—",
-                format_cell(final.get("default")),
-                format_cell(final.get("views")),
-                format_cell(final.get("dynamic")),
+                *_final_cells(strat.final),
             ]
         )
     header = [
@@ -232,21 +211,21 @@ def _figures_section(figs: Sequence[FigureEntry]) -> str:
     return "<h2>Figures</h2>\n" + "\n".join(items)
 
 
-def _trials_section(results: Record) -> str:
+def _trials_section(results: RunResults) -> str:
     parts = ["<h2>Trials</h2>"]
-    for strat in results.get("strategies") or []:
-        trials = strat.get("trials") or []
-        parts.append(f"<h3>{_e(strat.get('name', '?'))} <small>({_e(strat.get('strategy', '?'))})</small></h3>")
+    for strat in results.strategies:
+        trials = strat.trials
+        parts.append(f"<h3>{_e(strat.name)} <small>({_e(strat.strategy)})</small></h3>")
         if not trials:
             parts.append('<p class="missing">No trials yet.</p>')
             continue
-        best_id = (strat.get("best") or {}).get("id")
+        best_id = strat.best.id if strat.best else None
         rows = [
             [
-                f"{t.get('id', '?')}{' ★' if best_id is not None and t.get('id') == best_id else ''}",
-                t.get("round", "—"),
-                format_views(t.get("views")),
-                t.get("state", "?"),
+                f"{'?' if t.id is None else t.id}{' ★' if best_id is not None and t.id == best_id else ''}",
+                "—" if t.round is None else t.round,
+                format_views(t.views),
+                t.state,
                 _counts(t),
                 _rate_text(t),
             ]
@@ -258,26 +237,27 @@ def _trials_section(results: Record) -> str:
     return "\n".join(parts)
 
 
-def _paths_section(results: Record) -> str:
+def _paths_section(results: RunResults) -> str:
     """Per-path success under a moving camera, one column per evaluated policy."""
-    finals = [(BASE_LABEL, (results.get("base") or {}).get("final"))]
-    finals += [(str(s.get("name", "?")), s.get("final")) for s in results.get("strategies") or []]
-    finals = [(name, f) for name, f in finals if f and f.get("per_path")]
+    finals = [(BASE_LABEL, results.base.final), *((s.name, s.final) for s in results.strategies)]
+    finals = [(name, f) for name, f in finals if f and f.per_path]
     if not finals:
         return ""
-    paths = list(dict.fromkeys(str(p.get("path", "?")) for _, f in finals for p in f["per_path"]))
-    lookup = {(name, str(p.get("path", "?"))): _counts(p) for name, f in finals for p in f["per_path"]}
+    paths = list(dict.fromkeys(p.path for _, f in finals for p in f.per_path))
+    lookup = {(name, p.path): _counts(p) for name, f in finals for p in f.per_path}
     rows = [[path, *(lookup.get((name, path), "—") for name, _ in finals)] for path in paths]
     return "<h3>Moving camera, per path (successes/trials)</h3>\n" + _table(["path", *(n for n, _ in finals)], rows)
 
 
-def _evaluation_section(results: Record) -> str:
-    ev = results.get("evaluation") or {}
-    views, final_views = ev.get("views") or [], ev.get("final_views") or []
+def _evaluation_section(results: RunResults) -> str:
+    ev = results.evaluation
+    views, final_views = ev.views, ev.final_views
+    rollouts = "?" if ev.rollouts is None else ev.rollouts
+    final_rollouts = "?" if ev.final_rollouts is None else ev.final_rollouts
     items = [
-        f"search objective: mean success over {len(views)} views × {_e(ev.get('rollouts', '?'))} rollouts",
-        f"final evaluation: {len(final_views)} views × {_e(ev.get('final_rollouts', '?'))} rollouts",
-        f"moving-camera paths: {_e(', '.join(map(str, ev.get('paths') or [])) or 'none')}",
+        f"search objective: mean success over {len(views)} views × {_e(rollouts)} rollouts",
+        f"final evaluation: {len(final_views)} views × {_e(final_rollouts)} rollouts",
+        f"moving-camera paths: {_e(', '.join(ev.paths) or 'none')}",
     ]
     lists = "".join(
         f"<details><summary>{_e(label)} ({len(vs)})</summary><p class='views'>{_e(format_views(vs))}</p></details>"
@@ -288,8 +268,8 @@ def _evaluation_section(results: Record) -> str:
     return "<h2>Evaluation</h2>\n" + body + _paths_section(results)
 
 
-def _config_section(results: Record) -> str:
-    config = results.get("config")
+def _config_section(results: RunResults) -> str:
+    config = results.config
     if not config:
         return '<h2>Config</h2><p class="missing">The run config is not recorded.</p>'
     try:
@@ -299,16 +279,19 @@ def _config_section(results: Record) -> str:
     return f"<h2>Config</h2>\n<details><summary>resolved run config</summary><pre>{_e(text)}</pre></details>"
 
 
-def _header(results: Record) -> str:
-    base = results.get("base") or {}
+def _header(results: RunResults) -> str:
     meta = [
-        ("task", results.get("task", "?")),
-        ("created", results.get("created", "?")),
-        ("wall time", format_duration(results.get("wall_seconds"))),
-        ("base policy", base.get("policy", "?")),
+        ("task", results.task or "?"),
+        ("created", results.created or "?"),
+        ("wall time", format_duration(results.wall_seconds)),
+        ("base policy", results.base.policy or "?"),
     ]
     items = "".join(f"<li><b>{_e(k)}</b> {_e(v)}</li>" for k, v in meta)
-    return f"<h1>Vantage run: {_e(results.get('name', '(unnamed)'))}</h1>\n<ul class='meta'>{items}</ul>"
+    return f"<h1>Vantage run: {_e(_name(results))}</h1>\n<ul class='meta'>{items}</ul>"
+
+
+def _name(results: RunResults) -> str:
+    return "(unnamed)" if results.name is None else results.name
 
 
 def _notes(notes: Sequence[str]) -> str:
@@ -321,8 +304,9 @@ def _notes(notes: Sequence[str]) -> str:
 _CSS = (Path(__file__).with_name("page.css")).read_text(encoding="utf-8")  # inlined into every page
 
 
-def render_html(results: Record, figs: Sequence[FigureEntry]) -> str:
+def render_html(results: RunResults | Mapping[str, Any], figs: Sequence[FigureEntry]) -> str:
     """The report page for ``results`` with the already written figures ``figs``."""
+    results = RunResults.of(results)
     sections = [
         _header(results),
         _notes(missing_parts(results)),
@@ -334,7 +318,7 @@ def render_html(results: Record, figs: Sequence[FigureEntry]) -> str:
         _config_section(results),
     ]
     body = "\n".join(s for s in sections if s)
-    title = _e(f"Vantage report: {results.get('name', '(unnamed)')}")
+    title = _e(f"Vantage report: {_name(results)}")
     return (
         f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n<title>{title}</title>\n'
         f"<style>{_CSS}</style>\n</head>\n<body>\n{body}\n"
@@ -342,8 +326,12 @@ def render_html(results: Record, figs: Sequence[FigureEntry]) -> str:
     )
 
 
-def write_report(results: dict[str, Any], run_dir: str | os.PathLike[str]) -> Path:
-    """Write ``run_dir/report/report.html`` and its PNGs (each atomically); returns the HTML's path."""
+def write_report(results: RunResults | Mapping[str, Any], run_dir: str | os.PathLike[str]) -> Path:
+    """Write ``run_dir/report/report.html`` and its PNGs (each atomically); returns the HTML's path.
+
+    ``results`` is a run's :class:`RunResults`, or a dict shaped as ``results.json`` (validated here).
+    """
+    results = RunResults.of(results)
     out_dir = Path(run_dir) / REPORT_DIR
     figs = write_figures(results, out_dir)
     target = out_dir / REPORT_FILE

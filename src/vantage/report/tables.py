@@ -10,42 +10,37 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from vantage.report import figures
-
-Record = Mapping[str, Any]
+from vantage.pipeline.run_results import Cell
 
 
-def cell_mean(cell: Record | None) -> float | None:
-    """A CELL's mean success in [0, 1] (``mean``, else successes/trials); None when missing."""
-    return figures.stored_rate(cell, "mean") if cell else None
+def _as_cell(cell: Cell | Mapping[str, Any] | None) -> Cell | None:
+    return cell if cell is None or isinstance(cell, Cell) else Cell.model_validate(dict(cell))
 
 
-def format_cell(cell: Record | None) -> str:
+def cell_mean(cell: Cell | Mapping[str, Any] | None) -> float | None:
+    """A cell's mean success in [0, 1] (``mean``, else successes/trials); None when missing."""
+    cell = _as_cell(cell)
+    return cell.rate() if cell else None
+
+
+def format_cell(cell: Cell | Mapping[str, Any] | None) -> str:
     """A table cell in percent with one decimal: "mean [low, high]" (the 95% interval), e.g. "25.0 [15.2, 38.2]".
 
     Results written before the Wilson interval carry a half-width ``ci95`` instead: "58.0 ± 13.7".
     "—" when missing.
     """
-    mean = cell_mean(cell)
+    cell = _as_cell(cell)
+    mean = cell.rate() if cell else None
     if mean is None:
         return "—"
-    low, high, ci = (_finite(cell, key) for key in ("low", "high", "ci95"))
-    if low is not None and high is not None:
-        return f"{100 * mean:.1f} [{100 * low:.1f}, {100 * high:.1f}]"
-    if ci is None:
+    if interval := cell.interval():
+        return f"{100 * mean:.1f} [{100 * interval[0]:.1f}, {100 * interval[1]:.1f}]"
+    if cell.ci95 is None or not math.isfinite(cell.ci95):
         return f"{100 * mean:.1f}"
-    return f"{100 * mean:.1f} ± {100 * ci:.1f}"
+    return f"{100 * mean:.1f} ± {100 * cell.ci95:.1f}"
 
 
-def _finite(record: Record | None, key: str) -> float | None:
-    """``record[key]`` as a finite float; None when missing, None or not finite."""
-    value = record.get(key) if record else None
-    if value is None or not math.isfinite(float(value)):
-        return None
-    return float(value)
-
-
-def best_columns(row: Sequence[Record | None]) -> set[int]:
+def best_columns(row: Sequence[Cell | None]) -> set[int]:
     """Columns holding the highest mean of a row (as printed), when the row has at least two numbers."""
     means = {i: round(100 * m, 1) for i, c in enumerate(row) if (m := cell_mean(c)) is not None}
     if len(means) < 2:

@@ -264,10 +264,33 @@ class LiftExpert(_PhaseExpert):
         return action
 
 
+class _PlacingExpert(_PhaseExpert):
+    """The placing tasks' phases after the grasp: lift, carry, lower, let go (open) and retreat."""
+
+    done_gripper = OPEN
+    carrying = frozenset({"lift", "carry", "lower"})
+
+    def _phases(self) -> dict[str, Phase]:
+        return {**super()._phases(), "lift": self._lift, "carry": self._carry, "lower": self._lower,
+                "retreat": self._retreat}  # fmt: skip
+
+    def _lift(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _carry(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _lower(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _retreat(self) -> np.ndarray:
+        raise NotImplementedError
+
+
 # --------------------------------------------------------------------------- PickPlaceCan
 
 
-class PickPlaceCanExpert(_PhaseExpert):
+class PickPlaceCanExpert(_PlacingExpert):
     """Pick the can from the left bin, carry it above the bin walls, lower it into its compartment."""
 
     can = "Can_main"  # the can's body
@@ -283,12 +306,6 @@ class PickPlaceCanExpert(_PhaseExpert):
     lower_speed_m, lower_tolerance_m, lower_max_steps = 0.02, 0.01, 60
     retreat_speed_m = 0.02
     grasp_steps = 8
-    done_gripper = OPEN
-    carrying = frozenset({"lift", "carry", "lower"})
-
-    def _phases(self) -> dict[str, Phase]:
-        return {**super()._phases(), "lift": self._lift, "carry": self._carry, "lower": self._lower,
-                "retreat": self._retreat}  # fmt: skip
 
     def _plan(self) -> None:
         self.target = self.env.placement_goal("can") - self.reach_margin_m
@@ -324,7 +341,7 @@ class PickPlaceCanExpert(_PhaseExpert):
 # --------------------------------------------------------------------------- NutAssemblySquare
 
 
-class NutAssemblySquareExpert(_PhaseExpert):
+class NutAssemblySquareExpert(_PlacingExpert):
     """Put the square nut on the square peg.
 
     Grasps the handle with the fingers across it, then servoes the *nut*, not the gripper: its
@@ -349,12 +366,6 @@ class NutAssemblySquareExpert(_PhaseExpert):
     # stiffer, damped servo for the final alignment over the peg: the arm's joint friction stalls
     # the plain one a few millimetres short, and the hole leaves only ~6 mm each side
     align: ClassVar[dict[str, float]] = {"gain": 3.0, "damping": 0.1, "rot_gain": 2.0}
-    done_gripper = OPEN
-    carrying = frozenset({"lift", "carry", "lower"})
-
-    def _phases(self) -> dict[str, Phase]:
-        return {**super()._phases(), "lift": self._lift, "carry": self._carry, "lower": self._lower,
-                "retreat": self._retreat}  # fmt: skip
 
     def _plan(self) -> None:
         self.peg = self.env.body_pose(self.peg_body)[0]

@@ -1,0 +1,231 @@
+"""The results of a ``vantage run`` as typed models, and the one loader of ``results.json``.
+
+``RunResults`` holds a run: its evaluation protocol, π0's final evaluation (``base``), one
+``StrategyResult`` per compared strategy (its trials, its best trial, the final evaluation of the
+selection, GP snapshots for the figures), Tables 1 and 2 and the work done. ``pipeline/run.py``
+builds it, ``pipeline/results.py`` computes its cells and tables, ``report/`` and the benchmarks read
+it. Every model keeps keys it does not know (``extra="allow"``) and gives every field a default, so
+results written by older versions, or by a run still in progress, load and report what they hold.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from vantage.errors import VantageError, validation_message
+
+FORMAT = "vantage-run"  # the results file's format tag
+VERSION = 1  # and its version: a reader refuses newer ones
+RESULTS_FILE = "results.json"  # its name in a run folder
+
+View = tuple[float, float]
+
+
+class _Record(BaseModel):
+    model_config = ConfigDict(extra="allow")
+
+    def as_json(self) -> dict[str, Any]:
+        """The JSON-able dict of every field (defaults included) and of any extra key it was loaded with."""
+        return self.model_dump(mode="json")
+
+
+def _finite(value: float | None) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+class Cell(_Record):
+    """A table cell: mean success over cameras with its 95% Wilson interval (``low``, ``high``).
+
+    Results written before the Wilson interval carry a normal half-width ``ci95`` instead.
+    """
+
+    successes: int | None = None
+    trials: int | None = None
+    mean: float | None = None
+    low: float | None = None
+    high: float | None = None
+    ci95: float | None = None
+
+    def rate(self) -> float | None:
+        """The mean (else successes/trials) as a finite rate; None when neither is there."""
+        if self.mean is not None:
+            return _finite(self.mean)
+        if self.trials:
+            return (self.successes or 0) / self.trials
+        return None
+
+    def interval(self) -> tuple[float, float] | None:
+        """(low, high) when both are recorded and finite."""
+        low, high = _finite(self.low), _finite(self.high)
+        return None if low is None or high is None else (low, high)
+
+
+class ViewCount(_Record):
+    """Successes out of trials at one final view (h, v) in degrees."""
+
+    view: View
+    successes: int = 0
+    trials: int = 0
+
+
+class PathCount(_Record):
+    """Successes out of trials along one moving-camera path (named by its label)."""
+
+    path: str = "?"
+    successes: int = 0
+    trials: int = 0
+
+
+class FinalSummary(_Record):
+    """One policy's final evaluation: the default view, the final views (Θ) and the moving paths."""
+
+    default: Cell | None = None
+    views: Cell | None = None
+    dynamic: Cell | None = None
+    per_view: list[ViewCount] = []
+    per_path: list[PathCount] = []
+
+
+class TrialResult(_Record):
+    """One fine-tune of a strategy: its view(s) (several for a VR group), state and search success."""
+
+    id: int | None = None
+    round: int | None = None
+    views: list[View] = []
+    state: str = "?"
+    successes: int | None = None
+    trials: int | None = None
+    rate: float | None = None
+    policy: str | None = None
+
+    def done_rate(self) -> float | None:
+        """The success rate of a done trial (``rate``, else successes/trials); None while unknown."""
+        if self.state != "done":
+            return None
+        if self.rate is not None:
+            return _finite(self.rate)
+        return (self.successes or 0) / self.trials if self.trials else None
+
+
+class StrategyResult(_Record):
+    """A compared strategy: its trials in suggestion order, its best trial and its selection's final."""
+
+    name: str = "?"
+    strategy: str = "?"
+    store: str | None = None
+    trials: list[TrialResult] = []
+    best: TrialResult | None = None
+    final: FinalSummary | None = None
+    #: GP posterior snapshots per round (grids and arrays for the figures; checked where drawn)
+    snapshots: list[dict[str, Any]] = []
+
+    def done_trials(self) -> int:
+        return sum(1 for t in self.trials if t.state == "done")
+
+
+class BaseResult(_Record):
+    """π0: the path of its policy and its final evaluation."""
+
+    label: str = "base"
+    policy: str | None = None
+    final: FinalSummary | None = None
+
+
+class EvaluationSummary(_Record):
+    """The evaluation protocol of the run: search views and rollouts, final views, paths and seeds."""
+
+    views: list[View] = []
+    rollouts: int | None = None
+    final_views: list[View] = []
+    final_rollouts: int | None = None
+    paths: list[str] = []
+    seed: int | None = None
+    final_seed: int | None = None
+
+
+class ResultTable(_Record):
+    """Table 1 or 2: one column per policy, one row per camera setting, a cell (or None) at each."""
+
+    title: str = ""
+    columns: list[str] = []
+    rows: list[str] = []
+    cells: list[list[Cell | None]] = []
+
+
+class Tables(_Record):
+    table1: ResultTable | None = None
+    table2: ResultTable | None = None
+
+    def get(self, key: str) -> ResultTable | None:
+        """The table named ``table1`` or ``table2``."""
+        return {"table1": self.table1, "table2": self.table2}[key]
+
+
+class WorkCount(_Record):
+    """Jobs of one kind actually done in the run folder, with their summed seconds."""
+
+    count: int = 0
+    seconds: float = 0.0
+
+
+class RunResults(_Record):
+    """Everything a run produced, as written to ``results.json``."""
+
+    format: str = FORMAT
+    version: int = VERSION
+    name: str | None = None
+    task: str | None = None
+    created: str | None = None
+    finished: str | None = None
+    config: dict[str, Any] | None = None
+    evaluation: EvaluationSummary = EvaluationSummary()
+    base: BaseResult = BaseResult()
+    strategies: list[StrategyResult] = []
+    tables: Tables = Tables()
+    work: dict[str, WorkCount] = {}
+    wall_seconds: float | None = None
+    sittings: list[dict[str, Any]] = []
+
+    @classmethod
+    def of(cls, data: RunResults | Mapping[str, Any]) -> RunResults:
+        """``data`` as results: a model as it is, a dict (as in ``results.json``) validated."""
+        if isinstance(data, RunResults):
+            return data
+        try:
+            return cls.model_validate(dict(data))
+        except ValidationError as exc:
+            raise VantageError(f"results: {validation_message(exc)}") from None
+
+
+def load_results(run_dir: str | os.PathLike[str]) -> RunResults:
+    """Read ``run_dir/results.json`` (or the given file) and check it is a vantage-run results file."""
+    path = Path(run_dir)
+    if path.is_dir() or not path.suffix:
+        path = path / RESULTS_FILE
+    if not path.is_file():
+        raise VantageError(f"no results file {path}: run `vantage run` into this folder first, or give the run folder")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise VantageError(f"{path} is not readable JSON ({exc}): rerun `vantage run` to write it again") from None
+    fmt = data.get("format") if isinstance(data, dict) else None
+    if fmt != FORMAT:
+        raise VantageError(
+            f"{path} is not a vantage-run results file (format {fmt!r}): give the results.json that `vantage run` wrote"
+        )
+    version = data.get("version")
+    if not isinstance(version, int) or version > VERSION:
+        raise VantageError(
+            f"{path} has results version {version!r}, this vantage reads version {VERSION}: upgrade vantage"
+        )
+    try:
+        return RunResults.model_validate(data)
+    except ValidationError as exc:
+        raise VantageError(f"{path}: {validation_message(exc)}: rerun `vantage run` to write it again") from None
