@@ -291,3 +291,37 @@ def test_read_only_study_is_refused_for_writing_but_readable(store):
             assert study.trials() == []
     finally:
         os.chmod(store, 0o644)
+
+
+def test_per_view_results_are_stored_with_their_sums(tmp_path):
+    path = tmp_path / "p.db"
+    config = _config().model_copy(update={"objective_views": ((0.0, 0.0), (30.0, 15.0))})
+    with Study.create(path, StudyConfig.model_validate(config.model_dump())) as study:
+        (first, _) = study.suggest()
+        per_view = [{"view": [30, 15], "successes": 1, "trials": 3}, {"view": [0, 0], "successes": 3, "trials": 3}]
+        study.observe_many([{"id": first.id, "per_view": per_view}])
+    with Study.open(path, write=False) as study:
+        trial = study.trial(first.id)
+    assert (trial.successes, trial.trials) == (4, 6)
+    assert [(r.view.as_list(), r.successes, r.trials) for r in trial.per_view] == [([0.0, 0.0], 3, 3),
+                                                                                   ([30.0, 15.0], 1, 3)]  # fmt: skip
+
+
+def test_a_version_1_study_is_read_as_it_is_and_upgraded_when_opened_for_writing(store):
+    with Study.open(store) as study:
+        (first, _) = study.suggest()
+        study.observe(first.id, 3, 4)
+    conn = sqlite3.connect(store)
+    conn.execute("DROP TABLE view_observations")  # the file as version 1 wrote it
+    conn.execute("UPDATE meta SET value = '1' WHERE key = 'schema_version'")
+    conn.commit()
+    conn.close()
+    with Study.open(store, write=False) as study:
+        assert study.trial(first.id).successes == 3 and study.trial(first.id).per_view == ()
+    with Study.open(store) as study:
+        study.suggest()
+    conn = sqlite3.connect(store)
+    version = conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()[0]
+    tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+    conn.close()
+    assert version == "2" and "view_observations" in tables

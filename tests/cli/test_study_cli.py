@@ -172,3 +172,78 @@ def test_presets_and_overrides(tmp_path, capsys):
     )  # fmt: skip
     code, _, err = _run(capsys, "study", "create", "--store", str(tmp_path / "x.db"), "--task", "Lift", "--preset", "x")
     assert code == 2 and "unknown preset" in err and not (tmp_path / "x.db").exists()
+
+
+@pytest.fixture
+def per_view_store(tmp_path, capsys):
+    path = tmp_path / "P.db"
+    code, out, err = _run(capsys, "study", "create", "--store", str(path), "--task", "Lift", "--q", "2", "--init", "2",
+                          "--objective-views", "0,0;30,15;-45,0")  # fmt: skip
+    assert code == 0 and "3 objective views" in out, err
+    _run(capsys, "study", "suggest", "--store", str(path))
+    return path
+
+
+def _per_view(tid: int, counts: list[tuple[list[float], int]], trials: int = 4) -> dict:
+    return {"id": tid, "per_view": [{"view": v, "successes": s, "trials": trials} for v, s in counts]}
+
+
+def test_per_view_results_from_a_hand_written_file(per_view_store, tmp_path, capsys):
+    rows = [_per_view(1, [([0, 0], 4), ([30, 15], 1), ([-45, 0], 0)]), _per_view(2, [([-45, 0], 3), ([0, 0], 2),
+                                                                                      ([30, 15], 4)])]  # fmt: skip
+    file = tmp_path / "per_view.json"
+    file.write_text(json.dumps(rows))
+    assert _run(capsys, "study", "observe", "--store", str(per_view_store), "--from", str(file))[0] == 0
+    status = json.loads(_run(capsys, "study", "status", "--store", str(per_view_store), "--json")[1])
+    trials = {t["id"]: t for t in status["trials"]}
+    assert (trials[1]["successes"], trials[1]["trials"]) == (5, 12)  # the aggregate is the sums
+    assert (trials[2]["successes"], trials[2]["trials"]) == (9, 12)
+    assert trials[2]["per_view"] == [  # stored in the study's order of objective views
+        {"view": [0.0, 0.0], "successes": 2, "trials": 4},
+        {"view": [30.0, 15.0], "successes": 4, "trials": 4},
+        {"view": [-45.0, 0.0], "successes": 3, "trials": 4},
+    ]
+    assert status["config"]["objective_views"] == [[0.0, 0.0], [30.0, 15.0], [-45.0, 0.0]]
+    best = json.loads(_run(capsys, "study", "best", "--store", str(per_view_store), "--json")[1])
+    assert best["id"] == 2 and best["view"] == trials[2]["view"] and set(best["camera"]) == {"pos", "quat_wxyz"}
+    assert best["estimate"] == 0.75 and best["rule"] == "best_observed"
+    assert _run(capsys, "study", "observe", "--store", str(per_view_store), "--from", str(file))[0] == 0  # a retry
+
+
+@pytest.mark.parametrize(
+    ("row", "message"),
+    [
+        (_per_view(1, [([0, 0], 4), ([30, 15], 1)]), "per_view lacks 1 objective view(s), the first [-45,0]"),
+        (_per_view(1, [([0, 0], 4), ([30, 15], 1), ([45, 0], 0)]), "view [45,0] is not one of the study's objective"),
+        (_per_view(1, [([0, 0], 4), ([0, 0], 1), ([-45, 0], 0)]), "view [0,0] is given twice"),
+        (_per_view(1, [([0, 0], 5), ([30, 15], 1), ([-45, 0], 0)]), "successes = 5 > trials = 4"),
+        ({**_per_view(1, [([0, 0], 1), ([30, 15], 1), ([-45, 0], 0)]), "successes": 3, "trials": 12}, "not the sums"),
+        (
+            {"view": [10, 10], "per_view": _per_view(0, [([0, 0], 1), ([30, 15], 1), ([-45, 0], 1)])["per_view"]},
+            "need the id of a suggestion",
+        ),
+    ],
+)
+def test_bad_per_view_results_are_one_line_and_write_nothing(per_view_store, tmp_path, capsys, row, message):
+    file = tmp_path / "per_view.json"
+    file.write_text(json.dumps([_per_view(2, [([0, 0], 1), ([30, 15], 1), ([-45, 0], 1)]), row]))  # row 2 is bad
+    before = _dump(per_view_store)
+    code, out, err = _run(capsys, "study", "observe", "--store", str(per_view_store), "--from", str(file))
+    assert code == 2 and out == "" and message in err and err.count("\n") == 1
+    assert _dump(per_view_store) == before
+
+
+def test_per_view_results_need_objective_views(store, tmp_path, capsys):
+    _run(capsys, "study", "suggest", "--store", str(store))
+    file = tmp_path / "per_view.json"
+    file.write_text(json.dumps([_per_view(1, [([0, 0], 1)])]))
+    code, _, err = _run(capsys, "study", "observe", "--store", str(store), "--from", str(file))
+    assert code == 2 and "this study has no objective views" in err and "--objective-views" in err
+
+
+def test_objective_views_are_checked_at_create(tmp_path, capsys):
+    for views, message in (("0,0;0,0", "listed twice"), ("0,0;120,0", "outside Θ"), ("grid:0x3", "")):
+        code, _, err = _run(capsys, "study", "create", "--store", str(tmp_path / "x.db"), "--task", "Lift",
+                            "--objective-views", views)  # fmt: skip
+        assert code == 2 and message in err and err.count("\n") == 1, err
+        assert not (tmp_path / "x.db").exists()

@@ -198,3 +198,17 @@ def test_sigkill_then_resume_completes_without_redoing_work(local_run, tmp_path:
     assert killed["finished"] is None and killed["started"] <= finished["started"]
     assert finished["wall_seconds"] == final.wall_seconds > 0
     assert json.loads((out / "run.json").read_text())["sittings"] == final.sittings
+
+
+def test_the_study_keeps_each_fine_tunes_per_view_results(local_run) -> None:
+    from vantage.study import Study
+
+    out, results = local_run
+    with Study.open(out / results.strategies[0].store, write=False) as study:
+        assert study.config.objective_views == ((0.0, 0.0), (45.0, 15.0))
+        trials = study.trials()
+    assert len(trials) == 3
+    for trial in trials:
+        assert [r.view.as_list() for r in trial.per_view] == [[0.0, 0.0], [45.0, 15.0]]
+        assert sum(r.trials for r in trial.per_view) == trial.trials == 2
+        assert sum(r.successes for r in trial.per_view) == trial.successes

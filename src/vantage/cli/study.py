@@ -62,6 +62,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     create.add_argument("--budget", type=int, help="total evaluations (needed by --strategy grid)")
     create.add_argument("--vr-views", type=int, help="views per fine-tune for --strategy vr")
     create.add_argument("--candidates", help="restrict to a finite set of views: grid67, grid:NxM or 'h,v;h,v;…'")
+    create.add_argument(
+        "--objective-views",
+        help="the views each candidate is evaluated at (grid67, grid:NxM or 'h,v;h,v;…'): results may then be "
+        "told per view (observe --from a JSON list with per_view)",
+    )
     create.add_argument("--stop-eps", type=float, help="stopping: improvement that counts as progress")
     create.add_argument("--stop-patience", type=int, help="stopping: rounds without progress")
     create.add_argument("--json", action="store_true", help="print the stored config as JSON")
@@ -80,7 +85,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     observe.add_argument("--successes", help="successful trials")
     observe.add_argument("--trials", help="trials")
     observe.add_argument("--failed", action="store_true", help="mark --id failed (it could not be evaluated)")
-    observe.add_argument("--from", dest="from_file", help="a .csv (columns id,successes,trials) or .json list")
+    observe.add_argument(
+        "--from",
+        dest="from_file",
+        help="a .csv (columns id,successes,trials) or .json list of {id, successes, trials} or {id, per_view}",
+    )
     observe.set_defaults(func=run_observe)
 
     status = sub.add_parser("status", help="every trial, the best so far and the stopping rules' state")
@@ -169,8 +178,18 @@ def run_create(args: argparse.Namespace) -> int:
     store = _load()
     Study, StudyConfig = store.Study, store.StudyConfig
 
+    from pydantic import ValidationError
+
+    from vantage.viewpoints import resolve_view_set
+
     _, rig = _rig_config(args)
-    config = StudyConfig(task=args.task, rig=rig, optimizer=_optimizer_config(args))
+    objective = None
+    if args.objective_views:
+        objective = [tuple(v.as_list()) for v in resolve_view_set(args.objective_views, seed=args.seed or 0)]
+    try:
+        config = StudyConfig(task=args.task, rig=rig, optimizer=_optimizer_config(args), objective_views=objective)
+    except ValidationError as exc:
+        raise VantageError(f"invalid setting {validation_message(exc)}") from None
     with Study.create(args.store, config) as study:
         opt = study.config.optimizer
         if args.json:
@@ -179,7 +198,7 @@ def run_create(args: argparse.Namespace) -> int:
             print(
                 f"created study {args.store}: strategy {opt.strategy}, q = {opt.q}, "
                 f"{opt.n_init} {opt.init} initial views, β = {opt.acquisition.beta:g}, "
-                f"noise {opt.gp.noise}, seed {opt.seed}"
+                f"noise {opt.gp.noise}, seed {opt.seed}" + (f", {len(objective)} objective views" if objective else "")
             )
     return 0
 
@@ -313,7 +332,7 @@ def run_best(args: argparse.Namespace) -> int:
         best = study.best()
         if best is None:
             raise VantageError(f"{args.store} has no observations yet: record one with `vantage study observe`")
-        record = best.as_dict(study.rig)
+        record = {**best.as_dict(study.rig), "estimate": best.success_rate, "rule": "best_observed"}
     if args.json:
         print(json.dumps(record))
     else:

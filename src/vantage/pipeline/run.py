@@ -167,7 +167,9 @@ def _open_study(run: RunDir, cfg: RunConfig, entry: StrategyEntry) -> Study:
         return Study.open(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     rig = get_task(cfg.task).rig
-    return Study.create(path, StudyConfig(task=cfg.task, rig=RigConfig.from_rig(rig), optimizer=optimizer))
+    config = StudyConfig(task=cfg.task, rig=RigConfig.from_rig(rig), optimizer=optimizer,
+                         objective_views=[tuple(v.as_list()) for v in ev.objective_views()])  # fmt: skip
+    return Study.create(path, config)
 
 
 # ---------------------------------------------------------------------------------------------- search
@@ -220,7 +222,7 @@ def _search(
         for outcome in executor.run(execute, [jobs[k] for k in keys]):
             for name, trial_id in owners[keys[outcome.index]]:
                 if outcome.ok:
-                    studies[name].observe(trial_id, outcome.value["successes"], outcome.value["trials"])
+                    studies[name].observe_many([_observation(studies[name], trial_id, outcome.value)])
                 else:
                     studies[name].fail(trial_id)
             if not outcome.ok:
@@ -231,6 +233,15 @@ def _search(
         bar.close()
         if len(errors) == len(keys):
             raise VantageError(f"every job of round {round_no} failed; the first: {errors[0]}")
+
+
+def _observation(study: Study, trial_id: int, result: dict[str, Any]) -> dict[str, Any]:
+    """A candidate's result as the study takes it: per objective view when the study has its views
+    (a study made before per-view results takes the sums)."""
+    if study.config.objective_views is None:
+        return {"id": trial_id, "successes": result["successes"], "trials": result["trials"]}
+    per_view = [{"view": r["view"], "successes": r["successes"], "trials": r["trials"]} for r in result["per_view"]]
+    return {"id": trial_id, "per_view": per_view}
 
 
 def _by_name(cfg: RunConfig) -> dict[str, StrategyEntry]:

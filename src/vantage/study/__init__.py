@@ -22,7 +22,7 @@ from vantage.errors import VantageError
 from vantage.optim.stopping import StopState, strategy_stopping
 from vantage.optim.strategies import Observation, Strategy, make_strategy, strategy_class
 from vantage.study.export import CSV_COLUMNS, trials_csv, write_export
-from vantage.study.records import MANUAL, RigConfig, StudyConfig, Trial
+from vantage.study.records import MANUAL, RigConfig, StudyConfig, Trial, ViewResult
 from vantage.study.store import FORMAT, SCHEMA_VERSION, StudyLock, StudyStore
 from vantage.study.validation import parse_count, plan_observations, validate_result
 
@@ -36,6 +36,7 @@ __all__ = [
     "StudyConfig",
     "StudyLock",
     "Trial",
+    "ViewResult",
     "parse_count",
     "trials_csv",
     "validate_result",
@@ -148,14 +149,19 @@ class Study:
     def observe_many(self, rows: Iterable[dict[str, object]]) -> list[Trial]:
         """Record results ``{"id", "successes", "trials"}`` (or ``{"view": [h, v], …}`` for a view of your own).
 
+        With objective views in the config, a row may give ``{"id", "per_view": [{"view", "successes",
+        "trials"}, …]}`` instead: one result per objective view, stored with the trial; its sums are the
+        trial's result.
+
         All rows are validated first and written in one transaction: a bad row writes nothing.
         Repeating an identical observation is a no-op (so a retried upload is safe); a second
         observation of the same id with other numbers is an error. For a grouped strategy (vr) a
         result applies to the whole group (one fine-tune on all of its views).
         """
         self._store.require_writer()
-        planned, manual = plan_observations(rows, self.trials(), self.path.name)
-        changed = set(self._store.add_observations(planned, manual))
+        objective = self.config.objective_viewpoints()
+        planned, manual, per_view = plan_observations(rows, self.trials(), self.path.name, objective)
+        changed = set(self._store.add_observations(planned, manual, per_view))
         return [t for t in self.trials() if t.id in changed]
 
     def fail(self, trial_id: int) -> Trial:

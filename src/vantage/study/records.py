@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from vantage.optim.strategies import StrategyConfig
 from vantage.viewpoints import CameraPose, CameraRig, Viewpoint
@@ -40,6 +40,36 @@ class StudyConfig(BaseModel):
     task: str | None = None
     rig: RigConfig
     optimizer: StrategyConfig = Field(default_factory=StrategyConfig)
+    #: the views φ each candidate is evaluated at (h, v in degrees); set, results may be told per view
+    objective_views: tuple[tuple[float, float], ...] | None = None
+
+    @field_validator("objective_views")
+    @classmethod
+    def _distinct_views_in_theta(cls, views: tuple[tuple[float, float], ...] | None):
+        if views is None:
+            return None
+        if not views:
+            raise ValueError("give at least one objective view, e.g. grid67 or '0,0;30,15'")
+        parsed = [Viewpoint(h, v).as_list() for h, v in views]  # checks each lies in Θ
+        if len({tuple(v) for v in parsed}) != len(parsed):
+            raise ValueError("an objective view is listed twice: give each view once")
+        return tuple((h, v) for h, v in parsed)
+
+    def objective_viewpoints(self) -> list[Viewpoint] | None:
+        """The objective views as viewpoints (None when the study has none)."""
+        return None if self.objective_views is None else [Viewpoint(h, v) for h, v in self.objective_views]
+
+
+@dataclass(frozen=True)
+class ViewResult:
+    """Successes out of trials of one fine-tune at one objective view φ."""
+
+    view: Viewpoint
+    successes: int
+    trials: int
+
+    def as_dict(self) -> dict[str, object]:
+        return {"view": self.view.as_list(), "successes": self.successes, "trials": self.trials}
 
 
 @dataclass(frozen=True)
@@ -54,6 +84,8 @@ class Trial:
     state: str
     successes: int | None
     trials: int | None
+    #: per objective view, when the result was told per view (its sums are successes / trials)
+    per_view: tuple[ViewResult, ...] = field(default=())
 
     @property
     def success_rate(self) -> float | None:
@@ -73,6 +105,8 @@ class Trial:
             "trials": self.trials,
             "success_rate": self.success_rate,
         }
+        if self.per_view:
+            out["per_view"] = [r.as_dict() for r in self.per_view]
         if rig is not None:
             out["camera"] = rig.pose_for(self.view).as_dict()
         return out

@@ -23,11 +23,12 @@ from typing import Any
 from pydantic import ValidationError
 
 from vantage.errors import VantageError
-from vantage.study.records import MANUAL, StudyConfig, Trial
+from vantage.study.records import MANUAL, StudyConfig, Trial, ViewResult
 from vantage.viewpoints import Viewpoint
 
 FORMAT = "vantage-study"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2 added view_observations; a version-1 file is read as it is and upgraded when written
+READABLE_SCHEMAS = ("1", "2")
 
 _SCHEMA = """
 CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -54,6 +55,16 @@ CREATE TABLE snapshots (
     n_obs INTEGER NOT NULL,
     data TEXT NOT NULL,
     created_at TEXT NOT NULL
+);
+"""
+_VIEW_OBSERVATIONS = """
+CREATE TABLE IF NOT EXISTS view_observations (
+    suggestion_id INTEGER NOT NULL REFERENCES suggestions(id),
+    h REAL NOT NULL,
+    v REAL NOT NULL,
+    successes INTEGER NOT NULL CHECK (successes >= 0),
+    trials INTEGER NOT NULL CHECK (trials >= 1 AND successes <= trials),
+    PRIMARY KEY (suggestion_id, h, v)
 );
 """
 
@@ -132,7 +143,7 @@ class StudyStore:
             conn.execute("PRAGMA journal_mode = WAL")
             conn.execute("PRAGMA synchronous = FULL")
             conn.execute("BEGIN IMMEDIATE")
-            for statement in _split(_SCHEMA):
+            for statement in _split(_SCHEMA + _VIEW_OBSERVATIONS):
                 conn.execute(statement)
             meta = {
                 "format": FORMAT,
@@ -161,6 +172,8 @@ class StudyStore:
             lock.acquire()
         try:
             conn = _connect(path, readonly=not write)
+            if write:
+                _upgrade(conn)
         except BaseException:
             if lock:
                 lock.release()
@@ -199,16 +212,27 @@ class StudyStore:
     # ------------------------------------------------------------------ reading
 
     def trials(self) -> list[Trial]:
-        """Every suggestion with its observation, by id."""
+        """Every suggestion with its observation (and its per-view results, if told), by id."""
         rows = self._conn.execute(
             "SELECT s.*, o.successes, o.trials FROM suggestions s "
             "LEFT JOIN observations o ON o.suggestion_id = s.id ORDER BY s.id"
         ).fetchall()
+        per_view = self._per_view()
         return [
             Trial(r["id"], Viewpoint(r["h"], r["v"]), r["strategy"], r["round"], r["grp"], r["state"],
-                  r["successes"], r["trials"])
+                  r["successes"], r["trials"], per_view.get(r["id"], ()))
             for r in rows
         ]  # fmt: skip
+
+    def _per_view(self) -> dict[int, tuple[ViewResult, ...]]:
+        """Per-view results by suggestion id, in the order they were told (none in a version-1 file)."""
+        if not _has_table(self._conn, "view_observations"):
+            return {}
+        out: dict[int, list[ViewResult]] = {}
+        for r in self._conn.execute("SELECT * FROM view_observations ORDER BY suggestion_id, rowid"):
+            out.setdefault(r["suggestion_id"], []).append(ViewResult(Viewpoint(r["h"], r["v"]), r["successes"],
+                                                                     r["trials"]))  # fmt: skip
+        return {k: tuple(v) for k, v in out.items()}
 
     def snapshots(self) -> list[dict[str, Any]]:
         """The GP snapshots stored per BO round, oldest first."""
@@ -240,15 +264,22 @@ class StudyStore:
         return ids
 
     def add_observations(self, planned: dict[int, tuple[int, int]],
-                         manual: Sequence[tuple[Viewpoint, int, int]]) -> list[int]:  # fmt: skip
-        """Write results per suggestion id and observations at the user's own views; the ids changed."""
+                         manual: Sequence[tuple[Viewpoint, int, int]],
+                         per_view: dict[int, Sequence[ViewResult]] | None = None) -> list[int]:  # fmt: skip
+        """Write results per suggestion id (with their per-view results, if any) and observations at the
+        user's own views; the ids changed."""
         stamp = now()
+        per_view = per_view or {}
         with self.transaction() as conn:
             for tid, (s, n) in planned.items():
                 conn.execute("UPDATE suggestions SET state = 'done', updated_at = ? WHERE id = ?", (stamp, tid))
                 conn.execute(
                     "INSERT INTO observations (suggestion_id, successes, trials, created_at) VALUES (?, ?, ?, ?)",
                     (tid, s, n, stamp),
+                )
+                conn.executemany(
+                    "INSERT INTO view_observations (suggestion_id, h, v, successes, trials) VALUES (?, ?, ?, ?, ?)",
+                    [(tid, r.view.h, r.view.v, r.successes, r.trials) for r in per_view.get(tid, ())],
                 )
             changed = list(planned)
             for view, s, n in manual:
@@ -278,6 +309,25 @@ def _split(script: str) -> list[str]:
     return [s.strip() for s in script.split(";") if s.strip()]
 
 
+def _has_table(conn: sqlite3.Connection, name: str) -> bool:
+    return conn.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = ?", (name,)).fetchone() is not None
+
+
+def _upgrade(conn: sqlite3.Connection) -> None:
+    """Bring a version-1 file to the current schema in one transaction (it gains the per-view table)."""
+    version = conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()[0]
+    if version == str(SCHEMA_VERSION):
+        return
+    conn.execute("BEGIN IMMEDIATE")
+    try:
+        conn.execute(_VIEW_OBSERVATIONS)
+        conn.execute("UPDATE meta SET value = ? WHERE key = 'schema_version'", (str(SCHEMA_VERSION),))
+        conn.execute("COMMIT")
+    except BaseException:
+        conn.execute("ROLLBACK")
+        raise
+
+
 def read_config(path: Path) -> StudyConfig:
     """The stored config, or VantageError if ``path`` is not a (readable, current) Vantage study."""
     not_study = f"{path} is not a Vantage study: give the --store file that `vantage study create` made"
@@ -291,7 +341,7 @@ def read_config(path: Path) -> StudyConfig:
         raise VantageError(not_study) from None
     if rows.get("format") != FORMAT:
         raise VantageError(not_study)
-    if rows.get("schema_version") != str(SCHEMA_VERSION):
+    if rows.get("schema_version") not in READABLE_SCHEMAS:
         raise VantageError(
             f"{path} has study schema {rows.get('schema_version')}, this vantage reads {SCHEMA_VERSION}: "
             "upgrade vantage"
