@@ -29,6 +29,8 @@ View = tuple[float, float]
 
 
 class _Record(BaseModel):
+    """A part of the results: keeps unknown keys, dumps to JSON."""
+
     model_config = ConfigDict(extra="allow")
 
     def as_json(self) -> dict[str, Any]:
@@ -127,6 +129,7 @@ class StrategyResult(_Record):
     snapshots: list[dict[str, Any]] = []
 
     def done_trials(self) -> int:
+        """How many of the trials are done."""
         return sum(1 for t in self.trials if t.state == "done")
 
 
@@ -160,6 +163,8 @@ class ResultTable(_Record):
 
 
 class Tables(_Record):
+    """Table 1 (base, grid, standard, vantage) and Table 2 (VR against vantage); None until built."""
+
     table1: ResultTable | None = None
     table2: ResultTable | None = None
 

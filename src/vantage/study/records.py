@@ -69,6 +69,7 @@ class ViewResult:
     trials: int
 
     def as_dict(self) -> dict[str, object]:
+        """The result as JSON-able data, as ``observe --from`` takes it."""
         return {"view": self.view.as_list(), "successes": self.successes, "trials": self.trials}
 
 
