@@ -1,5 +1,9 @@
 """Shared fixtures: a tiny real dataset made once per session (3 scripted Lift demos, raw and rendered
-at two views, 48 px), used by the data, policy, training and evaluation tests."""
+at two views, 48 px), used by the data, policy, training and evaluation tests; one tiny uninterrupted
+`vantage run` shared by the pipeline and fault tests; a local Ray instance per module.
+
+Tests marked ``long`` (minutes each: the policies' memorization checks) run only with ``--long``
+(``make test-all``); the default suite leaves them out."""
 
 import os
 
@@ -7,6 +11,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 
@@ -14,7 +19,34 @@ from vantage.data.collect import collect_demos
 from vantage.data.render import render_dataset
 from vantage.viewpoints import Viewpoint
 
+if TYPE_CHECKING:
+    from vantage.pipeline.run_results import RunResults
+
 TESTS_DIR = Path(__file__).resolve().parent
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--long", action="store_true", help="also run the tests marked long (minutes each)")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    if config.getoption("--long"):
+        return
+    long = [item for item in items if item.get_closest_marker("long")]
+    if long:
+        config.hook.pytest_deselected(items=long)
+        items[:] = [item for item in items if not item.get_closest_marker("long")]
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory) -> tuple[Path, "RunResults"]:
+    """An uninterrupted `vantage run` of ``run_records.TINY`` (its folder and results), made once."""
+    from run_records import TINY
+    from vantage.pipeline.config import config_from_dict
+    from vantage.pipeline.run import run_pipeline
+
+    out = tmp_path_factory.mktemp("tiny_run") / "run"
+    return out, run_pipeline(config_from_dict(TINY), out, progress=False)
 
 
 @pytest.fixture(scope="session")

@@ -8,6 +8,20 @@ from pathlib import Path
 from vantage.pipeline.artifacts import RunDir
 from vantage.pipeline.run_results import FinalSummary, RunResults
 
+#: the tiny run of the pipeline and fault tests: 2 demos, 32 px, 4 training and 3 fine-tune steps,
+#: 2 objective views × 1 rollout, 2 initial views + 1 BO round of 1, every moving path
+TINY = {
+    "name": "tiny",
+    "task": "Lift",
+    "image_size": 32,
+    "demos": {"episodes": 2, "seed": 0},
+    "policy": {"family": "bc", "preset": "cpu", "steps": 4, "overrides": {"crop": None}},
+    "finetune": {"steps": 3},
+    "evaluation": {"views": [[0, 0], [45, 15]], "rollouts": 1, "horizon": 8, "dynamic": True},
+    "study": {"strategy": "vantage", "n_init": 2, "rounds": 1, "q": 1},
+    "execution": {"executor": "local", "workers": 2},
+}
+
 
 def observed(results: RunResults) -> list[tuple]:
     """What a study observed, in suggestion order: (views, successes, trials, state) per fine-tune."""

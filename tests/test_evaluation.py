@@ -46,17 +46,6 @@ def test_the_expert_reaches_its_known_success():
     assert result.cameras[0].successes == 3 and result.mean == 1.0 and result.stderr == 0.0
 
 
-def test_results_are_identical_for_one_and_two_workers_and_repeated_runs():
-    runs = [
-        evaluate(ExpertPolicy("Lift"), "Lift", VIEWS, rollouts=2, horizon=70, workers=w, progress=False)
-        for w in (1, 2, 1)
-    ]
-    tables = [([c.as_dict() for c in run.cameras], run.rollouts) for run in runs]
-    assert tables[0] == tables[1] == tables[2]
-    # the comparison is not trivial: episode lengths differ between scenes
-    assert len({r["steps"] for r in runs[0].rollouts}) > 1
-
-
 def test_first_frame_comes_from_the_target_view_and_scenes_do_not_depend_on_it():
     from vantage.sim.env import ViewpointEnv
 
@@ -149,15 +138,15 @@ def test_success_from_demo_starts_replays_each_demos_own_scene(lift_default):
 
 
 def test_lockstep_environments_give_the_results_of_one_for_any_workers():
-    """envs = 3 (slots refilled as rollouts of different lengths end) against envs = 1, and 1 against 2
-    workers at envs = 3: the same successes and steps for every rollout."""
+    """One against two workers (one environment each), and three environments in lockstep (slots refilled
+    as rollouts of different lengths end) on two workers: the same successes and steps for every rollout."""
     expert, settings = ExpertPolicy("Lift"), {"rollouts": 4, "horizon": 70, "progress": False}
     runs = {
         (envs, workers): evaluate(expert, "Lift", VIEWS, envs=envs, workers=workers, **settings)
-        for envs, workers in ((1, 1), (3, 1), (3, 2))
+        for envs, workers in ((1, 1), (1, 2), (3, 2))
     }
     tables = {key: ([c.as_dict() for c in run.cameras], run.rollouts) for key, run in runs.items()}
-    assert tables[(1, 1)] == tables[(3, 1)] == tables[(3, 2)]
+    assert tables[(1, 1)] == tables[(1, 2)] == tables[(3, 2)]
     assert len({r["steps"] for r in runs[(1, 1)].rollouts}) > 1  # episodes of different lengths
     assert runs[(3, 2)].settings["envs"] == 3
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import collections
 import errno
+import json
 import os
 import signal
 import subprocess
@@ -15,7 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
-from run_records import done_work, finals, observed
+from run_records import TINY, done_work, finals, observed
 from vantage.errors import VantageError
 from vantage.pipeline.config import config_from_dict
 from vantage.pipeline.run import run_pipeline
@@ -23,23 +24,13 @@ from vantage.pipeline.run_results import RunResults, load_results
 
 pytestmark = pytest.mark.slow
 
-TINY = {
-    "name": "tiny-faults",
-    "task": "Lift",
-    "image_size": 32,
-    "demos": {"episodes": 2, "seed": 0},
-    "policy": {"family": "bc", "preset": "cpu", "steps": 4, "overrides": {"crop": None}},
-    "finetune": {"steps": 3},
-    "evaluation": {"views": [[0, 0], [45, 15]], "rollouts": 1, "horizon": 8, "dynamic": False},
-    "study": {"strategy": "vantage", "n_init": 2, "rounds": 1, "q": 1},
-    "execution": {"executor": "local", "workers": 2},
-}
 KILLS = 10
 
 
-@pytest.fixture(scope="module")
-def uninterrupted(tmp_path_factory) -> RunResults:
-    return run_pipeline(config_from_dict(TINY), tmp_path_factory.mktemp("whole") / "run", progress=False)
+@pytest.fixture
+def uninterrupted(tiny_run) -> RunResults:
+    """The results of the shared tiny run, never interrupted."""
+    return tiny_run[1]
 
 
 def test_sigkill_at_ten_random_moments_resumes_to_the_same_results(uninterrupted, tmp_path: Path) -> None:
@@ -73,6 +64,11 @@ def test_sigkill_at_ten_random_moments_resumes_to_the_same_results(uninterrupted
     work = done_work(out)
     assert max(work.values()) == 1, "a piece of work was done twice"
     assert collections.Counter(kind for kind, _ in work)["finetune"] == 3
+    *killed_sittings, finished = results.sittings  # every killed sitting is kept, with no end
+    assert 1 <= len(killed_sittings) <= killed and all(s["finished"] is None for s in killed_sittings)
+    assert killed_sittings[0]["started"] <= finished["started"]
+    assert finished["wall_seconds"] == results.wall_seconds > 0
+    assert json.loads((out / "run.json").read_text())["sittings"] == results.sittings
 
 
 def test_a_job_that_raises_is_marked_failed_and_the_run_finishes(uninterrupted, tmp_path, monkeypatch) -> None:

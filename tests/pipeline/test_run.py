@@ -1,21 +1,16 @@
-"""A tiny full study end to end (real robosuite, robomimic BC, BoTorch), through both executors, and a
-``vantage run`` killed with SIGKILL that ``--resume`` completes without redoing finished work."""
+"""A tiny full study end to end (real robosuite, robomimic BC, BoTorch), through both executors; resumes
+that reuse every finished job. (Kills at random moments are the fault tests' part.)"""
 
 from __future__ import annotations
 
 import collections
 import json
-import os
 import shutil
-import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
-import yaml
 
+from run_records import TINY
 from run_records import done_work as _done_work
 from run_records import finals as _finals
 from run_records import observed as _observed
@@ -29,23 +24,11 @@ from vantage.pipeline.run_results import RunResults, load_results
 
 pytestmark = pytest.mark.slow
 
-TINY = {
-    "name": "tiny",
-    "task": "Lift",
-    "image_size": 32,
-    "demos": {"episodes": 2, "seed": 0},
-    "policy": {"family": "bc", "preset": "cpu", "steps": 4, "overrides": {"crop": None}},
-    "finetune": {"steps": 3},
-    "evaluation": {"views": [[0, 0], [45, 15]], "rollouts": 1, "horizon": 8, "dynamic": True},
-    "study": {"strategy": "vantage", "n_init": 2, "rounds": 1, "q": 1},
-    "execution": {"executor": "local", "workers": 2},
-}
 
-
-@pytest.fixture(scope="module")
-def local_run(tmp_path_factory) -> tuple[Path, RunResults]:
-    out = tmp_path_factory.mktemp("local") / "run"
-    return out, run_pipeline(config_from_dict(TINY), out, progress=False)
+@pytest.fixture
+def local_run(tiny_run) -> tuple[Path, RunResults]:
+    """The shared tiny run (tests that change a run work on a copy of its folder)."""
+    return tiny_run
 
 
 def test_local_run_writes_results_and_report(local_run) -> None:
@@ -165,39 +148,6 @@ def test_ray_executor_gives_the_same_study(local_run, tmp_path: Path) -> None:
     ray_results = run_pipeline(cfg, tmp_path / "run", progress=False)
     assert _observed(ray_results) == _observed(results)
     assert _finals(ray_results) == _finals(results)
-
-
-def test_sigkill_then_resume_completes_without_redoing_work(local_run, tmp_path: Path) -> None:
-    _, results = local_run
-    config = tmp_path / "tiny.yaml"
-    config.write_text(yaml.safe_dump(TINY))
-    out = tmp_path / "run"
-    command = [sys.executable, "-m", "vantage.cli.main", "run", str(config), "--out", str(out)]
-    proc = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 600
-    while not any(kind == "finetune" for kind, _ in _done_work(out)):
-        assert proc.poll() is None, proc.stderr.read().decode()
-        assert time.monotonic() < deadline
-        time.sleep(0.2)
-    assert proc.poll() is None, "the run ended before it could be killed"
-    os.killpg(proc.pid, signal.SIGKILL)  # the run and its worker processes
-    proc.wait()
-    assert not (out / "results.json").exists()
-    before = _done_work(out)
-    assert 1 <= sum(kind == "finetune" for kind, _ in before) < 3
-
-    resumed = subprocess.run([*command, "--resume"], capture_output=True, text=True)
-    assert resumed.returncode == 0, resumed.stderr
-    after = _done_work(out)
-    assert max(after.values()) == 1, "resume redid finished work"
-    assert all(after[k] == 1 for k in before)
-    assert sum(kind == "finetune" for kind, _ in after) == 3
-    final = load_results(out)
-    assert _observed(final) == _observed(results) and _finals(final) == _finals(results)
-    killed, finished = final.sittings  # the killed sitting is kept, with no end
-    assert killed["finished"] is None and killed["started"] <= finished["started"]
-    assert finished["wall_seconds"] == final.wall_seconds > 0
-    assert json.loads((out / "run.json").read_text())["sittings"] == final.sittings
 
 
 def test_the_study_keeps_each_fine_tunes_per_view_results(local_run) -> None:

@@ -159,7 +159,7 @@ def memorize_case(name: str):
     )
 
 
-@pytest.mark.slow
+@pytest.mark.long  # 1.5–5 min per family on 2 cores: `make test-all` (pytest --long) runs it
 @pytest.mark.parametrize("name", [memorize_case(n) for n in FAMILY_NAMES])
 def test_memorizes_its_demonstrations(name, lift_default, tmp_path):
     """Trained on three demos, the policy succeeds from their own initial states (2 of 3 at least)."""
