@@ -325,3 +325,17 @@ def test_a_version_1_study_is_read_as_it_is_and_upgraded_when_opened_for_writing
     tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
     conn.close()
     assert version == "2" and "view_observations" in tables
+
+
+def test_selection_follows_the_rule_and_a_grouped_study_keeps_best_observed(tmp_path):
+    counts = [(1, 1), (12, 20), (3, 20), (4, 20)]
+    for strategy, expected in (("vantage", "posterior_mean"), ("vr", "best_observed")):
+        extra = {"vr_views": 2} if strategy == "vr" else {}
+        with Study.create(tmp_path / f"{strategy}.db", _config(strategy=strategy, selection="posterior_mean", q=4,
+                                                                n_init=4, **extra)) as study:  # fmt: skip
+            for trial, (s, n) in zip(study.suggest(), counts, strict=False):
+                if study.trial(trial.id).state == "pending":
+                    study.observe(trial.id, s, n)
+            trial, estimate, rule = study.selection()
+            assert rule == expected and 0 <= estimate <= 1
+            assert study.selection("best_observed")[0] == study.best()

@@ -247,3 +247,21 @@ def test_objective_views_are_checked_at_create(tmp_path, capsys):
                             "--objective-views", views)  # fmt: skip
         assert code == 2 and message in err and err.count("\n") == 1, err
         assert not (tmp_path / "x.db").exists()
+
+
+def test_selection_by_posterior_mean(tmp_path, capsys):
+    path = tmp_path / "M.db"
+    assert _run(capsys, "study", "create", "--store", str(path), "--task", "Lift", "--q", "4", "--init", "4",
+                "--selection", "posterior_mean")[0] == 0  # fmt: skip
+    views = [r["view"] for r in json.loads(_run(capsys, "study", "suggest", "--store", str(path), "--json")[1])]
+    counts = [(1, 1), (12, 20), (3, 20), (4, 20)]  # the lucky 1/1 is not the estimate's choice
+    rows = [{"id": i + 1, "successes": s, "trials": n} for i, (s, n) in enumerate(counts)]
+    (tmp_path / "r.json").write_text(json.dumps(rows))
+    assert _run(capsys, "study", "observe", "--store", str(path), "--from", str(tmp_path / "r.json"))[0] == 0
+    best = json.loads(_run(capsys, "study", "best", "--store", str(path), "--json")[1])
+    assert best["rule"] == "posterior_mean" and best["view"] in views
+    assert 0.0 < best["estimate"] < 1.0
+    assert "(posterior_mean)" in _run(capsys, "study", "best", "--store", str(path))[1]
+    with pytest.raises(SystemExit) as info:  # argparse's own one-line refusal
+        main(["study", "create", "--store", str(tmp_path / "x.db"), "--task", "Lift", "--selection", "luckiest"])
+    assert info.value.code == 2 and "--selection" in capsys.readouterr().err and not (tmp_path / "x.db").exists()

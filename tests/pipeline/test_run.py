@@ -162,3 +162,5 @@ def test_the_study_keeps_each_fine_tunes_per_view_results(local_run) -> None:
         assert [r.view.as_list() for r in trial.per_view] == [[0.0, 0.0], [45.0, 15.0]]
         assert sum(r.trials for r in trial.per_view) == trial.trials == 2
         assert sum(r.successes for r in trial.per_view) == trial.successes
+    vantage = results.strategies[0]
+    assert vantage.selection == "best_observed" and vantage.estimate == vantage.best.rate  # the default rule

@@ -67,6 +67,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="the views each candidate is evaluated at (grid67, grid:NxM or 'h,v;h,v;…'): results may then be "
         "told per view (observe --from a JSON list with per_view)",
     )
+    create.add_argument(
+        "--selection", choices=("best_observed", "posterior_mean"), help="the final choice among observed views"
+    )
     create.add_argument("--stop-eps", type=float, help="stopping: improvement that counts as progress")
     create.add_argument("--stop-patience", type=int, help="stopping: rounds without progress")
     create.add_argument("--json", action="store_true", help="print the stored config as JSON")
@@ -155,6 +158,7 @@ def _optimizer_config(args: argparse.Namespace):
         ("seed", args.seed),
         ("budget", args.budget),
         ("vr_views", args.vr_views),
+        ("selection", args.selection),
     ):
         if value is not None:
             over[key] = value
@@ -329,10 +333,11 @@ def run_best(args: argparse.Namespace) -> int:
     Study = _load().Study
 
     with Study.open(args.store, write=False) as study:
-        best = study.best()
-        if best is None:
+        chosen = study.selection()
+        if chosen is None:
             raise VantageError(f"{args.store} has no observations yet: record one with `vantage study observe`")
-        record = {**best.as_dict(study.rig), "estimate": best.success_rate, "rule": "best_observed"}
+        best, estimate, rule = chosen
+        record = {**best.as_dict(study.rig), "estimate": estimate, "rule": rule}
     if args.json:
         print(json.dumps(record))
     else:
@@ -341,7 +346,8 @@ def run_best(args: argparse.Namespace) -> int:
         quat = ", ".join(f"{x:.4f}" for x in cam["quat_wxyz"])  # type: ignore[index]
         print(
             f"best: id {best.id} view ({best.view}) success {best.successes}/{best.trials} = "
-            f"{_fmt_rate(best.success_rate)}  pos = ({pos})  quat_wxyz = ({quat})"
+            f"{_fmt_rate(best.success_rate)}, estimate {_fmt_rate(estimate)} ({rule})  "
+            f"pos = ({pos})  quat_wxyz = ({quat})"
         )
     return 0
 

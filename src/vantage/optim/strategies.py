@@ -35,6 +35,7 @@ from vantage.errors import VantageError
 from vantage.execution import torch_threads
 from vantage.optim.acquisition import AcquisitionConfig, optimize_qucb
 from vantage.optim.models import GPConfig, fit_gp, posterior_snapshot
+from vantage.optim.selection import SelectionRule
 from vantage.optim.space import (
     DEGREE_SCALE,
     VIEW_DECIMALS,
@@ -106,6 +107,9 @@ class StrategyConfig(BaseModel):
     stopping: StoppingConfig = StoppingConfig()
     torch_threads: int | None = Field(
         1, ge=1, description="torch threads while fitting and optimizing (None: leave torch's setting)"
+    )
+    selection: SelectionRule = Field(
+        "best_observed", description="the final choice: best_observed (the paper's) or posterior_mean (the GP's)"
     )
 
     @field_validator("strategy")

@@ -160,7 +160,8 @@ def _open_study(run: RunDir, cfg: RunConfig, entry: StrategyEntry) -> Study:
     optimizer = cfg.strategy_config(entry)
     ev = cfg.evaluation
     objective = ([v.as_list() for v in ev.objective_views()], ev.rollouts, ev.seed, ev.horizon)
-    key = content_key(optimizer.model_dump(mode="json"), base_key(cfg), objective, cfg.finetune.model_dump(),
+    searched = optimizer.model_dump(mode="json", exclude={"selection"})  # the final choice does not change a search
+    key = content_key(searched, base_key(cfg), objective, cfg.finetune.model_dump(),
                       *protocols.key_parts("evaluation"))  # fmt: skip
     path = run.study(entry.name, key)
     if path.exists():
@@ -275,12 +276,12 @@ def final_cameras(cfg: RunConfig) -> list[Camera]:
     return unique
 
 
-def selected_policy(cfg: RunConfig, run: RunDir, study: Study) -> str | None:
-    """The fine-tune with the best observed success (the paper's final selection), or None."""
-    best = study.best()
-    if best is None:
+def selected_policy(cfg: RunConfig, run: RunDir, study: Study, entry: StrategyEntry) -> str | None:
+    """The fine-tune the entry's selection rule chooses (by default the best observed, as the paper), or None."""
+    chosen = study.selection(cfg.strategy_config(entry).selection)
+    if chosen is None:
         return None
-    return str(finetune_dir(run, cfg, [t.view for t in groups_of(study.trials())[best.group]]))
+    return str(finetune_dir(run, cfg, [t.view for t in groups_of(study.trials())[chosen[0].group]]))
 
 
 def _final_evaluation(
@@ -291,7 +292,8 @@ def _final_evaluation(
     rollouts = cfg.evaluation.final_rollout_count()
     seed = cfg.evaluation.final_scene_seed()
     policies: dict[str, str | None] = {"base": base}
-    policies.update({name: selected_policy(cfg, run, study) for name, study in studies.items()})
+    entries = _by_name(cfg)
+    policies.update({name: selected_policy(cfg, run, study, entries[name]) for name, study in studies.items()})
     distinct = sorted({p for p in policies.values() if p is not None})
     chunk = max(1, math.ceil(len(cameras) / max(1, cfg.execution.workers)))
     jobs = [
@@ -336,8 +338,8 @@ def _results(
         groups = groups_of(trials)
         policies = {g: run.relative(finetune_dir(run, cfg, [t.view for t in ms])) for g, ms in groups.items()}
         records = res.trial_record(trials, policies)
-        best = study.best()
-        best_id = groups[best.group][0].id if best else None  # a group's record carries its first trial's id
+        chosen = study.selection(cfg.strategy_config(entry).selection)
+        best_id = groups[chosen[0].group][0].id if chosen else None  # a group's record has its first trial's id
         strategies.append(
             StrategyResult(
                 name=name,
@@ -345,6 +347,8 @@ def _results(
                 store=run.relative(study.path),
                 trials=records,
                 best=next((r for r in records if r.id == best_id), None),
+                selection=chosen[2] if chosen else None,
+                estimate=chosen[1] if chosen else None,
                 final=finals.get(name),
                 snapshots=study.snapshots(),
             )

@@ -123,7 +123,11 @@ class StrategyResult(_Record):
     strategy: str = "?"
     store: str | None = None
     trials: list[TrialResult] = []
+    #: the trial the selection rule chose (its fine-tune had the final evaluation)
     best: TrialResult | None = None
+    #: which rule chose it (best_observed, posterior_mean) and the success it estimated there
+    selection: str | None = None
+    estimate: float | None = None
     final: FinalSummary | None = None
     #: GP posterior snapshots per round (grids and arrays for the figures; checked where drawn)
     snapshots: list[dict[str, Any]] = []

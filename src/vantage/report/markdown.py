@@ -39,4 +39,7 @@ def tables_markdown(results: RunResults | Mapping[str, Any]) -> str:
             *_markdown_table(table),
             "",
         ]
+    chosen = [f"{s.name} by {(s.selection or 'best_observed').replace('_', ' ')}" for s in results.strategies if s.best]
+    if chosen and any(results.tables.get(key) for key in ("table1", "table2")):
+        out += [f"Each strategy's selection (the fine-tune its column evaluates): {', '.join(chosen)}.", ""]
     return "\n".join(out).rstrip() + "\n"

@@ -174,8 +174,16 @@ def _final_cells(final: FinalSummary | None) -> list[str]:
     return [format_cell(final.default), format_cell(final.views), format_cell(final.dynamic)]
 
 
+def _chosen_by(strat: StrategyResult) -> str:
+    """The selection rule and its estimate, e.g. "posterior mean (41.2%)"; results before the rule: best observed."""
+    if strat.best is None:
+        return "—"
+    rule = (strat.selection or "best_observed").replace("_", " ")
+    return rule if strat.estimate is None else f"{rule} ({100 * strat.estimate:.1f}%)"
+
+
 def _summary_section(results: RunResults) -> str:
-    rows: list[list[object]] = [[BASE_LABEL, "—", "—", "(0, 0)", "—", *_final_cells(results.base.final)]]
+    rows: list[list[object]] = [[BASE_LABEL, "—", "—", "(0, 0)", "—", "—", *_final_cells(results.base.final)]]
     for strat in results.strategies:
         best = strat.best
         rows.append(
@@ -185,6 +193,7 @@ def _summary_section(results: RunResults) -> str:
                 f"{strat.done_trials()}/{len(strat.trials)}",
                 format_views(best.views if best else None),
                 _rate_text(best) if best else "—",
+                _chosen_by(strat),
                 *_final_cells(strat.final),
             ]
         )
@@ -194,6 +203,7 @@ def _summary_section(results: RunResults) -> str:
         "fine-tunes done",
         "best view(s)",
         "best rate (search, %)",
+        "chosen by",
         "default (%)",
         "Θ final views (%)",
         "dynamic (%)",

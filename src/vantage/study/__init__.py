@@ -19,6 +19,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from vantage.errors import VantageError
+from vantage.optim.selection import choose
 from vantage.optim.stopping import StopState, strategy_stopping
 from vantage.optim.strategies import Observation, Strategy, make_strategy, strategy_class
 from vantage.study.export import CSV_COLUMNS, trials_csv, write_export
@@ -115,6 +116,22 @@ class Study:
         if not done:
             return None
         return max(done, key=lambda t: (t.success_rate, t.trials, -t.id))
+
+    def selection(self, rule: str | None = None) -> tuple[Trial, float, str] | None:
+        """The trial to deploy, its estimated success and the rule used (``rule``, else the config's).
+
+        ``best_observed`` is :meth:`best`; ``posterior_mean`` fits the strategy's GP to the done trials
+        and takes the one whose posterior mean is highest (a grouped strategy's fine-tunes cover several
+        views, so it keeps ``best_observed``). None before any observation.
+        """
+        done = [t for t in self.trials() if t.state == "done" and t.trials]
+        if not done:
+            return None
+        opt = self.config.optimizer
+        rule = "best_observed" if self.strategy_class.grouped else (rule or opt.selection)
+        views, successes, trials = [t.view for t in done], [t.successes for t in done], [t.trials for t in done]
+        pick = choose(views, successes, trials, rule, opt.gp, seed=opt.seed, threads=opt.torch_threads)
+        return done[pick.index], pick.estimate, pick.rule
 
     def stopping(self) -> StopState:
         """The stopping rules' state over the completed rounds (a round with a pending view is not)."""
