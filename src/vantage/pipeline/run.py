@@ -53,6 +53,8 @@ from vantage.sim.tasks import get_task
 from vantage.study import RigConfig, Study, StudyConfig, Trial
 from vantage.viewpoints import DEFAULT_VIEW, REFERENCE_PATHS, Viewpoint
 
+Choice = tuple[Trial, float, str]  # what Study.selection returns: the trial, its estimate, the rule
+
 
 def run_pipeline(
     cfg: RunConfig, run_dir: str | Path, *, resume: bool = False, recompute_stale: bool = False, progress: bool = True
@@ -74,8 +76,10 @@ def run_pipeline(
         studies = {e.name: _open_study(run, cfg, e) for e in cfg.entries()}
         try:
             _search(executor, cfg, run, studies, base, d0, progress)
-            finals = _final_evaluation(executor, cfg, run, studies, base, progress)
-            results = _results(cfg, run, studies, base, finals, started_at)
+            # each strategy's final choice, made once (a posterior-mean choice fits a GP)
+            choices = {e.name: studies[e.name].selection(cfg.strategy_config(e).selection) for e in cfg.entries()}
+            finals = _final_evaluation(executor, cfg, run, studies, choices, base, progress)
+            results = _results(cfg, run, studies, choices, base, finals, started_at)
         finally:
             for study in studies.values():
                 study.close()
@@ -276,24 +280,28 @@ def final_cameras(cfg: RunConfig) -> list[Camera]:
     return unique
 
 
-def selected_policy(cfg: RunConfig, run: RunDir, study: Study, entry: StrategyEntry) -> str | None:
-    """The fine-tune the entry's selection rule chooses (by default the best observed, as the paper), or None."""
-    chosen = study.selection(cfg.strategy_config(entry).selection)
+def selected_policy(cfg: RunConfig, run: RunDir, study: Study, chosen: Choice | None) -> str | None:
+    """The fine-tune of the trial the study's selection rule chose (``Study.selection``), or None."""
     if chosen is None:
         return None
     return str(finetune_dir(run, cfg, [t.view for t in groups_of(study.trials())[chosen[0].group]]))
 
 
 def _final_evaluation(
-    executor: Executor, cfg: RunConfig, run: RunDir, studies: dict[str, Study], base: str, progress: bool
+    executor: Executor,
+    cfg: RunConfig,
+    run: RunDir,
+    studies: dict[str, Study],
+    choices: dict[str, Choice | None],
+    base: str,
+    progress: bool,
 ) -> dict[str, FinalSummary | None]:
     """Evaluate π0 and each strategy's selection on every final camera, spread over the executor."""
     cameras = final_cameras(cfg)
     rollouts = cfg.evaluation.final_rollout_count()
     seed = cfg.evaluation.final_scene_seed()
     policies: dict[str, str | None] = {"base": base}
-    entries = _by_name(cfg)
-    policies.update({name: selected_policy(cfg, run, study, entries[name]) for name, study in studies.items()})
+    policies.update({name: selected_policy(cfg, run, study, choices[name]) for name, study in studies.items()})
     distinct = sorted({p for p in policies.values() if p is not None})
     chunk = max(1, math.ceil(len(cameras) / max(1, cfg.execution.workers)))
     jobs = [
@@ -327,6 +335,7 @@ def _results(
     cfg: RunConfig,
     run: RunDir,
     studies: dict[str, Study],
+    choices: dict[str, Choice | None],
     base: str,
     finals: dict[str, FinalSummary | None],
     started_at: str,
@@ -338,7 +347,7 @@ def _results(
         groups = groups_of(trials)
         policies = {g: run.relative(finetune_dir(run, cfg, [t.view for t in ms])) for g, ms in groups.items()}
         records = res.trial_record(trials, policies)
-        chosen = study.selection(cfg.strategy_config(entry).selection)
+        chosen = choices[name]
         best_id = groups[chosen[0].group][0].id if chosen else None  # a group's record has its first trial's id
         strategies.append(
             StrategyResult(

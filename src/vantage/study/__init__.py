@@ -112,10 +112,8 @@ class Study:
 
     def best(self) -> Trial | None:
         """The done trial with the highest success rate (ties: more trials, then the earlier id)."""
-        done = [t for t in self.trials() if t.state == "done"]
-        if not done:
-            return None
-        return max(done, key=lambda t: (t.success_rate, t.trials, -t.id))
+        chosen = self.selection("best_observed")
+        return None if chosen is None else chosen[0]
 
     def selection(self, rule: str | None = None) -> tuple[Trial, float, str] | None:
         """The trial to deploy, its estimated success and the rule used (``rule``, else the config's).
