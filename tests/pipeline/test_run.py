@@ -115,7 +115,9 @@ def test_an_edited_evaluation_is_recomputed_not_used(local_run, tmp_path: Path) 
     out, results = local_run
     copy = tmp_path / "run"
     shutil.copytree(out, copy)
-    edited = sorted((copy / "evals").glob("*.json"))[0]
+    # a moving-path evaluation: only the final evaluation makes those, so the resume must read it (the
+    # first file by name may be a candidate's objective evaluation, which a resume never reads again)
+    edited = next(p for p in sorted((copy / "evals").glob("*.json")) if json.loads(p.read_text())["view"] is None)
     record = json.loads(edited.read_text())
     edited.write_text(json.dumps({**record, "trials": record["trials"] + 1}))  # an edit the reader cannot see
     again = run_pipeline(config_from_dict(TINY), copy, resume=True, progress=False)
