@@ -34,16 +34,17 @@ def replay_rules(
     """Per rule, the true success of its choice after each of ``budget`` evaluations of one replayed study."""
     strategy = make_strategy(config)
     rng = np.random.default_rng([seed, 7])
-    views, successes, trials = [], [], []
+    views: list = []
     curves: dict[str, list[float]] = {rule: [] for rule in RULES}
     while len(views) < budget:
         for view in strategy.ask(min(config.q, budget - len(views))):
             s = int(rng.binomial(landscape.trials, landscape(view.h, view.v)))
             strategy.tell(view, s, landscape.trials)
-            views.append(view), successes.append(s), trials.append(landscape.trials)
+            views.append(view)
             for rule in RULES:
-                pick = choose(views, successes, trials, rule, config.gp, seed=seed)
-                curves[rule].append(landscape(views[pick.index].h, views[pick.index].v))
+                pick = choose(strategy.observations, rule, config.gp, seed=seed)
+                chosen = strategy.observations[pick.index].view
+                curves[rule].append(landscape(chosen.h, chosen.v))
     return curves
 
 

@@ -28,6 +28,14 @@ def _config(**optimizer) -> StudyConfig:
     return StudyConfig(task="Lift", rig=RigConfig.from_rig(get_task("Lift").rig), optimizer=StrategyConfig(**opt))
 
 
+def _composite_config(**optimizer) -> StudyConfig:
+    """A study of the composite model, whose results are told per view at three objective views."""
+    opt = {"q": 2, "n_init": 2, "seed": 0, "model": "composite", **optimizer}
+    rig = RigConfig.from_rig(get_task("Lift").rig)
+    views = ((0.0, 0.0), (30.0, 15.0), (-45.0, 0.0))
+    return StudyConfig(task="Lift", rig=rig, optimizer=StrategyConfig(**opt), objective_views=views)
+
+
 def _dump(path) -> list[str]:
     conn = sqlite3.connect(path)
     try:
@@ -235,7 +243,13 @@ _DRIVER = textwrap.dedent(
             pending = [t for t in trials if t.state == "pending"]
             if pending:
                 t = pending[0]
-                study.observe(t.id, round(50 * f(t.view)), 50)
+                views = study.config.objective_viewpoints()
+                if views:  # per view: the fine-tune helps the views near its own
+                    near = [f(t.view) * math.exp(-abs(t.view.h - v.h) / 90) for v in views]
+                    rows = [{"view": v.as_list(), "successes": round(25 * p), "trials": 25} for v, p in zip(views, near)]
+                    study.observe_many([{"id": t.id, "per_view": rows}])
+                else:
+                    study.observe(t.id, round(50 * f(t.view)), 50)
                 print("observed", t.id, flush=True)
             else:
                 study.suggest()
@@ -261,10 +275,12 @@ def _drive(path, total, kill_after_lines=None):
 
 
 @pytest.mark.slow
-def test_sigkill_mid_study_resumes_with_identical_state(tmp_path):
+@pytest.mark.parametrize("model", ["scalar", "composite"])
+def test_sigkill_mid_study_resumes_with_identical_state(tmp_path, model):
     ref, killed = tmp_path / "ref.db", tmp_path / "killed.db"
+    config = _config(q=2, n_init=2, model=model) if model == "scalar" else _composite_config(q=2, n_init=2)
     for path in (ref, killed):
-        Study.create(path, _config(q=2, n_init=2)).close()
+        Study.create(path, config).close()
     assert _drive(ref, 8)[-1] == "finished"
     # lines: suggested, observed 1, observed 2, suggested, observed 3, observed 4 → kill during the BO step
     printed = _drive(killed, 8, kill_after_lines=6)

@@ -265,3 +265,29 @@ def test_selection_by_posterior_mean(tmp_path, capsys):
     with pytest.raises(SystemExit) as info:  # argparse's own one-line refusal
         main(["study", "create", "--store", str(tmp_path / "x.db"), "--task", "Lift", "--selection", "luckiest"])
     assert info.value.code == 2 and "--selection" in capsys.readouterr().err and not (tmp_path / "x.db").exists()
+
+
+def test_composite_study_from_the_cli(tmp_path, capsys):
+    path = tmp_path / "C.db"
+    code, out, err = _run(capsys, "study", "create", "--store", str(path), "--task", "Lift", "--q", "2", "--init", "2",
+                          "--objective-views", "0,0;30,15;-45,0", "--model", "composite",
+                          "--selection", "posterior_mean")  # fmt: skip
+    assert code == 0, err
+    first = json.loads(_run(capsys, "study", "suggest", "--store", str(path), "--json")[1])
+    rows = [_per_view(1, [([0, 0], 4), ([30, 15], 3), ([-45, 0], 0)]), _per_view(2, [([-45, 0], 3), ([0, 0], 1),
+                                                                                      ([30, 15], 0)])]  # fmt: skip
+    (tmp_path / "pv.json").write_text(json.dumps(rows))
+    assert _run(capsys, "study", "observe", "--store", str(path), "--from", str(tmp_path / "pv.json"))[0] == 0
+    second = json.loads(_run(capsys, "study", "suggest", "--store", str(path), "--json")[1])
+    views = [r["view"] for r in first + second]
+    assert len(second) == 2 and len({tuple(v) for v in views}) == 4  # the GP round asks two new views
+    best = json.loads(_run(capsys, "study", "best", "--store", str(path), "--json")[1])
+    assert best["rule"] == "posterior_mean" and best["view"] in views[:2] and 0 < best["estimate"] < 1
+    before = _dump(path)  # a plain result cannot feed the composite model: refused, nothing written
+    code, out, err = _run(capsys, "study", "observe", "--store", str(path), "--id", "3", "--successes", "2",
+                          "--trials", "12")  # fmt: skip
+    assert code == 2 and "needs every result per view" in err and err.count("\n") == 1
+    assert _dump(path) == before
+    code, _, err = _run(capsys, "study", "create", "--store", str(tmp_path / "x.db"), "--task", "Lift",
+                        "--model", "composite")  # fmt: skip
+    assert code == 2 and "needs the objective views" in err and not (tmp_path / "x.db").exists()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from vantage.optim.models import GPConfig
+from vantage.optim.observations import Observation
 from vantage.optim.selection import choose
 from vantage.viewpoints import Viewpoint
 
@@ -13,23 +14,24 @@ VIEWS = [Viewpoint(-70, -30), Viewpoint(40, 10), Viewpoint(45, 15), Viewpoint(35
          Viewpoint(80, -40), Viewpoint(0, 0)]  # fmt: skip
 SUCCESSES = [2, 18, 17, 18, 4, 3, 5]
 TRIALS = [2, 20, 20, 20, 20, 20, 20]
+OBSERVED = [Observation(v, s, n) for v, s, n in zip(VIEWS, SUCCESSES, TRIALS, strict=True)]
 
 
 def test_best_observed_takes_the_luckiest_view() -> None:
-    pick = choose(VIEWS, SUCCESSES, TRIALS, "best_observed", GPConfig())
+    pick = choose(OBSERVED, "best_observed", GPConfig())
     assert (pick.index, pick.estimate, pick.rule) == (0, 1.0, "best_observed")
 
 
 def test_posterior_mean_prefers_the_well_measured_region() -> None:
-    pick = choose(VIEWS, SUCCESSES, TRIALS, "posterior_mean", GPConfig())
+    pick = choose(OBSERVED, "posterior_mean", GPConfig())
     assert pick.rule == "posterior_mean" and pick.index in (1, 3)  # one of the two 18/20 in the region
     assert 0.75 < pick.estimate < 0.95
-    again = choose(VIEWS, SUCCESSES, TRIALS, "posterior_mean", GPConfig())
+    again = choose(OBSERVED, "posterior_mean", GPConfig())
     assert again == pick  # deterministic
 
 
 @pytest.mark.parametrize("rule", ["best_observed", "posterior_mean"])
 def test_one_observation_or_none(rule) -> None:
-    assert choose([], [], [], rule, GPConfig()) is None
-    single = choose(VIEWS[:1], SUCCESSES[:1], TRIALS[:1], rule, GPConfig())
+    assert choose([], rule, GPConfig()) is None
+    single = choose(OBSERVED[:1], rule, GPConfig())
     assert (single.index, single.rule) == (0, "best_observed")  # no GP to fit: the rule says so

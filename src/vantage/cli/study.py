@@ -70,6 +70,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     create.add_argument(
         "--selection", choices=("best_observed", "posterior_mean"), help="the final choice among observed views"
     )
+    create.add_argument(
+        "--model",
+        choices=("scalar", "composite"),
+        help="the surrogate: a GP on each result's mean (scalar) or on its per-view counts (composite; "
+        "needs --objective-views and per-view results)",
+    )
     create.add_argument("--stop-eps", type=float, help="stopping: improvement that counts as progress")
     create.add_argument("--stop-patience", type=int, help="stopping: rounds without progress")
     create.add_argument("--json", action="store_true", help="print the stored config as JSON")
@@ -159,6 +165,7 @@ def _optimizer_config(args: argparse.Namespace):
         ("budget", args.budget),
         ("vr_views", args.vr_views),
         ("selection", args.selection),
+        ("model", args.model),
     ):
         if value is not None:
             over[key] = value

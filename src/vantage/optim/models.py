@@ -45,6 +45,9 @@ class GPConfig(BaseModel):
     noise: Literal["binomial", "learned"] = "binomial"
     yvar_floor: float = Field(1e-4, gt=0, description="lower bound on each observation's variance (rate units)")
     noise_deg: float = Field(0.0, ge=0, le=45, description="camera placement noise σ_x in degrees (Theorem 3)")
+    fit_cells: int = Field(
+        512, ge=16, le=100_000, description="composite model: most (θ, φ) cells its hyperparameters are fitted on"
+    )
 
 
 def binomial_yvar(successes: Tensor, trials: Tensor, floor: float) -> Tensor:
@@ -96,6 +99,8 @@ def fit_gp(X: Tensor, successes: Tensor, trials: Tensor, config: GPConfig, seed:
 
 def hyperparameters(model: SingleTaskGP) -> dict[str, object]:
     """Fitted hyperparameters in plain numbers (lengthscales in normalized units and in degrees)."""
+    if hasattr(model, "fitted_hyperparameters"):
+        return model.fitted_hyperparameters()
     kernel = model.covar_module
     base = kernel.base_kernel
     ls = base.lengthscale.detach().reshape(-1).tolist()
@@ -113,7 +118,12 @@ def hyperparameters(model: SingleTaskGP) -> dict[str, object]:
 
 
 def posterior_mean_std(model: SingleTaskGP, X: Tensor) -> tuple[Tensor, Tensor]:
-    """Posterior mean and standard deviation of the latent success f at X (rate units)."""
+    """Posterior mean and standard deviation of the latent success f at X (rate units).
+
+    A model with its own ``marginals(X)`` (the composite model) computes them itself.
+    """
+    if hasattr(model, "marginals"):
+        return model.marginals(X)
     with torch.no_grad():
         post = model.posterior(torch.as_tensor(X, dtype=DTYPE))
         return post.mean.reshape(-1), post.variance.clamp_min(0).sqrt().reshape(-1)

@@ -13,16 +13,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
-
-import torch
 
 from vantage.execution import torch_threads
-from vantage.optim.models import GPConfig, fit_gp, posterior_mean_std
+from vantage.optim.models import GPConfig, posterior_mean_std
+from vantage.optim.observations import Observation
 from vantage.optim.space import views_to_unit
-from vantage.viewpoints import Viewpoint
-
-SelectionRule = Literal["best_observed", "posterior_mean"]
+from vantage.optim.strategies import SelectionRule, SurrogateName, fit_surrogate
 
 
 @dataclass(frozen=True)
@@ -40,37 +36,35 @@ def best_observed(rates: Sequence[float], trials: Sequence[int]) -> int:
 
 
 def choose(
-    views: Sequence[Viewpoint],
-    successes: Sequence[int],
-    trials: Sequence[int],
+    observations: Sequence[Observation],
     rule: SelectionRule,
     gp: GPConfig,
+    model: SurrogateName = "scalar",
     seed: int = 0,
     threads: int | None = 1,
 ) -> Choice | None:
-    """The observation to deploy under ``rule`` among views observed with successes out of trials.
+    """The observation to deploy under ``rule`` (its index in ``observations``; a view may repeat).
 
     Args:
-        views, successes, trials: the observations, one entry each (a view may repeat).
+        observations: what was observed (successes out of trials, per view for the composite model).
         rule: ``best_observed`` or ``posterior_mean`` (see the module docstring).
-        gp: the surrogate's settings (the strategy's own), for ``posterior_mean``.
+        gp, model: the surrogate's settings and kind (the strategy's own), for ``posterior_mean``.
         seed: seeds the GP fit's restarts.
         threads: torch threads while fitting (None: leave torch's setting).
 
     Returns None without observations.
     """
-    if not views:
+    if not observations:
         return None
-    rates = [s / n for s, n in zip(successes, trials, strict=True)]
-    if rule == "best_observed" or len(views) < 2:
+    rates = [o.rate for o in observations]
+    trials = [o.trials for o in observations]
+    if rule == "best_observed" or len(observations) < 2:
         i = best_observed(rates, trials)
         return Choice(i, rates[i], "best_observed")
-    X = views_to_unit(list(views))
-    s = torch.tensor(list(successes), dtype=torch.double)
-    n = torch.tensor(list(trials), dtype=torch.double)
+    X = views_to_unit([o.view for o in observations])
     with torch_threads(threads):
-        model = fit_gp(X, s, n, gp, seed=seed)
-        mean, _ = posterior_mean_std(model, X)
+        fitted = fit_surrogate(observations, model, gp, seed=seed)
+        mean, _ = posterior_mean_std(fitted, X)
     means = [float(m) for m in mean]
     i = best_observed(means, trials)  # the same tie-breaks, on the posterior means
     return Choice(i, means[i], "posterior_mean")

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import ClassVar, Literal, TypeVar
 
 import numpy as np
@@ -34,8 +33,9 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from vantage.errors import VantageError
 from vantage.execution import torch_threads
 from vantage.optim.acquisition import AcquisitionConfig, optimize_qucb
+from vantage.optim.composite import composite_domain, fit_composite, per_view_matrix
 from vantage.optim.models import GPConfig, fit_gp, posterior_snapshot
-from vantage.optim.selection import SelectionRule
+from vantage.optim.observations import Observation, ViewResult
 from vantage.optim.space import (
     DEGREE_SCALE,
     VIEW_DECIMALS,
@@ -51,6 +51,8 @@ from vantage.optim.space import (
 from vantage.optim.stopping import StoppingConfig
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
 
+SurrogateName = Literal["scalar", "composite"]
+SelectionRule = Literal["best_observed", "posterior_mean"]
 _REGISTRY: dict[str, type[Strategy]] = {}
 S = TypeVar("S", bound="type[Strategy]")
 
@@ -111,6 +113,9 @@ class StrategyConfig(BaseModel):
     selection: SelectionRule = Field(
         "best_observed", description="the final choice: best_observed (the paper's) or posterior_mean (the GP's)"
     )
+    model: SurrogateName = Field(
+        "scalar", description="scalar: a GP on each fine-tune's mean success; composite: a GP on its per-view counts"
+    )
 
     @field_validator("strategy")
     @classmethod
@@ -158,20 +163,6 @@ def preset_config(name: str, **overrides: object) -> StrategyConfig:
         else:
             merged[key] = value
     return StrategyConfig.model_validate(merged)
-
-
-@dataclass(frozen=True)
-class Observation:
-    """``successes`` out of ``trials`` rollouts of the policy fine-tuned on ``view``."""
-
-    view: Viewpoint
-    successes: int
-    trials: int
-
-    @property
-    def rate(self) -> float:
-        """The observed success rate successes / trials."""
-        return self.successes / self.trials
 
 
 class Strategy(ABC):
@@ -224,12 +215,14 @@ class Strategy(ABC):
         self.pending = list(pending)
         self.n_suggested = int(n_suggested)
 
-    def tell(self, view: Viewpoint, successes: int, trials: int) -> None:
-        """Record ``successes`` out of ``trials`` for the policy fine-tuned on ``view``."""
+    def tell(self, view: Viewpoint, successes: int, trials: int, per_view: Sequence[ViewResult] = ()) -> None:
+        """Record ``successes`` out of ``trials`` for the policy fine-tuned on ``view`` (``per_view``: by view)."""
         if trials < 1 or successes < 0 or successes > trials:
             raise VantageError(f"impossible result {successes}/{trials}: need 0 ≤ successes ≤ trials, trials ≥ 1")
+        if per_view and (sum(r.successes for r in per_view), sum(r.trials for r in per_view)) != (successes, trials):
+            raise VantageError(f"per-view results do not add up to {successes}/{trials}: give their sums")
         self._drop_pending(view)
-        self.observations.append(Observation(round_view(view), int(successes), int(trials)))
+        self.observations.append(Observation(round_view(view), int(successes), int(trials), tuple(per_view)))
 
     def fail(self, view: Viewpoint) -> None:
         """Forget a pending view that could not be evaluated."""
@@ -339,14 +332,11 @@ class VantageStrategy(Strategy):
         return self._snap(unit_to_views(nu))
 
     def fit_model(self, seed: int = 0):
-        """The GP on the current observations (None with fewer than two)."""
+        """The surrogate (``config.model``) on the current observations (None with fewer than two)."""
         if len(self.observations) < 2:
             return None
-        X = views_to_unit([o.view for o in self.observations])
-        s = torch.tensor([o.successes for o in self.observations], dtype=torch.double)
-        n = torch.tensor([o.trials for o in self.observations], dtype=torch.double)
         with torch_threads(self.config.torch_threads):
-            return fit_gp(X, s, n, self.config.gp, seed=seed)
+            return fit_surrogate(self.observations, self.config.model, self.config.gp, seed=seed)
 
     def _bo_batch(self, q: int, seed: int, extra_pending: Sequence[Viewpoint]) -> list[Viewpoint]:
         model = self.fit_model(seed)
@@ -355,6 +345,10 @@ class VantageStrategy(Strategy):
         candidates = None
         if self._candidates is not None:
             candidates = views_to_unit(self._unused_candidates(extra_pending))
+        if self.config.model == "composite":
+            # the composite posterior is read on a finite set: the candidates, else a 5° grid over Θ
+            candidates = composite_domain() if candidates is None else candidates
+            model.cache(torch.cat([candidates, X_pending]) if X_pending is not None else candidates)
         X, value = optimize_qucb(model, q, self.config.acquisition, seed, X_pending=X_pending, candidates=candidates)
         self.last_fit = posterior_snapshot(model, len(self.observations), value)
         return unit_to_views(X.numpy())  # with candidates, X already is a subset of them
@@ -425,6 +419,30 @@ class VRStrategy(Strategy):
 
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         return self._random_views(self.n_suggested, self.config.vr_views)
+
+
+def fit_surrogate(observations: Sequence[Observation], model: SurrogateName, gp: GPConfig, seed: int = 0):
+    """The GP of the success landscape on ``observations``: scalar (one rate each) or composite (per view).
+
+    The composite model needs every observation told per view, at the same objective views.
+    """
+    X = views_to_unit([o.view for o in observations])
+    if model == "composite":
+        missing = [o.view for o in observations if not o.per_view]
+        if missing:
+            raise VantageError(
+                f"the composite model needs per-view results, and view {missing[0]} has none: "
+                "observe with --from a file of per_view lists, or use --model scalar"
+            )
+        try:
+            views, s, n = per_view_matrix([[(r.view.as_list(), r.successes, r.trials) for r in o.per_view]
+                                           for o in observations])  # fmt: skip
+        except ValueError as exc:
+            raise VantageError(str(exc)) from None
+        return fit_composite(X, views_to_unit([Viewpoint(h, v) for h, v in views]), s, n, gp, seed=seed)
+    s = torch.tensor([o.successes for o in observations], dtype=torch.double)
+    n = torch.tensor([o.trials for o in observations], dtype=torch.double)
+    return fit_gp(X, s, n, gp, seed=seed)
 
 
 def make_strategy(config: StrategyConfig) -> Strategy:

@@ -101,7 +101,7 @@ class Study:
         strat = make_strategy(self.config.optimizer)
         trials = self.trials()
         observations = [
-            Observation(t.view, t.successes, t.trials)
+            Observation(t.view, t.successes, t.trials, t.per_view)
             for t in trials
             if t.state == "done" and t.successes is not None and t.trials is not None
         ]
@@ -127,8 +127,8 @@ class Study:
             return None
         opt = self.config.optimizer
         rule = "best_observed" if self.strategy_class.grouped else (rule or opt.selection)
-        views, successes, trials = [t.view for t in done], [t.successes for t in done], [t.trials for t in done]
-        pick = choose(views, successes, trials, rule, opt.gp, seed=opt.seed, threads=opt.torch_threads)
+        observations = [Observation(t.view, t.successes, t.trials, t.per_view) for t in done]
+        pick = choose(observations, rule, opt.gp, opt.model, seed=opt.seed, threads=opt.torch_threads)
         return done[pick.index], pick.estimate, pick.rule
 
     def stopping(self) -> StopState:
@@ -176,6 +176,13 @@ class Study:
         self._store.require_writer()
         objective = self.config.objective_viewpoints()
         planned, manual, per_view = plan_observations(rows, self.trials(), self.path.name, objective)
+        if self.config.optimizer.model == "composite":
+            told = set(planned) - set(per_view)
+            if told or manual:
+                raise VantageError(
+                    f"{self.path.name} fits the composite model, which needs every result per view: "
+                    "observe --from a .json list of {id, per_view} rows"
+                )
         changed = set(self._store.add_observations(planned, manual, per_view))
         return [t for t in self.trials() if t.id in changed]
 

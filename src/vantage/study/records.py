@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from vantage.optim.observations import ViewResult
 from vantage.optim.strategies import StrategyConfig
 from vantage.viewpoints import CameraPose, CameraRig, Viewpoint
 
@@ -55,22 +56,15 @@ class StudyConfig(BaseModel):
             raise ValueError("an objective view is listed twice: give each view once")
         return tuple((h, v) for h, v in parsed)
 
+    @model_validator(mode="after")
+    def _composite_needs_views(self) -> StudyConfig:
+        if self.optimizer.model == "composite" and self.objective_views is None:
+            raise ValueError("the composite model needs the objective views: give --objective-views (e.g. grid67)")
+        return self
+
     def objective_viewpoints(self) -> list[Viewpoint] | None:
         """The objective views as viewpoints (None when the study has none)."""
         return None if self.objective_views is None else [Viewpoint(h, v) for h, v in self.objective_views]
-
-
-@dataclass(frozen=True)
-class ViewResult:
-    """Successes out of trials of one fine-tune at one objective view φ."""
-
-    view: Viewpoint
-    successes: int
-    trials: int
-
-    def as_dict(self) -> dict[str, object]:
-        """The result as JSON-able data, as ``observe --from`` takes it."""
-        return {"view": self.view.as_list(), "successes": self.successes, "trials": self.trials}
 
 
 @dataclass(frozen=True)
