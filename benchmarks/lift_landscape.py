@@ -4,7 +4,8 @@ Uses a run config with a finite candidate set (``study.optimizer.candidates``) a
 ``vantage run`` wrote for it: every candidate θ gets the run's own candidate job (render Dθ,
 fine-tune from π0 on D0 ∪ Dθ, success over the objective's views), so what the run did already is
 reused by key and the rest is filled in. The result, view → (successes, trials), goes to
-``benchmarks/landscapes/<name>.json`` for ``benchmarks/landscape_replay.py``.
+``benchmarks/landscapes/<name>.json`` for ``benchmarks/landscape_replay.py`` and, since format version 2
+(each record also holds its counts per objective view), for ``benchmarks/composite_replay.py``.
 
     .venv/bin/python benchmarks/lift_landscape.py [--config configs/lift_cpu_table1.yaml] [--out runs/lift_cpu_table1]
 """
@@ -79,12 +80,15 @@ def main() -> None:
                 "view": views[outcome.index].as_list(),
                 "successes": value["successes"],
                 "trials": value["trials"],
+                "per_view": [
+                    {"view": r["view"], "successes": r["successes"], "trials": r["trials"]} for r in value["per_view"]
+                ],
             }
     ev = cfg.evaluation
     per = work_minutes_per_candidate(RunDir(run_dir), len(ev.objective_views()))
     landscape = {
         "format": "vantage-landscape",
-        "version": 1,
+        "version": 2,  # 2: each view's record also holds its per-view counts (1: the sums only)
         "name": args.name,
         "task": cfg.task,
         "policy": {"family": cfg.policy.family, "preset": cfg.policy.preset, "demos": cfg.demos.episodes},

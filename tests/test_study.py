@@ -246,7 +246,8 @@ _DRIVER = textwrap.dedent(
                 views = study.config.objective_viewpoints()
                 if views:  # per view: the fine-tune helps the views near its own
                     near = [f(t.view) * math.exp(-abs(t.view.h - v.h) / 90) for v in views]
-                    rows = [{"view": v.as_list(), "successes": round(25 * p), "trials": 25} for v, p in zip(views, near)]
+                    rows = [{"view": v.as_list(), "successes": round(25 * p), "trials": 25}
+                            for v, p in zip(views, near)]
                     study.observe_many([{"id": t.id, "per_view": rows}])
                 else:
                     study.observe(t.id, round(50 * f(t.view)), 50)

@@ -269,7 +269,7 @@ def test_selection_by_posterior_mean(tmp_path, capsys):
 
 def test_composite_study_from_the_cli(tmp_path, capsys):
     path = tmp_path / "C.db"
-    code, out, err = _run(capsys, "study", "create", "--store", str(path), "--task", "Lift", "--q", "2", "--init", "2",
+    code, _out, err = _run(capsys, "study", "create", "--store", str(path), "--task", "Lift", "--q", "2", "--init", "2",
                           "--objective-views", "0,0;30,15;-45,0", "--model", "composite",
                           "--selection", "posterior_mean")  # fmt: skip
     assert code == 0, err
@@ -284,8 +284,8 @@ def test_composite_study_from_the_cli(tmp_path, capsys):
     best = json.loads(_run(capsys, "study", "best", "--store", str(path), "--json")[1])
     assert best["rule"] == "posterior_mean" and best["view"] in views[:2] and 0 < best["estimate"] < 1
     before = _dump(path)  # a plain result cannot feed the composite model: refused, nothing written
-    code, out, err = _run(capsys, "study", "observe", "--store", str(path), "--id", "3", "--successes", "2",
-                          "--trials", "12")  # fmt: skip
+    code, _, err = _run(capsys, "study", "observe", "--store", str(path), "--id", "3", "--successes", "2",
+                        "--trials", "12")  # fmt: skip
     assert code == 2 and "needs every result per view" in err and err.count("\n") == 1
     assert _dump(path) == before
     code, _, err = _run(capsys, "study", "create", "--store", str(tmp_path / "x.db"), "--task", "Lift",

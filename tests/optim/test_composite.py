@@ -65,7 +65,8 @@ def test_fitting_on_a_subset_of_cells_still_conditions_on_all():
 
 def test_the_estimate_follows_well_measured_results():
     good, poor = Viewpoint(20, 10), Viewpoint(-80, -40)
-    obs = [_observation(good, [90, 85, 80]), _observation(poor, [10, 5, 0]), _observation(Viewpoint(0, 0), [60, 40, 30])]
+    middle = Viewpoint(0, 0)
+    obs = [_observation(good, [90, 85, 80]), _observation(poor, [10, 5, 0]), _observation(middle, [60, 40, 30])]
     model = fit_surrogate(obs, "composite", GPConfig())
     mu, sd = posterior_mean_std(model, torch.tensor([good.to_unit(), poor.to_unit()], dtype=torch.double))
     assert abs(float(mu[0]) - 0.85) < 0.08 and abs(float(mu[1]) - 0.05) < 0.08

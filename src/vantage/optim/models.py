@@ -46,7 +46,7 @@ class GPConfig(BaseModel):
     yvar_floor: float = Field(1e-4, gt=0, description="lower bound on each observation's variance (rate units)")
     noise_deg: float = Field(0.0, ge=0, le=45, description="camera placement noise σ_x in degrees (Theorem 3)")
     fit_cells: int = Field(
-        512, ge=16, le=100_000, description="composite model: most (θ, φ) cells its hyperparameters are fitted on"
+        256, ge=16, le=100_000, description="composite model: most (θ, φ) cells its hyperparameters are fitted on"
     )
 
 
