@@ -33,12 +33,19 @@ from vantage.optim.strategies import StrategyConfig, make_strategy, preset_confi
 
 Landscape = PerViewLandscape | RecordedPerViewLandscape
 
+
 #: The arms: name → (seed, budget, q) → StrategyConfig. The Vantage arms choose by their model's posterior mean.
+def _vantage(model: str, kind: str) -> Callable[[int, int, int], StrategyConfig]:
+    return lambda seed, budget, q: preset_config(
+        "vantage", seed=seed, q=q, selection="posterior_mean", model=model, acquisition={"kind": kind}
+    )
+
+
 ARMS: dict[str, Callable[[int, int, int], StrategyConfig]] = {
-    "vantage-scalar": lambda seed, budget, q: preset_config("vantage", seed=seed, q=q, selection="posterior_mean"),
-    "vantage-composite": lambda seed, budget, q: preset_config(
-        "vantage", seed=seed, q=q, selection="posterior_mean", model="composite"
-    ),
+    "vantage-scalar": _vantage("scalar", "qucb"),
+    "vantage-composite": _vantage("composite", "qucb"),
+    "vantage-scalar-lognei": _vantage("scalar", "qlognei"),
+    "vantage-composite-lognei": _vantage("composite", "qlognei"),
     "random": lambda seed, budget, q: StrategyConfig(strategy="random", seed=seed, q=q),
     "grid": lambda seed, budget, q: StrategyConfig(strategy="grid", seed=seed, q=q, budget=budget),
 }
@@ -52,17 +59,26 @@ def arm_config(arm: str, landscape: Landscape, seed: int, budget: int, q: int) -
     return StrategyConfig.model_validate({**config.model_dump(), "candidates": [v.as_list() for v in landscape.mounts]})
 
 
-def replay_selection(landscape: Landscape, config: StrategyConfig, budget: int, seed: int) -> list[float]:
-    """True J of the strategy's final selection after each batch of ``config.q`` fine-tunes."""
+#: Rules also scored for the arms with a model, on the same histories (the headline is the config's own).
+OTHER_RULES = ("posterior_lcb", "best_observed")
+
+
+def replay_selection(landscape: Landscape, config: StrategyConfig, budget: int, seed: int) -> dict[str, list[float]]:
+    """Per selection rule: true J of the strategy's selection after each batch of ``config.q`` fine-tunes.
+
+    The config's own rule always; for a strategy with a model also :data:`OTHER_RULES`.
+    """
     strategy = make_strategy(config)
+    rules = [config.selection] + ([r for r in OTHER_RULES if r != config.selection] if strategy.surrogate else [])
     rng = np.random.default_rng([seed, 11])
-    scores: list[float] = []
+    scores: dict[str, list[float]] = {rule: [] for rule in rules}
     while len(strategy.observations) < budget:
         for view in strategy.ask(min(config.q, budget - len(strategy.observations))):
             per_view = tuple(ViewResult(phi, s, n) for phi, s, n in landscape.draw(view, rng))
             strategy.tell(view, sum(r.successes for r in per_view), sum(r.trials for r in per_view), per_view)
-        pick = choose(strategy.observations, config.selection, config.gp, config.model, seed=seed)
-        scores.append(landscape.true(strategy.observations[pick.index].view))
+        for rule in rules:
+            pick = choose(strategy.observations, rule, config.gp, config.model, seed=seed)
+            scores[rule].append(landscape.true(strategy.observations[pick.index].view))
     return scores
 
 
@@ -80,18 +96,55 @@ def replay(landscape: Landscape, arms: list[str], seeds: int, budget: int, q: in
     target = 0.95 * landscape.optimum
     for arm in arms:
         started = time.perf_counter()
-        curves = [replay_selection(landscape, arm_config(arm, landscape, s, budget, q), budget, s)
-                  for s in range(seeds)]  # fmt: skip
+        configs = [arm_config(arm, landscape, s, budget, q) for s in range(seeds)]
+        runs = [replay_selection(landscape, config, budget, s) for s, config in enumerate(configs)]
+        headline = configs[0].selection
+        curves = [r[headline] for r in runs]
         reach = [fine_tunes_to_reach(c, target, q, budget) for c in curves]
         out["arms"][arm] = {
+            "rule": headline,
             "curves": [[round(x, 4) for x in c] for c in curves],
             "median": np.median(np.array(curves), axis=0).round(4).tolist(),
             "reach_95": reach,
             "median_reach_95": float(np.median(reach)),
+            "other_rules": {
+                rule: _rule_stats([r[rule] for r in runs], curves, target, q, budget)
+                for rule in runs[0]
+                if rule != headline
+            },
             "seconds": round(time.perf_counter() - started, 1),
         }
         print(f"{landscape.name} {arm}: median {out['arms'][arm]['median']} reach {np.median(reach):g}", flush=True)
     return out
+
+
+def _rule_stats(curves: list[list[float]], headline: list[list[float]], target: float, q: int, budget: int) -> dict:
+    """Another rule's median curve and reach, and per batch the seeds where it beats / loses to the headline rule."""
+    a, b = np.array(curves), np.array(headline)
+    reach = [fine_tunes_to_reach(c, target, q, budget) for c in curves]
+    return {
+        "median": np.median(a, axis=0).round(4).tolist(),
+        "median_reach_95": float(np.median(reach)),
+        "better": (a > b + 1e-12).sum(axis=0).tolist(),
+        "worse": (a < b - 1e-12).sum(axis=0).tolist(),
+    }
+
+
+def rules_table(results: list[dict], q: int, budget: int) -> str:
+    """Per arm with a model: the other rules' median after the last batch, and wins/losses against the headline."""
+    lines = [
+        f"| landscape | strategy | rule | median after {budget} | reach | seeds better / worse than posterior_mean "
+        f"(summed over batches) |",
+        "|---|---|---|---:|---:|---:|",
+    ]
+    for result in results:
+        for arm, stats in result["arms"].items():
+            for rule, other in stats.get("other_rules", {}).items():
+                reach = other["median_reach_95"]
+                shown = f"> {budget}" if reach > budget else f"{reach:g}"
+                lines.append(f"| {result['landscape']['name']} | {arm} | {rule} | {other['median'][-1]:.3f} | {shown} "
+                             f"| {sum(other['better'])} / {sum(other['worse'])} |")  # fmt: skip
+    return "\n".join(lines)
 
 
 def verdict(result: dict, budget: int) -> str:
@@ -187,6 +240,10 @@ and grid: best observed), median over seeds; reach: median fine-tunes until that
 the landscape's best (> {args.budget}: the median seed never got there).
 
 {text}
+
+The same histories scored by the other selection rules (the Vantage arms' headline is `posterior_mean`):
+
+{rules_table(results, args.q, args.budget)}
 
 Composite Vantage against the bar (median after 12 ≥ random's and grid's / reach ≤ half of random's):
 

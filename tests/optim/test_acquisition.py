@@ -50,3 +50,15 @@ def test_finite_candidate_set(model):
     assert rows <= {tuple(r) for r in cands.tolist()}
     X_all, _ = optimize_qucb(model, 9, FAST, seed=0, candidates=cands)
     assert len(X_all) == len(cands)
+
+
+def test_qlognei_batch_goes_where_improvement_is_likely(model):
+    config = AcquisitionConfig(kind="qlognei", num_restarts=4, raw_samples=64, maxiter=100)
+    X_observed = model.train_inputs[0]
+    X1, v1 = optimize_qucb(model, 2, config, seed=2, X_baseline=X_observed)
+    X2, _ = optimize_qucb(model, 2, config, seed=2, X_baseline=X_observed)
+    assert torch.equal(X1, X2) and math.isfinite(v1)
+    mu, _ = posterior_mean_std(model, X1)
+    assert float(mu.max()) > 0.5  # near the landscape's peak at (0.7, 0.4), not in its 0.2 floor
+    with pytest.raises(ValueError, match="X_baseline"):
+        optimize_qucb(model, 2, config, seed=2)

@@ -35,3 +35,10 @@ def test_one_observation_or_none(rule) -> None:
     assert choose([], rule, GPConfig()) is None
     single = choose(OBSERVED[:1], rule, GPConfig())
     assert (single.index, single.rule) == (0, "best_observed")  # no GP to fit: the rule says so
+
+
+def test_lower_confidence_bound_prefers_the_well_measured_region() -> None:
+    lucky = [Observation(Viewpoint(-70, -30), 3, 3), *OBSERVED[1:]]  # a lone 3/3 far from the rest
+    pick = choose(lucky, "posterior_lcb", GPConfig())
+    assert pick.rule == "posterior_lcb" and pick.index in (1, 3)
+    assert 0.75 < pick.estimate < 0.95  # the estimate is the posterior mean, not the bound

@@ -56,6 +56,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     create.add_argument("--init", type=int, help="views of the initial design")
     create.add_argument("--init-design", choices=("sobol", "random"), help="initial design")
     create.add_argument("--beta", type=float, help="q-UCB exploration weight β")
+    create.add_argument("--acquisition", choices=("qucb", "qlognei"), help="the batch acquisition (default qucb)")
     create.add_argument("--noise", choices=("binomial", "learned"), help="GP noise model")
     create.add_argument("--noise-deg", type=float, help="camera placement noise σ in degrees (input-noise kernel)")
     create.add_argument("--seed", type=int, help="seed of every random choice (default 0)")
@@ -68,7 +69,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "told per view (observe --from a JSON list with per_view)",
     )
     create.add_argument(
-        "--selection", choices=("best_observed", "posterior_mean"), help="the final choice among observed views"
+        "--selection",
+        choices=("best_observed", "posterior_mean", "posterior_lcb"),
+        help="the final choice among observed views",
     )
     create.add_argument(
         "--model",
@@ -169,8 +172,9 @@ def _optimizer_config(args: argparse.Namespace):
     ):
         if value is not None:
             over[key] = value
-    if args.beta is not None:
-        over["acquisition"] = {"beta": args.beta}
+    acquisition = {k: v for k, v in (("beta", args.beta), ("kind", args.acquisition)) if v is not None}
+    if acquisition:
+        over["acquisition"] = acquisition
     gp = {k: v for k, v in (("noise", args.noise), ("noise_deg", args.noise_deg)) if v is not None}
     if gp:
         over["gp"] = gp

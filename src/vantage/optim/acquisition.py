@@ -1,4 +1,4 @@
-"""Batch acquisition: BoTorch q-UCB over ν ∈ [0, 1]², with pending views and optional finite candidates.
+"""Batch acquisition: BoTorch q-UCB (or q-LogNEI) over ν ∈ [0, 1]², with pending views and optional finite candidates.
 
 q-UCB (Wilson et al., 2017, *The reparameterization trick for acquisition functions*, App. A):
 
@@ -7,6 +7,10 @@ q-UCB (Wilson et al., 2017, *The reparameterization trick for acquisition functi
 estimated with quasi-MC base samples; for q = 1 it equals μ + sqrt(β) σ. Views that were suggested
 but not observed yet are passed as ``X_pending``: they join every candidate batch inside the max,
 so a new batch gains nothing by repeating them and a second ask before the tell gives other views.
+
+q-LogNEI (Ament et al., 2023, *Unexpected improvements to expected improvement*) is the alternative
+(``kind="qlognei"``): the log of the expected improvement of the batch over the best posterior value at
+the observed views, integrated over their noise; it needs no β.
 
 Speed: the batch is optimized jointly (q·2 dims) with multi-start L-BFGS-B. The reference code's
 ``num_restarts=200, raw_samples=512`` takes 20–50 s per step for q = 8 on a 2-core CPU; the
@@ -17,9 +21,11 @@ defaults here (``num_restarts=8, raw_samples=256``) reach the same acquisition v
 from __future__ import annotations
 
 import warnings
+from typing import Literal
 
 import torch
-from botorch.acquisition import qUpperConfidenceBound
+from botorch.acquisition import qLogNoisyExpectedImprovement, qUpperConfidenceBound
+from botorch.acquisition.acquisition import AcquisitionFunction
 from botorch.models.model import Model
 from botorch.optim import optimize_acqf, optimize_acqf_discrete
 from botorch.sampling import SobolQMCNormalSampler
@@ -35,6 +41,7 @@ class AcquisitionConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
+    kind: Literal["qucb", "qlognei"] = Field("qucb", description="q-UCB (the paper's) or q-LogNEI")
     beta: float = Field(1.0, gt=0, description="q-UCB exploration weight β (the reference code: 0.3)")
     num_restarts: int = Field(8, ge=1)
     raw_samples: int = Field(256, ge=1)
@@ -54,6 +61,20 @@ def make_qucb(model: Model, beta: float, X_pending: Tensor | None, mc_samples: i
     return qUpperConfidenceBound(model, beta=beta, sampler=sampler, X_pending=pending)
 
 
+def make_acquisition(
+    model: Model, config: AcquisitionConfig, X_pending: Tensor | None, seed: int, X_baseline: Tensor | None = None
+) -> AcquisitionFunction:
+    """The configured batch acquisition with seeded base samples; q-LogNEI needs the observed views ``X_baseline``."""
+    if config.kind == "qucb":
+        return make_qucb(model, config.beta, X_pending, config.mc_samples, seed)
+    if X_baseline is None or len(X_baseline) == 0:
+        raise ValueError("q-LogNEI needs the observed views (X_baseline)")
+    sampler = SobolQMCNormalSampler(sample_shape=torch.Size([config.mc_samples]), seed=seed)
+    pending = None if X_pending is None or len(X_pending) == 0 else torch.as_tensor(X_pending, dtype=DTYPE)
+    baseline = torch.as_tensor(X_baseline, dtype=DTYPE)
+    return qLogNoisyExpectedImprovement(model, baseline, sampler=sampler, X_pending=pending, cache_root=False)
+
+
 def optimize_qucb(
     model: Model,
     q: int,
@@ -61,18 +82,19 @@ def optimize_qucb(
     seed: int,
     X_pending: Tensor | None = None,
     candidates: Tensor | None = None,
+    X_baseline: Tensor | None = None,
 ) -> tuple[Tensor, float]:
-    """The batch of q normalized views (q × 2) maximizing q-UCB, and its acquisition value.
+    """The batch of q normalized views (q × 2) maximizing the acquisition (q-UCB by default), and its value.
 
     With ``candidates`` (m × 2, normalized) the batch is chosen from that finite set by sequential
     greedy maximization without repeats (BoTorch ``optimize_acqf_discrete``); otherwise it is
     optimized jointly over [0, 1]². Everything random (raw samples, restarts, MC base samples) is
     seeded by ``seed``.
     """
-    acq = make_qucb(model, config.beta, X_pending, config.mc_samples, seed)
     with torch.random.fork_rng(), warnings.catch_warnings():
         torch.manual_seed(seed)
         warnings.simplefilter("ignore")
+        acq = make_acquisition(model, config, X_pending, seed, X_baseline)
         if candidates is not None:
             choices = torch.as_tensor(candidates, dtype=DTYPE)
             q = min(q, len(choices))

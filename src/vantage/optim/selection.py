@@ -4,9 +4,10 @@
 few dozen rollouts per view the observed rates are noisy, so it favours whichever view drew luckily.
 ``posterior_mean`` takes the observed view whose GP posterior mean of success is highest: the
 surrogate weighs each rate by its binomial noise and pools it with the neighbouring views, so one
-lucky draw counts for less. Both choose among views that were observed (only those have a
-fine-tuned policy); with fewer than two observations ``posterior_mean`` falls back to
-``best_observed`` and says so.
+lucky draw counts for less. ``posterior_lcb`` takes the highest lower confidence bound μ − σ of the
+posterior instead, which also prefers views the model is sure of. All choose among views that were
+observed (only those have a fine-tuned policy); with fewer than two observations the model rules
+fall back to ``best_observed`` and say so. The estimate reported is the posterior mean either way.
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ def choose(
     X = views_to_unit([o.view for o in observations])
     with torch_threads(threads):
         fitted = fit_surrogate(observations, model, gp, seed=seed)
-        mean, _ = posterior_mean_std(fitted, X)
-    means = [float(m) for m in mean]
-    i = best_observed(means, trials)  # the same tie-breaks, on the posterior means
-    return Choice(i, means[i], "posterior_mean")
+        mean, std = posterior_mean_std(fitted, X)
+    score = mean - std if rule == "posterior_lcb" else mean
+    i = best_observed([float(x) for x in score], trials)  # the same tie-breaks, on the model's scores
+    return Choice(i, float(mean[i]), rule)

@@ -52,7 +52,7 @@ from vantage.optim.stopping import StoppingConfig
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
 
 SurrogateName = Literal["scalar", "composite"]
-SelectionRule = Literal["best_observed", "posterior_mean"]
+SelectionRule = Literal["best_observed", "posterior_mean", "posterior_lcb"]
 _REGISTRY: dict[str, type[Strategy]] = {}
 S = TypeVar("S", bound="type[Strategy]")
 
@@ -111,7 +111,8 @@ class StrategyConfig(BaseModel):
         1, ge=1, description="torch threads while fitting and optimizing (None: leave torch's setting)"
     )
     selection: SelectionRule = Field(
-        "best_observed", description="the final choice: best_observed (the paper's) or posterior_mean (the GP's)"
+        "best_observed",
+        description="the final choice: best_observed (the paper's), posterior_mean or posterior_lcb (the GP's)",
     )
     model: SurrogateName = Field(
         "scalar", description="scalar: a GP on each fine-tune's mean success; composite: a GP on its per-view counts"
@@ -345,11 +346,15 @@ class VantageStrategy(Strategy):
         candidates = None
         if self._candidates is not None:
             candidates = views_to_unit(self._unused_candidates(extra_pending))
+        X_observed = views_to_unit([o.view for o in self.observations])
         if self.config.model == "composite":
             # the composite posterior is read on a finite set: the candidates, else a 5° grid over Θ
             candidates = composite_domain() if candidates is None else candidates
-            model.cache(torch.cat([candidates, X_pending]) if X_pending is not None else candidates)
-        X, value = optimize_qucb(model, q, self.config.acquisition, seed, X_pending=X_pending, candidates=candidates)
+            extra = [X_observed] + ([X_pending] if X_pending is not None else [])
+            model.cache(torch.cat([candidates, *extra]))
+        X, value = optimize_qucb(
+            model, q, self.config.acquisition, seed, X_pending=X_pending, candidates=candidates, X_baseline=X_observed
+        )
         self.last_fit = posterior_snapshot(model, len(self.observations), value)
         return unit_to_views(X.numpy())  # with candidates, X already is a subset of them
 
