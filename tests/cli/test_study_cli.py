@@ -208,6 +208,11 @@ def test_per_view_results_from_a_hand_written_file(per_view_store, tmp_path, cap
     assert best["id"] == 2 and best["view"] == trials[2]["view"] and set(best["camera"]) == {"pos", "quat_wxyz"}
     assert best["estimate"] == 0.75 and best["rule"] == "best_observed"
     assert _run(capsys, "study", "observe", "--store", str(per_view_store), "--from", str(file))[0] == 0  # a retry
+    rows[1] = _per_view(2, [([-45, 0], 2), ([0, 0], 3), ([30, 15], 4)])  # the same sums, split otherwise
+    file.write_text(json.dumps(rows))
+    before = _dump(per_view_store)
+    code, _, err = _run(capsys, "study", "observe", "--store", str(per_view_store), "--from", str(file))
+    assert code == 2 and "other per-view counts" in err and _dump(per_view_store) == before
 
 
 @pytest.mark.parametrize(

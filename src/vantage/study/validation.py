@@ -138,8 +138,18 @@ def plan_observations(
                     f"suggestion {m.id} already has {prev[0]}/{prev[1]}, not {s}/{n}: "
                     "an observation cannot be changed (create a new suggestion instead)"
                 )
+            told = per_view.get(m.id) or (m.per_view if m.state == "done" else ())
+            if views and told and _by_view(told) != _by_view(views):
+                raise VantageError(
+                    f"suggestion {m.id} already has other per-view counts with the same sums: "
+                    "an observation cannot be changed (create a new suggestion instead)"
+                )
             if m.state != "done":
                 planned[m.id] = (s, n)
                 if views:
                     per_view[m.id] = views
     return planned, manual, per_view
+
+
+def _by_view(results: Sequence[ViewResult]) -> dict[tuple[float, float], tuple[int, int]]:
+    return {tuple(r.view.as_list()): (r.successes, r.trials) for r in results}
