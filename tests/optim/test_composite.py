@@ -73,6 +73,11 @@ def test_the_estimate_follows_well_measured_results():
     assert float(sd.max()) < 0.1
     snap = posterior_snapshot(model, len(obs), None)
     assert snap["hyperparameters"]["model"] == "composite" and len(snap["mean"]) == 190
+    reach = snap["hyperparameters"]["reach_deg"]
+    assert reach == [
+        snap["hyperparameters"]["offset_lengthscale"][2] * 180,
+        snap["hyperparameters"]["offset_lengthscale"][3] * 90,
+    ]
 
 
 def _observation(view: Viewpoint, percent: list[int], trials: int = 100) -> Observation:

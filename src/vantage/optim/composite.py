@@ -50,7 +50,7 @@ from gpytorch.mlls import ExactMarginalLogLikelihood
 from gpytorch.priors import GammaPrior, LogNormalPrior
 from torch import Tensor
 
-from vantage.optim.kernels import InputNoiseRBFKernel, noise_deg_to_unit
+from vantage.optim.kernels import SPAN_DEG, InputNoiseRBFKernel, noise_deg_to_unit
 from vantage.optim.models import DTYPE, GPConfig, binomial_yvar
 
 #: Feature layout of one cell: (φ_h, φ_v, θ_h − φ_h, θ_v − φ_v), all in normalized units.
@@ -288,12 +288,14 @@ class ViewMeanGP(Model):
     def fitted_hyperparameters(self) -> dict[str, object]:
         """Fitted hyperparameters in plain numbers (lengthscales in normalized units)."""
         view_part, offset_part = self.cells.covar_module.kernels
+        ls = offset_part.base_kernel.lengthscale.detach().reshape(-1).tolist()
         return {
             "model": "composite",
             "view_lengthscale": view_part.base_kernel.lengthscale.detach().reshape(-1).tolist(),
             "view_outputscale": float(view_part.outputscale.detach()),
-            "offset_lengthscale": offset_part.base_kernel.lengthscale.detach().reshape(-1).tolist(),
+            "offset_lengthscale": ls,
             "offset_outputscale": float(offset_part.outputscale.detach()),
+            "reach_deg": [ls[2] * SPAN_DEG[0], ls[3] * SPAN_DEG[1]],  # how far a fine-tune's effect carries
             "cells": int(self.cells.train_inputs[0].shape[0]),
         }
 

@@ -489,8 +489,11 @@ def _hyper_text(snap: Record) -> str:
     ls = hyper.get("lengthscale_deg")
     if isinstance(ls, Sequence) and len(ls) == 2:
         parts.append(f"ℓ = {float(ls[0]):.0f}°, {float(ls[1]):.0f}°")
+    reach = hyper.get("reach_deg")  # the composite model: how far a fine-tune's effect carries
+    if isinstance(reach, Sequence) and len(reach) == 2:
+        parts.append(f"reach ℓ = {float(reach[0]):.0f}°, {float(reach[1]):.0f}°")
     if snap.get("acq_value") is not None:
-        parts.append(f"q-UCB {float(snap['acq_value']):.3g}")
+        parts.append(f"acquisition {float(snap['acq_value']):.3g}")
     return ", ".join(parts)
 
 
