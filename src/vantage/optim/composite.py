@@ -53,9 +53,11 @@ from torch import Tensor
 from vantage.optim.kernels import SPAN_DEG, InputNoiseRBFKernel, noise_deg_to_unit
 from vantage.optim.models import DTYPE, GPConfig, binomial_yvar
 
-#: Feature layout of one cell: (φ_h, φ_v, θ_h − φ_h, θ_v − φ_v), all in normalized units.
+#: Feature layout of one cell: (φ_h, φ_v, θ_h − φ_h, θ_v − φ_v, θ_h, θ_v), all in normalized units.
 VIEW_DIMS = (0, 1)
-OFFSET_DIMS = (2, 3)
+OFFSET_DIMS = (0, 1, 2, 3)
+THETA_DIMS = (4, 5)
+N_FEATURES = 6
 
 
 def composite_domain(step_deg: float = 5.0) -> Tensor:
@@ -66,32 +68,38 @@ def composite_domain(step_deg: float = 5.0) -> Tensor:
 
 
 def cell_features(theta: Tensor, views: Tensor) -> Tensor:
-    """Features (φ, θ − φ) of every (θ_i, φ_j): ``theta`` (… × q × 2), ``views`` (M × 2) → (… × q·M × 4)."""
+    """Features (φ, θ − φ, θ) of every (θ_i, φ_j): ``theta`` (… × q × 2), ``views`` (M × 2) → (… × q·M × 6)."""
     q = theta.shape[-2]
     m = views.shape[0]
     th = theta.unsqueeze(-2).expand(*theta.shape[:-1], m, 2)  # … × q × M × 2
     ph = views.to(theta).expand_as(th)
-    return torch.cat([ph, th - ph], dim=-1).reshape(*theta.shape[:-2], q * m, 4)
+    return torch.cat([ph, th - ph, th], dim=-1).reshape(*theta.shape[:-2], q * m, N_FEATURES)
+
+
+def _se_part(dims: tuple[int, ...], noise_deg: float, noisy: tuple[int, ...]) -> Kernel:
+    """SE-ARD on ``dims`` with BoTorch's dimension-scaled prior; placement noise on the ``noisy`` ones (Theorem 3)."""
+    if noise_deg <= 0 or not noisy:
+        return get_covar_module_with_dim_scaled_prior(ard_num_dims=len(dims), active_dims=dims)
+    prior = LogNormalPrior(loc=math.sqrt(2) + 0.5 * math.log(len(dims)), scale=math.sqrt(3))
+    sigma = torch.zeros(len(dims), dtype=DTYPE)
+    sigma[list(noisy)] = noise_deg_to_unit(noise_deg)
+    return InputNoiseRBFKernel(
+        sigma_x=sigma,
+        ard_num_dims=len(dims),
+        active_dims=dims,
+        lengthscale_prior=prior,
+        lengthscale_constraint=GreaterThan(2.5e-2, transform=None, initial_value=prior.mode),
+    )
 
 
 def make_cell_kernel(config: GPConfig) -> Kernel:
-    """σ_a² SE(φ) + σ_b² SE-ARD(φ, θ − φ), with placement noise on θ − φ when ``noise_deg > 0``."""
-    view_part = get_covar_module_with_dim_scaled_prior(ard_num_dims=2, active_dims=VIEW_DIMS)
-    if config.noise_deg > 0:
-        prior = LogNormalPrior(loc=math.sqrt(2) + 0.5 * math.log(4), scale=math.sqrt(3))
-        sigma = torch.cat([torch.zeros(2, dtype=DTYPE), noise_deg_to_unit(config.noise_deg)])
-        offset_part = InputNoiseRBFKernel(
-            sigma_x=sigma,
-            ard_num_dims=4,
-            lengthscale_prior=prior,
-            lengthscale_constraint=GreaterThan(2.5e-2, transform=None, initial_value=prior.mode),
-        )
-    else:
-        offset_part = get_covar_module_with_dim_scaled_prior(ard_num_dims=4)
-    return AdditiveKernel(
-        ScaleKernel(view_part, outputscale_prior=GammaPrior(2.0, 0.15)),
-        ScaleKernel(offset_part, outputscale_prior=GammaPrior(2.0, 0.15)),
+    """σ_a² SE(φ) + σ_b² SE-ARD(φ, θ − φ) + σ_c² SE-ARD(θ), with placement noise on θ − φ and θ."""
+    parts = (
+        _se_part(VIEW_DIMS, config.noise_deg, ()),
+        _se_part(OFFSET_DIMS, config.noise_deg, (2, 3)),
+        _se_part(THETA_DIMS, config.noise_deg, (0, 1)),
     )
+    return AdditiveKernel(*(ScaleKernel(part, outputscale_prior=GammaPrior(2.0, 0.15)) for part in parts))
 
 
 def _cell_gp(X: Tensor, Y: Tensor, Yvar: Tensor, config: GPConfig) -> SingleTaskGP:
@@ -115,19 +123,13 @@ class ViewMeanGP(Model):
         self.cells = cells
         self.views = views
         self.n_trials = n_trials  # fine-tunes behind the cells
-        view_part, offset_part = cells.covar_module.kernels
+        view_part, offset_part, theta_part = cells.covar_module.kernels
         with torch.no_grad():
-            self._sa2 = view_part.outputscale.detach().reshape(())
-            self._la = view_part.base_kernel.lengthscale.detach().reshape(-1)
-            self._sb2 = offset_part.outputscale.detach().reshape(())
-            base = offset_part.base_kernel
-            if isinstance(base, InputNoiseRBFKernel):
-                self._lb = base.effective_lengthscale().detach().reshape(-1)
-                self._sb2 = self._sb2 * base.amplitude().detach().reshape(())
-            else:
-                self._lb = base.lengthscale.detach().reshape(-1)
+            self._sa2, self._la = _scale_and_lengthscale(view_part)
+            self._sb2, self._lb = _scale_and_lengthscale(offset_part)
+            self._sc2, self._lc = _scale_and_lengthscale(theta_part)
             train = cells.train_inputs[0]
-            self._train_view, self._train_offset = train[:, :2], train[:, 2:]
+            self._train_view, self._train_offset, self._train_theta = train[:, :2], train[:, 2:4], train[:, 4:]
             noise = cells.likelihood.noise_covar.noise.reshape(-1)  # standardized binomial variances
             K = cells.covar_module(train).to_dense() + torch.diag(noise)
             self._L = torch.linalg.cholesky(K + 1e-8 * torch.eye(len(train), dtype=K.dtype))
@@ -162,7 +164,8 @@ class ViewMeanGP(Model):
         offsets = theta.unsqueeze(-2) - self.views  # … × M × 2: θ − φ_j
         diff = (offsets.unsqueeze(-2) - self._train_offset) / lb  # … × M × C × 2
         part = self._offset_weight * torch.exp(-0.5 * diff.pow(2).sum(-1))  # … × M × C
-        return self._view_cross + self._sb2 * part.mean(-2)
+        own = torch.exp(-0.5 * ((theta.unsqueeze(-2) - self._train_theta) / self._lc).pow(2).sum(-1))  # … × C
+        return self._view_cross + self._sb2 * part.mean(-2) + self._sc2 * own
 
     def _stationary_prior(self, delta: Tensor) -> Tensor:
         """Cov[J(θ), J(θ − Δ)] under the prior (standardized) for Δ (… × 2): it depends on Δ alone.
@@ -172,7 +175,8 @@ class ViewMeanGP(Model):
         """
         shifted = (delta.unsqueeze(-2).unsqueeze(-2) - self._view_diff) / self._lb[2:]  # … × M × M × 2
         part = self._pair_weight * torch.exp(-0.5 * shifted.pow(2).sum(-1))
-        return self._view_prior + self._sb2 * part.mean((-1, -2))
+        own = torch.exp(-0.5 * (delta / self._lc).pow(2).sum(-1))
+        return self._view_prior + self._sb2 * part.mean((-1, -2)) + self._sc2 * own
 
     def _prior(self, theta_a: Tensor, theta_b: Tensor) -> Tensor:
         """Cov[J(θ_a), J(θ_b)] under the prior: (… × qa × 2), (… × qb × 2) → (… × qa × qb)."""
@@ -221,10 +225,13 @@ class ViewMeanGP(Model):
             x = values.view(-1, 1, 1) - self.views[:, d].view(1, -1, 1) - self._train_offset[:, d].view(1, 1, -1)
             return torch.exp(-0.5 * (x / lb[d]) ** 2).permute(2, 0, 1)
 
+        def own(values: Tensor, d: int) -> Tensor:  # C × len(values)
+            return torch.exp(-0.5 * ((values.view(1, -1) - self._train_theta[:, d].view(-1, 1)) / self._lc[d]) ** 2)
+
         weighted_h = factor(hs, 0) * self._offset_weight.T.unsqueeze(1)  # C × H × M
-        grid = torch.bmm(weighted_h, factor(vs, 1).transpose(1, 2)) / len(self.views)  # C × H × V
-        part = grid[:, h_index, v_index].T  # n × C
-        return self._view_cross + self._sb2 * part
+        grid = self._sb2 * torch.bmm(weighted_h, factor(vs, 1).transpose(1, 2)) / len(self.views)  # C × H × V
+        grid = grid + self._sc2 * own(hs, 0).unsqueeze(-1) * own(vs, 1).unsqueeze(-2)
+        return self._view_cross + grid[:, h_index, v_index].T  # n × C
 
     def _prior_table(self, theta: Tensor) -> Tensor:
         """The prior covariance of J over a finite set (n × 2), through the grid of distinct differences.
@@ -240,8 +247,9 @@ class ViewMeanGP(Model):
         pair_v = self._view_diff[..., 1].reshape(-1)
         e_h = torch.exp(-0.5 * ((dh.unsqueeze(-1) - pair_h) / lb[0]) ** 2) * self._pair_weight.reshape(-1)
         e_v = torch.exp(-0.5 * ((dv.unsqueeze(-1) - pair_v) / lb[1]) ** 2)
-        table = e_h @ e_v.T / pair_h.numel()  # distinct Δ_h × distinct Δ_v
-        return self._view_prior + self._sb2 * table[h_index, v_index]
+        table = self._sb2 * (e_h @ e_v.T) / pair_h.numel()  # distinct Δ_h × distinct Δ_v
+        own = torch.exp(-0.5 * (dh / self._lc[0]) ** 2).unsqueeze(-1) * torch.exp(-0.5 * (dv / self._lc[1]) ** 2)
+        return self._view_prior + (table + self._sc2 * own)[h_index, v_index]
 
     def cache(self, theta: Tensor) -> None:
         """Compute J's joint posterior on a finite set of views (n × 2) once, for an acquisition over it."""
@@ -287,7 +295,7 @@ class ViewMeanGP(Model):
 
     def fitted_hyperparameters(self) -> dict[str, object]:
         """Fitted hyperparameters in plain numbers (lengthscales in normalized units)."""
-        view_part, offset_part = self.cells.covar_module.kernels
+        view_part, offset_part, theta_part = self.cells.covar_module.kernels
         ls = offset_part.base_kernel.lengthscale.detach().reshape(-1).tolist()
         return {
             "model": "composite",
@@ -296,8 +304,19 @@ class ViewMeanGP(Model):
             "offset_lengthscale": ls,
             "offset_outputscale": float(offset_part.outputscale.detach()),
             "reach_deg": [ls[2] * SPAN_DEG[0], ls[3] * SPAN_DEG[1]],  # how far a fine-tune's effect carries
+            "fine_tune_lengthscale": theta_part.base_kernel.lengthscale.detach().reshape(-1).tolist(),
+            "fine_tune_outputscale": float(theta_part.outputscale.detach()),
             "cells": int(self.cells.train_inputs[0].shape[0]),
         }
+
+
+def _scale_and_lengthscale(part: ScaleKernel) -> tuple[Tensor, Tensor]:
+    """σ² and ℓ of one SE part, with the input-noise kernel's amplitude and effective lengthscale folded in."""
+    scale = part.outputscale.detach().reshape(())
+    base = part.base_kernel
+    if isinstance(base, InputNoiseRBFKernel):
+        return scale * base.amplitude().detach().reshape(()), base.effective_lengthscale().detach().reshape(-1)
+    return scale, base.lengthscale.detach().reshape(-1)
 
 
 def _scaled_sq_dist(a: Tensor, b: Tensor, lengthscale: Tensor) -> Tensor:
@@ -330,7 +349,7 @@ def fit_composite(
     views = torch.as_tensor(views, dtype=DTYPE)
     s = torch.as_tensor(successes, dtype=DTYPE).reshape(-1, 1)
     n = torch.as_tensor(trials, dtype=DTYPE).reshape(-1, 1)
-    X = cell_features(thetas.unsqueeze(0), views).reshape(-1, 4)
+    X = cell_features(thetas.unsqueeze(0), views).reshape(-1, N_FEATURES)
     Y = s / n
     Yvar = binomial_yvar(s, n, config.yvar_floor)
     with torch.random.fork_rng(), warnings.catch_warnings():
