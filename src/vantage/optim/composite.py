@@ -360,7 +360,7 @@ def fit_composite(
             fitted = _cell_gp(X[subset], Y[subset], Yvar[subset], config)
         else:
             fitted = _cell_gp(X, Y, Yvar, config)
-        fit_gpytorch_mll(ExactMarginalLogLikelihood(fitted.likelihood, fitted))
+        fit_gpytorch_mll(ExactMarginalLogLikelihood(fitted.likelihood, fitted), optimizer_kwargs=_fit_options(config))
         if len(X) > config.fit_cells:
             full = _cell_gp(X, Y, Yvar, config)
             full.covar_module.load_state_dict(fitted.covar_module.state_dict())
@@ -368,6 +368,11 @@ def fit_composite(
             fitted = full
     fitted.eval()
     return ViewMeanGP(fitted, views, len(thetas))
+
+
+def _fit_options(config: GPConfig) -> dict[str, object]:
+    """L-BFGS-B options of the hyperparameter fit: at most ``config.fit_iterations`` iterations."""
+    return {"options": {"maxiter": config.fit_iterations}}
 
 
 def per_view_matrix(

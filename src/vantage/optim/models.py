@@ -45,6 +45,9 @@ class GPConfig(BaseModel):
     noise: Literal["binomial", "learned"] = "binomial"
     yvar_floor: float = Field(1e-4, gt=0, description="lower bound on each observation's variance (rate units)")
     noise_deg: float = Field(0.0, ge=0, le=45, description="camera placement noise σ_x in degrees (Theorem 3)")
+    fit_iterations: int = Field(
+        80, ge=5, le=10_000, description="composite model: most L-BFGS-B iterations of its hyperparameter fit"
+    )
     fit_cells: int = Field(
         256, ge=16, le=100_000, description="composite model: most (θ, φ) cells its hyperparameters are fitted on"
     )
