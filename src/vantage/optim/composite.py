@@ -13,21 +13,24 @@ with x_c the observed cells, K their covariance and D their binomial noise (as i
 Var[s/n] = p̃(1 − p̃)/n per cell). Averaging the cross-covariance over the views *before* the solve
 keeps a q-batch's cost at q columns rather than q·M.
 
-**Kernel.** A cell (θ, φ) is given to the kernel as (φ, θ − φ): where it is seen from, and how far
-that is from where the fine-tune's data were shot. The kernel is the sum of
+**Kernel.** A cell (θ, φ) is given to the kernel as (φ, θ − φ, θ): where it is seen from, how far
+that is from where the fine-tune's data were shot, and where that was. The kernel is the sum of
 
-* an SE kernel on φ alone: the success of π0 and of every fine-tune at view φ that does not depend
-  on θ (what the base policy already does there), and
+* an SE kernel on φ alone: the success at view φ that does not depend on the fine-tune (what the
+  base policy already does there),
 * an SE-ARD kernel on (φ, θ − φ): the part a fine-tune at θ adds (or takes) at φ, which falls off
-  with the distance θ − φ at its own learned rate.
+  with the distance θ − φ at its own learned rate, and
+* an SE-ARD kernel on θ alone: what a fine-tune's data do at every view alike (all the scalar
+  model sees).
 
 A fine-tune helping the views near its own is then one lengthscale, learned from every cell, rather
 than something each candidate's mean has to show on its own. With placement noise (``noise_deg``),
-the θ − φ dimensions use the input-noise SE kernel of Theorem 3 (the camera error moves θ, hence θ − φ).
+the θ − φ and θ dimensions use the input-noise SE kernel of Theorem 3 (the camera error moves θ).
 
 Hyperparameters are fitted by maximizing the marginal likelihood (``fit_gpytorch_mll``) on at most
 ``fit_cells`` cells (a seeded subset when there are more: the fit is cubic in the cells, 40 trials
-× 67 views are 2680) and the posterior then conditions on all of them.
+× 67 views are 2680), with at most ``fit_iterations`` L-BFGS-B steps, and the posterior then
+conditions on all of them.
 """
 
 from __future__ import annotations
@@ -136,7 +139,7 @@ class ViewMeanGP(Model):
             self._mean = cells.mean_module.constant.detach().reshape(())
             residual = (cells.train_targets - self._mean).unsqueeze(-1)
             self._alpha = torch.cholesky_solve(residual, self._L).squeeze(-1)
-            # k((θ, φ_j), x_c) = σ_a² A_jc + σ_b² A'_jc · exp(−½ Σ_d ((θ − φ_j − o_c)_d / ℓ_d)²), A' from φ alone
+            # k((θ, φ_j), x_c) = σ_a² A_jc + σ_b² A'_jc exp(−½‖(θ − φ_j − o_c)/ℓ_b‖²) + σ_c² exp(−½‖(θ − θ_c)/ℓ_c‖²)
             view_sq = _scaled_sq_dist(views, self._train_view, self._la)  # M × C
             self._view_cross = self._sa2 * torch.exp(-0.5 * view_sq).mean(0)  # C: the θ-free part of a(θ)
             self._offset_weight = torch.exp(-0.5 * _scaled_sq_dist(views, self._train_view, self._lb[:2]))  # M × C
