@@ -121,11 +121,10 @@ class ViewMeanGP(Model):
 
     _num_outputs = 1
 
-    def __init__(self, cells: SingleTaskGP, views: Tensor, n_trials: int) -> None:
+    def __init__(self, cells: SingleTaskGP, views: Tensor) -> None:
         super().__init__()
         self.cells = cells
         self.views = views
-        self.n_trials = n_trials  # fine-tunes behind the cells
         view_part, offset_part, theta_part = cells.covar_module.kernels
         with torch.no_grad():
             self._sa2, self._la = _scale_and_lengthscale(view_part)
@@ -370,7 +369,7 @@ def fit_composite(
             full.mean_module.load_state_dict(fitted.mean_module.state_dict())
             fitted = full
     fitted.eval()
-    return ViewMeanGP(fitted, views, len(thetas))
+    return ViewMeanGP(fitted, views)
 
 
 def _fit_options(config: GPConfig) -> dict[str, object]:
