@@ -15,6 +15,7 @@ selection reaches 95% of the landscape's best J (a seed that never does counts a
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from collections.abc import Callable
@@ -76,10 +77,31 @@ def replay_selection(landscape: Landscape, config: StrategyConfig, budget: int, 
         for view in strategy.ask(min(config.q, budget - len(strategy.observations))):
             per_view = tuple(ViewResult(phi, s, n) for phi, s, n in landscape.draw(view, rng))
             strategy.tell(view, sum(r.successes for r in per_view), sum(r.trials for r in per_view), per_view)
+        fitted = strategy.fit_model(seed=seed) if strategy.surrogate else None  # one fit for every model rule
         for rule in rules:
-            pick = choose(strategy.observations, rule, config.gp, config.model, seed=seed)
+            pick = choose(strategy.observations, rule, config.gp, config.model, seed=seed, fitted=fitted)
             scores[rule].append(landscape.true(strategy.observations[pick.index].view))
     return scores
+
+
+#: Each landscape's finished replay, kept so that a stopped run (or one split over processes) resumes.
+PARTS = RESULTS / "composite_replay"
+
+
+def replay_or_reuse(landscape: Landscape, settings: dict, dry: bool) -> dict:
+    """The replay of ``landscape`` under ``settings``: read back when one was kept for the same settings."""
+    path = PARTS / f"{landscape.name}.json"
+    if path.exists():
+        kept = json.loads(path.read_text())
+        if kept.get("settings") == settings:
+            print(f"{landscape.name}: reusing {path.relative_to(ROOT)}", flush=True)
+            return kept["result"]
+    arms = settings["arms"].split(",")
+    result = replay(landscape, arms, settings["seeds"], settings["budget"], settings["q"])
+    if not dry:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_json(path, {"settings": settings, "result": result})
+    return result
 
 
 def fine_tunes_to_reach(curve: list[float], target: float, q: int, budget: int) -> int:
@@ -213,16 +235,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--arms", default=",".join(ARMS))
     parser.add_argument("--png", default="docs/composite_replay.png")
     parser.add_argument("--no-record", action="store_true", help="print only; leave BENCHMARKS.md and results alone")
+    parser.add_argument(
+        "--only", action="store_true", help="replay and keep these landscapes' results, but write no table"
+    )
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     synthetic = synthetic_landscapes(args.rollouts)
     lands = [synthetic[name] for name in args.landscapes.split(",") if name]
     lands += [RecordedPerViewLandscape.load(ROOT / path, args.rollouts) for path in args.recorded.split(",") if path]
-    results = [replay(land, args.arms.split(","), args.seeds, args.budget, args.q) for land in lands]
+    settings = {k: getattr(args, k) for k in ("seeds", "budget", "q", "rollouts", "arms")}
+    results = [replay_or_reuse(land, settings, args.no_record) for land in lands]
     text = table(results, args.q, args.budget)
     print(text)
     if args.no_record:
         return 0
+    if args.only:
+        return 0  # part of a larger table: the run that names every landscape writes it
     write_json(RESULTS / "composite_replay.json", {"results": results, "machine": machine(), "args": vars(args)})
     plot(results, ROOT / args.png, args.q, args.budget)
     verdicts = "\n".join(f"- {r['landscape']['name']}: {verdict(r, args.budget)}" for r in results)

@@ -43,15 +43,17 @@ def choose(
     model: SurrogateName = "scalar",
     seed: int = 0,
     threads: int | None = 1,
+    fitted=None,
 ) -> Choice | None:
     """The observation to deploy under ``rule`` (its index in ``observations``; a view may repeat).
 
     Args:
         observations: what was observed (successes out of trials, per view for the composite model).
-        rule: ``best_observed`` or ``posterior_mean`` (see the module docstring).
-        gp, model: the surrogate's settings and kind (the strategy's own), for ``posterior_mean``.
+        rule: ``best_observed``, ``posterior_mean`` or ``posterior_lcb`` (see the module docstring).
+        gp, model: the surrogate's settings and kind (the strategy's own), for the model rules.
         seed: seeds the GP fit's restarts.
         threads: torch threads while fitting (None: leave torch's setting).
+        fitted: that surrogate already fitted to ``observations`` (it is fitted here otherwise).
 
     Returns None without observations.
     """
@@ -64,7 +66,7 @@ def choose(
         return Choice(i, rates[i], "best_observed")
     X = views_to_unit([o.view for o in observations])
     with torch_threads(threads):
-        fitted = fit_surrogate(observations, model, gp, seed=seed)
+        fitted = fit_surrogate(observations, model, gp, seed=seed) if fitted is None else fitted
         mean, std = posterior_mean_std(fitted, X)
     score = mean - std if rule == "posterior_lcb" else mean
     i = best_observed([float(x) for x in score], trials)  # the same tie-breaks, on the model's scores
