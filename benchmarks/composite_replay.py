@@ -10,6 +10,10 @@ The summary is the median over seeds after k fine-tunes and the median number of
 selection reaches 95% of the landscape's best J (a seed that never does counts as more than the budget).
 
     .venv/bin/python benchmarks/composite_replay.py [--seeds 20] [--budget 16] [--landscapes narrow,medium,broad,flat]
+
+Each landscape's replay is kept in ``benchmarks/results/composite_replay/`` and reused while the settings
+match (delete a file to replay that landscape again); ``--only`` replays some landscapes without writing
+the table, so that a run can be split over processes and assembled by the plain command.
 """
 
 from __future__ import annotations
