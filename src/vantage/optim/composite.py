@@ -253,13 +253,17 @@ class ViewMeanGP(Model):
         own = torch.exp(-0.5 * (dh / self._lc[0]) ** 2).unsqueeze(-1) * torch.exp(-0.5 * (dv / self._lc[1]) ** 2)
         return self._view_prior + (table + self._sc2 * own)[h_index, v_index]
 
+    def _set_posterior(self, theta: Tensor) -> tuple[Tensor, Tensor]:
+        """Mean of J (n, rate units) and the whitened cross-covariance L⁻¹ a(θ)ᵀ (C × n) on a finite set."""
+        cross = self._cross_table(theta)
+        v = torch.linalg.solve_triangular(self._L, cross.T, upper=False)  # C × n
+        return self._loc + self._scale * (self._mean + cross @ self._alpha), v
+
     def cache(self, theta: Tensor) -> None:
         """Compute J's joint posterior on a finite set of views (n × 2) once, for an acquisition over it."""
         theta = torch.as_tensor(theta, dtype=DTYPE)
         with torch.no_grad():
-            cross = self._cross_table(theta)
-            v = torch.linalg.solve_triangular(self._L, cross.T, upper=False)  # C × n
-            mean = self._loc + self._scale * (self._mean + cross @ self._alpha)
+            mean, v = self._set_posterior(theta)
             cov = self._scale**2 * (self._prior_table(theta) - v.T @ v)
         index = {_key(x): i for i, x in enumerate(theta)}
         self._cached = (index, mean, 0.5 * (cov + cov.T))
@@ -268,9 +272,7 @@ class ViewMeanGP(Model):
         """Posterior mean and standard deviation of J at each view of ``theta`` (n × 2), in rate units."""
         theta = torch.as_tensor(theta, dtype=DTYPE).reshape(-1, 2)
         with torch.no_grad():
-            cross = self._cross_table(theta)
-            v = torch.linalg.solve_triangular(self._L, cross.T, upper=False)
-            mean = self._loc + self._scale * (self._mean + cross @ self._alpha)
+            mean, v = self._set_posterior(theta)
             prior = self._stationary_prior(torch.zeros(1, 2, dtype=DTYPE))
             var = self._scale**2 * (prior - v.pow(2).sum(0))
         return mean, var.clamp_min(0).sqrt()

@@ -100,11 +100,8 @@ class Study:
         """The study's strategy with its state rebuilt from the stored records."""
         strat = make_strategy(self.config.optimizer)
         trials = self.trials()
-        observations = [
-            Observation(t.view, t.successes, t.trials, t.per_view)
-            for t in trials
-            if t.state == "done" and t.successes is not None and t.trials is not None
-        ]
+        done = [t for t in trials if t.state == "done" and t.successes is not None and t.trials is not None]
+        observations = _observations(done)
         pending = [t.view for t in trials if t.state == "pending"]
         n_suggested = sum(1 for t in trials if t.strategy != MANUAL)
         strat.restore(observations, pending, n_suggested)
@@ -127,7 +124,7 @@ class Study:
             return None
         opt = self.config.optimizer
         rule = "best_observed" if self.strategy_class.grouped else (rule or opt.selection)
-        observations = [Observation(t.view, t.successes, t.trials, t.per_view) for t in done]
+        observations = _observations(done)
         pick = choose(observations, rule, opt.gp, opt.model, seed=opt.seed, threads=opt.torch_threads)
         return done[pick.index], pick.estimate, pick.rule
 
@@ -214,3 +211,8 @@ class Study:
     def export(self, out: str | Path, fmt: str | None = None) -> Path:
         """Write the study to JSON (summary + GP snapshots) or CSV (one row per trial), by ``fmt`` or suffix."""
         return write_export(out, self.summary(), self.snapshots(), self.trials(), self.rig, fmt)
+
+
+def _observations(trials: Iterable[Trial]) -> list[Observation]:
+    """What the strategy and the selection are told of done trials: their counts, per view where stored."""
+    return [Observation(t.view, t.successes, t.trials, t.per_view) for t in trials]
