@@ -3,25 +3,29 @@
 # views + 2 rounds of 4), the same π0, demonstrations and evaluation seeds. To keep the cost within a
 # few CPU hours, the search runs over a finite set of 21 camera mounts (a cell-centred 7 × 3 grid of Θ);
 # benchmarks/lift_landscape.py records all 21 in the same run folder, reusing what this run did.
+#
+# π0 and the demonstrations are the benchmarks' own (the π0 the fine-tuning benchmark measured): make
+# them once with `.venv/bin/python benchmarks/policies.py` (data/lift200 and runs/lift_bc0).
 name: lift_cpu_table1
 task: Lift
 seed: 0
 image_size: 84
-render_profile: full     # robosuite's meshes: the recorded results were drawn so (the default is faces50)
+render_profile: faces50  # the fast profile (π0 itself was trained on robosuite's meshes, `full`)
 demos:
-  episodes: 200
-  seed: 0
+  source: data/lift200/demos.hdf5   # 200 scripted demos, collection seed 0
 policy:
   family: bc
   preset: cpu
-# every fine-tune: the BC cpu preset's fine-tune settings (warm-up + cosine, 3 epochs ≈ 1770 steps here);
-# the table recorded in BENCHMARKS.md was measured with the earlier 500 steps at a constant 1e-3
+  checkpoint: runs/lift_bc0
+# every fine-tune: the BC cpu preset's fine-tune settings (warm-up + cosine, 3 epochs ≈ 1770 steps here)
 finetune: {}
 evaluation:
   # a documented 26-view subset of grid67: h ∈ {±90, ±45, 0} on the v = -30, 0, 15, 30 rows,
-  # h ∈ {±90, ±30, 0} on the v = -15 row, and the overhead view (0, -45); 2 rollouts each
+  # h ∈ {±90, ±30, 0} on the v = -15 row, and the overhead view (0, -45); 4 rollouts each, kept per view
+  # (what the composite model learns from)
   views: "-90,-30;-45,-30;0,-30;45,-30;90,-30;-90,-15;-30,-15;0,-15;30,-15;90,-15;-90,0;-45,0;0,0;45,0;90,0;-90,15;-45,15;0,15;45,15;90,15;-90,30;-45,30;0,30;45,30;90,30;0,-45"
-  rollouts: 2
+  rollouts: 4
+  envs: 8   # environments stepped in lockstep per evaluation job (benchmarks/engine.py)
   # the tables: π0 and every selection re-evaluated on held-out scenes (seed 1), 4 rollouts per view,
   # at the default view and under the six moving-camera paths
   final_rollouts: 4
@@ -38,6 +42,7 @@ compare:
   - {name: grid, strategy: grid}
   - {name: standard, strategy: random}
   - {name: vantage, strategy: vantage}
+  - {name: vantage_composite, strategy: vantage, optimizer: {model: composite}}
   - {name: vr1, strategy: vr, vr_views: 1}
   - {name: vr8, strategy: vr, vr_views: 8}
 execution:

@@ -141,3 +141,20 @@ def test_finetune_keys_override_the_presets_settings_and_name_the_finetune() -> 
     assert "unknown key 'finetune.lr'" in _error({"finetune": {"lr": 1e-4}})
     assert "finetune.schedule" in _error({"finetune": {"schedule": "linear"}})
     assert "finetune.base_fraction" in _error({"finetune": {"base_fraction": 1.5}})
+
+
+def test_a_given_checkpoints_keys_follow_the_runs_data(tmp_path) -> None:
+    """π0 from a checkpoint: fine-tunes and evaluations depend on how D0 and Dθ are drawn, so a change
+    of render profile or image size must not find the old fine-tune by key."""
+    from vantage.pipeline.jobs import base_key, finetune_key
+    from vantage.viewpoints import Viewpoint
+
+    def keys(**changes):
+        cfg = config_from_dict({"policy": {"checkpoint": str(tmp_path / "pi0")}, **changes})
+        return base_key(cfg), finetune_key(cfg, [Viewpoint(30, 15)])
+
+    plain = keys()
+    assert keys() == plain  # the same config finds its own work
+    for changes in ({"render_profile": "full"}, {"image_size": 64}, {"demos": {"episodes": 7}}):
+        base, finetune = keys(**changes)
+        assert base != plain[0] and finetune != plain[1], changes

@@ -35,11 +35,17 @@ def demos_key(cfg: RunConfig) -> str:
 
 
 def base_key(cfg: RunConfig) -> str:
-    """Key of π0: the demos, image size, render profile, family, preset, overrides, length and seed."""
+    """Key of π0: the demos, image size, render profile, family, preset, overrides, length and seed.
+
+    A given checkpoint is keyed by its folder *and* the run's data (demos, image size, render profile):
+    every fine-tune and evaluation key derives from this one, and both depend on how D0, Dθ and the
+    evaluation frames are drawn even when π0 itself was trained elsewhere.
+    """
     p = cfg.policy
-    if p.checkpoint:
-        return content_key("checkpoint", str(Path(p.checkpoint).resolve()))
     profile = [cfg.render_profile] if cfg.render_profile != ROBOSUITE_PROFILE else []  # keys from before profiles stay
+    if p.checkpoint:
+        return content_key("checkpoint", str(Path(p.checkpoint).resolve()), demos_key(cfg), cfg.image_size, *profile,
+                           *protocols.key_parts("render"))  # fmt: skip
     return content_key(demos_key(cfg), cfg.image_size, *profile, p.family, p.preset, p.overrides, p.epochs, p.steps,
                        cfg.seed, *protocols.key_parts("render"), *protocols.key_parts("policy"))  # fmt: skip
 
