@@ -30,7 +30,7 @@ from finetune import WORK as EVALUATED  # evaluations are keyed by the policy: B
 from policies import lift_default_dataset
 from vantage.errors import VantageError
 from vantage.fileio import write_json
-from vantage.policies import FAMILY_NAMES, get_family
+from vantage.policies import BUILT_IN_FAMILIES, get_family
 from vantage.training import train
 from vantage.viewpoints import DEFAULT_VIEW
 
@@ -105,7 +105,7 @@ command of each is `capability.py --families F --set key=value … --label "…"
 
 def markdown(results: dict[str, dict], probes: dict[str, dict], command: str) -> str:
     rows = []
-    for name in FAMILY_NAMES:
+    for name in BUILT_IN_FAMILIES:
         if name not in results:
             rows.append(f"| `{name}` | – | – | – | not measured yet | – |")
             continue
@@ -138,7 +138,7 @@ Reproduce: `{command}` (merges into `benchmarks/results/capability.json`).
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--families", default=",".join(FAMILY_NAMES))
+    parser.add_argument("--families", default=",".join(BUILT_IN_FAMILIES))
     parser.add_argument("--rollouts", type=int, default=50)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change the cpu preset")
     parser.add_argument("--label", help="the probe's name in the tried table (needed with --set)")

@@ -27,7 +27,7 @@ from _report import ROOT, machine, publish
 from vantage.data.collect import collect_demos
 from vantage.data.render import render_dataset
 from vantage.evaluation import CheckpointPolicy, evaluate
-from vantage.policies import FAMILY_NAMES, get_family
+from vantage.policies import BUILT_IN_FAMILIES, get_family
 from vantage.training import train
 from vantage.viewpoints import Viewpoint
 
@@ -167,7 +167,7 @@ def main() -> None:
     parser.add_argument("--rollouts", type=int, default=50)
     parser.add_argument("--demos", type=int, default=200, help="scripted Lift demonstrations (collection seed 0)")
     parser.add_argument("--speed-steps", type=int, default=30)
-    parser.add_argument("--families", default=",".join(FAMILY_NAMES))
+    parser.add_argument("--families", default=",".join(BUILT_IN_FAMILIES))
     parser.add_argument("--device", choices=["cpu", "cuda"], default="cpu")
     args = parser.parse_args()
     dataset = lift_default_dataset(ROOT / "data" / f"lift{args.demos}", args.demos)

@@ -3,20 +3,17 @@
 # views + 2 rounds of 4), the same π0, demonstrations and evaluation seeds. To keep the cost within a
 # few CPU hours, the search runs over a finite set of 21 camera mounts (a cell-centred 7 × 3 grid of Θ);
 # benchmarks/lift_landscape.py records all 21 in the same run folder, reusing what this run did.
-#
-# π0 and the demonstrations are the benchmarks' own (the π0 the fine-tuning benchmark measured): make
-# them once with `.venv/bin/python benchmarks/policies.py` (data/lift200 and runs/lift_bc0).
 name: lift_cpu_table1
 task: Lift
 seed: 0
 image_size: 84
-render_profile: faces50  # the fast profile (π0 itself was trained on robosuite's meshes, `full`)
+render_profile: faces50  # the fast profile: D0, every Dθ and every evaluation frame are drawn with it
 demos:
-  source: data/lift200/demos.hdf5   # 200 scripted demos, collection seed 0
+  episodes: 200
+  seed: 0
 policy:
   family: bc
   preset: cpu
-  checkpoint: runs/lift_bc0
 # every fine-tune: the BC cpu preset's fine-tune settings (warm-up + cosine, 3 epochs ≈ 1770 steps here)
 finetune: {}
 evaluation:

@@ -14,6 +14,7 @@ import errno
 import hashlib
 import json
 import os
+import shutil
 import sys
 import tempfile
 from collections.abc import Callable, Iterator
@@ -69,6 +70,33 @@ def atomic_path(target: str | os.PathLike[str], suffix: str = ".tmp") -> Iterato
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
+
+
+@contextlib.contextmanager
+def atomic_dir(target: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield a temporary folder beside ``target``; on success rename it to ``target``.
+
+    ``target`` must not exist yet (a folder is not replaced: it may hold someone's work). On an
+    exception the temporary folder is removed and nothing is left at ``target``.
+    """
+    target = Path(target)
+    if target.exists():
+        raise VantageError(f"{target}: already exists: write to a new folder or remove it first")
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise VantageError(f"cannot create folder {target.parent}: {exc.strerror}") from None
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+    try:
+        yield tmp
+        tmp.chmod(0o777 & ~_umask())  # mkdtemp makes 0700; give the folder the permissions mkdir would
+        os.rename(tmp, target)
+    except OSError as exc:
+        if is_write_failure(exc):
+            raise write_failure(target, exc) from None
+        raise
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def json_digest(value: Any, length: int | None = None, *, sort_keys: bool = True) -> str:

@@ -1,5 +1,6 @@
 """The contract every registered policy family keeps, parametrized over the registry (as LeRobot tests
-its policies): a family added to ``FAMILY_NAMES`` is tested here without editing this file.
+its policies): a family added to the registry, or installed as a plugin, is tested here without editing
+this file.
 
 Each family must build from every preset, train, round-trip its state dict, forget an episode on
 ``reset()``, act for several episodes at once as it acts for each alone, go through checkpoint →
@@ -18,7 +19,7 @@ import torch
 
 from vantage.evaluation import CheckpointPolicy, evaluate, success_from_demo_starts
 from vantage.finetuning import finetune
-from vantage.policies import FAMILY_NAMES, get_family
+from vantage.policies import family_names, get_family
 from vantage.policies.base import Policy
 from vantage.policies.batches import batch_loader, spec_of_dataset
 from vantage.training import load_policy, policy_dataset, train
@@ -63,7 +64,7 @@ def spec(lift_default):
     return spec_of_dataset(lift_default)
 
 
-@pytest.mark.parametrize("name", FAMILY_NAMES)
+@pytest.mark.parametrize("name", family_names())
 def test_every_preset_builds_and_takes_a_training_step(name, spec, lift84):
     family = get_family(name)
     assert {"cpu", "paper", "tiny"} <= set(family.presets)
@@ -74,7 +75,7 @@ def test_every_preset_builds_and_takes_a_training_step(name, spec, lift84):
         assert family.finetune_settings(preset).epochs >= 1
 
 
-@pytest.mark.parametrize("name", FAMILY_NAMES)
+@pytest.mark.parametrize("name", family_names())
 def test_training_lowers_the_loss_and_the_state_dict_round_trips(name, spec, lift_default):
     policy = build(name, "tiny", spec)
     batch = first_batch(policy, lift_default)
@@ -92,7 +93,7 @@ def test_training_lowers_the_loss_and_the_state_dict_round_trips(name, spec, lif
         assert np.array_equal(a, b)
 
 
-@pytest.mark.parametrize("name", FAMILY_NAMES)
+@pytest.mark.parametrize("name", family_names())
 def test_reset_clears_every_per_rollout_state(name, spec, lift_default):
     policy = build(name, "tiny", spec)
     batch = first_batch(policy, lift_default)
@@ -106,7 +107,7 @@ def test_reset_clears_every_per_rollout_state(name, spec, lift_default):
         assert np.array_equal(a, b)
 
 
-@pytest.mark.parametrize("name", FAMILY_NAMES)
+@pytest.mark.parametrize("name", family_names())
 def test_batched_actions_are_each_episodes_own(name, spec, lift_default, lift_view):
     """Four episodes side by side act as each does alone (to rounding), while one is restarted midway
     (slot 2: a new episode after three steps) and one sits out a step (slot 3 at t = 1)."""
@@ -137,7 +138,7 @@ def test_batched_actions_are_each_episodes_own(name, spec, lift_default, lift_vi
             playing[slot][1] += 1
 
 
-@pytest.mark.parametrize("name", FAMILY_NAMES)
+@pytest.mark.parametrize("name", family_names())
 def test_checkpoint_finetune_evaluate(name, lift_default, lift_view, tmp_path):
     pi0 = train(name, "tiny", [lift_default], tmp_path / "pi0", overrides={"steps": 3}, progress=False)
     tuned = finetune(pi0.path, [lift_default, lift_view], tmp_path / "ft", overrides={"steps": 3}, progress=False)
@@ -160,7 +161,7 @@ def memorize_case(name: str):
 
 
 @pytest.mark.long  # 1.5–5 min per family on 2 cores: `make test-all` (pytest --long) runs it
-@pytest.mark.parametrize("name", [memorize_case(n) for n in FAMILY_NAMES])
+@pytest.mark.parametrize("name", [memorize_case(n) for n in family_names()])
 def test_memorizes_its_demonstrations(name, lift_default, tmp_path):
     """Trained on three demos, the policy succeeds from their own initial states (2 of 3 at least)."""
     checkpoint = train(name, "tiny", [lift_default], tmp_path / "pi0", overrides={"steps": MEMORIZE_STEPS},

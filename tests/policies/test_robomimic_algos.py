@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from vantage.errors import VantageError
-from vantage.policies import FAMILY_NAMES, get_family
+from vantage.policies import BUILT_IN_FAMILIES, get_family
 from vantage.policies.batches import batch_loader, spec_of_dataset, training_dataset
 
 
@@ -99,7 +99,7 @@ def test_configs_are_locked_and_presets_named():
         get_family("bcq").config("cpu", {"seq_length": 3})
     with pytest.raises(VantageError, match="unknown policy family"):
         get_family("gail")
-    for name in FAMILY_NAMES:
+    for name in BUILT_IN_FAMILIES:
         assert {"cpu", "paper"} <= set(get_family(name).presets)
     paper = get_family("bc").config("paper")
     assert paper.encoder == "resnet18" and paper.crop == 76 and paper.batch_size == 16

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE
 from vantage.sim.tasks import TASKS
@@ -43,10 +44,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     merge.add_argument("files", nargs="+", help="two or more datasets of one task")
     merge.add_argument("--out", required=True, help="HDF5 file to write")
     merge.set_defaults(func=run_merge)
-    imp = commands.add_parser("import", help="bring a robomimic dataset (robosuite ≤1.4 or 1.5) into Vantage")
-    imp.add_argument("file")
+    imp = commands.add_parser(
+        "import", help="bring a robomimic HDF5 (robosuite ≤1.4 or 1.5) or a LeRobot v3.0 folder into Vantage"
+    )
+    imp.add_argument("file", help="robomimic HDF5 file, or LeRobot dataset folder (with meta/info.json)")
     imp.add_argument("--out", required=True, help="HDF5 file to write")
+    imp.add_argument("--camera", help="LeRobot: the camera to keep, e.g. front or observation.images.front")
+    imp.add_argument("--size", type=int, help="LeRobot: crop frames to a centred square and resize to N×N")
     imp.set_defaults(func=run_import)
+    export = commands.add_parser("export", help="write a Vantage dataset in another format (LeRobot v3.0)")
+    export.add_argument("file", help="Vantage / robomimic HDF5 file")
+    export.add_argument("--format", choices=["lerobot"], default="lerobot", help="the format to write")
+    export.add_argument("--out", required=True, help="folder to create (must not exist)")
+    export.add_argument(
+        "--images",
+        choices=["video", "png"],
+        default="video",
+        help="frames as an H.264 MP4 per camera (LeRobot's usual, lossy) or PNG inside the parquet (lossless)",
+    )
+    export.add_argument("--crf", type=int, default=None, help="H.264 quality, 0 (best) … 51 (default 10)")
+    export.set_defaults(func=run_export)
 
 
 def run_demos(args: argparse.Namespace) -> int:
@@ -99,8 +116,34 @@ def run_merge(args: argparse.Namespace) -> int:
 
 def run_import(args: argparse.Namespace) -> int:
     from vantage.data.legacy import import_dataset
+    from vantage.data.lerobot import import_lerobot, is_lerobot_folder
+    from vantage.errors import VantageError
 
+    if Path(args.file).is_dir() or is_lerobot_folder(args.file):  # a folder can only be LeRobot's
+        if args.size is not None and args.size < 8:
+            raise VantageError(f"--size {args.size}: give at least 8 pixels")
+        got = import_lerobot(args.file, args.out, camera=args.camera, size=args.size)
+        origin = "a Vantage export" if got.written_by_vantage else "LeRobot; no simulator states"
+        print(f"wrote {got.path}: {got.episodes} episodes, {got.frames} frames at {got.fps} fps from {got.camera} "
+              f"({origin})")  # fmt: skip
+        return 0
+    if args.camera or args.size:
+        raise VantageError(f"{args.file}: --camera and --size are for LeRobot folders (meta/info.json not found)")
     path, converted = import_dataset(args.file, args.out)
     note = "robosuite ≤1.4 controller config converted to 1.5" if converted else "metadata already robosuite 1.5"
     print(f"wrote {path} ({note})")
+    return 0
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from vantage.data.lerobot import DEFAULT_CRF, export_lerobot
+    from vantage.errors import VantageError
+
+    crf = DEFAULT_CRF if args.crf is None else args.crf
+    if not 0 <= crf <= 51:
+        raise VantageError(f"--crf {crf}: H.264 quality runs from 0 (best) to 51")
+    if args.crf is not None and args.images == "png":
+        raise VantageError("--crf is for --images video: PNG frames are lossless")
+    path = export_lerobot(args.file, args.out, images=args.images, crf=crf)
+    print(f"wrote {path}: LeRobot v3.0, frames as {'H.264 MP4' if args.images == 'video' else 'PNG'}")
     return 0

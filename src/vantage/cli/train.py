@@ -5,12 +5,16 @@ from __future__ import annotations
 import argparse
 import sys
 
-from vantage.policies import FAMILY_NAMES
+from vantage.policies import BUILT_IN_FAMILIES
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     train = subparsers.add_parser("train", help="train a base policy π0")
-    train.add_argument("--policy", required=True, help=f"family: {', '.join(FAMILY_NAMES)}")
+    train.add_argument(
+        "--policy",
+        required=True,
+        help=f"family: {', '.join(BUILT_IN_FAMILIES)}, or a plugin's (an installed package's entry point)",
+    )
     train.add_argument("--preset", default="cpu", help="cpu (minutes on a CPU) or paper (published settings)")
     train.add_argument("--dataset", action="append", required=True, help="rendered dataset; repeat for several")
     train.add_argument("--out", required=True, help="checkpoint folder")

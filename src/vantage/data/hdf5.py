@@ -70,6 +70,13 @@ def env_args(f: h5py.File) -> dict[str, Any]:
     return json.loads(f["data"].attrs["env_args"])
 
 
+def low_dim_keys_of(f: h5py.File) -> tuple[str, ...] | None:
+    """The low-dim observation keys an import recorded for policies to read (``vantage_low_dim_keys``:
+    a real robot's state vector, say), or None: then the policies' own robosuite keys."""
+    declared = f["data"].attrs.get("vantage_low_dim_keys")
+    return tuple(json.loads(declared)) if declared is not None else None
+
+
 def render_profile_of(f: h5py.File) -> str:
     """The render profile of a file's images: ``full`` (robosuite's meshes) unless Vantage recorded
     another when it rendered them; imported robomimic datasets are robosuite's own rendering."""
@@ -106,8 +113,14 @@ class DatasetInfo:
         }
 
 
-def validate(f: h5py.File, path: str | os.PathLike[str], *, task: str | None = None, image: bool = False) -> None:
-    """Check the robomimic layout; raise a one-line VantageError naming the file and the problem."""
+def validate(
+    f: h5py.File, path: str | os.PathLike[str], *, task: str | None = None, image: bool = False, states: bool = True
+) -> None:
+    """Check the robomimic layout; raise a one-line VantageError naming the file and the problem.
+
+    ``states=False`` accepts demos without simulator states and model XML (data recorded on a real
+    robot): enough to train and fine-tune on, not to re-render or replay.
+    """
     if "data" not in f:
         raise VantageError(f"{path}: no 'data' group: not a robomimic dataset")
     data = f["data"]
@@ -125,13 +138,17 @@ def validate(f: h5py.File, path: str | os.PathLike[str], *, task: str | None = N
         raise VantageError(f"{path}: 'data' holds no demos")
     for demo in names:
         group = data[demo]
-        for key in DEMO_KEYS[:2]:
-            if key not in group:
-                raise VantageError(f"{path}: data/{demo} has no '{key}': the file is incomplete")
+        if "actions" not in group:
+            raise VantageError(f"{path}: data/{demo} has no 'actions': the file is incomplete")
         length = group["actions"].shape[0]
-        if group["states"].shape[0] != length:
+        if states and "states" not in group:
+            raise VantageError(
+                f"{path}: data/{demo} has no 'states': this needs simulator states, which data recorded on a "
+                "real robot does not have (training and fine-tuning do not need them)"
+            )
+        if "states" in group and group["states"].shape[0] != length:
             raise VantageError(f"{path}: data/{demo} has {group['states'].shape[0]} states for {length} actions")
-        if "model_file" not in group.attrs:
+        if states and "model_file" not in group.attrs:
             raise VantageError(f"{path}: data/{demo} has no model_file attribute: states cannot be re-rendered")
         if image and IMAGE_KEY not in group.get("obs", {}):
             raise VantageError(f"{path}: data/{demo} has no obs/{IMAGE_KEY}: render it first with `vantage render`")
@@ -140,7 +157,7 @@ def validate(f: h5py.File, path: str | os.PathLike[str], *, task: str | None = N
 def info(path: str | os.PathLike[str]) -> DatasetInfo:
     """A summary of a dataset: task, demos, steps, observation keys and shapes, views."""
     with open_dataset(path) as f:
-        validate(f, path)
+        validate(f, path, states=False)
         data = f["data"]
         names = demo_names(f)
         first = data[names[0]]

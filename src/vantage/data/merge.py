@@ -52,12 +52,14 @@ def merge_datasets(parts: Sequence[str | os.PathLike[str]], out: str | os.PathLi
         reference = None
         for path in paths:
             with open_dataset(path) as src:
-                validate(src, path)
+                validate(src, path, states=False)
                 signature = _signature(src)
                 if reference is None:
                     reference = (path, signature)
                     data.attrs["env_args"] = src["data"].attrs["env_args"]
                     data.attrs["vantage_render_profile"] = signature[3]
+                    if "vantage_low_dim_keys" in src["data"].attrs:  # an import's own state keys
+                        data.attrs["vantage_low_dim_keys"] = src["data"].attrs["vantage_low_dim_keys"]
                 elif signature != reference[1]:
                     raise VantageError(f"{path}: {_mismatch(signature, reference[1])} (first part: {reference[0]})")
                 valid = set(read_mask(src, "valid"))

@@ -15,7 +15,7 @@ import h5py
 import torch
 from torch.utils.data import ConcatDataset, DataLoader, Dataset, WeightedRandomSampler
 
-from vantage.data.hdf5 import demo_names, open_dataset, read_mask, render_profile_of, validate
+from vantage.data.hdf5 import demo_names, low_dim_keys_of, open_dataset, read_mask, render_profile_of, validate
 from vantage.errors import VantageError
 from vantage.policies.base import ObsSpec
 
@@ -38,16 +38,17 @@ def spec_of_dataset(path: str | os.PathLike[str], image_key: str = "agentview_im
     """The observation spec a dataset supports (image size, low-dim sizes, action size)."""
     base = ObsSpec(image_key=image_key)
     with open_dataset(path) as f:
-        validate(f, path)
+        validate(f, path, states=False)
         demo = f["data"][demo_names(f)[0]]
         obs = demo.get("obs", {})
         if image_key not in obs:
             raise VantageError(f"{path}: no obs/{image_key}: render the dataset at a view first (`vantage render`)")
         size = int(obs[image_key].shape[1])
-        missing = [key for key in base.low_dim_keys if key not in obs]
+        keys = low_dim_keys_of(f) or base.low_dim_keys
+        missing = [key for key in keys if key not in obs]
         if missing:
             raise VantageError(f"{path}: no obs/{missing[0]}: record demos with `vantage demos`")
-        low_dim = tuple((key, int(obs[key].shape[1])) for key in base.low_dim_keys)
+        low_dim = tuple((key, int(obs[key].shape[1])) for key in keys)
         return ObsSpec(image_key, size, low_dim, int(demo["actions"].shape[1]), render_profile_of(f))
 
 
