@@ -4,6 +4,7 @@ broken plugin is reported in one line and the built-in families go on working.""
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -17,7 +18,9 @@ TESTS = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def site(tmp_path_factory) -> Path:
     """Both test plugins, installed by pip (no index, no build isolation) into a folder of their own."""
-    target = tmp_path_factory.mktemp("plugins")
+    target, sources = tmp_path_factory.mktemp("plugins"), tmp_path_factory.mktemp("plugin_sources")
+    for name in ("vantage-toy-policy", "vantage-broken-policy"):  # built from copies: the tree stays clean
+        shutil.copytree(PLUGINS / name, sources / name)
     subprocess.run(
         [
             sys.executable,
@@ -31,8 +34,8 @@ def site(tmp_path_factory) -> Path:
             "--disable-pip-version-check",
             "--target",
             str(target),
-            str(PLUGINS / "vantage-toy-policy"),
-            str(PLUGINS / "vantage-broken-policy"),
+            str(sources / "vantage-toy-policy"),
+            str(sources / "vantage-broken-policy"),
         ],
         check=True,
         capture_output=True,
