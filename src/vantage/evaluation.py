@@ -231,6 +231,12 @@ class _SlotActors:
     def act(self, observations: Sequence[dict[str, np.ndarray]], slots: Sequence[int]) -> Sequence[np.ndarray]:
         if self.policy is None:
             return [self.alone[slot].act(obs) for obs, slot in zip(observations, slots, strict=True)]
+        missing = [k for k in self.policy.spec.obs_keys if k not in observations[0]]
+        if missing:
+            raise VantageError(
+                f"the policy reads observation {missing[0]!r}, which the simulator does not give: it was trained "
+                "on data recorded outside it (a real robot's state?): evaluate it where that data came from"
+            )
         stacked = {k: np.stack([obs[k] for obs in observations]) for k in self.policy.spec.obs_keys}
         return self.policy.act_batch(stacked, slots)
 

@@ -12,8 +12,12 @@ import h5py
 from lerobot_rig import rig_episodes_from, write_rig_folder
 
 
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "vantage.cli.main", *args], capture_output=True, text=True)
+
+
 def vantage(*args: str) -> str:
-    result = subprocess.run([sys.executable, "-m", "vantage.cli.main", *args], capture_output=True, text=True)
+    result = run(*args)
     assert result.returncode == 0, (args, result.stderr)
     return result.stdout
 
@@ -26,6 +30,11 @@ def test_the_real_robot_loop_from_lerobot_folders(lift_default: Path, lift_view:
     pi0 = tmp_path / "pi0"
     vantage("train", "--policy", "bc", "--preset", "tiny", "--dataset", str(d0), "--out", str(pi0), "--steps", "20")
     assert json.loads((pi0 / "policy.json").read_text())["spec"]["low_dim"] == [["state", 9]]
+    in_sim = run("evaluate", "--policy", str(pi0), "--task", "Lift", "--views", "0,0", "--rollouts", "1",
+                 "--size", "48")  # fmt: skip
+    lines = in_sim.stderr.strip().splitlines()
+    assert in_sim.returncode == 2 and "the simulator does not give" in lines[-1], in_sim.stderr
+    assert sum("error" in line for line in lines) == 1  # one line, no traceback
 
     store = tmp_path / "rig.db"
     vantage("study", "create", "--store", str(store), "--task", "Lift", "--q", "1", "--init", "1",
