@@ -52,7 +52,8 @@ def _state(path) -> list[tuple]:
             "FROM suggestions s LEFT JOIN observations o ON o.suggestion_id = s.id ORDER BY s.id"
         ).fetchall()
         snaps = conn.execute("SELECT round, n_obs, data FROM snapshots ORDER BY id").fetchall()
-        return rows + snaps
+        context = conn.execute("SELECT * FROM suggestion_context ORDER BY suggestion_id, position").fetchall()
+        return rows + snaps + context
     finally:
         conn.close()
 
@@ -276,10 +277,16 @@ def _drive(path, total, kill_after_lines=None):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("model", ["scalar", "composite"])
+@pytest.mark.parametrize("model", ["scalar", "composite", "set"])
 def test_sigkill_mid_study_resumes_with_identical_state(tmp_path, model):
+    """``set``: a two-stage vantage_set study killed as its second stage begins (the step that chooses
+    the first stage's view and fits the new stage's model)."""
     ref, killed = tmp_path / "ref.db", tmp_path / "killed.db"
-    config = _config(q=2, n_init=2, model=model) if model == "scalar" else _composite_config(q=2, n_init=2)
+    config = {
+        "scalar": lambda: _config(q=2, n_init=2),
+        "composite": lambda: _composite_config(q=2, n_init=2),
+        "set": lambda: _config(q=2, n_init=2, strategy="vantage_set", set_size=2, stage_budget=4),
+    }[model]()
     for path in (ref, killed):
         Study.create(path, config).close()
     assert _drive(ref, 8)[-1] == "finished"
@@ -295,6 +302,13 @@ def test_sigkill_mid_study_resumes_with_identical_state(tmp_path, model):
     assert _drive(killed, 8)[-1] == "finished"
     assert _state(killed) == _state(ref)
     assert sum(1 for row in _state(ref) if len(row) == 9 and row[6] == "done") == 8
+    if model == "set":  # the second stage's four suggestions extend the set by the first stage's choice
+        with Study.open(ref, write=False) as study:
+            trials = study.trials()
+        contexts = [t.context for t in trials]
+        assert contexts[:4] == [()] * 4 and len(set(contexts[4:])) == 1 and len(contexts[4]) == 1
+        first_stage = trials[:4]
+        assert contexts[4][0] == max(first_stage, key=lambda t: (t.success_rate, t.trials, -t.id)).view
 
 
 def test_read_only_study_is_refused_for_writing_but_readable(store):
@@ -330,6 +344,7 @@ def test_a_version_1_study_is_read_as_it_is_and_upgraded_when_opened_for_writing
         study.observe(first.id, 3, 4)
     conn = sqlite3.connect(store)
     conn.execute("DROP TABLE view_observations")  # the file as version 1 wrote it
+    conn.execute("DROP TABLE suggestion_context")
     conn.execute("UPDATE meta SET value = '1' WHERE key = 'schema_version'")
     conn.commit()
     conn.close()
@@ -341,7 +356,7 @@ def test_a_version_1_study_is_read_as_it_is_and_upgraded_when_opened_for_writing
     version = conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()[0]
     tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
     conn.close()
-    assert version == "2" and "view_observations" in tables
+    assert version == "3" and {"view_observations", "suggestion_context"} <= tables
 
 
 def test_selection_follows_the_rule_and_a_grouped_study_keeps_best_observed(tmp_path):

@@ -61,7 +61,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     create.add_argument("--noise-deg", type=float, help="camera placement noise σ in degrees (input-noise kernel)")
     create.add_argument("--seed", type=int, help="seed of every random choice (default 0)")
     create.add_argument("--budget", type=int, help="total evaluations (needed by --strategy grid)")
-    create.add_argument("--vr-views", type=int, help="views per fine-tune for --strategy vr")
+    create.add_argument("--vr-views", type=int, help="views per fine-tune for --strategy vr or grid_set")
+    create.add_argument("--set-size", type=int, help="K, the views --strategy vantage_set chooses (default 2)")
+    create.add_argument("--stage-budget", type=int, help="fine-tunes per stage of --strategy vantage_set")
     create.add_argument("--candidates", help="restrict to a finite set of views: grid67, grid:NxM or 'h,v;h,v;…'")
     create.add_argument(
         "--objective-views",
@@ -167,6 +169,8 @@ def _optimizer_config(args: argparse.Namespace):
         ("seed", args.seed),
         ("budget", args.budget),
         ("vr_views", args.vr_views),
+        ("set_size", args.set_size),
+        ("stage_budget", args.stage_budget),
         ("selection", args.selection),
         ("model", args.model),
     ):
@@ -236,9 +240,15 @@ def run_suggest(args: argparse.Namespace) -> int:
             }
             if grouped:
                 rec["group"] = t.group
+            if study.strategy_class.builds_set:  # which set it extends, and so which fine-tune to run
+                rec["context"] = [c.as_list() for c in t.context]
+                rec["finetune_views"] = [c.as_list() for c in t.finetune_views]
             records.append(rec)
+        waiting = not records and any(t.state == "pending" for t in study.trials())
     if args.json:
         print(json.dumps(records))
+    elif waiting:
+        print("nothing to suggest until the pending results are in (a stage ends when all its results are)")
     elif not records:
         print("no more views: this strategy has nothing left to suggest")
     else:
@@ -248,6 +258,9 @@ def run_suggest(args: argparse.Namespace) -> int:
             quat = ", ".join(f"{x:.4f}" for x in cam["quat_wxyz"])  # type: ignore[index]
             h, v = rec["view"]  # type: ignore[misc]
             print(f"id {rec['id']}: view ({h:g}, {v:g})  pos = ({pos})  quat_wxyz = ({quat})")
+            if "finetune_views" in rec:
+                views = "; ".join(f"{a:g},{b:g}" for a, b in rec["finetune_views"])  # type: ignore[union-attr]
+                print(f"        fine-tune π0 on D0 plus the data of: {views}")
     return 0
 
 

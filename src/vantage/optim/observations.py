@@ -26,12 +26,15 @@ class Observation:
 
     ``per_view`` holds the same rollouts split by objective view φ when they were told that way
     (its sums are successes and trials); the composite model needs it, the scalar one ignores it.
+    ``context`` holds the views the fine-tune trained on besides ``view`` (a set strategy's S: it
+    fine-tuned on D0 ∪ D_S ∪ D_view); empty for a fine-tune on one view.
     """
 
     view: Viewpoint
     successes: int
     trials: int
     per_view: tuple[ViewResult, ...] = field(default=())
+    context: tuple[Viewpoint, ...] = field(default=())
 
     @property
     def rate(self) -> float:

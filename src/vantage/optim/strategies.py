@@ -14,6 +14,9 @@ Strategies (the paper's method and its baselines, Sec. IV):
 * ``grid``: a cell-centred grid with as many views as the budget, in space-filling order.
 * ``default``: the default view only (the base policy π0, nothing to search).
 * ``vr``: viewpoint randomization: each ask is one fine-tune on ``vr_views`` random views at once.
+* ``grid_set``: one fine-tune on ``vr_views`` space-filling views at once (grid-K, VR's fair twin).
+* ``vantage_set``: K views chosen one stage at a time; stage k runs ``vantage`` over θ, each θ
+  fine-tuned on D0 ∪ D_S ∪ Dθ with S the views the earlier stages chose (always from π0).
 
 Strategies register themselves with :func:`register_strategy` and carry their own facts (see
 :class:`Strategy`); configs, the CLI, the study store and the reports read those facts from the
@@ -117,6 +120,8 @@ class StrategyConfig(BaseModel):
     model: SurrogateName = Field(
         "scalar", description="scalar: a GP on each fine-tune's mean success; composite: a GP on its per-view counts"
     )
+    set_size: int = Field(2, ge=1, le=16, description="K, the views a set strategy chooses (vantage_set)")
+    stage_budget: int | None = Field(None, ge=1, description="fine-tunes per stage of a set strategy (vantage_set)")
 
     @field_validator("strategy")
     @classmethod
@@ -139,8 +144,11 @@ class StrategyConfig(BaseModel):
 
     @model_validator(mode="after")
     def _grid_needs_budget(self) -> StrategyConfig:
-        if strategy_class(self.strategy).needs_budget and self.budget is None:
+        cls = strategy_class(self.strategy)
+        if cls.needs_budget and self.budget is None:
             raise ValueError(f"strategy {self.strategy} needs a budget (the number of views it lays out)")
+        if cls.builds_set and self.stage_budget is None:
+            raise ValueError(f"strategy {self.strategy} needs a stage_budget (the fine-tunes each of its stages gets)")
         return self
 
 
@@ -176,6 +184,8 @@ class Strategy(ABC):
       not one fine-tune per view; the store gives the views one group and a run one job.
     * ``single_round``: it has nothing to search; a run asks it once (the default view's π0).
     * ``needs_budget``: it lays out ``config.budget`` views in advance (a grid).
+    * ``builds_set``: it chooses a set of views stage by stage; each suggestion's fine-tune also
+      trains on the views chosen so far (:attr:`last_context`, stored with the suggestion).
     * ``surrogate``: it fits a model of the landscape (:meth:`fit_model`); the stopping rules read
       it and each BO round stores a posterior snapshot for the report's maps.
     * ``tables``: which of the paper's tables compare it: ``"table1"`` (one view per fine-tune)
@@ -189,6 +199,7 @@ class Strategy(ABC):
     grouped: ClassVar[bool] = False
     single_round: ClassVar[bool] = False
     needs_budget: ClassVar[bool] = False
+    builds_set: ClassVar[bool] = False
     surrogate: ClassVar[bool] = False
     tables: ClassVar[tuple[str, ...]] = ()
     table_order: ClassVar[int] = 50
@@ -206,6 +217,9 @@ class Strategy(ABC):
         self.pending: list[Viewpoint] = []
         self.n_suggested = 0
         self.last_fit: dict[str, object] | None = None  # GP snapshot of the last BO step, for plots
+        #: the views the last ask's fine-tunes also train on (a set strategy's S; empty otherwise)
+        self.last_context: tuple[Viewpoint, ...] = ()
+        self._asked_context: dict[Viewpoint, tuple[Viewpoint, ...]] = {}  # pending view -> its context
         self._candidates = [Viewpoint(h, v) for h, v in config.candidates] if config.candidates else None
 
     # ------------------------------------------------------------------ state
@@ -222,11 +236,13 @@ class Strategy(ABC):
             raise VantageError(f"impossible result {successes}/{trials}: need 0 ≤ successes ≤ trials, trials ≥ 1")
         if per_view and (sum(r.successes for r in per_view), sum(r.trials for r in per_view)) != (successes, trials):
             raise VantageError(f"per-view results do not add up to {successes}/{trials}: give their sums")
+        context = self._asked_context.pop(round_view(view), ())
         self._drop_pending(view)
-        self.observations.append(Observation(round_view(view), int(successes), int(trials), tuple(per_view)))
+        self.observations.append(Observation(round_view(view), int(successes), int(trials), tuple(per_view), context))
 
     def fail(self, view: Viewpoint) -> None:
         """Forget a pending view that could not be evaluated."""
+        self._asked_context.pop(round_view(view), None)
         self._drop_pending(view)
 
     def _drop_pending(self, view: Viewpoint) -> None:
@@ -244,6 +260,7 @@ class Strategy(ABC):
             views = [round_view(v) for v in self._propose(q, seed)]
         self.pending.extend(views)
         self.n_suggested += len(views)
+        self._asked_context.update((v, self.last_context) for v in views)
         return views
 
     @abstractmethod
@@ -265,6 +282,10 @@ class Strategy(ABC):
         if not self.observations:
             return None
         return max(self.observations, key=lambda o: (o.rate, o.trials, -self.observations.index(o)))
+
+    def final_pool(self, observations: Sequence[Observation]) -> list[int]:
+        """Which of ``observations`` the final choice may take (their indices): all of them here."""
+        return list(range(len(observations)))
 
     def _unused_candidates(self, extra: Sequence[Viewpoint] = ()) -> list[Viewpoint]:
         """The candidates not yet observed or pending (all of them once every one has been used).
@@ -424,6 +445,119 @@ class VRStrategy(Strategy):
 
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         return self._random_views(self.n_suggested, self.config.vr_views)
+
+
+@register_strategy
+class GridSetStrategy(Strategy):
+    """Grid-K: one fine-tune on ``vr_views`` space-filling views at once (the candidates, or Θ's cell-centred
+    grid, in farthest-point order from the centre); VR-K's fair twin at equal views (q is ignored)."""
+
+    name = "grid_set"
+    grouped = True
+    single_round = True
+    tables = ("table2",)
+    table_order = 11
+    colour = "tab:olive"
+
+    def _propose(self, q: int, seed: int) -> list[Viewpoint]:
+        k = self.config.vr_views
+        if self._candidates is None:
+            return space_filling_grid(k)
+        nu = views_to_unit(self._candidates).numpy()
+        centre = int(np.argmin(np.linalg.norm(nu - 0.5, axis=1)))
+        return [self._candidates[i] for i in farthest_point_order(nu, centre)][:k]
+
+
+@register_strategy
+class VantageSetStrategy(Strategy):
+    """K views for one fine-tune, chosen one stage at a time (greedy Bayesian optimization of a set).
+
+    Stage k (k = 0 … K−1) gets ``stage_budget`` fine-tunes. Each scores a view θ by the success of π0
+    fine-tuned on D0 ∪ D_S ∪ Dθ, S = {θ_1 … θ_k} the views the earlier stages chose; within the stage
+    the search is ``vantage``'s (its own initial design of ``n_init`` views, then GP + q-UCB on that
+    stage's results). When its results are all in, the stage's choice (``selection``: best observed,
+    or the GP's) joins S. The result is the last stage's choice: one fine-tune on K views. A stage
+    never overlaps the next (asking at a stage's end before its results are in gives no views), so
+    S is fixed by the results alone and a reopened study rebuilds it exactly. Fine-tunes always
+    start from π0, never from an earlier stage's fine-tune.
+    """
+
+    name = "vantage_set"
+    surrogate = True
+    builds_set = True
+    tables = ("table2",)
+    table_order = 90
+    colour = "tab:orange"
+
+    @property
+    def total(self) -> int:
+        """Fine-tunes over all stages."""
+        assert self.config.stage_budget is not None
+        return self.config.set_size * self.config.stage_budget
+
+    def _propose(self, q: int, seed: int) -> list[Viewpoint]:
+        budget = self.config.stage_budget
+        assert budget is not None
+        if self.n_suggested >= self.total:
+            return []
+        if self.pending and self.n_suggested % budget == 0:
+            return []  # the stage's last results are not in yet: its choice (and so S) is not known
+        stage, chosen = self.stage()
+        inner = self._stage_search(stage, chosen)
+        views = inner._propose(min(q, (stage + 1) * budget - self.n_suggested), seed)
+        self.last_fit, self.last_context = inner.last_fit, tuple(chosen)
+        return views
+
+    def stage(self) -> tuple[int, list[Viewpoint]]:
+        """The stage the next suggestion belongs to and S, the views the finished stages chose."""
+        assert self.config.stage_budget is not None
+        current = min(self.n_suggested // self.config.stage_budget, self.config.set_size - 1)
+        chosen: list[Viewpoint] = []
+        for finished in range(current):
+            results = self._results_with(chosen)
+            if not results:
+                raise VantageError(
+                    f"stage {finished + 1} of {self.name} has no result (every fine-tune failed): nothing to choose"
+                )
+            chosen.append(results[self._choose(results)].view)
+        return current, chosen
+
+    def _results_with(self, chosen: Sequence[Viewpoint]) -> list[Observation]:
+        return [o for o in self.observations if o.context == tuple(chosen)]
+
+    def _choose(self, results: Sequence[Observation]) -> int:
+        from vantage.optim.selection import choose  # selection builds on this module
+
+        pick = choose(results, self.config.selection, self.config.gp, self.config.model, seed=self.config.seed,
+                      threads=self.config.torch_threads)  # fmt: skip
+        assert pick is not None
+        return pick.index
+
+    def _stage_search(self, stage: int, chosen: Sequence[Viewpoint]) -> VantageStrategy:
+        """``vantage`` on this stage's results alone, over the views not in S, seeded by the stage."""
+        candidates = self.config.candidates
+        if candidates is not None:
+            taken = set(chosen)
+            candidates = [c for c in candidates if Viewpoint(*c) not in taken] or candidates
+        config = self.config.model_copy(
+            update={"strategy": "vantage", "seed": derived_seed(self.config.seed, 2, stage), "candidates": candidates}
+        )
+        search = VantageStrategy(config)
+        assert self.config.stage_budget is not None
+        search.restore(self._results_with(chosen), self.pending, self.n_suggested - stage * self.config.stage_budget)
+        return search
+
+    def fit_model(self, seed: int = 0):
+        """The current stage's surrogate (None before it has two results)."""
+        stage, chosen = self.stage()
+        return self._stage_search(stage, chosen).fit_model(seed)
+
+    def final_pool(self, observations: Sequence[Observation]) -> list[int]:
+        """The results of the furthest stage reached: the fine-tunes on the most views."""
+        if not observations:
+            return []
+        widest = max(len(o.context) for o in observations)
+        return [i for i, o in enumerate(observations) if len(o.context) == widest]
 
 
 def fit_surrogate(observations: Sequence[Observation], model: SurrogateName, gp: GPConfig, seed: int = 0):

@@ -139,7 +139,8 @@ class SearchSection(_Locked):
     rounds: int = Field(2, ge=0)
     q: int = Field(4, ge=1)
     seed: int = Field(0, ge=0, description="seeds the initial design and random views")
-    vr_views: int = Field(8, ge=1, description="views per fine-tune of a grouped strategy (vr)")
+    vr_views: int = Field(8, ge=1, description="views per fine-tune of a grouped strategy (vr, grid_set)")
+    set_size: int = Field(2, ge=1, le=16, description="K, the views a set strategy chooses (vantage_set)")
     optimizer: dict[str, Any] = Field(default_factory=dict, description="StrategyConfig keys, e.g. acquisition")
 
     @property
@@ -154,6 +155,7 @@ class StrategyEntry(_Locked):
     name: str = Field(pattern=r"^[A-Za-z0-9_-]{1,32}$")
     strategy: StrategyName
     vr_views: int | None = Field(None, ge=1)
+    set_size: int | None = Field(None, ge=1, le=16, description="K of a set strategy (default: study.set_size)")
     optimizer: dict[str, Any] = Field(default_factory=dict)
 
 
@@ -221,18 +223,25 @@ class RunConfig(_Locked):
             overrides["budget"] = study.budget
         if cls.grouped:
             overrides["vr_views"] = entry.vr_views or study.vr_views
+        if cls.builds_set:  # every stage gets the budget a one-view strategy gets in all
+            overrides.update(set_size=entry.set_size or study.set_size, stage_budget=study.budget)
         try:
             return preset_config(study.preset, **overrides)
         except ValidationError as exc:
             raise VantageError(f"strategy {entry.name}: {validation_message(exc)}") from None
 
     def rounds_of(self, entry: StrategyEntry) -> int:
-        """Suggestion rounds a strategy gets: a single-round one (vr, default) asks once."""
-        return 1 if strategy_class(entry.strategy).single_round else 1 + self.study.rounds
+        """Suggestion rounds a strategy gets: a single-round one (vr, default) asks once, a set strategy
+        runs the rounds once per stage."""
+        cls = strategy_class(entry.strategy)
+        if cls.single_round:
+            return 1
+        stages = (entry.set_size or self.study.set_size) if cls.builds_set else 1
+        return stages * (1 + self.study.rounds)
 
     def batch_size(self, entry: StrategyEntry, round_index: int) -> int:
-        """Views asked in round ``round_index`` (0: the initial design) of ``entry``."""
-        return self.study.n_init if round_index == 0 else self.study.q
+        """Views asked in round ``round_index`` of ``entry`` (the first of each stage: the initial design)."""
+        return self.study.n_init if round_index % (1 + self.study.rounds) == 0 else self.study.q
 
     def digest(self) -> str:
         """A short hash of the whole config (artifacts use narrower keys of their own inputs)."""

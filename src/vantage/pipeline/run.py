@@ -189,6 +189,11 @@ def groups_of(trials: Sequence[Trial], state: str | None = None) -> dict[int, li
     return out
 
 
+def finetune_views(members: Sequence[Trial]) -> tuple[Viewpoint, ...]:
+    """The views a group's fine-tune adds to D0: the set it extends (a set strategy's S), then its own."""
+    return (*members[0].context, *(t.view for t in members))
+
+
 def _rounds_started(study: Study) -> int:
     return len({t.round for t in study.trials() if t.round > 0})
 
@@ -214,7 +219,7 @@ def _search(
         owners: dict[str, list[tuple[str, int]]] = {}  # one fine-tune may serve two strategies' trials
         for name, groups in batch.items():
             for members in groups.values():
-                views = tuple(t.view for t in members)
+                views = finetune_views(members)
                 key = finetune_key(cfg, list(views))
                 jobs.setdefault(key, CandidateJob(cfg, str(run.root), base, d0, views))
                 owners.setdefault(key, []).append((name, members[0].id))
@@ -284,7 +289,7 @@ def selected_policy(cfg: RunConfig, run: RunDir, study: Study, chosen: Choice | 
     """The fine-tune of the trial the study's selection rule chose (``Study.selection``), or None."""
     if chosen is None:
         return None
-    return str(finetune_dir(run, cfg, [t.view for t in groups_of(study.trials())[chosen[0].group]]))
+    return str(finetune_dir(run, cfg, list(finetune_views(groups_of(study.trials())[chosen[0].group]))))
 
 
 def _final_evaluation(
@@ -345,7 +350,7 @@ def _results(
         study = studies[name]
         trials = study.trials()
         groups = groups_of(trials)
-        policies = {g: run.relative(finetune_dir(run, cfg, [t.view for t in ms])) for g, ms in groups.items()}
+        policies = {g: run.relative(finetune_dir(run, cfg, list(finetune_views(ms)))) for g, ms in groups.items()}
         records = res.trial_record(trials, policies)
         chosen = choices[name]
         best_id = groups[chosen[0].group][0].id if chosen else None  # a group's record has its first trial's id

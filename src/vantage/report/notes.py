@@ -15,9 +15,12 @@ BASE_LABEL = "base π0"
 
 
 def _table_needs(key: str) -> tuple[str, ...]:
-    """The strategies whose presence makes a table expected: any of Table 1's, a grouped one of Table 2's."""
+    """The strategies whose presence makes a table expected: any of Table 1's; of Table 2's, one that
+    fine-tunes on several views (grouped, or building a set)."""
     names = table_strategies(key)
-    return names if key == "table1" else tuple(n for n in names if strategy_class(n).grouped)
+    if key == "table1":
+        return names
+    return tuple(n for n in names if strategy_class(n).grouped or strategy_class(n).builds_set)
 
 
 def _has_surrogate(strat: StrategyResult) -> bool:

@@ -124,8 +124,9 @@ class Study:
             return None
         opt = self.config.optimizer
         rule = "best_observed" if self.strategy_class.grouped else (rule or opt.selection)
-        observations = _observations(done)
-        pick = choose(observations, rule, opt.gp, opt.model, seed=opt.seed, threads=opt.torch_threads)
+        pool = make_strategy(opt).final_pool(_observations(done))  # a set study: its last stage's fine-tunes
+        done = [done[i] for i in pool]
+        pick = choose(_observations(done), rule, opt.gp, opt.model, seed=opt.seed, threads=opt.torch_threads)
         return done[pick.index], pick.estimate, pick.rule
 
     def stopping(self) -> StopState:
@@ -151,7 +152,7 @@ class Study:
         if not views:
             return []
         # a grouped strategy's views are one fine-tune together: one group id for all of them
-        ids = set(self._store.add_round(views, strat.name, strat.grouped, strat.last_fit))
+        ids = set(self._store.add_round(views, strat.name, strat.grouped, strat.last_fit, strat.last_context))
         return [t for t in self.trials() if t.id in ids]
 
     def observe(self, trial_id: int, successes: object, trials: object) -> list[Trial]:
@@ -215,4 +216,4 @@ class Study:
 
 def _observations(trials: Iterable[Trial]) -> list[Observation]:
     """What the strategy and the selection are told of done trials: their counts, per view where stored."""
-    return [Observation(t.view, t.successes, t.trials, t.per_view) for t in trials]
+    return [Observation(t.view, t.successes, t.trials, t.per_view, t.context) for t in trials]

@@ -81,6 +81,14 @@ class Trial:
     trials: int | None
     #: per objective view, when the result was told per view (its sums are successes / trials)
     per_view: tuple[ViewResult, ...] = field(default=())
+    #: the views already chosen when this one was suggested (a set study's S): its fine-tune trains on
+    #: D0 ∪ D_S ∪ D_view
+    context: tuple[Viewpoint, ...] = field(default=())
+
+    @property
+    def finetune_views(self) -> tuple[Viewpoint, ...]:
+        """The views whose data the trial's fine-tune adds to D0: the context, then its own view."""
+        return (*self.context, self.view)
 
     @property
     def success_rate(self) -> float | None:
@@ -102,6 +110,9 @@ class Trial:
         }
         if self.per_view:
             out["per_view"] = [r.as_dict() for r in self.per_view]
+        if self.context:
+            out["context"] = [v.as_list() for v in self.context]
+            out["finetune_views"] = [v.as_list() for v in self.finetune_views]
         if rig is not None:
             out["camera"] = rig.pose_for(self.view).as_dict()
         return out

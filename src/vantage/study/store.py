@@ -27,8 +27,9 @@ from vantage.study.records import MANUAL, StudyConfig, Trial, ViewResult
 from vantage.viewpoints import Viewpoint
 
 FORMAT = "vantage-study"
-SCHEMA_VERSION = 2  # 2 added view_observations; a version-1 file is read as it is and upgraded when written
-READABLE_SCHEMAS = ("1", "2")
+#: 2 added view_observations, 3 suggestion_context; an older file is read as it is and upgraded when written
+SCHEMA_VERSION = 3
+READABLE_SCHEMAS = ("1", "2", "3")
 
 _SCHEMA = """
 CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -65,6 +66,16 @@ CREATE TABLE IF NOT EXISTS view_observations (
     successes INTEGER NOT NULL CHECK (successes >= 0),
     trials INTEGER NOT NULL CHECK (trials >= 1 AND successes <= trials),
     PRIMARY KEY (suggestion_id, h, v)
+);
+"""
+
+_SUGGESTION_CONTEXT = """
+CREATE TABLE IF NOT EXISTS suggestion_context (
+    suggestion_id INTEGER NOT NULL REFERENCES suggestions(id),
+    position INTEGER NOT NULL,
+    h REAL NOT NULL,
+    v REAL NOT NULL,
+    PRIMARY KEY (suggestion_id, position)
 );
 """
 
@@ -143,7 +154,7 @@ class StudyStore:
             conn.execute("PRAGMA journal_mode = WAL")
             conn.execute("PRAGMA synchronous = FULL")
             conn.execute("BEGIN IMMEDIATE")
-            for statement in _split(_SCHEMA + _VIEW_OBSERVATIONS):
+            for statement in _split(_SCHEMA + _VIEW_OBSERVATIONS + _SUGGESTION_CONTEXT):
                 conn.execute(statement)
             meta = {
                 "format": FORMAT,
@@ -217,12 +228,21 @@ class StudyStore:
             "SELECT s.*, o.successes, o.trials FROM suggestions s "
             "LEFT JOIN observations o ON o.suggestion_id = s.id ORDER BY s.id"
         ).fetchall()
-        per_view = self._per_view()
+        per_view, context = self._per_view(), self._context()
         return [
             Trial(r["id"], Viewpoint(r["h"], r["v"]), r["strategy"], r["round"], r["grp"], r["state"],
-                  r["successes"], r["trials"], per_view.get(r["id"], ()))
+                  r["successes"], r["trials"], per_view.get(r["id"], ()), context.get(r["id"], ()))
             for r in rows
         ]  # fmt: skip
+
+    def _context(self) -> dict[int, tuple[Viewpoint, ...]]:
+        """Each suggestion's context views (a set study's S when it was suggested), by id."""
+        if not _has_table(self._conn, "suggestion_context"):
+            return {}
+        out: dict[int, list[Viewpoint]] = {}
+        for r in self._conn.execute("SELECT * FROM suggestion_context ORDER BY suggestion_id, position"):
+            out.setdefault(r["suggestion_id"], []).append(Viewpoint(r["h"], r["v"]))
+        return {k: tuple(v) for k, v in out.items()}
 
     def _per_view(self) -> dict[int, tuple[ViewResult, ...]]:
         """Per-view results by suggestion id, in the order they were told (none in a version-1 file)."""
@@ -242,8 +262,9 @@ class StudyStore:
     # ------------------------------------------------------------------ writing
 
     def add_round(self, views: Sequence[Viewpoint], strategy: str, grouped: bool,
-                  snapshot: dict[str, Any] | None) -> list[int]:  # fmt: skip
-        """Store ``views`` as the pending suggestions of a new round (one group if ``grouped``); their ids."""
+                  snapshot: dict[str, Any] | None, context: Sequence[Viewpoint] = ()) -> list[int]:  # fmt: skip
+        """Store ``views`` as the pending suggestions of a new round (one group if ``grouped``), each with
+        the ``context`` views its fine-tune also trains on; their ids."""
         stamp = now()
         with self.transaction() as conn:
             rnd = conn.execute("SELECT COALESCE(MAX(round), 0) + 1 FROM suggestions").fetchone()[0]
@@ -256,6 +277,10 @@ class StudyStore:
                     (first + i, view.h, view.v, strategy, rnd, first if grouped else first + i, stamp, stamp),
                 )
                 ids.append(int(cur.lastrowid))
+                conn.executemany(
+                    "INSERT INTO suggestion_context (suggestion_id, position, h, v) VALUES (?, ?, ?, ?)",
+                    [(first + i, k, c.h, c.v) for k, c in enumerate(context)],
+                )
             if snapshot is not None:
                 conn.execute(
                     "INSERT INTO snapshots (round, n_obs, data, created_at) VALUES (?, ?, ?, ?)",
@@ -314,13 +339,14 @@ def _has_table(conn: sqlite3.Connection, name: str) -> bool:
 
 
 def _upgrade(conn: sqlite3.Connection) -> None:
-    """Bring a version-1 file to the current schema in one transaction (it gains the per-view table)."""
+    """Bring an older file to the current schema in one transaction (it gains the tables it lacks)."""
     version = conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()[0]
     if version == str(SCHEMA_VERSION):
         return
     conn.execute("BEGIN IMMEDIATE")
     try:
         conn.execute(_VIEW_OBSERVATIONS)
+        conn.execute(_SUGGESTION_CONTEXT)
         conn.execute("UPDATE meta SET value = ? WHERE key = 'schema_version'", (str(SCHEMA_VERSION),))
         conn.execute("COMMIT")
     except BaseException:
