@@ -166,3 +166,33 @@ def test_the_study_keeps_each_fine_tunes_per_view_results(local_run) -> None:
         assert sum(r.successes for r in trial.per_view) == trial.successes
     vantage = results.strategies[0]
     assert vantage.selection == "best_observed" and vantage.estimate == vantage.best.rate  # the default rule
+
+
+def test_a_set_study_runs_through_the_cli_and_every_fine_tune_starts_from_pi0(tmp_path) -> None:
+    """vantage_set (K = 2, each stage the tiny budget) beside grid_set (grid-2) in one `vantage run`."""
+    import subprocess
+    import sys
+
+    import yaml
+
+    config = {**TINY, "name": "sets", "study": {**TINY["study"], "set_size": 2},
+              "compare": [{"name": "vset", "strategy": "vantage_set"},
+                          {"name": "grid2", "strategy": "grid_set", "vr_views": 2}]}  # fmt: skip
+    path, out = tmp_path / "sets.yaml", tmp_path / "run"
+    path.write_text(yaml.safe_dump(config))
+    done = subprocess.run([sys.executable, "-m", "vantage.cli.main", "run", str(path), "--out", str(out)],
+                          capture_output=True, text=True)  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    results = load_results(out)
+    vset, grid2 = results.strategies
+    assert [len(t.views) for t in vset.trials] == [1, 1, 1, 2, 2, 2]  # stage 2 fine-tunes on S ∪ {θ}
+    stage_one = vset.trials[:3]
+    chosen = max(stage_one, key=lambda t: (t.rate, t.trials, -t.id)).views[0]
+    assert all(t.views[0] == chosen and t.context == 1 and t.views[1] != chosen for t in vset.trials[3:])
+    assert [len(t.views) for t in grid2.trials] == [2]
+    assert vset.best.id in {t.id for t in vset.trials[3:]}  # the final choice is a fine-tune on K views
+    pi0 = json.loads(next((out / "policies").glob("pi0-*/policy.json")).read_text())
+    finetunes = [json.loads(p.read_text()) for p in (out / "policies").glob("ft-*/policy.json")]
+    assert len(finetunes) == 7 and all(ft["base"]["key"] == pi0["key"] for ft in finetunes)  # never cumulative
+    assert sorted(len(ft["datasets"]) for ft in finetunes) == [2, 2, 2, 3, 3, 3, 3]  # D0 + the views' data
+    assert results.tables.table2.columns == ["base", "grid2", "vset"]

@@ -110,7 +110,8 @@ def tables(base_final: FinalSummary | None, strategies: Sequence[StrategyResult]
 
 
 def trial_record(trials: Sequence[Any], policies: dict[int, str]) -> list[TrialResult]:
-    """One trial result per fine-tune: a VR group's suggestions become one trial with several views."""
+    """One trial result per fine-tune: a VR group's suggestions become one trial with several views, and
+    a set strategy's trial lists the set it extends before its own view."""
     groups: dict[int, list[Any]] = {}
     for t in trials:
         groups.setdefault(t.group, []).append(t)
@@ -121,7 +122,8 @@ def trial_record(trials: Sequence[Any], policies: dict[int, str]) -> list[TrialR
             TrialResult(
                 id=head.id,
                 round=head.round,
-                views=[m.view.as_list() for m in members],
+                views=[v.as_list() for v in head.context] + [m.view.as_list() for m in members],
+                context=len(head.context),
                 state=head.state,
                 successes=head.successes,
                 trials=head.trials,

@@ -101,11 +101,18 @@ class TrialResult(_Record):
     id: int | None = None
     round: int | None = None
     views: list[View] = []
+    #: how many of ``views`` (the first ones) a set strategy had chosen before: the set this trial extends
+    context: int = 0
     state: str = "?"
     successes: int | None = None
     trials: int | None = None
     rate: float | None = None
     policy: str | None = None
+
+    @property
+    def searched(self) -> list[View]:
+        """The views this trial searched (all of ``views`` but the set it extends)."""
+        return self.views[self.context :]
 
     def done_rate(self) -> float | None:
         """The success rate of a done trial (``rate``, else successes/trials); None while unknown."""

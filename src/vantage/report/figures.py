@@ -353,9 +353,9 @@ def _draw_progression(
     extra: list[Line2D] = []
     # latest rounds (largest dots) first, so the earlier, smaller dots stay visible on top of them
     for trial in sorted(trials, key=lambda t: -(t.round or 0)):
-        if not trial.views:
+        if not trial.searched:
             continue
-        hs, vs = zip(*trial.views, strict=True)
+        hs, vs = zip(*trial.searched, strict=True)
         size = sizes[trial.round or 0]
         rate = trial.done_rate()
         if rate is not None:
@@ -468,15 +468,15 @@ def _rounds_to_show(snapshots: Sequence[T], max_rows: int) -> list[T]:
 def _overlay(ax: Axes, trials: Sequence[TrialResult], rnd: int, coloured: bool) -> None:
     """Views observed before round ``rnd`` (dots) and the views proposed in it (open circles)."""
     seen = [t for t in trials if (t.round or 0) < rnd and t.done_rate() is not None]
-    views = [v for t in seen for v in t.views]
+    views = [v for t in seen for v in t.searched]
     if views:
         hs, vs = zip(*views, strict=True)
-        rates = [t.done_rate() for t in seen for _ in t.views]
+        rates = [t.done_rate() for t in seen for _ in t.searched]
         if coloured:
             ax.scatter(hs, vs, c=rates, **_RATE_SCALE, s=30, edgecolors="white", linewidths=0.9, zorder=4)
         else:
             ax.scatter(hs, vs, c="white", s=16, edgecolors="black", linewidths=0.6, zorder=4)
-    proposed = [v for t in trials if (t.round or 0) == rnd for v in t.views]
+    proposed = [v for t in trials if (t.round or 0) == rnd for v in t.searched]
     if proposed:
         hs, vs = zip(*proposed, strict=True)
         ax.scatter(hs, vs, marker="o", s=55, facecolors="none", edgecolors="white", linewidths=2.2, zorder=5)
