@@ -126,3 +126,21 @@ def test_datasets_of_two_profiles_are_never_mixed(lift_default, lift_light, tmp_
     assert source.render_profile == "faces25" and CheckpointPolicy(str(pi0.path)).render_profile == "faces50"
     result = evaluate(source, "Lift", [Viewpoint(30, 15)], rollouts=1, horizon=2, image_size=48, progress=False)
     assert result.settings["profile"] == "faces25"
+
+
+def test_a_subset_render_keeps_the_first_demos_with_their_masks(lift_raw, tmp_path):
+    """``demos=N``: a view's share of a demonstration budget (K views × N demos against one view × all)."""
+    from vantage.data.hdf5 import read_mask
+
+    whole = render_dataset(lift_raw, Viewpoint(30, 15), tmp_path / "all.hdf5", size=32, progress=False)
+    part = render_dataset(lift_raw, Viewpoint(30, 15), tmp_path / "two.hdf5", size=32, progress=False, demos=2)
+    assert (whole.demos, part.demos) == (3, 2)
+    with h5py.File(whole.path) as a, h5py.File(part.path) as b:
+        assert demo_names(b) == demo_names(a)[:2]
+        for name in demo_names(b):
+            assert (a["data"][name]["obs/agentview_image"][()] == b["data"][name]["obs/agentview_image"][()]).all()
+        assert set(read_mask(b, "train") + read_mask(b, "valid")) == set(demo_names(b))
+        assert b["data"].attrs["total"] == sum(b["data"][n]["actions"].shape[0] for n in demo_names(b))
+        assert a["data"].attrs["vantage_render_key"] != b["data"].attrs["vantage_render_key"]
+    with pytest.raises(VantageError, match="has 3 demos, not 5"):
+        render_dataset(lift_raw, Viewpoint(30, 15), tmp_path / "five.hdf5", size=32, progress=False, demos=5)

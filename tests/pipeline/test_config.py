@@ -158,3 +158,14 @@ def test_a_given_checkpoints_keys_follow_the_runs_data(tmp_path) -> None:
     for changes in ({"render_profile": "full"}, {"image_size": 64}, {"demos": {"episodes": 7}}):
         base, finetune = keys(**changes)
         assert base != plain[0] and finetune != plain[1], changes
+
+
+def test_demos_per_view_keys_the_finetune_and_must_fit_the_demos() -> None:
+    from vantage.pipeline.jobs import finetune_key
+    from vantage.viewpoints import Viewpoint
+
+    views = [Viewpoint(30, 15), Viewpoint(-30, 0)]
+    whole = config_from_dict({"demos": {"episodes": 10}})
+    half = config_from_dict({"demos": {"episodes": 10, "per_view": 5}})
+    assert finetune_key(whole, views) != finetune_key(half, views)
+    assert "demos.per_view = 20 exceeds demos.episodes = 10" in _error({"demos": {"episodes": 10, "per_view": 20}})

@@ -169,13 +169,15 @@ def test_the_study_keeps_each_fine_tunes_per_view_results(local_run) -> None:
 
 
 def test_a_set_study_runs_through_the_cli_and_every_fine_tune_starts_from_pi0(tmp_path) -> None:
-    """vantage_set (K = 2, each stage the tiny budget) beside grid_set (grid-2) in one `vantage run`."""
+    """vantage_set (K = 2, each stage the tiny budget) beside grid_set (grid-2) in one `vantage run`, each
+    view's data one of the two demos (``demos.per_view``: K views × N demos for equal data)."""
     import subprocess
     import sys
 
     import yaml
 
     config = {**TINY, "name": "sets", "study": {**TINY["study"], "set_size": 2},
+              "demos": {**TINY["demos"], "per_view": 1},
               "compare": [{"name": "vset", "strategy": "vantage_set"},
                           {"name": "grid2", "strategy": "grid_set", "vr_views": 2}]}  # fmt: skip
     path, out = tmp_path / "sets.yaml", tmp_path / "run"
@@ -195,4 +197,7 @@ def test_a_set_study_runs_through_the_cli_and_every_fine_tune_starts_from_pi0(tm
     finetunes = [json.loads(p.read_text()) for p in (out / "policies").glob("ft-*/policy.json")]
     assert len(finetunes) == 7 and all(ft["base"]["key"] == pi0["key"] for ft in finetunes)  # never cumulative
     assert sorted(len(ft["datasets"]) for ft in finetunes) == [2, 2, 2, 3, 3, 3, 3]  # D0 + the views' data
+    for ft in finetunes:  # D0 whole, every view's data its first demo only
+        assert ft["datasets"][0]["name"] == "view_0_0.hdf5"
+        assert all(d["name"].endswith("_first1.hdf5") for d in ft["datasets"][1:])
     assert results.tables.table2.columns == ["base", "grid2", "vset"]

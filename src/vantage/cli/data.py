@@ -31,6 +31,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help=f"render profile (default {DEFAULT_RENDER_PROFILE}): faces50, faces25, faces10 or full (robosuite's)",
     )
     render.add_argument("--workers", type=int, default=1, help="parallel processes")
+    render.add_argument("--demos", type=int, help="keep only the first N demos (a view's share of a demo budget)")
     render.set_defaults(func=run_render)
 
     dataset = subparsers.add_parser("dataset", help="inspect, merge or import datasets")
@@ -78,7 +79,9 @@ def run_render(args: argparse.Namespace) -> int:
     from vantage.data.render import render_dataset
 
     view = Viewpoint.parse(args.view)
-    result = render_dataset(args.dataset, view, args.out, size=args.size, profile=args.profile, workers=args.workers)
+    result = render_dataset(
+        args.dataset, view, args.out, size=args.size, profile=args.profile, workers=args.workers, demos=args.demos
+    )
     verb = "found existing" if result.reused else "wrote"
     print(f"{verb} {result.path}: {result.demos} demos, {result.frames} frames from view ({view})")
     return 0

@@ -20,7 +20,16 @@ import mujoco
 import numpy as np
 
 from vantage import protocols
-from vantage.data.hdf5 import FORMAT_VERSION, IMAGE_KEY, demo_names, env_args, open_dataset, validate
+from vantage.data.hdf5 import (
+    FORMAT_VERSION,
+    IMAGE_KEY,
+    demo_names,
+    env_args,
+    open_dataset,
+    read_mask,
+    validate,
+    write_masks,
+)
 from vantage.errors import VantageError
 from vantage.execution import map_ordered
 from vantage.fileio import atomic_path, file_digest, json_digest, seal, verified
@@ -38,11 +47,13 @@ class RenderResult:
     frames: int
 
 
-def render_key(source_digest: str, view: Viewpoint, size: int, profile: str) -> str:
+def render_key(source_digest: str, view: Viewpoint, size: int, profile: str, demos: int | None = None) -> str:
     fields: dict[str, object] = {"source": source_digest, "view": view.as_list(), "size": size}
     fields["format"] = FORMAT_VERSION
     if profile != ROBOSUITE_PROFILE:  # files rendered before profiles existed keep their keys
         fields["profile"] = profile
+    if demos is not None:  # a subset: the first ``demos`` demos only
+        fields["demos"] = demos
     if protocols.key_parts("render"):
         fields["protocol"] = protocols.version("render")
     return json_digest(fields, 24, sort_keys=False)  # insertion order: the keys of files rendered so far
@@ -54,6 +65,23 @@ def _existing_key(path: Path) -> str | None:
             return str(f["data"].attrs.get("vantage_render_key", "")) or None
     except (OSError, KeyError):
         return None
+
+
+def _copy_subset(src: h5py.File, dst: h5py.File, names: list[str]) -> None:
+    """The file's metadata and the demos ``names`` only, with their masks and step total."""
+    for name in src:
+        if name not in ("data", "mask"):
+            src.copy(src[name], dst, name=name)
+    data = dst.create_group("data")
+    for key, value in src["data"].attrs.items():
+        data.attrs[key] = value
+    for name in names:
+        src.copy(src["data"][name], data, name=name)
+    data.attrs["total"] = int(sum(data[n]["actions"].shape[0] for n in names))
+    data.attrs["vantage_demos_kept"] = len(names)
+    if "mask" in src:
+        kept = set(names)
+        write_masks(dst, {m: [d for d in read_mask(src, m) if d in kept] for m in ("train", "valid")})
 
 
 def load_saved_model(xml: str) -> mujoco.MjModel:
@@ -143,21 +171,30 @@ def render_dataset(
     profile: str = DEFAULT_RENDER_PROFILE,
     workers: int = 1,
     progress: bool = True,
+    demos: int | None = None,
 ) -> RenderResult:
     """Write a copy of ``source`` whose demos hold ``obs/agentview_image`` rendered from ``view`` with the
-    render ``profile`` (recorded in the file: training and evaluation take it from there)."""
+    render ``profile`` (recorded in the file: training and evaluation take it from there).
+
+    ``demos`` keeps only the first that many demos (their masks follow): a view's share when K views
+    split one budget of demonstrations."""
     source, out = Path(source), Path(out)
     if size < 8:
         raise VantageError(f"image size {size} is too small: give at least 8, e.g. 84")
     if workers < 1:
         raise VantageError(f"--workers {workers}: give at least 1")
+    if demos is not None and demos < 1:
+        raise VantageError(f"demos = {demos}: keep at least one demo")
     with open_dataset(source) as f:
         validate(f, source)
         task = env_args(f)["env_name"]
-        names = demo_names(f)
+        every = demo_names(f)
+        if demos is not None and demos > len(every):
+            raise VantageError(f"{source}: has {len(every)} demos, not {demos}: ask for fewer per view")
+        names = every if demos is None else every[:demos]
         frame_count = int(sum(f["data"][n]["states"].shape[0] for n in names))
     check_profile(profile)
-    key = render_key(file_digest(source), view, size, profile)
+    key = render_key(file_digest(source), view, size, profile, demos)
     # the key check has just opened the file: an unsealed one that has our key is readable, seal it
     if _existing_key(out) == key and verified(out, unsealed_ok=lambda _path: True):
         return RenderResult(out, reused=True, demos=len(names), frames=frame_count)
@@ -174,15 +211,18 @@ def render_dataset(
     images = dict(zip(names, rendered, strict=True))
 
     with atomic_path(out) as tmp, open_dataset(source) as src, h5py.File(tmp, "w") as dst:
-        for name in src:
-            src.copy(src[name], dst, name=name)
+        if demos is None:
+            for name in src:
+                src.copy(src[name], dst, name=name)
+        else:
+            _copy_subset(src, dst, names)
+        data = dst["data"]
         for name in names:
             obs = dst["data"][name].require_group("obs")
             if IMAGE_KEY in obs:
                 del obs[IMAGE_KEY]
             obs.create_dataset(IMAGE_KEY, data=images[name], compression="lzf", chunks=(1, size, size, 3))
             dst["data"][name].attrs["vantage_view"] = view.as_list()
-        data = dst["data"]
         data.attrs["vantage_views"] = json.dumps([view.as_list()])
         data.attrs["vantage_render_key"] = key
         data.attrs["vantage_image_size"] = size

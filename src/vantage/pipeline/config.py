@@ -52,6 +52,11 @@ class DemosSection(_Locked):
     episodes: int = Field(50, ge=1, description="expert episodes to record (the successful ones are kept)")
     seed: int = Field(0, ge=0)
     source: str | None = Field(None, description="a robomimic-format HDF5 to import instead of generating")
+    per_view: int | None = Field(
+        None,
+        ge=1,
+        description="demos of each fine-tune view's Dθ (its first N; default all): K views × N for equal data",
+    )
 
 
 class PolicySection(_Locked):
@@ -191,6 +196,9 @@ class RunConfig(_Locked):
             raise ValueError("compare: two entries share a name; give each column its own name")
         if "base" in names:
             raise ValueError("compare: 'base' names the π0 column; call the strategy something else")
+        per_view = self.demos.per_view
+        if per_view is not None and self.demos.source is None and per_view > self.demos.episodes:
+            raise ValueError(f"demos.per_view = {per_view} exceeds demos.episodes = {self.demos.episodes}")
         if self.study.q > self.study.budget:
             raise ValueError(f"study.q = {self.study.q} exceeds the budget {self.study.budget}")
         for entry in self.entries():

@@ -54,7 +54,8 @@ def finetune_key(cfg: RunConfig, views: list[Viewpoint]) -> str:
     """Key of the fine-tune of π0 on D0 ∪ D(``views``): π0's key, the views, the fine-tune settings, the seed."""
     views = sorted_views(views)
     settings = cfg.finetune_settings().model_dump(mode="json")
-    return content_key(base_key(cfg), [v.as_list() for v in views], settings, cfg.seed)
+    subset = [] if cfg.demos.per_view is None else [{"demos_per_view": cfg.demos.per_view}]  # old keys stay
+    return content_key(base_key(cfg), [v.as_list() for v in views], settings, cfg.seed, *subset)
 
 
 def finetune_dir(run: RunDir, cfg: RunConfig, views: list[Viewpoint]) -> Path:
@@ -121,13 +122,24 @@ def _check_task(path: Path, task: str, source: str) -> None:
         raise VantageError(f"demos.source {source} holds {found} demos, not {task}: set task: {found}")
 
 
-def render_view(run: RunDir, key: str, demos: Path, view: Viewpoint, size: int, profile: str, workers: int = 1) -> Path:
-    """Dθ: the demos re-rendered from ``view`` with ``profile`` (found by its render key when done already)."""
+def render_view(
+    run: RunDir,
+    key: str,
+    demos: Path,
+    view: Viewpoint,
+    size: int,
+    profile: str,
+    workers: int = 1,
+    first: int | None = None,
+) -> Path:
+    """Dθ: the demos (the ``first`` N, if given) re-rendered from ``view`` with ``profile`` (found by its
+    render key when done already)."""
     from vantage.data.render import render_dataset
 
-    out = run.render(key, view)
+    out = run.render(key, view, first)
     started = time.perf_counter()
-    result = render_dataset(demos, view, out, size=size, profile=profile, workers=workers, progress=False)
+    result = render_dataset(demos, view, out, size=size, profile=profile, workers=workers, progress=False,
+                            demos=first)  # fmt: skip
     if not result.reused:
         run.log_work("render", f"{key}/{out.name}", time.perf_counter() - started)
     return result.path
@@ -190,7 +202,8 @@ class CandidateJob:
         cfg, run = self.cfg, RunDir(self.run_dir)
         key = demos_key(cfg)
         demos = run.demos(key)
-        parts = [Path(self.d0)] + [render_view(run, key, demos, v, cfg.image_size, cfg.render_profile)
+        parts = [Path(self.d0)] + [render_view(run, key, demos, v, cfg.image_size, cfg.render_profile,
+                                               first=cfg.demos.per_view)
                                   for v in sorted_views(self.views)]  # fmt: skip
         ft_key = finetune_key(cfg, list(self.views))
         out = run.policy("ft", ft_key)  # = finetune_dir(run, cfg, views); the key also names the logged work
