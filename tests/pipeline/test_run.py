@@ -201,3 +201,8 @@ def test_a_set_study_runs_through_the_cli_and_every_fine_tune_starts_from_pi0(tm
         assert ft["datasets"][0]["name"] == "view_0_0.hdf5"
         assert all(d["name"].endswith("_first1.hdf5") for d in ft["datasets"][1:])
     assert results.tables.table2.columns == ["base", "grid2", "vset"]
+    # the budget each strategy's search used: fine-tunes, views recorded (one demo each here), CPU time
+    assert (vset.budget.finetunes, vset.budget.views, vset.budget.demos) == (6, 6, 6)
+    assert (grid2.budget.finetunes, grid2.budget.views, grid2.budget.demos) == (1, 2, 2)
+    assert vset.budget.cpu_minutes > grid2.budget.cpu_minutes > 0
+    assert "<h3>Budget</h3>" in (out / "report" / "report.html").read_text()

@@ -251,7 +251,8 @@ class EvaluationJob:
         if todo:
             missing = [self.cameras[i] for i in todo]
             # logged once every camera's file is written: a job killed half-way is not counted as done
-            with timed_work(run, "evaluate", content_key([paths[i].stem for i in todo]), cameras=len(todo)):
+            with timed_work(run, "evaluate", content_key([paths[i].stem for i in todo]), cameras=len(todo),
+                            policy=Path(self.policy).name):  # fmt: skip
                 ev = evaluate(
                     CheckpointPolicy(self.policy, cfg.policy.device), cfg.task, missing,
                     rollouts=self.rollouts, seed=self.seed, horizon=cfg.evaluation.horizon,

@@ -37,6 +37,7 @@ from vantage.pipeline.jobs import (
     DemosJob,
     EvaluationJob,
     base_key,
+    demos_key,
     execute,
     finetune_dir,
     finetune_key,
@@ -46,6 +47,7 @@ from vantage.pipeline.run_results import (
     EvaluationSummary,
     FinalSummary,
     RunResults,
+    StrategyBudget,
     StrategyResult,
     WorkCount,
 )
@@ -346,6 +348,7 @@ def _results(
     started_at: str,
 ) -> RunResults:
     strategies = []
+    work = list(run.work())
     for name, entry in _by_name(cfg).items():
         study = studies[name]
         trials = study.trials()
@@ -365,6 +368,7 @@ def _results(
                 estimate=chosen[1] if chosen else None,
                 final=finals.get(name),
                 snapshots=study.snapshots(),
+                budget=_budget(cfg, run, groups, work),
             )
         )
     ev = cfg.evaluation
@@ -388,6 +392,37 @@ def _results(
         tables=res.tables(finals.get("base"), strategies),
         work=_work_summary(run),
     )
+
+
+def _budget(cfg: RunConfig, run: RunDir, groups: dict[int, list[Trial]], work: list[dict[str, Any]]) -> StrategyBudget:
+    """A strategy's cost: its fine-tunes, the distinct views they trained on (each a recording session on a
+    rig) with their demonstrations, and the CPU minutes the work log holds for its jobs."""
+    finetunes = {finetune_dir(run, cfg, list(finetune_views(ms))).name: finetune_views(ms) for ms in groups.values()}
+    views = {v for vs in finetunes.values() for v in vs}
+    per_view = cfg.demos.per_view or _demo_count(run.render(demos_key(cfg), DEFAULT_VIEW))
+    renders = {run.render("", v, cfg.demos.per_view).name for v in views}
+    seconds = [
+        line["seconds"]
+        for line in work
+        if (line["kind"] == "finetune" and f"ft-{line['key']}" in finetunes)
+        or (line["kind"] == "evaluate" and line.get("policy") in finetunes)
+        or (line["kind"] == "render" and line["key"].rsplit("/", 1)[-1] in renders)
+    ]
+    return StrategyBudget(
+        finetunes=len(groups),
+        views=len(views),
+        demos=None if per_view is None else per_view * len(views),
+        cpu_minutes=round(sum(seconds) / 60, 1) if seconds else None,
+    )
+
+
+def _demo_count(path: Path) -> int | None:
+    from vantage.data.hdf5 import demo_names, open_dataset
+
+    if not path.is_file():
+        return None
+    with open_dataset(path) as f:
+        return len(demo_names(f))
 
 
 def _work_summary(run: RunDir) -> dict[str, WorkCount]:

@@ -123,6 +123,17 @@ class TrialResult(_Record):
         return (self.successes or 0) / self.trials if self.trials else None
 
 
+class StrategyBudget(_Record):
+    """What a strategy's search cost: fine-tunes, the views (and demonstrations) recorded for them, and
+    the CPU time of its work (its fine-tunes, their evaluations and its views' renders, counted in full
+    for every strategy that used a shared job; ``None`` where the work log has no timing)."""
+
+    finetunes: int = 0
+    views: int = 0
+    demos: int | None = None
+    cpu_minutes: float | None = None
+
+
 class StrategyResult(_Record):
     """A compared strategy: its trials in suggestion order, its best trial and its selection's final."""
 
@@ -138,6 +149,8 @@ class StrategyResult(_Record):
     final: FinalSummary | None = None
     #: GP posterior snapshots per round (grids and arrays for the figures; checked where drawn)
     snapshots: list[dict[str, Any]] = []
+    #: what its search cost (results written before it was recorded have none)
+    budget: StrategyBudget | None = None
 
     def done_trials(self) -> int:
         """How many of the trials are done."""

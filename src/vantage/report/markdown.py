@@ -42,4 +42,17 @@ def tables_markdown(results: RunResults | Mapping[str, Any]) -> str:
     chosen = [f"{s.name} by {(s.selection or 'best_observed').replace('_', ' ')}" for s in results.strategies if s.best]
     if chosen and any(results.tables.get(key) for key in ("table1", "table2")):
         out += [f"Each strategy's selection (the fine-tune its column evaluates): {', '.join(chosen)}.", ""]
+    budgets = [(s.name, s.budget) for s in results.strategies if s.budget is not None]
+    if budgets:
+        out += [
+            "| strategy | fine-tunes | views recorded | demos recorded | CPU minutes |",
+            "|---|---:|---:|---:|---:|",
+        ]
+        out += [f"| {_md(name)} | {b.finetunes} | {b.views} | {_dash(b.demos)} | {_dash(b.cpu_minutes)} |"
+                for name, b in budgets]  # fmt: skip
+        out.append("")
     return "\n".join(out).rstrip() + "\n"
+
+
+def _dash(value: object) -> str:
+    return "–" if value is None else str(value)

@@ -211,6 +211,26 @@ def _summary_section(results: RunResults) -> str:
     return "<h2>Summary</h2>\n" + _table(header, rows, cls="summary")
 
 
+def _budget_section(results: RunResults) -> str:
+    """What each strategy's search cost: fine-tunes, views recorded (with their demos), CPU minutes."""
+    rows = [
+        [s.name, s.budget.finetunes, s.budget.views, _or_dash(s.budget.demos), _or_dash(s.budget.cpu_minutes)]
+        for s in results.strategies
+        if s.budget is not None
+    ]
+    if not rows:
+        return ""
+    hint = ('<p class="hint">Views recorded: the distinct camera poses whose demonstrations the fine-tunes used '
+            "(on a rig, a recording session each). CPU minutes: its fine-tunes, their evaluations and its "
+            "views' renders, from the work log (a job two strategies share counts for both).</p>")  # fmt: skip
+    header = ["strategy", "fine-tunes", "views recorded", "demos recorded", "CPU minutes"]
+    return "<h3>Budget</h3>\n" + hint + _table(header, rows, cls="budget")
+
+
+def _or_dash(value: object) -> object:
+    return "—" if value is None else value
+
+
 def _figures_section(figs: Sequence[FigureEntry]) -> str:
     if not figs:
         return '<h2>Figures</h2><p class="missing">No figures: the results hold no trials or evaluations yet.</p>'
@@ -321,6 +341,7 @@ def render_html(results: RunResults | Mapping[str, Any], figs: Sequence[FigureEn
         _header(results),
         _notes(missing_parts(results)),
         _summary_section(results),
+        _budget_section(results),
         _tables_section(results),
         _figures_section(figs),
         _trials_section(results),
