@@ -1,0 +1,179 @@
+"""Replay set strategies on synthetic set landscapes: which K views should one fine-tune train on?
+
+The generative model of ``per_view_landscapes.py`` extended to a fine-tune on a set S of views: each
+view's data lifts the views near it independently, so (a noisy OR)
+
+    f(S, φ) = b(φ) + (1 − b(φ)) · (1 − Π_{θ ∈ S} (1 − g · q(θ) · exp(−½ d(θ, φ)² / r²)))
+
+and J(S) = mean_j f(S, φ_j) over the Lift run's 26 objective views. Arms, all over the Lift run's 21
+candidate mounts and at equal views (K) per final fine-tune:
+
+* ``vantage_set``: K stages of ``stage_budget`` fine-tunes (4 initial + 2 rounds of 4, the Lift run's
+  budget), each fine-tune answered by Binomial(rollouts, f(S ∪ {θ}, φ_j)) at every objective view;
+* ``vr``: K random mounts (VR-K), one fine-tune;
+* ``grid_set``: K space-filling mounts (grid-K), one fine-tune;
+* ``greedy-oracle``: the greedy set built on the *true* J (a reference no strategy can see).
+
+Each is scored by the true J of its final set, over 20 seeds (the landscapes are fixed; the seeds
+vary the strategies' random choices and the binomial draws).
+
+    .venv/bin/python benchmarks/set_replay.py [--seeds 20] [--sizes 2,4] [--landscapes narrow,medium,broad,flat]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import machine, publish
+from per_view_landscapes import MODELS, FineTuneModel, lift_objective_views
+from vantage.optim.strategies import StrategyConfig, make_strategy, preset_config
+from vantage.viewpoints import Viewpoint
+
+#: the Lift CPU run's 21 candidate mounts (configs/lift_cpu_table1.yaml)
+MOUNTS = [Viewpoint(h, v) for v in (-30.0, 0.0, 30.0) for h in (-77.14, -51.43, -25.71, 0.0, 25.71, 51.43, 77.14)]
+
+
+class SetLandscape:
+    """True per-view success of a fine-tune on a set of views (module docstring)."""
+
+    def __init__(self, name: str, model: FineTuneModel, objective: list[Viewpoint], rollouts: int) -> None:
+        self.name, self.model, self.rollouts, self.objective = name, model, rollouts, objective
+        self._phi = np.array([[v.h, v.v] for v in objective])
+        m = model
+        self._base = m.base_min + (m.base_max - m.base_min) * np.exp(-0.5 * (self._phi**2).sum(-1) / m.base_width**2)
+
+    def _lift(self, view: Viewpoint) -> np.ndarray:
+        m = self.model
+        theta = np.array([view.h, view.v])
+        teach = 1.0 - m.depth * (1.0 - np.exp(-0.5 * ((theta - np.array(m.best_at)) ** 2).sum() / m.spread**2))
+        return m.gain * teach * np.exp(-0.5 * ((self._phi - theta) ** 2).sum(-1) / m.reach**2)
+
+    def rates(self, views: list[Viewpoint]) -> np.ndarray:
+        """f(S, φ_j) at every objective view."""
+        miss = np.prod([1.0 - self._lift(v) for v in views], axis=0) if views else np.ones(len(self._phi))
+        return self._base + (1.0 - self._base) * (1.0 - miss)
+
+    def true(self, views: list[Viewpoint]) -> float:
+        return float(self.rates(views).mean())
+
+    def draw(self, views: list[Viewpoint], rng: np.random.Generator) -> tuple[int, int]:
+        """One evaluation of the fine-tune on ``views``: successes and trials over the objective views."""
+        counts = rng.binomial(self.rollouts, self.rates(views))
+        return int(counts.sum()), self.rollouts * len(self._phi)
+
+
+def greedy_oracle(land: SetLandscape, size: int) -> list[Viewpoint]:
+    chosen: list[Viewpoint] = []
+    for _ in range(size):
+        rest = [m for m in MOUNTS if m not in chosen]
+        chosen.append(max(rest, key=lambda m: land.true([*chosen, m])))
+    return chosen
+
+
+def run_vantage_set(land: SetLandscape, size: int, seed: int, n_init: int, rounds: int, q: int) -> list[Viewpoint]:
+    """A whole vantage_set study; the final fine-tune's views (S of the last stage plus its choice)."""
+    budget = n_init + rounds * q
+    config = preset_config("vantage", strategy="vantage_set", set_size=size, stage_budget=budget, n_init=n_init,
+                           q=q, seed=seed, candidates=[m.as_list() for m in MOUNTS])  # fmt: skip
+    strategy = make_strategy(config)
+    rng = np.random.default_rng([seed, 7])
+    while views := strategy.ask():
+        context = list(strategy.last_context)
+        for view in views:
+            strategy.tell(view, *land.draw([*context, view], rng))
+    pool = strategy.final_pool(strategy.observations)
+    last = [strategy.observations[i] for i in pool]
+    best = max(range(len(last)), key=lambda i: (last[i].rate, last[i].trials, -i))
+    return [*last[best].context, last[best].view]
+
+
+def one_fine_tune_arm(strategy: str, size: int, seed: int) -> list[Viewpoint]:
+    config = StrategyConfig(strategy=strategy, vr_views=size, seed=seed, candidates=[m.as_list() for m in MOUNTS])
+    return make_strategy(config).ask()
+
+
+def replay(land: SetLandscape, size: int, seeds: int, n_init: int, rounds: int, q: int) -> dict:
+    started = time.perf_counter()
+    scores: dict[str, list[float]] = {"vantage_set": [], "vr": [], "grid_set": []}
+    for seed in range(seeds):
+        scores["vantage_set"].append(land.true(run_vantage_set(land, size, seed, n_init, rounds, q)))
+        scores["vr"].append(land.true(one_fine_tune_arm("vr", size, seed)))
+        scores["grid_set"].append(land.true(one_fine_tune_arm("grid_set", size, seed)))
+    oracle = land.true(greedy_oracle(land, size))
+    vs = np.array(scores["vantage_set"])
+    return {
+        "landscape": land.name,
+        "size": size,
+        "oracle": round(oracle, 4),
+        "median": {arm: round(float(np.median(v)), 4) for arm, v in scores.items()},
+        "wins_over": {arm: int(np.sum(vs > np.array(v))) for arm, v in scores.items() if arm != "vantage_set"},
+        "ties_with": {arm: int(np.sum(vs == np.array(v))) for arm, v in scores.items() if arm != "vantage_set"},
+        "finetunes": {"vantage_set": size * (n_init + rounds * q), "vr": 1, "grid_set": 1},
+        "scores": {arm: [round(x, 4) for x in v] for arm, v in scores.items()},
+        "seconds": round(time.perf_counter() - started, 1),
+    }
+
+
+def markdown(result: dict, command: str) -> str:
+    lines = [
+        "## Choosing K views: set strategies on synthetic set landscapes",
+        "",
+        f"`benchmarks/set_replay.py`: the per-view fine-tuning model extended to a fine-tune on a set of "
+        f"views (a noisy OR of each view's lift), the Lift run's {result['objective_views']} objective "
+        f"views × {result['rollouts']} rollouts and 21 candidate mounts; {result['seeds']} seeds. Score: the "
+        "true J (mean success over the objective views) of each arm's final K-view fine-tune; "
+        f"`vantage_set` spends {result['stage_budget']} fine-tunes per stage (K stages), VR-K and grid-K one.",
+        "",
+        "| landscape | K | greedy oracle | vantage_set (median) | VR-K (median) | grid-K (median) "
+        "| vantage_set above VR-K (seeds) | above grid-K (seeds) |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in result["replays"]:
+        m, w, t = r["median"], r["wins_over"], r["ties_with"]
+        lines.append(
+            f"| {r['landscape']} | {r['size']} | {r['oracle']:.3f} | {m['vantage_set']:.3f} | {m['vr']:.3f} | "
+            f"{m['grid_set']:.3f} | {w['vr']}/{result['seeds']} (ties {t['vr']}) | "
+            f"{w['grid_set']}/{result['seeds']} (ties {t['grid_set']}) |"
+        )
+    lines += ["", f"Reproduce: `{command}` ({result['seconds']:.0f} s on one core).", ""]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--sizes", default="2,4")
+    parser.add_argument("--landscapes", default=",".join(MODELS))
+    parser.add_argument("--rollouts", type=int, default=4)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    objective = lift_objective_views()
+    n_init, rounds, q = 4, 2, 4
+    started = time.perf_counter()
+    replays = []
+    for name in args.landscapes.split(","):
+        land = SetLandscape(name, MODELS[name], objective, args.rollouts)
+        for size in (int(k) for k in args.sizes.split(",")):
+            replays.append(replay(land, size, args.seeds, n_init, rounds, q))
+            print(f"{name} K={size}: {replays[-1]['median']} oracle {replays[-1]['oracle']}", flush=True)
+    result = {
+        "seeds": args.seeds,
+        "rollouts": args.rollouts,
+        "objective_views": len(objective),
+        "stage_budget": n_init + rounds * q,
+        "replays": replays,
+        "seconds": round(time.perf_counter() - started, 1),
+        "machine": machine(),
+    }
+    publish("set_replay", "set_replay.py", result, markdown, parser, args)
+
+
+if __name__ == "__main__":
+    main()

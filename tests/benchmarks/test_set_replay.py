@@ -1,0 +1,42 @@
+"""The set landscapes (a fine-tune on several views) and the replay of the set strategies on them."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from per_view_landscapes import MODELS, lift_objective_views  # noqa: E402
+from set_replay import MOUNTS, SetLandscape, greedy_oracle, replay, run_vantage_set  # noqa: E402
+from vantage.viewpoints import Viewpoint  # noqa: E402
+
+
+def _land(name: str = "medium") -> SetLandscape:
+    return SetLandscape(name, MODELS[name], lift_objective_views(), rollouts=4)
+
+
+def test_more_views_never_hurt_and_each_helps_the_views_near_it():
+    land = _land("narrow")
+    one, two = [Viewpoint(51.43, 30)], [Viewpoint(51.43, 30), Viewpoint(-51.43, -30)]
+    assert land.true([]) < land.true(one) < land.true(two)
+    gain = land.rates(two) - land.rates(one)
+    assert np.all(gain >= 0)
+    near = int(np.argmin([abs(v.h + 45) + abs(v.v + 30) for v in land.objective]))
+    far = int(np.argmin([abs(v.h - 90) + abs(v.v - 30) for v in land.objective]))
+    assert gain[near] > gain[far] + 0.1
+
+
+def test_the_greedy_oracle_bounds_one_fine_tune_arms_and_the_replay_is_whole():
+    land = _land()
+    oracle = land.true(greedy_oracle(land, 2))
+    result = replay(land, 2, seeds=2, n_init=2, rounds=1, q=2)
+    assert result["oracle"] == round(oracle, 4)
+    assert all(len(v) == 2 for v in result["scores"].values())
+    assert max(max(v) for v in result["scores"].values()) <= oracle + 1e-9
+    views = run_vantage_set(land, 2, seed=0, n_init=2, rounds=1, q=2)
+    assert len(views) == 2 and len(set(views)) == 2 and set(views) <= set(MOUNTS)
+    assert views == run_vantage_set(land, 2, seed=0, n_init=2, rounds=1, q=2)  # seeded
