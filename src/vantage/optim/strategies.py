@@ -298,6 +298,15 @@ class Strategy(ABC):
         unused = [c for c in self._candidates if c not in used]
         return unused or list(self._candidates)
 
+    def _space_filling(self, n: int) -> list[Viewpoint]:
+        """``n`` space-filling views: the candidates in farthest-point order from the one nearest Θ's
+        centre, or else Θ's cell-centred grid of ``n`` views in that order."""
+        if self._candidates is None:
+            return space_filling_grid(n)
+        nu = views_to_unit(self._candidates).numpy()
+        centre = int(np.argmin(np.linalg.norm(nu - 0.5, axis=1)))
+        return [self._candidates[i] for i in farthest_point_order(nu, centre)][:n]
+
     def _random_views(self, start: int, q: int) -> list[Viewpoint]:
         if self._candidates is not None:
             pool = self._unused_candidates()
@@ -404,16 +413,9 @@ class GridStrategy(Strategy):
     table_order = 1
     colour = "tab:green"
 
-    def _grid(self) -> list[Viewpoint]:
-        assert self.config.budget is not None
-        if self._candidates is not None:
-            nu = views_to_unit(self._candidates).numpy()
-            centre = int(np.argmin(np.linalg.norm(nu - 0.5, axis=1)))
-            return [self._candidates[i] for i in farthest_point_order(nu, centre)][: self.config.budget]
-        return space_filling_grid(self.config.budget)
-
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
-        grid = self._grid()
+        assert self.config.budget is not None
+        grid = self._space_filling(self.config.budget)
         if self.n_suggested >= len(grid):
             raise VantageError(
                 f"the grid's {len(grid)} views are all suggested: create a study with a larger --budget for more"
@@ -460,12 +462,7 @@ class GridSetStrategy(Strategy):
     colour = "tab:olive"
 
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
-        k = self.config.vr_views
-        if self._candidates is None:
-            return space_filling_grid(k)
-        nu = views_to_unit(self._candidates).numpy()
-        centre = int(np.argmin(np.linalg.norm(nu - 0.5, axis=1)))
-        return [self._candidates[i] for i in farthest_point_order(nu, centre)][:k]
+        return self._space_filling(self.config.vr_views)
 
 
 @register_strategy
