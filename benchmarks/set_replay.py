@@ -142,7 +142,7 @@ def markdown(result: dict, command: str) -> str:
             f"{m['grid_set']:.3f} | {w['vr']}/{result['seeds']} (ties {t['vr']}) | "
             f"{w['grid_set']}/{result['seeds']} (ties {t['grid_set']}) |"
         )
-    lines += ["", f"Reproduce: `{command}` ({result['seconds']:.0f} s on one core).", ""]
+    lines += ["", f"Reproduce: `{command}` ({result['seconds']:.0f} s in one process, on a shared machine).", ""]
     return "\n".join(lines)
 
 
