@@ -112,5 +112,8 @@ def test_a_set_study_through_the_cli_says_which_fine_tune_to_run(tmp_path, capsy
     assert "nothing to suggest until the pending results are in" in text
     for s in stage_two:
         cli("study", "observe", "--store", store, "--id", str(s["id"]), "--successes", "2", "--trials", "4")
+    status = cli("study", "status", "--store", store).splitlines()
+    h, v = stage_one[0]["view"]
+    assert sum(line.endswith(f"with {h:g},{v:g}") for line in status) == len(stage_two)
     best = json.loads(cli("study", "best", "--store", store, "--json"))
     assert best["id"] == stage_two[0]["id"] and best["finetune_views"] == stage_two[0]["finetune_views"]

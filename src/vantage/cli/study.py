@@ -340,8 +340,10 @@ def run_status(args: argparse.Namespace) -> int:
     for t in summary["trials"]:  # type: ignore[union-attr]
         st = "" if t["trials"] is None else f"{t['successes']}/{t['trials']}"
         h, v = t["view"]
+        extends = "  with " + "; ".join(f"{a:g},{b:g}" for a, b in t["context"]) if t.get("context") else ""
         print(
             f"{t['id']:>4} {t['round']:>5} {h:>8g} {v:>8g} {t['state']:>8} {st:>12} {_fmt_rate(t['success_rate']):>6}"
+            + extends  # a set study: the views this fine-tune also trained on
         )
     best = summary["best"]
     if best:
