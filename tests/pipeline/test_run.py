@@ -1,5 +1,6 @@
 """A tiny full study end to end (real robosuite, robomimic BC, BoTorch), through both executors; resumes
-that reuse every finished job. (Kills at random moments are the fault tests' part.)"""
+that reuse every finished job; its report opened in headless Chromium. (Kills at random moments are the
+fault tests' part.)"""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from chromium import find_chromium, load_page
 from run_records import TINY
 from run_records import done_work as _done_work
 from run_records import finals as _finals
@@ -206,3 +208,35 @@ def test_a_set_study_runs_through_the_cli_and_every_fine_tune_starts_from_pi0(tm
     assert (grid2.budget.finetunes, grid2.budget.views, grid2.budget.demos) == (1, 2, 2)
     assert vset.budget.cpu_minutes > grid2.budget.cpu_minutes > 0
     assert "<h3>Budget</h3>" in (out / "report" / "report.html").read_text()
+
+
+# ---------------------------------------------------------------- the report in a real browser (headless Chromium)
+
+CHROMIUM = find_chromium()
+needs_chromium = pytest.mark.skipif(
+    CHROMIUM is None, reason="headless Chromium not found: install Debian's chromium package (make setup does)"
+)
+
+
+@needs_chromium
+def test_the_report_of_a_run_loads_whole_in_chromium(local_run) -> None:
+    """Every image loads, the tables are there, and the page logs no error."""
+    out, results = local_run
+    report = load_page(out / "report" / "report.html", CHROMIUM)
+    assert report.errors == []
+    assert len(report.images) >= 3 and report.broken_images == []
+    assert all(image["width"] >= 400 for image in report.images)
+    assert report.tables >= 2 and report.rows > len(results.strategies)
+    assert results.name in report.title
+
+
+@needs_chromium
+def test_a_missing_picture_is_seen_by_the_browser(local_run, tmp_path) -> None:
+    """The check can fail: the same report with one picture removed shows a broken image and an error."""
+    out, _ = local_run
+    copy = Path(shutil.copytree(out / "report", tmp_path / "report"))
+    missing = sorted(copy.glob("*.png"))[0]
+    missing.unlink()
+    report = load_page(copy / "report.html", CHROMIUM)
+    assert report.broken_images == [missing.name]
+    assert any("ERR_FILE_NOT_FOUND" in error and missing.name in error for error in report.errors)
