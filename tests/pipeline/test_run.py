@@ -171,14 +171,14 @@ def test_the_study_keeps_each_fine_tunes_per_view_results(local_run) -> None:
 
 
 def test_a_set_study_runs_through_the_cli_and_every_fine_tune_starts_from_pi0(tmp_path) -> None:
-    """vantage_set (K = 2, each stage the tiny budget) beside grid_set (grid-2) in one `vantage run`, each
+    """vantage_set (K = 2, two fine-tunes a stage) beside grid_set (grid-2) in one `vantage run`, each
     view's data one of the two demos (``demos.per_view``: K views × N demos for equal data)."""
     import subprocess
     import sys
 
     import yaml
 
-    config = {**TINY, "name": "sets", "study": {**TINY["study"], "set_size": 2},
+    config = {**TINY, "name": "sets", "study": {**TINY["study"], "n_init": 1, "set_size": 2},
               "demos": {**TINY["demos"], "per_view": 1},
               "compare": [{"name": "vset", "strategy": "vantage_set"},
                           {"name": "grid2", "strategy": "grid_set", "vr_views": 2}]}  # fmt: skip
@@ -189,22 +189,22 @@ def test_a_set_study_runs_through_the_cli_and_every_fine_tune_starts_from_pi0(tm
     assert done.returncode == 0, done.stderr[-2000:]
     results = load_results(out)
     vset, grid2 = results.strategies
-    assert [len(t.views) for t in vset.trials] == [1, 1, 1, 2, 2, 2]  # stage 2 fine-tunes on S ∪ {θ}
-    stage_one = vset.trials[:3]
+    assert [len(t.views) for t in vset.trials] == [1, 1, 2, 2]  # stage 2 fine-tunes on S ∪ {θ}
+    stage_one = vset.trials[:2]
     chosen = max(stage_one, key=lambda t: (t.rate, t.trials, -t.id)).views[0]
-    assert all(t.views[0] == chosen and t.context == 1 and t.views[1] != chosen for t in vset.trials[3:])
+    assert all(t.views[0] == chosen and t.context == 1 and t.views[1] != chosen for t in vset.trials[2:])
     assert [len(t.views) for t in grid2.trials] == [2]
-    assert vset.best.id in {t.id for t in vset.trials[3:]}  # the final choice is a fine-tune on K views
+    assert vset.best.id in {t.id for t in vset.trials[2:]}  # the final choice is a fine-tune on K views
     pi0 = json.loads(next((out / "policies").glob("pi0-*/policy.json")).read_text())
     finetunes = [json.loads(p.read_text()) for p in (out / "policies").glob("ft-*/policy.json")]
-    assert len(finetunes) == 7 and all(ft["base"]["key"] == pi0["key"] for ft in finetunes)  # never cumulative
-    assert sorted(len(ft["datasets"]) for ft in finetunes) == [2, 2, 2, 3, 3, 3, 3]  # D0 + the views' data
+    assert len(finetunes) == 5 and all(ft["base"]["key"] == pi0["key"] for ft in finetunes)  # never cumulative
+    assert sorted(len(ft["datasets"]) for ft in finetunes) == [2, 2, 3, 3, 3]  # D0 + the views' data
     for ft in finetunes:  # D0 whole, every view's data its first demo only
         assert ft["datasets"][0]["name"] == "view_0_0.hdf5"
         assert all(d["name"].endswith("_first1.hdf5") for d in ft["datasets"][1:])
     assert results.tables.table2.columns == ["base", "grid2", "vset"]
     # the budget each strategy's search used: fine-tunes, views recorded (one demo each here), CPU time
-    assert (vset.budget.finetunes, vset.budget.views, vset.budget.demos) == (6, 6, 6)
+    assert (vset.budget.finetunes, vset.budget.views, vset.budget.demos) == (4, 4, 4)
     assert (grid2.budget.finetunes, grid2.budget.views, grid2.budget.demos) == (1, 2, 2)
     assert vset.budget.cpu_minutes > grid2.budget.cpu_minutes > 0
     assert "<h3>Budget</h3>" in (out / "report" / "report.html").read_text()
