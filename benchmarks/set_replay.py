@@ -33,6 +33,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import machine, publish
 from per_view_landscapes import MODELS, FineTuneModel, lift_objective_views
+from vantage.optim.selection import best_observed
 from vantage.optim.strategies import StrategyConfig, make_strategy, preset_config
 from vantage.viewpoints import Viewpoint
 
@@ -88,10 +89,9 @@ def run_vantage_set(land: SetLandscape, size: int, seed: int, n_init: int, round
         context = list(strategy.last_context)
         for view in views:
             strategy.tell(view, *land.draw([*context, view], rng))
-    pool = strategy.final_pool(strategy.observations)
-    last = [strategy.observations[i] for i in pool]
-    best = max(range(len(last)), key=lambda i: (last[i].rate, last[i].trials, -i))
-    return [*last[best].context, last[best].view]
+    last = [strategy.observations[i] for i in strategy.final_pool(strategy.observations)]
+    best = last[best_observed([o.rate for o in last], [o.trials for o in last])]
+    return [*best.context, best.view]
 
 
 def one_fine_tune_arm(strategy: str, size: int, seed: int) -> list[Viewpoint]:

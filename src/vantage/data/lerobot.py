@@ -43,7 +43,16 @@ from typing import Any, Literal
 import h5py
 import numpy as np
 
-from vantage.data.hdf5 import IMAGE_KEY, demo_names, env_args, open_dataset, read_mask, validate, write_masks
+from vantage.data.hdf5 import (
+    IMAGE_KEY,
+    demo_names,
+    env_args,
+    open_dataset,
+    read_mask,
+    train_valid_split,
+    validate,
+    write_masks,
+)
 from vantage.errors import VantageError
 from vantage.fileio import atomic_dir, atomic_path
 
@@ -415,7 +424,7 @@ def import_lerobot(
             if column not in table.column_names:
                 raise VantageError(f"{path}: no {column!r} column: not a LeRobot data file")
     state_keys = _state_layout(features) if vantage else None
-    frames_of = _frames(root, features[camera_key]["dtype"], camera_key, episodes, tables, fps)
+    frames_of = _frames(root, features[camera_key]["dtype"], camera_key, episodes, fps)
 
     with atomic_path(out, suffix=".hdf5") as tmp, h5py.File(tmp, "w") as dst:
         data = dst.create_group("data")
@@ -426,7 +435,7 @@ def import_lerobot(
             group = data.create_group(name)
             group.create_dataset("actions", data=_column(rows, "action"))
             obs = group.create_group("obs")
-            images = frames_of(episode)
+            images = frames_of(episode, rows)
             if size is not None:
                 images = _square(images, size)
             obs.create_dataset(IMAGE_KEY, data=images, compression="lzf", chunks=(1, *images.shape[1:]))
@@ -458,8 +467,6 @@ def import_lerobot(
         if masks:
             write_masks(dst, {m: [names[i] for i in masks.get(m, [])] for m in ("train", "valid")})
         else:
-            from vantage.data.hdf5 import train_valid_split
-
             write_masks(dst, train_valid_split(names, 0.1, seed=0))
     return LeRobotImport(Path(out), len(episodes), total, camera_key, fps, bool(vantage))
 
@@ -614,14 +621,13 @@ def _write_low_dim(obs: h5py.Group, rows: Any, features: dict[str, Any], layout:
             start += width
 
 
-def _frames(root: Path, dtype: str, camera_key: str, episodes: list[_Episode], tables: dict, fps: int):
-    """A function from an episode to its frames (length, H, W, 3) uint8."""
+def _frames(root: Path, dtype: str, camera_key: str, episodes: list[_Episode], fps: int):
+    """A function from an episode (and its data rows) to its frames (length, H, W, 3) uint8."""
     if dtype == "image":
 
-        def from_parquet(episode: _Episode) -> np.ndarray:
+        def from_parquet(episode: _Episode, rows: Any) -> np.ndarray:
             from PIL import Image
 
-            rows = _episode_rows(tables[episode.data_file], episode)
             if camera_key not in rows.column_names:
                 raise VantageError(f"{episode.data_file}: no {camera_key!r} column for an image feature")
             images = []
@@ -634,7 +640,7 @@ def _frames(root: Path, dtype: str, camera_key: str, episodes: list[_Episode], t
         return from_parquet
     cache: dict[Path, dict[int, np.ndarray]] = {}
 
-    def from_video(episode: _Episode) -> np.ndarray:
+    def from_video(episode: _Episode, rows: Any) -> np.ndarray:
         path, start = episode.video
         if path not in cache:
             cache.clear()  # one file decoded at a time: episodes are read in order

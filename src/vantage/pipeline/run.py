@@ -349,6 +349,7 @@ def _results(
 ) -> RunResults:
     strategies = []
     work = list(run.work())
+    d0_demos = _demo_count(run.render(demos_key(cfg), DEFAULT_VIEW))  # read once for every strategy's budget
     for name, entry in _by_name(cfg).items():
         study = studies[name]
         trials = study.trials()
@@ -368,7 +369,7 @@ def _results(
                 estimate=chosen[1] if chosen else None,
                 final=finals.get(name),
                 snapshots=study.snapshots(),
-                budget=_budget(cfg, run, groups, work),
+                budget=_budget(cfg, run, groups, work, d0_demos),
             )
         )
     ev = cfg.evaluation
@@ -394,12 +395,14 @@ def _results(
     )
 
 
-def _budget(cfg: RunConfig, run: RunDir, groups: dict[int, list[Trial]], work: list[dict[str, Any]]) -> StrategyBudget:
+def _budget(
+    cfg: RunConfig, run: RunDir, groups: dict[int, list[Trial]], work: list[dict[str, Any]], d0_demos: int | None
+) -> StrategyBudget:
     """A strategy's cost: its fine-tunes, the distinct views they trained on (each a recording session on a
     rig) with their demonstrations, and the CPU minutes the work log holds for its jobs."""
     finetunes = {finetune_dir(run, cfg, list(finetune_views(ms))).name: finetune_views(ms) for ms in groups.values()}
     views = {v for vs in finetunes.values() for v in vs}
-    per_view = cfg.demos.per_view or _demo_count(run.render(demos_key(cfg), DEFAULT_VIEW))
+    per_view = cfg.demos.per_view or d0_demos
     renders = {run.render("", v, cfg.demos.per_view).name for v in views}
     seconds = [
         line["seconds"]
