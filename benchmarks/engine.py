@@ -1,16 +1,18 @@
-"""The lockstep evaluator: rollouts per CPU-second for N environments per worker and a render profile, side by side.
+"""The evaluation engine: rollouts per CPU-second for N environments per worker, a render profile and a control path.
 
-An arm is ``N:profile``: N environments per worker in lockstep, the cameras drawing with that
-render profile. The first arm is the baseline, by default the old path (one environment, robosuite's
-full meshes). One worker process, the same policy, views, scenes and horizon for every arm; each
-arm runs ``--repeats`` times, the arms alternating so that a busy spell of the shared machine falls
-on all of them. Reported per arm: rollouts per second of wall time on one core (the best repeat,
-start-up included), its ratio to the baseline, the per-step cost split (physics, render, policy; the
-policy's time per rollout-step, a batched call shared among the slots it served), and the success
-count with a two-proportion z against the baseline (the same scenes: counts may differ where batched
+An arm is ``N:profile[:control]``: N environments per worker in lockstep, the cameras drawing with
+that render profile, the control substeps between actions run by robosuite's own controller
+(``robosuite``) or by the lean path (``lean``, the default; bit-identical physics). The first arm is
+the baseline, by default the old path (one environment, robosuite's full meshes, robosuite's control).
+One worker process, the same policy, views, scenes and horizon for every arm; each arm runs
+``--repeats`` times, the arms alternating so that a busy spell of the shared machine falls on all of
+them. Reported per arm: rollouts per second of wall time on one core (the best repeat, start-up
+included), its ratio to the baseline, the per-step cost split (physics, render, policy; the policy's
+time per rollout-step, a batched call shared among the slots it served), and the success count with
+a two-proportion z against the baseline (the same scenes: counts may differ where batched
 inference's rounding, or a profile's slightly different pixels, changes an outcome).
 
-    .venv/bin/python benchmarks/engine.py [--policy runs/lift_bc0] [--arms 1:full,4:full,4:faces50] [--rollouts 4]
+    .venv/bin/python benchmarks/engine.py [--policy runs/lift_bc0] [--arms 1:full:robosuite,8:faces50] [--rollouts 4]
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ from finetune import fmt, two_proportion_z
 from vantage.evaluation import CheckpointPolicy, evaluate
 from vantage.sim.meshes import RENDER_PROFILES
 from vantage.training import load_policy
+
+CONTROLS = ("robosuite", "lean")
 
 
 @dataclass(frozen=True)
@@ -43,38 +47,44 @@ class DrawnWith(CheckpointPolicy):
         return load_policy(self.path, self.device)[0]
 
 
-def one_run(source: CheckpointPolicy, arm: tuple[int, str], rollouts: int, horizon: int | None) -> dict:
-    envs, profile = arm
+Arm = tuple[int, str, str]  # environments per worker, render profile, control path
+
+
+def one_run(source: CheckpointPolicy, arm: Arm, rollouts: int, horizon: int | None) -> dict:
+    envs, profile, control = arm
     drawn = DrawnWith(source.path, source.device, profile)
     started = time.perf_counter()
-    result = evaluate(drawn, "Lift", THROUGHPUT_VIEWS, rollouts=rollouts, horizon=horizon, envs=envs, progress=False)
+    result = evaluate(
+        drawn, "Lift", THROUGHPUT_VIEWS, rollouts=rollouts, horizon=horizon, envs=envs, progress=False, control=control
+    )
     seconds = time.perf_counter() - started
     count = {"successes": sum(c.successes for c in result.cameras), "trials": sum(c.trials for c in result.cameras)}
     steps = sum(r["steps"] for r in result.rollouts)
     return {"rollouts_per_s": count["trials"] / seconds, "steps": steps, "count": count, "split": result.step_seconds}
 
 
-def measure(source: CheckpointPolicy, arms: list[tuple[int, str]], rollouts: int, horizon: int | None,
-            repeats: int) -> dict:  # fmt: skip
-    runs: dict[tuple[int, str], list[dict]] = {arm: [] for arm in arms}
+def measure(source: CheckpointPolicy, arms: list[Arm], rollouts: int, horizon: int | None, repeats: int) -> dict:
+    runs: dict[Arm, list[dict]] = {arm: [] for arm in arms}
     for _ in range(repeats):
         for arm in arms:
             runs[arm].append(one_run(source, arm, rollouts, horizon))
     best = {arm: max(runs[arm], key=lambda r: r["rollouts_per_s"]) for arm in arms}
     base = best[arms[0]]
     rows = {}
-    for n, profile in arms:
-        r = best[n, profile]
-        rows[f"{n}:{profile}"] = {
+    for arm in arms:
+        n, profile, control = arm
+        r = best[arm]
+        rows[f"{n}:{profile}:{control}"] = {
             "envs": n,
             "profile": profile,
+            "control": control,
             "rollouts_per_s": r["rollouts_per_s"],
-            "all_rollouts_per_s": [run["rollouts_per_s"] for run in runs[n, profile]],
+            "all_rollouts_per_s": [run["rollouts_per_s"] for run in runs[arm]],
             "ratio": r["rollouts_per_s"] / base["rollouts_per_s"],
             "split_ms": r["split"],
             "count": r["count"],
             "z_vs_first": two_proportion_z(r["count"], base["count"]),
-            "counts_identical_across_repeats": len({str(run["count"]) for run in runs[n, profile]}) == 1,
+            "counts_identical_across_repeats": len({str(run["count"]) for run in runs[arm]}) == 1,
         }
     return rows
 
@@ -84,37 +94,44 @@ def markdown(result: dict, command: str) -> str:
     for r in result["arms"].values():
         split = r["split_ms"]
         rows.append(
-            f"| {r['envs']} | `{r['profile']}` | {r['rollouts_per_s']:.3f} | {r['ratio']:.2f}× |"
+            f"| {r['envs']} | `{r['profile']}` | {r.get('control', 'robosuite')} | {r['rollouts_per_s']:.3f} |"
+            f" {r['ratio']:.2f}× |"
             f" {split['physics_ms']:.1f} | {split['render_ms']:.1f} | {split['policy_ms']:.1f} |"
             f" {fmt(r['count'])} | {r['z_vs_first']:+.2f} |"
         )
-    return f"""## Evaluation engine: environments per worker in lockstep, render profiles
+    return f"""## Evaluation engine: environments per worker in lockstep, render profiles, control path
 
 π0 = `{result["policy"]}` on {len(result["views"])} views × {result["rollouts"]} rollouts (the same scenes for
 every arm), one worker process on one core, {result["repeats"]} alternating repeats (best shown; start-up included).
 The first row is the baseline. Per-step split in ms per rollout-step; the policy's batched call is
 shared among the slots it served.
 
-| envs N | render profile | rollouts/s | vs baseline | physics | render | policy | successes | z vs baseline |
-|---:|---|---:|---:|---:|---:|---:|---|---:|
+| envs N | render profile | control | rollouts/s | vs baseline | physics | render | policy | successes | z vs baseline |
+|---:|---|---|---:|---:|---:|---:|---:|---|---:|
 {chr(10).join(rows)}
 
 Reproduce: `{command}` (writes `benchmarks/results/engine.json`).
 """
 
 
-def parse_arm(text: str) -> tuple[int, str]:
-    envs, sep, profile = text.partition(":")
-    if not sep or not envs.isdigit() or int(envs) < 1 or profile not in RENDER_PROFILES:
-        raise SystemExit(f"--arms {text!r}: write N:profile, N ≥ 1, profile one of {', '.join(RENDER_PROFILES)}")
-    return int(envs), profile
+def parse_arm(text: str) -> Arm:
+    parts = text.split(":")
+    envs, profile, control = [*parts, "lean"][:3] if len(parts) in (2, 3) else ("", "", "")
+    if not envs.isdigit() or int(envs) < 1 or profile not in RENDER_PROFILES or control not in CONTROLS:
+        raise SystemExit(
+            f"--arms {text!r}: write N:profile[:control], N ≥ 1, profile one of {', '.join(RENDER_PROFILES)},"
+            f" control one of {', '.join(CONTROLS)}"
+        )
+    return int(envs), profile, control
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--policy", default="runs/lift_bc0")
     parser.add_argument(
-        "--arms", default="1:full,4:full,4:faces50,8:faces50", help="N:profile arms, the first is the baseline"
+        "--arms",
+        default="1:full:robosuite,1:full,8:faces50:robosuite,8:faces50",
+        help="N:profile[:control] arms (control lean unless given), the first is the baseline",
     )
     parser.add_argument("--rollouts", type=int, default=4, help="per view")
     parser.add_argument("--horizon", type=int, help="steps per rollout (default: the task's)")

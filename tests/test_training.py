@@ -49,6 +49,20 @@ def test_a_repeated_run_is_found_not_recomputed(pi0, lift_default):
         train("bc", "cpu", [lift_default], pi0.path, overrides={**TINY, "steps": 5}, seed=1, progress=False)
 
 
+def test_a_checkpoint_of_other_policy_inputs_is_not_reused(pi0, lift_default, monkeypatch):
+    """Same family, config, data and seed, but the policy would read other observations (code that derives
+    the spec changed, say): the checkpoint's key covers its inputs, so it is refused, not fine-tuned on."""
+    import dataclasses
+
+    import vantage.training as training
+
+    derived = training.spec_of_dataset(lift_default)
+    other = dataclasses.replace(derived, low_dim=(*derived.low_dim, ("object", 10)))
+    monkeypatch.setattr(training, "spec_of_dataset", lambda path: other)
+    with pytest.raises(VantageError, match="holds another run"):
+        train("bc", "cpu", [lift_default], pi0.path, overrides=TINY, progress=False)
+
+
 def test_pi0_checkpoint_carries_its_optimizer_state(pi0):
     import torch
 

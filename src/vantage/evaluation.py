@@ -42,7 +42,7 @@ from vantage.sim.tasks import get_task
 from vantage.viewpoints import H_RANGE, V_RANGE, CameraPath, Viewpoint
 
 if TYPE_CHECKING:
-    from vantage.sim.env import Actor
+    from vantage.sim.env import Actor, ControlPath
 
 EVAL_SEED_BASE = 1_000_000_000
 NoiseKind = Literal["gaussian", "uniform"]
@@ -263,7 +263,13 @@ class _Evaluator:
         self.cameras = list(cameras)
         self.settings = settings
         self.envs = [
-            ViewpointEnv(task, seed=settings["seed"], image_size=settings["image_size"], profile=settings["profile"])
+            ViewpointEnv(
+                task,
+                seed=settings["seed"],
+                image_size=settings["image_size"],
+                profile=settings["profile"],
+                control=settings.get("control", "lean"),
+            )
             for _ in range(settings["envs"])
         ]
         self.actors = _SlotActors(source, self.envs)
@@ -351,9 +357,11 @@ def evaluate(
     video_rollouts: int = 1,
     progress: bool = True,
     label: str = "evaluate",
+    control: ControlPath = "lean",
 ) -> Evaluation:
     """Success of ``source`` from each camera (static views or moving paths), ``rollouts`` each; ``envs``
-    environments per worker in lockstep, the policy acting on their batch."""
+    environments per worker in lockstep, the policy acting on their batch. ``control`` picks the
+    environments' control path (:class:`~vantage.sim.env.ViewpointEnv`); both give identical physics."""
     task = get_task(task_name)
     if rollouts < 1:
         raise VantageError(f"--rollouts {rollouts}: give at least 1")
@@ -376,6 +384,7 @@ def evaluate(
         "profile": getattr(source, "render_profile", ROBOSUITE_PROFILE),
         "video_dir": str(video_dir) if video_dir else None,
         "video_rollouts": video_rollouts,
+        "control": control,
     }
     jobs = [Rollout(c, i) for i in range(rollouts) for c in range(len(cameras))]
     done = map_ordered(

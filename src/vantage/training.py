@@ -357,7 +357,14 @@ def train(
         raise VantageError("no dataset given: pass --dataset D0.hdf5")
     spec = spec_of_dataset(paths[0])
     record = datasets_record(paths)
-    payload = {"family": family.name, "config": config.model_dump(), "datasets": record, "seed": seed, "base": None}
+    payload = {
+        "family": family.name,
+        "config": config.model_dump(),
+        "datasets": record,
+        "seed": seed,
+        "base": None,
+        "spec": spec.as_dict(),  # what the policy reads: a checkpoint made on other inputs is not this one
+    }
     key = run_key(payload)
     if found := existing_checkpoint(Path(out), key):
         return found

@@ -9,7 +9,9 @@ with an OSC_POSE arm) and owns three things robosuite gets wrong for Vantage:
 * seeding: robosuite's placement samplers keep the generator they were built with, so
   reseeding ``env.rng`` alone does nothing; :func:`seed_robosuite_env` reseeds them all;
 * speed: images come from :class:`~vantage.sim.render.FastRenderer` (or, for checks,
-  from robosuite's own camera observation with ``renderer="robosuite"``).
+  from robosuite's own camera observation with ``renderer="robosuite"``), and the control
+  substeps between actions from :mod:`vantage.sim.lean_control` (the same arithmetic as
+  robosuite's controller, about half its Python overhead).
 
 It also offers the few readings of privileged state the scripted experts act on (the grip site's
 pose and velocity, the fingers' opening, a body's pose, a site's position, a pick-and-place
@@ -28,6 +30,7 @@ import mujoco
 import numpy as np
 
 from vantage.errors import VantageError
+from vantage.sim.lean_control import install_lean_control
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, ROBOSUITE_PROFILE, check_profile
 from vantage.sim.render import FastRenderer, load_triton_before_gl, robosuite_flips_images
 from vantage.sim.tasks import TaskSpec, get_task
@@ -35,6 +38,7 @@ from vantage.viewpoints import DEFAULT_VIEW, CameraPath, CameraPose, Viewpoint
 
 IMAGE_KEY_SUFFIX = "_image"
 RendererName = Literal["fast", "robosuite"]
+ControlPath = Literal["lean", "robosuite"]
 
 
 class Actor(Protocol):
@@ -114,6 +118,9 @@ class ViewpointEnv:
         images: put the camera image into observations; False for state-only work such as
             recording demonstrations (``render()`` still works).
         profile: the fast renderer's render profile (:mod:`vantage.sim.meshes`; ``full``: robosuite's meshes).
+        control: ``"lean"`` runs the control substeps between actions through
+            :mod:`vantage.sim.lean_control` (bit-identical physics, fewer lookups) where robosuite's
+            controller allows it; ``"robosuite"`` keeps robosuite's own code (the baseline of speed checks).
     """
 
     def __init__(
@@ -127,6 +134,7 @@ class ViewpointEnv:
         hard_reset: bool = False,
         images: bool = True,
         profile: str | None = None,
+        control: ControlPath = "lean",
     ) -> None:
         self.task = get_task(task) if isinstance(task, str) else task
         if profile is None:
@@ -139,6 +147,8 @@ class ViewpointEnv:
             raise VantageError(f"unknown renderer {renderer!r}: use fast or robosuite")
         if renderer == "robosuite" and not images:
             raise VantageError("renderer='robosuite' draws camera images: use renderer='fast' with images=False")
+        if control not in ("lean", "robosuite"):
+            raise VantageError(f"unknown control path {control!r}: use lean or robosuite")
         if image_size < 1:
             raise VantageError(f"image size {image_size} is not positive: give e.g. 84")
         self.renderer_name = renderer
@@ -150,6 +160,7 @@ class ViewpointEnv:
         self.env = make_robosuite_env(
             self.task, seed=seed, image_size=image_size if renderer == "robosuite" else None, hard_reset=hard_reset
         )
+        self.control = "lean" if control == "lean" and install_lean_control(self.env) else "robosuite"
         self._seed = seed
         self._episode = 0
         self.timing: dict[str, float] = {}  # seconds spent rendering observations, for cost splits

@@ -1,0 +1,249 @@
+"""robosuite's control substeps without their bookkeeping: the same floating-point operations, fewer lookups.
+
+A robosuite control step at 20 Hz runs 25 physics substeps, and before each one the robot's
+controllers recompute their torques from the current state (robosuite 1.5, ``BASIC`` composite
+controller: an ``OSC_POSE`` arm and a ``GRIP`` gripper). Measured on Lift, about 80% of a step's
+time goes there and only about 16% into MuJoCo's ``mj_step1``/``mj_step2``; most of the 80% is
+Python bookkeeping that gives the same answer every substep: the action-space size rebuilt from
+every part (three times a substep, for two assertions), site ids looked up by name, Jacobians
+allocated and filled twice, a gripper's control range restacked.
+
+:func:`install_lean_control` replaces, on one environment, the substeps *between* actions with a
+path that performs exactly robosuite's arithmetic (the same MuJoCo calls, the same NumPy
+operations in the same order, robosuite's own compiled ``opspace_matrices``, ``nullspace_torques``
+and ``orientation_error``) on ids and arrays resolved once. The substep at which a new action
+arrives still runs robosuite's own code, so goals, interpolators and proprioceptive histories are
+robosuite's. Physics are therefore bit-identical (a test steps a stock and a lean environment
+side by side and compares every state); anything the lean path does not know (another composite
+controller, an interpolator, a mobile base, full physics) is left to robosuite untouched.
+"""
+
+from __future__ import annotations
+
+import functools
+import types
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import mujoco
+import numpy as np
+
+__all__ = ["install_lean_control", "lean_control_supported"]
+
+
+class _Robosuite(NamedTuple):
+    """The robosuite classes the lean path stands in for, and its compiled control maths."""
+
+    composite: type
+    osc: type
+    grip: type
+    fixed_base: type
+    opspace_matrices: Callable[..., Any]
+    nullspace_torques: Callable[..., Any]
+    orientation_error: Callable[..., Any]
+
+
+@functools.cache
+def _robosuite() -> _Robosuite:
+    """Imported on first use, so that importing Vantage's simulator module does not import robosuite."""
+    from robosuite.controllers.composite.composite_controller import CompositeController
+    from robosuite.controllers.parts.arm.osc import OperationalSpaceController
+    from robosuite.controllers.parts.gripper.simple_grip import SimpleGripController
+    from robosuite.robots.fixed_base_robot import FixedBaseRobot
+    from robosuite.utils.control_utils import nullspace_torques, opspace_matrices, orientation_error
+
+    return _Robosuite(
+        CompositeController,
+        OperationalSpaceController,
+        SimpleGripController,
+        FixedBaseRobot,
+        opspace_matrices,
+        nullspace_torques,
+        orientation_error,
+    )
+
+
+def _unsupported_reason(env: Any) -> str | None:
+    """Why the lean path cannot stand in for this environment's substeps, or None if it can."""
+    rs = _robosuite()
+    if not getattr(env, "lite_physics", False):
+        return "full physics (lite_physics off) forwards the model inside every controller update"
+    for robot in env.robots:
+        if type(robot) is not rs.fixed_base:
+            return f"robot {type(robot).__name__} is not a fixed-base robot"
+        controller = robot.composite_controller
+        if type(controller) is not rs.composite:
+            return f"composite controller {type(controller).__name__} is not BASIC"
+        for name, part in controller.part_controllers.items():
+            if type(part) is rs.osc:
+                if part.interpolator_pos is not None or part.interpolator_ori is not None:
+                    return f"arm {name} interpolates its goal"
+                if part.input_ref_frame not in ("base", "world") or part.num_ref_sites != 1:
+                    return f"arm {name} has an unsupported reference"
+                if not part.lite_physics:
+                    return f"arm {name} forwards the model in its update"
+            elif type(part) is rs.grip:
+                if part.interpolator is not None:
+                    return f"gripper {name} interpolates its goal"
+            else:
+                return f"part {name} is a {type(part).__name__}"
+    return None
+
+
+def lean_control_supported(env: Any) -> bool:
+    """Whether :func:`install_lean_control` would take over this robosuite environment's substeps."""
+    return _unsupported_reason(env) is None
+
+
+class _ArmPlan:
+    """One OSC arm's ids and buffers, resolved against one simulation."""
+
+    def __init__(self, part: Any, sim: Any) -> None:
+        model = sim.model
+        self.part = part
+        self.nv = model.nv
+        self.ref_id = model.site_name2id(part.ref_name)
+        self.base_id = model.site_name2id(f"{part.naming_prefix}{part.part_name}_center")
+        self.qpos_index = part.qpos_index
+        self.qvel_index = part.qvel_index
+        self.mass = np.ndarray(shape=(model.nv, model.nv), dtype=np.float64, order="C")
+
+    def torques(self, raw_model: Any, raw_data: Any, origin_pos: np.ndarray, origin_ori: np.ndarray) -> np.ndarray:
+        """The arm's torques: robosuite's ``OperationalSpaceController.update`` and ``run_controller``."""
+        rs = _robosuite()
+        c = self.part
+        qvel = raw_data.qvel
+        # update(): reference site pose, velocity and Jacobians (robosuite's get_site_jac*/xvel*).
+        jacp = np.zeros((3, self.nv))
+        jacr = np.zeros((3, self.nv))
+        mujoco.mj_jacSite(raw_model, raw_data, jacp, None, self.ref_id)
+        mujoco.mj_jacSite(raw_model, raw_data, None, jacr, self.ref_id)
+        c.ref_pos[:] = raw_data.site_xpos[self.ref_id]
+        c.ref_ori_mat[:, :] = raw_data.site_xmat[self.ref_id].reshape([3, 3])
+        c.ref_pos_vel[:] = np.dot(jacp, qvel)
+        c.ref_ori_vel[:] = np.dot(jacr, qvel)
+        c.J_pos[:, :] = jacp.reshape((3, -1))[:, self.qvel_index]
+        c.J_ori[:, :] = jacr.reshape((3, -1))[:, self.qvel_index]
+        c.J_full[:, :] = np.vstack([c.J_pos, c.J_ori])
+        c.joint_pos = np.array(raw_data.qpos[self.qpos_index])
+        c.joint_vel = np.array(qvel[self.qvel_index])
+        mujoco.mj_fullM(raw_model, self.mass, raw_data.qM)
+        mass_matrix = np.reshape(self.mass, (len(qvel), len(qvel)))
+        c.mass_matrix = mass_matrix[self.qvel_index, :][:, self.qvel_index]
+        c.new_update = False
+        # run_controller()
+        if c.input_ref_frame == "base":
+            desired_world_pos = origin_pos + np.dot(origin_ori, c.goal_pos)
+            desired_world_ori = np.dot(origin_ori, c.goal_ori)
+        else:
+            desired_world_pos = c.goal_pos
+            desired_world_ori = c.goal_ori
+        ori_error = rs.orientation_error(desired_world_ori, c.ref_ori_mat)
+        position_error = desired_world_pos - c.ref_pos
+        base_jacp = np.zeros((3, self.nv))
+        mujoco.mj_jacSite(raw_model, raw_data, base_jacp, None, self.base_id)
+        base_pos_vel = np.array(np.dot(base_jacp, qvel))
+        vel_pos_error = -(c.ref_pos_vel - base_pos_vel)
+        desired_force = np.multiply(np.array(position_error), np.array(c.kp[0:3])) + np.multiply(
+            vel_pos_error, c.kd[0:3]
+        )
+        base_jacr = np.zeros((3, self.nv))
+        mujoco.mj_jacSite(raw_model, raw_data, None, base_jacr, self.base_id)
+        base_ori_vel = np.array(np.dot(base_jacr, qvel))
+        vel_ori_error = -(c.ref_ori_vel - base_ori_vel)
+        desired_torque = np.multiply(np.array(ori_error), np.array(c.kp[3:6])) + np.multiply(vel_ori_error, c.kd[3:6])
+        lambda_full, lambda_pos, lambda_ori, nullspace_matrix = rs.opspace_matrices(
+            c.mass_matrix, c.J_full, c.J_pos, c.J_ori
+        )
+        if c.uncoupling:
+            decoupled_wrench = np.concatenate([np.dot(lambda_pos, desired_force), np.dot(lambda_ori, desired_torque)])
+        else:
+            decoupled_wrench = np.dot(lambda_full, np.concatenate([desired_force, desired_torque]))
+        c.torques = np.dot(c.J_full.T, decoupled_wrench) + raw_data.qfrc_bias[self.qvel_index]
+        c.torques += rs.nullspace_torques(c.mass_matrix, nullspace_matrix, c.initial_joint, c.joint_pos, c.joint_vel)
+        c.new_update = True
+        return c.torques
+
+
+class _GripperPlan:
+    """One simple gripper's joint indices and control range (robosuite's ``SimpleGripController``)."""
+
+    def __init__(self, part: Any) -> None:
+        self.part = part
+        ctrl_range = np.stack([part.actuator_min, part.actuator_max], axis=-1)
+        self.bias = 0.5 * (ctrl_range[:, 1] + ctrl_range[:, 0])
+        self.weight = 0.5 * (ctrl_range[:, 1] - ctrl_range[:, 0])
+
+    def command(self, raw_data: Any) -> np.ndarray:
+        c = self.part
+        if c.goal_qvel is None:
+            c.set_goal(np.zeros(c.control_dim))
+        c.joint_pos = np.array(raw_data.qpos[c.qpos_index])
+        c.joint_vel = np.array(raw_data.qvel[c.qvel_index])
+        c.new_update = False
+        desired_qvel = np.array(c.goal_qvel)
+        c.vels = self.bias + self.weight * desired_qvel if c.use_action_scaling else desired_qvel
+        c.new_update = True
+        return c.vels
+
+
+class _RobotPlan:
+    """Everything one robot's between-action substep reads, resolved against one simulation."""
+
+    def __init__(self, robot: Any, sim: Any) -> None:
+        osc = _robosuite().osc
+        self.arms: dict[str, _ArmPlan] = {}
+        self.grippers: dict[str, _GripperPlan] = {}
+        self.order: list[str] = []  # the enabled parts, in the composite controller's order
+        for name, part in robot.composite_controller.part_controllers.items():
+            if not robot._enabled_parts.get(name, False):
+                continue
+            self.order.append(name)
+            if type(part) is osc:
+                self.arms[name] = _ArmPlan(part, sim)
+            else:
+                self.grippers[name] = _GripperPlan(part)
+        ranges = sim.model.actuator_ctrlrange
+        self.actuators = {name: robot._ref_actuators_indexes_dict[name] for name in self.order}
+        self.low = {name: ranges[idx, 0] for name, idx in self.actuators.items()}
+        self.high = {name: ranges[idx, 1] for name, idx in self.actuators.items()}
+
+    def substep(self, raw_model: Any, raw_data: Any) -> None:
+        """robosuite's ``FixedBaseRobot.control(action, policy_step=False)`` for this robot."""
+        origins = {}
+        for name, arm in self.arms.items():  # CompositeController.update_state: each arm's base frame
+            origin_pos = np.array(raw_data.site_xpos[arm.base_id])
+            origin_ori = np.array(raw_data.site_xmat[arm.base_id].reshape([3, 3]))
+            arm.part.update_origin(origin_pos, origin_ori)
+            origins[name] = (origin_pos, origin_ori)
+        for name in self.order:
+            if name in self.arms:
+                applied = self.arms[name].torques(raw_model, raw_data, *origins[name])
+            else:
+                applied = self.grippers[name].command(raw_data)
+            raw_data.ctrl[self.actuators[name]] = np.clip(applied, self.low[name], self.high[name])
+
+
+def install_lean_control(env: Any) -> bool:
+    """Give ``env`` (a robosuite environment) the lean between-action substeps; False if it is not supported.
+
+    The plan (site ids, index arrays, control ranges, the controller objects) is rebuilt at every
+    new action, after robosuite's own substep, so it never holds a model or a controller that a
+    reset replaced.
+    """
+    if _unsupported_reason(env) is not None:
+        return False
+    stock_pre_action = type(env)._pre_action
+    plans: list[_RobotPlan] = []
+
+    def pre_action(self: Any, action: Any, policy_step: bool = False) -> None:
+        if policy_step:
+            stock_pre_action(self, action, policy_step)
+            plans[:] = [_RobotPlan(robot, self.sim) for robot in self.robots]
+            return
+        raw_model, raw_data = self.sim.model._model, self.sim.data._data
+        for plan in plans:
+            plan.substep(raw_model, raw_data)
+
+    env._pre_action = types.MethodType(pre_action, env)
+    return True
