@@ -133,8 +133,9 @@ class ViewMeanGP(Model):
             train = cells.train_inputs[0]
             self._train_view, self._train_offset, self._train_theta = train[:, :2], train[:, 2:4], train[:, 4:]
             noise = cells.likelihood.noise_covar.noise.reshape(-1)  # standardized binomial variances
-            K = cells.covar_module(train).to_dense() + torch.diag(noise)
-            self._L = torch.linalg.cholesky(K + 1e-8 * torch.eye(len(train), dtype=K.dtype))
+            K = cells.covar_module(train).to_dense()
+            K.diagonal().add_(noise).add_(1e-8)  # K + diag(noise) + 1e-8·I, without two more C × C matrices
+            self._L = torch.linalg.cholesky(K)
             self._mean = cells.mean_module.constant.detach().reshape(())
             residual = (cells.train_targets - self._mean).unsqueeze(-1)
             self._alpha = torch.cholesky_solve(residual, self._L).squeeze(-1)
@@ -183,16 +184,6 @@ class ViewMeanGP(Model):
     def _prior(self, theta_a: Tensor, theta_b: Tensor) -> Tensor:
         """Cov[J(θ_a), J(θ_b)] under the prior: (… × qa × 2), (… × qb × 2) → (… × qa × qb)."""
         return self._stationary_prior(theta_a.unsqueeze(-2) - theta_b.unsqueeze(-3))
-
-    def _prior_table(self, theta: Tensor, chunk: int = 256) -> Tensor:
-        """The prior covariance of J over a finite set (n × 2), computed once per distinct difference θ_a − θ_b.
-
-        On a grid the n² differences take few distinct values, so this is far cheaper than n² × M² terms.
-        """
-        delta = (theta.unsqueeze(1) - theta.unsqueeze(0)).reshape(-1, 2)
-        distinct, inverse = torch.unique(torch.round(delta * 1e9) / 1e9, dim=0, return_inverse=True)
-        values = torch.cat([self._stationary_prior(distinct[i : i + chunk]) for i in range(0, len(distinct), chunk)])
-        return values[inverse].reshape(len(theta), len(theta))
 
     def _whiten(self, a: Tensor) -> Tensor:
         """L⁻¹ aᵀ as rows: (… × q × C) → (… × q × C), one triangular solve for the whole batch."""
