@@ -240,3 +240,21 @@ def test_a_missing_picture_is_seen_by_the_browser(local_run, tmp_path) -> None:
     report = load_page(copy / "report.html", CHROMIUM)
     assert report.broken_images == [missing.name]
     assert any("ERR_FILE_NOT_FOUND" in error and missing.name in error for error in report.errors)
+
+
+def test_a_given_checkpoint_is_checked_against_its_digest(local_run, tmp_path) -> None:
+    """policy.checkpoint: a whole π0 is used as it is; one whose weights were edited is refused in one line."""
+    from vantage.pipeline.jobs import BaseJob
+
+    out, _ = local_run
+    pi0 = tmp_path / "pi0"
+    shutil.copytree(next((out / "policies").glob("pi0-*")), pi0)
+    cfg = config_from_dict({**TINY, "policy": {"checkpoint": str(pi0)}})
+    assert BaseJob(cfg, str(tmp_path / "run"), "unused-d0.hdf5").run() == str(pi0)
+    weights = pi0 / "weights.pt"
+    data = bytearray(weights.read_bytes())
+    data[len(data) // 2] ^= 0xFF  # one byte of the tensors, edited
+    weights.write_bytes(bytes(data))
+    with pytest.raises(VantageError, match="weights do not match the digest") as error:
+        BaseJob(cfg, str(tmp_path / "run"), "unused-d0.hdf5").run()
+    assert "\n" not in str(error.value)

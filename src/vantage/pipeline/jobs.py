@@ -162,6 +162,11 @@ class BaseJob:
             ckpt = read_checkpoint(cfg.policy.checkpoint)
             if ckpt.meta.get("base") is not None:
                 raise VantageError(f"policy.checkpoint {cfg.policy.checkpoint} is a fine-tune: give π0 itself")
+            if not checkpoint_intact(ckpt.path):
+                raise VantageError(
+                    f"policy.checkpoint {cfg.policy.checkpoint}: its weights do not match the digest in its "
+                    "policy.json (truncated or edited): restore the folder, or train π0 again with `vantage train`"
+                )
             return str(ckpt.path)
         key = base_key(cfg)
         out = run.policy("pi0", key)
