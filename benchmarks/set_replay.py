@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -78,11 +79,34 @@ def greedy_oracle(land: SetLandscape, size: int) -> list[Viewpoint]:
     return chosen
 
 
-def run_vantage_set(land: SetLandscape, size: int, seed: int, n_init: int, rounds: int, q: int) -> list[Viewpoint]:
+@dataclass(frozen=True)
+class SetArm:
+    """A vantage_set variant: each stage's fine-tunes (``n_init`` + ``rounds`` × ``q``) and how it begins."""
+
+    rounds: int
+    stage_start: str = "design"
+    n_init: int = 4
+    q: int = 4
+
+    @property
+    def stage_budget(self) -> int:
+        return self.n_init + self.rounds * self.q
+
+
+#: the headline arm (the Lift run's per-stage budget) and the cheaper variants measured beside it
+SET_ARMS = {
+    "vantage_set": SetArm(rounds=2),
+    "vantage_set, previous": SetArm(rounds=2, stage_start="previous"),
+    "vantage_set, 8 a stage": SetArm(rounds=1),
+    "vantage_set, 8 a stage, previous": SetArm(rounds=1, stage_start="previous"),
+}
+
+
+def run_vantage_set(land: SetLandscape, size: int, seed: int, arm: SetArm) -> list[Viewpoint]:
     """A whole vantage_set study; the final fine-tune's views (S of the last stage plus its choice)."""
-    budget = n_init + rounds * q
-    config = preset_config("vantage", strategy="vantage_set", set_size=size, stage_budget=budget, n_init=n_init,
-                           q=q, seed=seed, candidates=[m.as_list() for m in MOUNTS])  # fmt: skip
+    config = preset_config("vantage", strategy="vantage_set", set_size=size, stage_budget=arm.stage_budget,
+                           n_init=arm.n_init, q=arm.q, stage_start=arm.stage_start, seed=seed,
+                           candidates=[m.as_list() for m in MOUNTS])  # fmt: skip
     strategy = make_strategy(config)
     rng = np.random.default_rng([seed, 7])
     while views := strategy.ask():
@@ -99,11 +123,12 @@ def one_fine_tune_arm(strategy: str, size: int, seed: int) -> list[Viewpoint]:
     return make_strategy(config).ask()
 
 
-def replay(land: SetLandscape, size: int, seeds: int, n_init: int, rounds: int, q: int) -> dict:
+def replay(land: SetLandscape, size: int, seeds: int, arms: dict[str, SetArm]) -> dict:
     started = time.perf_counter()
-    scores: dict[str, list[float]] = {"vantage_set": [], "vr": [], "grid_set": []}
+    scores: dict[str, list[float]] = {name: [] for name in arms} | {"vr": [], "grid_set": []}
     for seed in range(seeds):
-        scores["vantage_set"].append(land.true(run_vantage_set(land, size, seed, n_init, rounds, q)))
+        for name, arm in arms.items():
+            scores[name].append(land.true(run_vantage_set(land, size, seed, arm)))
         scores["vr"].append(land.true(one_fine_tune_arm("vr", size, seed)))
         scores["grid_set"].append(land.true(one_fine_tune_arm("grid_set", size, seed)))
     oracle = land.true(greedy_oracle(land, size))
@@ -115,9 +140,20 @@ def replay(land: SetLandscape, size: int, seeds: int, n_init: int, rounds: int, 
         "median": {arm: round(float(np.median(v)), 4) for arm, v in scores.items()},
         "wins_over": {arm: int(np.sum(vs > np.array(v))) for arm, v in scores.items() if arm != "vantage_set"},
         "ties_with": {arm: int(np.sum(vs == np.array(v))) for arm, v in scores.items() if arm != "vantage_set"},
-        "finetunes": {"vantage_set": size * (n_init + rounds * q), "vr": 1, "grid_set": 1},
+        "finetunes": {**{name: size * arm.stage_budget for name, arm in arms.items()}, "vr": 1, "grid_set": 1},
+        "vs_headline": {name: _paired(scores[name], scores["vantage_set"]) for name in arms if name != "vantage_set"},
         "scores": {arm: [round(x, 4) for x in v] for arm, v in scores.items()},
         "seconds": round(time.perf_counter() - started, 1),
+    }
+
+
+def _paired(variant: list[float], headline: list[float]) -> dict[str, float | int]:
+    """Seeds where a variant's final set is better / worse than the headline arm's, and the median difference."""
+    diff = np.array(variant) - np.array(headline)
+    return {
+        "better": int((diff > 0).sum()),
+        "worse": int((diff < 0).sum()),
+        "median_diff": round(float(np.median(diff)), 4),
     }
 
 
@@ -142,6 +178,26 @@ def markdown(result: dict, command: str) -> str:
             f"{m['grid_set']:.3f} | {w['vr']}/{result['seeds']} (ties {t['vr']}) | "
             f"{w['grid_set']}/{result['seeds']} (ties {t['grid_set']}) |"
         )
+    variants = [name for name in result.get("arms", {}) if name != "vantage_set"]
+    if variants:
+        lines += [
+            "",
+            "Cheaper variants beside it, on the same seeds (`previous`: a stage after the first begins with the "
+            "4 best views of the stage before instead of its own design; `8 a stage`: 4 initial views and one round "
+            "of 4). Median true J, fine-tunes spent, and the seeds where the variant's set is better / worse than "
+            "`vantage_set`'s:",
+            "",
+            "| landscape | K | arm | fine-tunes | median J | vs `vantage_set`: better / worse | median difference |",
+            "|---|---:|---|---:|---:|---:|---:|",
+        ]
+        for r in result["replays"]:
+            lines.append(f"| {r['landscape']} | {r['size']} | `vantage_set` | {r['finetunes']['vantage_set']} | "
+                         f"{r['median']['vantage_set']:.3f} | | |")  # fmt: skip
+            for name in variants:
+                p = r["vs_headline"][name]
+                lines.append(f"| {r['landscape']} | {r['size']} | {name.removeprefix('vantage_set, ')} | "
+                             f"{r['finetunes'][name]} | {r['median'][name]:.3f} | {p['better']} / {p['worse']} | "
+                             f"{p['median_diff']:+.3f} |")  # fmt: skip
     lines += ["", f"Reproduce: `{command}` ({result['seconds']:.0f} s in one process, on a shared machine).", ""]
     return "\n".join(lines)
 
@@ -152,22 +208,28 @@ def main() -> None:
     parser.add_argument("--sizes", default="2,4")
     parser.add_argument("--landscapes", default=",".join(MODELS))
     parser.add_argument("--rollouts", type=int, default=4)
+    parser.add_argument("--variants", action=argparse.BooleanOptionalAction, default=True,
+                        help="also the cheaper vantage_set variants (8 fine-tunes a stage, stages begun where the "
+                        "last found value)")  # fmt: skip
     args = parser.parse_args()
     torch.set_num_threads(1)
     objective = lift_objective_views()
-    n_init, rounds, q = 4, 2, 4
+    arms = {
+        name: SET_ARMS[name] for name in ["vantage_set", *(n for n in SET_ARMS if n != "vantage_set" and args.variants)]
+    }
     started = time.perf_counter()
     replays = []
     for name in args.landscapes.split(","):
         land = SetLandscape(name, MODELS[name], objective, args.rollouts)
         for size in (int(k) for k in args.sizes.split(",")):
-            replays.append(replay(land, size, args.seeds, n_init, rounds, q))
+            replays.append(replay(land, size, args.seeds, arms))
             print(f"{name} K={size}: {replays[-1]['median']} oracle {replays[-1]['oracle']}", flush=True)
     result = {
         "seeds": args.seeds,
         "rollouts": args.rollouts,
         "objective_views": len(objective),
-        "stage_budget": n_init + rounds * q,
+        "stage_budget": SET_ARMS["vantage_set"].stage_budget,
+        "arms": {name: asdict(arm) | {"stage_budget": arm.stage_budget} for name, arm in arms.items()},
         "replays": replays,
         "seconds": round(time.perf_counter() - started, 1),
         "machine": machine(),

@@ -11,7 +11,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from per_view_landscapes import MODELS, lift_objective_views  # noqa: E402
-from set_replay import MOUNTS, SetLandscape, greedy_oracle, replay, run_vantage_set  # noqa: E402
+from set_replay import MOUNTS, SetArm, SetLandscape, greedy_oracle, replay, run_vantage_set  # noqa: E402
 from vantage.viewpoints import Viewpoint  # noqa: E402
 
 
@@ -33,10 +33,15 @@ def test_more_views_never_hurt_and_each_helps_the_views_near_it():
 def test_the_greedy_oracle_bounds_one_fine_tune_arms_and_the_replay_is_whole():
     land = _land()
     oracle = land.true(greedy_oracle(land, 2))
-    result = replay(land, 2, seeds=2, n_init=2, rounds=1, q=2)
+    small = SetArm(rounds=1, n_init=2, q=2)
+    arms = {"vantage_set": small, "vantage_set, previous": SetArm(rounds=1, n_init=2, q=2, stage_start="previous")}
+    result = replay(land, 2, seeds=2, arms=arms)
     assert result["oracle"] == round(oracle, 4)
-    assert all(len(v) == 2 for v in result["scores"].values())
+    assert set(result["scores"]) == {*arms, "vr", "grid_set"} and all(len(v) == 2 for v in result["scores"].values())
     assert max(max(v) for v in result["scores"].values()) <= oracle + 1e-9
-    views = run_vantage_set(land, 2, seed=0, n_init=2, rounds=1, q=2)
+    assert result["finetunes"]["vantage_set"] == 2 * 4
+    paired = result["vs_headline"]["vantage_set, previous"]
+    assert paired["better"] + paired["worse"] <= 2
+    views = run_vantage_set(land, 2, seed=0, arm=small)
     assert len(views) == 2 and len(set(views)) == 2 and set(views) <= set(MOUNTS)
-    assert views == run_vantage_set(land, 2, seed=0, n_init=2, rounds=1, q=2)  # seeded
+    assert views == run_vantage_set(land, 2, seed=0, arm=small)  # seeded

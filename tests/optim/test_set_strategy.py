@@ -1,5 +1,6 @@
 """Set strategies: vantage_set's stages (each θ fine-tuned with the views chosen so far), grid_set."""
 
+import itertools
 import json
 
 import numpy as np
@@ -53,6 +54,21 @@ def test_each_stage_extends_the_set_by_the_previous_stages_best():
     pool = strategy.final_pool(strategy.observations)
     assert pool == list(range(10, 15))  # the final choice is among the fine-tunes on K views
     assert strategy.ask() == []  # the budget of K stages is spent
+
+
+def test_a_stage_can_begin_with_the_best_views_of_the_stage_before():
+    """stage_start=previous: stage k's first n_init fine-tunes are stage k−1's best views, less the one S took."""
+    strategy = make_strategy(_set_config(stage_start="previous"))
+    history = _play(strategy)
+    stages = [history[i : i + 5] for i in range(0, 15, 5)]
+    for before, stage in itertools.pairwise(stages):
+        chosen = stage[0][0][-1]  # the view the stage before added to S
+        ranked = sorted(range(5), key=lambda i: (-before[i][2], i))
+        expected = [before[i][1] for i in ranked if before[i][1] != chosen][:3]
+        assert [view for _, view, _ in stage[:3]] == expected
+    fresh = _play(make_strategy(_set_config()))
+    assert [v for _, v, _ in fresh[5:8]] != [v for _, v, _ in history[5:8]]  # the default keeps its own design
+    assert [v for _, v, _ in fresh[:5]] == [v for _, v, _ in history[:5]]  # the first stage is the same
 
 
 def test_a_stage_ends_only_when_its_results_are_in_and_rounds_stop_at_its_end():
@@ -117,3 +133,21 @@ def test_a_set_study_through_the_cli_says_which_fine_tune_to_run(tmp_path, capsy
     assert sum(line.endswith(f"with {h:g},{v:g}") for line in status) == len(stage_two)
     best = json.loads(cli("study", "best", "--store", store, "--json"))
     assert best["id"] == stage_two[0]["id"] and best["finetune_views"] == stage_two[0]["finetune_views"]
+
+
+def test_stage_start_previous_through_the_cli(tmp_path, capsys):
+    store = str(tmp_path / "set.db")
+
+    def cli(*args: str) -> str:
+        assert main(list(args)) == 0
+        return capsys.readouterr().out
+
+    cli("study", "create", "--store", store, "--task", "Lift", "--strategy", "vantage_set", "--set-size", "2",
+        "--stage-budget", "3", "--init", "2", "--q", "3", "--candidates", "grid:5x3",
+        "--stage-start", "previous")  # fmt: skip
+    stage_one = json.loads(cli("study", "suggest", "--store", store, "--json"))
+    for s, successes in zip(stage_one, (1, 4, 3), strict=True):
+        cli("study", "observe", "--store", store, "--id", str(s["id"]), "--successes", str(successes), "--trials", "4")
+    stage_two = json.loads(cli("study", "suggest", "--store", store, "--json"))
+    assert all(s["context"] == [stage_one[1]["view"]] for s in stage_two)  # 4/4 joined S
+    assert [s["view"] for s in stage_two[:2]] == [stage_one[2]["view"], stage_one[0]["view"]]  # 3/4, then 1/4

@@ -64,6 +64,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     create.add_argument("--vr-views", type=int, help="views per fine-tune for --strategy vr or grid_set")
     create.add_argument("--set-size", type=int, help="K, the views --strategy vantage_set chooses (default 2)")
     create.add_argument("--stage-budget", type=int, help="fine-tunes per stage of --strategy vantage_set")
+    create.add_argument(
+        "--stage-start",
+        choices=["design", "previous"],
+        help="a later stage of vantage_set begins with its own design (default) or the stage before's best views",
+    )
     create.add_argument("--candidates", help="restrict to a finite set of views: grid67, grid:NxM or 'h,v;h,v;…'")
     create.add_argument(
         "--objective-views",
@@ -171,6 +176,7 @@ def _optimizer_config(args: argparse.Namespace):
         ("vr_views", args.vr_views),
         ("set_size", args.set_size),
         ("stage_budget", args.stage_budget),
+        ("stage_start", args.stage_start),
         ("selection", args.selection),
         ("model", args.model),
     ):

@@ -122,6 +122,11 @@ class StrategyConfig(BaseModel):
     )
     set_size: int = Field(2, ge=1, le=16, description="K, the views a set strategy chooses (vantage_set)")
     stage_budget: int | None = Field(None, ge=1, description="fine-tunes per stage of a set strategy (vantage_set)")
+    stage_start: Literal["design", "previous"] = Field(
+        "design",
+        description="how a set strategy's stage after the first begins: its own space-filling design of n_init "
+        "views, or the n_init best views of the stage before (vantage_set)",
+    )
 
     @field_validator("strategy")
     @classmethod
@@ -358,7 +363,15 @@ class VantageStrategy(Strategy):
             return views + self._design(start + len(views), remaining)
         return views + self._bo_batch(remaining, seed, extra_pending=views)
 
+    #: views that replace the initial design, in order (a set strategy's stage that begins where
+    #: the stage before found value); None: the configured design
+    initial_views: list[Viewpoint] | None = None
+
     def _design(self, start: int, n: int) -> list[Viewpoint]:
+        if self.initial_views is not None:
+            given = self.initial_views[start : start + n]
+            if len(given) == n:
+                return given
         nu = design_points(self.config.init, start + n, self.config.seed)[start:]
         return self._snap(unit_to_views(nu))
 
@@ -472,11 +485,14 @@ class VantageSetStrategy(Strategy):
     Stage k (k = 0 … K−1) gets ``stage_budget`` fine-tunes. Each scores a view θ by the success of π0
     fine-tuned on D0 ∪ D_S ∪ Dθ, S = {θ_1 … θ_k} the views the earlier stages chose; within the stage
     the search is ``vantage``'s (its own initial design of ``n_init`` views, then GP + q-UCB on that
-    stage's results). When its results are all in, the stage's choice (``selection``: best observed,
-    or the GP's) joins S. The result is the last stage's choice: one fine-tune on K views. A stage
-    never overlaps the next (asking at a stage's end before its results are in gives no views), so
-    S is fixed by the results alone and a reopened study rebuilds it exactly. Fine-tunes always
-    start from π0, never from an earlier stage's fine-tune.
+    stage's results); with ``stage_start="previous"`` a stage after the first begins instead with
+    the ``n_init`` best views of the stage before (a view that helped with S_{k−1} likely helps with
+    S_k too, unless it is the one S just took), so its first fine-tunes go where value was found.
+    When its results are all in, the stage's choice (``selection``: best observed, or the GP's)
+    joins S. The result is the last stage's choice: one fine-tune on K views. A stage never overlaps
+    the next (asking at a stage's end before its results are in gives no views), so S is fixed by
+    the results alone and a reopened study rebuilds it exactly. Fine-tunes always start from π0,
+    never from an earlier stage's fine-tune.
     """
 
     name = "vantage_set"
@@ -522,6 +538,13 @@ class VantageSetStrategy(Strategy):
     def _results_with(self, chosen: Sequence[Viewpoint]) -> list[Observation]:
         return [o for o in self.observations if o.context == tuple(chosen)]
 
+    def _best_of_stage(self, context: Sequence[Viewpoint], exclude: Sequence[Viewpoint]) -> list[Viewpoint]:
+        """The views of the stage whose fine-tunes trained on ``context``, best observed rate first
+        (ties: more trials, then earlier), less those in ``exclude``."""
+        results = [o for o in self._results_with(context) if o.view not in set(exclude)]
+        order = sorted(range(len(results)), key=lambda i: (-results[i].rate, -results[i].trials, i))
+        return [results[i].view for i in order]
+
     def _choose(self, results: Sequence[Observation]) -> int:
         from vantage.optim.selection import choose  # selection builds on this module
 
@@ -540,6 +563,8 @@ class VantageSetStrategy(Strategy):
             update={"strategy": "vantage", "seed": derived_seed(self.config.seed, 2, stage), "candidates": candidates}
         )
         search = VantageStrategy(config)
+        if stage > 0 and self.config.stage_start == "previous":
+            search.initial_views = self._best_of_stage(chosen[:-1], exclude=chosen)[: self.config.n_init]
         assert self.config.stage_budget is not None
         search.restore(self._results_with(chosen), self.pending, self.n_suggested - stage * self.config.stage_budget)
         return search
