@@ -116,8 +116,7 @@ class _ArmPlan:
         # update(): reference site pose, velocity and Jacobians (robosuite's get_site_jac*/xvel*).
         jacp = np.zeros((3, self.nv))
         jacr = np.zeros((3, self.nv))
-        mujoco.mj_jacSite(raw_model, raw_data, jacp, None, self.ref_id)
-        mujoco.mj_jacSite(raw_model, raw_data, None, jacr, self.ref_id)
+        mujoco.mj_jacSite(raw_model, raw_data, jacp, jacr, self.ref_id)  # each as robosuite's separate calls give
         c.ref_pos[:] = raw_data.site_xpos[self.ref_id]
         c.ref_ori_mat[:, :] = raw_data.site_xmat[self.ref_id].reshape([3, 3])
         c.ref_pos_vel[:] = np.dot(jacp, qvel)
@@ -141,17 +140,12 @@ class _ArmPlan:
         ori_error = rs.orientation_error(desired_world_ori, c.ref_ori_mat)
         position_error = desired_world_pos - c.ref_pos
         base_jacp = np.zeros((3, self.nv))
-        mujoco.mj_jacSite(raw_model, raw_data, base_jacp, None, self.base_id)
-        base_pos_vel = np.array(np.dot(base_jacp, qvel))
-        vel_pos_error = -(c.ref_pos_vel - base_pos_vel)
-        desired_force = np.multiply(np.array(position_error), np.array(c.kp[0:3])) + np.multiply(
-            vel_pos_error, c.kd[0:3]
-        )
         base_jacr = np.zeros((3, self.nv))
-        mujoco.mj_jacSite(raw_model, raw_data, None, base_jacr, self.base_id)
-        base_ori_vel = np.array(np.dot(base_jacr, qvel))
-        vel_ori_error = -(c.ref_ori_vel - base_ori_vel)
-        desired_torque = np.multiply(np.array(ori_error), np.array(c.kp[3:6])) + np.multiply(vel_ori_error, c.kd[3:6])
+        mujoco.mj_jacSite(raw_model, raw_data, base_jacp, base_jacr, self.base_id)
+        vel_pos_error = -(c.ref_pos_vel - np.dot(base_jacp, qvel))
+        desired_force = np.multiply(position_error, c.kp[0:3]) + np.multiply(vel_pos_error, c.kd[0:3])
+        vel_ori_error = -(c.ref_ori_vel - np.dot(base_jacr, qvel))
+        desired_torque = np.multiply(ori_error, c.kp[3:6]) + np.multiply(vel_ori_error, c.kd[3:6])
         lambda_full, lambda_pos, lambda_ori, nullspace_matrix = rs.opspace_matrices(
             c.mass_matrix, c.J_full, c.J_pos, c.J_ori
         )
