@@ -44,6 +44,25 @@ def write_failure(target: str | os.PathLike[str], exc: BaseException) -> Vantage
 
 
 @contextlib.contextmanager
+def disk_refusals_named(target: str | os.PathLike[str]) -> Iterator[None]:
+    """Within the block, a write the disk refuses (:func:`is_write_failure`) is one line naming ``target``."""
+    try:
+        yield
+    except OSError as exc:
+        if is_write_failure(exc):
+            raise write_failure(target, exc) from None
+        raise
+
+
+def make_parent(target: Path) -> None:
+    """Create ``target``'s folder (and its parents); a refusal is one line."""
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise VantageError(f"cannot create folder {target.parent}: {exc.strerror}") from None
+
+
+@contextlib.contextmanager
 def atomic_path(target: str | os.PathLike[str], suffix: str = ".tmp") -> Iterator[Path]:
     """Yield a temporary path in the target's folder; on success rename it onto ``target``.
 
@@ -52,21 +71,15 @@ def atomic_path(target: str | os.PathLike[str], suffix: str = ".tmp") -> Iterato
     On an exception the temporary file is removed and the target is left untouched.
     """
     target = Path(target)
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise VantageError(f"cannot create folder {target.parent}: {exc.strerror}") from None
+    make_parent(target)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=target.parent)
     os.close(fd)
     tmp = Path(tmp_name)
     try:
-        yield tmp
-        tmp.chmod(0o666 & ~_umask())  # mkstemp makes 0600; give the file the permissions open() would
-        os.replace(tmp, target)
-    except OSError as exc:
-        if is_write_failure(exc):
-            raise write_failure(target, exc) from None
-        raise
+        with disk_refusals_named(target):
+            yield tmp
+            tmp.chmod(0o666 & ~_umask())  # mkstemp makes 0600; give the file the permissions open() would
+            os.replace(tmp, target)
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
@@ -82,19 +95,13 @@ def atomic_dir(target: str | os.PathLike[str]) -> Iterator[Path]:
     target = Path(target)
     if target.exists():
         raise VantageError(f"{target}: already exists: write to a new folder or remove it first")
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise VantageError(f"cannot create folder {target.parent}: {exc.strerror}") from None
+    make_parent(target)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
     try:
-        yield tmp
-        tmp.chmod(0o777 & ~_umask())  # mkdtemp makes 0700; give the folder the permissions mkdir would
-        os.rename(tmp, target)
-    except OSError as exc:
-        if is_write_failure(exc):
-            raise write_failure(target, exc) from None
-        raise
+        with disk_refusals_named(target):
+            yield tmp
+            tmp.chmod(0o777 & ~_umask())  # mkdtemp makes 0700; give the folder the permissions mkdir would
+            os.rename(tmp, target)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

@@ -37,7 +37,7 @@ from tqdm import tqdm
 from vantage import protocols
 from vantage.errors import VantageError
 from vantage.execution import torch_threads
-from vantage.fileio import file_digest, is_write_failure, json_digest, write_failure, write_json
+from vantage.fileio import disk_refusals_named, file_digest, json_digest, make_parent, write_json
 from vantage.policies import get_family
 from vantage.policies.base import ObsSpec, Policy
 from vantage.policies.batches import batch_loader, infinite_batches, spec_of_dataset, training_dataset
@@ -121,28 +121,25 @@ def write_checkpoint(
     """Write weights (and optionally the optimizers' state and the training ``curves`` folder) and
     metadata (with the weights' digest) under a temporary name, then rename."""
     meta = {**meta, "weights_sha256": weights_digest(policy)}
-    out.parent.mkdir(parents=True, exist_ok=True)
+    make_parent(out)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
-        torch.save(policy.state_dict(), tmp / WEIGHTS)
-        meta["weights_file_sha256"] = file_digest(tmp / WEIGHTS)
-        if with_optimizer:
-            torch.save([o.state_dict() for o in policy.optimizers()], tmp / OPTIMIZER)
-            meta["optimizer_sha256"] = file_digest(tmp / OPTIMIZER)
-        if curves is not None and curves.exists():
-            shutil.move(curves, tmp / TENSORBOARD)
-        write_json(tmp / META, meta)
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
-            os.replace(out, old / out.name)
-            os.replace(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out)
-    except OSError as exc:
-        if is_write_failure(exc):
-            raise write_failure(out, exc) from None
-        raise
+        with disk_refusals_named(out):
+            torch.save(policy.state_dict(), tmp / WEIGHTS)
+            meta["weights_file_sha256"] = file_digest(tmp / WEIGHTS)
+            if with_optimizer:
+                torch.save([o.state_dict() for o in policy.optimizers()], tmp / OPTIMIZER)
+                meta["optimizer_sha256"] = file_digest(tmp / OPTIMIZER)
+            if curves is not None and curves.exists():
+                shutil.move(curves, tmp / TENSORBOARD)
+            write_json(tmp / META, meta)
+            if out.exists():
+                old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
+                os.replace(out, old / out.name)
+                os.replace(tmp, out)
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.replace(tmp, out)
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
