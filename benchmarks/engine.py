@@ -110,7 +110,7 @@ shared among the slots it served.
 |---:|---|---|---:|---:|---:|---:|---:|---|---:|
 {chr(10).join(rows)}
 
-Reproduce: `{command}` (writes `benchmarks/results/engine.json`).
+Reproduce: `{command}` (writes `benchmarks/results/{result["section"]}.json`).
 """
 
 
@@ -136,6 +136,7 @@ def main() -> None:
     parser.add_argument("--rollouts", type=int, default=4, help="per view")
     parser.add_argument("--horizon", type=int, help="steps per rollout (default: the task's)")
     parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--section", default="engine", help="BENCHMARKS.md section (and results file) to write")
     args = parser.parse_args()
     arms = [parse_arm(text) for text in args.arms.split(",")]
     source = CheckpointPolicy(str(ROOT / args.policy))
@@ -145,9 +146,10 @@ def main() -> None:
         "rollouts": args.rollouts,
         "repeats": args.repeats,
         "arms": measure(source, arms, args.rollouts, args.horizon, args.repeats),
+        "section": args.section,
         "machine": machine(),
     }
-    publish("engine", "engine.py", result, markdown, parser, args)
+    publish(args.section, "engine.py", result, markdown, parser, args)
 
 
 if __name__ == "__main__":

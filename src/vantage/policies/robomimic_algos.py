@@ -171,6 +171,9 @@ class RobomimicPolicy(Policy):
             ac_dim=spec.action_dim,
             device=self.device,
         )
+        # convolution weights in NHWC order: the same network, 6–9% faster training steps on a CPU
+        # (BENCHMARKS.md, "Policies: a training step's memory format"); the optimizer keeps its parameters
+        self.algo.nets.to(memory_format=torch.channels_last)
         self._epoch = 0
         self.reset()
 
