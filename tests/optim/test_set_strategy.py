@@ -107,12 +107,19 @@ def test_a_set_strategy_needs_its_stage_budget():
         StrategyConfig(strategy="vantage_set", stage_budget=3, set_size=0)
 
 
-def test_a_set_study_through_the_cli_says_which_fine_tune_to_run(tmp_path, capsys):
-    store = str(tmp_path / "set.db")
+@pytest.fixture
+def cli(capsys):
+    """Run ``vantage ARGS…`` in-process; its standard output (it must exit 0)."""
 
-    def cli(*args: str) -> str:
+    def run(*args: str) -> str:
         assert main(list(args)) == 0
         return capsys.readouterr().out
+
+    return run
+
+
+def test_a_set_study_through_the_cli_says_which_fine_tune_to_run(tmp_path, cli):
+    store = str(tmp_path / "set.db")
 
     cli("study", "create", "--store", store, "--task", "Lift", "--strategy", "vantage_set", "--set-size", "2",
         "--stage-budget", "2", "--init", "2", "--q", "2", "--candidates", "grid:5x3")  # fmt: skip
@@ -135,12 +142,8 @@ def test_a_set_study_through_the_cli_says_which_fine_tune_to_run(tmp_path, capsy
     assert best["id"] == stage_two[0]["id"] and best["finetune_views"] == stage_two[0]["finetune_views"]
 
 
-def test_stage_start_previous_through_the_cli(tmp_path, capsys):
+def test_stage_start_previous_through_the_cli(tmp_path, cli):
     store = str(tmp_path / "set.db")
-
-    def cli(*args: str) -> str:
-        assert main(list(args)) == 0
-        return capsys.readouterr().out
 
     cli("study", "create", "--store", store, "--task", "Lift", "--strategy", "vantage_set", "--set-size", "2",
         "--stage-budget", "3", "--init", "2", "--q", "3", "--candidates", "grid:5x3",
