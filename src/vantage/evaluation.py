@@ -268,7 +268,7 @@ class _Evaluator:
                 seed=settings["seed"],
                 image_size=settings["image_size"],
                 profile=settings["profile"],
-                control=settings.get("control", "lean"),
+                control=settings["control"],
             )
             for _ in range(settings["envs"])
         ]

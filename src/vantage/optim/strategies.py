@@ -364,7 +364,7 @@ class VantageStrategy(Strategy):
         return views + self._bo_batch(remaining, seed, extra_pending=views)
 
     #: views that replace the initial design, in order (a set strategy's stage that begins where
-    #: the stage before found value); None: the configured design
+    #: the stage before found value); None, or fewer than a design asks for: the configured design
     initial_views: list[Viewpoint] | None = None
 
     def _design(self, start: int, n: int) -> list[Viewpoint]:

@@ -121,15 +121,13 @@ class _ArmPlan:
         c.ref_ori_mat[:, :] = raw_data.site_xmat[self.ref_id].reshape([3, 3])
         c.ref_pos_vel[:] = np.dot(jacp, qvel)
         c.ref_ori_vel[:] = np.dot(jacr, qvel)
-        c.J_pos[:, :] = jacp.reshape((3, -1))[:, self.qvel_index]
-        c.J_ori[:, :] = jacr.reshape((3, -1))[:, self.qvel_index]
+        c.J_pos[:, :] = jacp[:, self.qvel_index]
+        c.J_ori[:, :] = jacr[:, self.qvel_index]
         c.J_full[:, :] = np.vstack([c.J_pos, c.J_ori])
         c.joint_pos = np.array(raw_data.qpos[self.qpos_index])
         c.joint_vel = np.array(qvel[self.qvel_index])
         mujoco.mj_fullM(raw_model, self.mass, raw_data.qM)
-        mass_matrix = np.reshape(self.mass, (len(qvel), len(qvel)))
-        c.mass_matrix = mass_matrix[self.qvel_index, :][:, self.qvel_index]
-        c.new_update = False
+        c.mass_matrix = self.mass[self.qvel_index, :][:, self.qvel_index]
         # run_controller()
         if c.input_ref_frame == "base":
             desired_world_pos = origin_pos + np.dot(origin_ori, c.goal_pos)
@@ -174,7 +172,6 @@ class _GripperPlan:
             c.set_goal(np.zeros(c.control_dim))
         c.joint_pos = np.array(raw_data.qpos[c.qpos_index])
         c.joint_vel = np.array(raw_data.qvel[c.qvel_index])
-        c.new_update = False
         desired_qvel = np.array(c.goal_qvel)
         c.vels = self.bias + self.weight * desired_qvel if c.use_action_scaling else desired_qvel
         c.new_update = True
