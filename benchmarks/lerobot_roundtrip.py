@@ -79,7 +79,7 @@ def markdown(result: dict, command: str) -> str:
         "## Data: LeRobot round trip",
         "",
         f"`{result['dataset']}` ({result['demos']} demos, {result['frames']} frames of {result['size']} px, "
-        f"{result['hdf5_mb']} MB as HDF5 with lzf), exported to a LeRobot v3.0 folder and imported back, "
+        f"{result['hdf5_mb']} MB as HDF5), exported to a LeRobot v3.0 folder and imported back, "
         "one process on a shared core. Errors are absolute differences of the frames in grey levels "
         "(0–255); every other array (actions, simulator states, rewards, dones, low-dim observations) "
         "is compared for equality.",

@@ -34,6 +34,12 @@ LOW_DIM_KEYS = ("robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos", "obj
 DEMO_KEYS = ("states", "actions", "rewards", "dones")
 ROBOSUITE_ENV_TYPE = 1  # robomimic's EnvType.ROBOSUITE_TYPE
 FORMAT_VERSION = 1
+#: images are deflate-compressed, one frame a chunk. Not LZF: h5py's bundled LZF leaves its hash table
+#: uninitialized (liblzf's ``INIT_HTAB 0``), so the same frames can compress to different bytes from one
+#: write to the next, and a dataset's bytes key every training made from it. Deflate writes the same bytes
+#: for the same frames; at level 4 it costs about 0.3 ms a frame more than LZF here and the files are
+#: about a third smaller.
+IMAGE_COMPRESSION = {"compression": "gzip", "compression_opts": 4}
 
 
 @contextmanager
@@ -54,6 +60,13 @@ def open_dataset(path: str | os.PathLike[str], mode: str = "r") -> Iterator[h5py
         raise VantageError(f"{path}: unreadable content ({_short(exc)}): regenerate or re-download it") from None
     finally:
         handle.close()
+
+
+def write_images(obs: h5py.Group, images: np.ndarray) -> None:
+    """Store a demo's camera frames (T, H, W, 3) uint8 as ``obs/agentview_image``, replacing any already there."""
+    if IMAGE_KEY in obs:
+        del obs[IMAGE_KEY]
+    obs.create_dataset(IMAGE_KEY, data=images, chunks=(1, *images.shape[1:]), **IMAGE_COMPRESSION)
 
 
 def _short(exc: BaseException) -> str:

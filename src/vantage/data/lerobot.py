@@ -51,6 +51,7 @@ from vantage.data.hdf5 import (
     read_mask,
     train_valid_split,
     validate,
+    write_images,
     write_masks,
 )
 from vantage.errors import VantageError
@@ -438,7 +439,7 @@ def import_lerobot(
             images = frames_of(episode, rows)
             if size is not None:
                 images = _square(images, size)
-            obs.create_dataset(IMAGE_KEY, data=images, compression="lzf", chunks=(1, *images.shape[1:]))
+            write_images(obs, images)
             _write_low_dim(obs, rows, features, state_keys)
             if "next.reward" in rows.column_names:
                 group.create_dataset("rewards", data=_column(rows, "next.reward"))

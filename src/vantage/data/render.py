@@ -22,12 +22,12 @@ import numpy as np
 from vantage import protocols
 from vantage.data.hdf5 import (
     FORMAT_VERSION,
-    IMAGE_KEY,
     demo_names,
     env_args,
     open_dataset,
     read_mask,
     validate,
+    write_images,
     write_masks,
 )
 from vantage.errors import VantageError
@@ -218,10 +218,7 @@ def render_dataset(
             _copy_subset(src, dst, names)
         data = dst["data"]
         for name in names:
-            obs = dst["data"][name].require_group("obs")
-            if IMAGE_KEY in obs:
-                del obs[IMAGE_KEY]
-            obs.create_dataset(IMAGE_KEY, data=images[name], compression="lzf", chunks=(1, size, size, 3))
+            write_images(dst["data"][name].require_group("obs"), images[name])
             dst["data"][name].attrs["vantage_view"] = view.as_list()
         data.attrs["vantage_views"] = json.dumps([view.as_list()])
         data.attrs["vantage_render_key"] = key
