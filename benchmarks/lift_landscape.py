@@ -7,22 +7,31 @@ reused by key and the rest is filled in. The result, view → (successes, trials
 ``benchmarks/landscapes/<name>.json`` for ``benchmarks/landscape_replay.py`` and, since format version 2
 (each record also holds its counts per objective view), for ``benchmarks/composite_replay.py``.
 
+A whole landscape takes many CPU hours, more than one sitting, and a run folder may not outlive its
+machine. So each view's record goes, as soon as it is measured, to ``<name>.partial.json`` beside the
+result (commit it between sittings): a later sitting measures only the views it lacks, provided the
+settings the counts depend on (the fingerprint below) are the same; the partial file is removed when
+the landscape is whole.
+
     .venv/bin/python benchmarks/lift_landscape.py [--config configs/lift_cpu_table1.yaml] [--out runs/lift_cpu_table1]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
+from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
 from _report import ROOT, machine, reproduce_command, update_section
+from vantage import protocols
 from vantage.execution import make_executor
 from vantage.fileio import write_json
-from vantage.pipeline.artifacts import RunDir, view_name
-from vantage.pipeline.config import load_config
+from vantage.pipeline.artifacts import RunDir, content_key, view_name
+from vantage.pipeline.config import RunConfig, load_config
 from vantage.pipeline.jobs import BaseJob, CandidateJob, DemosJob, execute
 from vantage.pipeline.run import run_single
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
@@ -30,11 +39,44 @@ from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
 LANDSCAPES = ROOT / "benchmarks" / "landscapes"
 
 
-def work_minutes_per_candidate(run: RunDir, n_views: int) -> dict[str, float]:
-    """Median minutes of one candidate's work in the run folder's log: render Dθ, fine-tune, evaluate."""
+def landscape_fingerprint(cfg: RunConfig) -> str:
+    """What a view's recorded counts depend on, free of paths: the config less how work is spread
+    (execution, lockstep environments) and what the study searches, π0's weights when π0 is a given
+    checkpoint, the fine-tune settings and every artifact kind's protocol version."""
+    from vantage.training import read_checkpoint
+
+    settings = cfg.model_dump(mode="json", exclude={"name": True, "execution": True, "study": True,
+                                                    "compare": True, "evaluation": {"envs"}})  # fmt: skip
+    if cfg.policy.checkpoint:
+        settings["policy"]["checkpoint"] = read_checkpoint(cfg.policy.checkpoint).meta["weights_sha256"]
+    protocol = [part for kind in protocols.PROTOCOLS for part in protocols.key_parts(kind)]
+    return content_key(settings, cfg.finetune_settings().model_dump(mode="json"), *protocol)
+
+
+def recorded_so_far(path: Path, fingerprint: str) -> dict:
+    """The partial landscape of earlier sittings (``views`` and ``work``), empty when there is none."""
+    if not path.exists():
+        return {"fingerprint": fingerprint, "views": [], "work": []}
+    partial = json.loads(path.read_text())
+    if partial.get("fingerprint") != fingerprint:
+        raise SystemExit(
+            f"{path.name} was recorded under other settings (config, π0 or protocol): "
+            "delete it to record the landscape again from the start"
+        )
+    return partial
+
+
+def merged_work(earlier: list[dict], run: RunDir) -> list[dict]:
+    """The candidates' logged work of earlier sittings and of this run folder, each piece once."""
+    seen = {(w["kind"], w["key"]) for w in earlier}
+    return earlier + [w for w in run.work() if (w["kind"], w["key"]) not in seen]
+
+
+def work_minutes_per_candidate(work: list[dict], n_views: int) -> dict[str, float]:
+    """Median minutes of one candidate's logged work: render Dθ, fine-tune, evaluate."""
     kinds: dict[str, list[float]] = {"render": [], "finetune": [], "evaluate": []}
     d0_file = f"{view_name(DEFAULT_VIEW)}.hdf5"  # D0's render is shared, not a candidate's
-    for line in run.work():
+    for line in work:
         if line["kind"] == "render" and line["key"].rsplit("/", 1)[-1] != d0_file:
             kinds["render"].append(line["seconds"])
         elif line["kind"] == "finetune" and len(line.get("views", [])) == 1:
@@ -65,27 +107,38 @@ def main() -> None:
     if not candidates:
         raise SystemExit(f"{args.config}: study.optimizer.candidates is empty: the landscape needs a finite view set")
     run_dir = str((ROOT / args.out).resolve())
+    partial_path = LANDSCAPES / f"{args.name}.partial.json"
+    partial = recorded_so_far(partial_path, landscape_fingerprint(cfg))
+    views = [Viewpoint(h, v) for h, v in candidates]
+    done = {tuple(r["view"]): r for r in partial["views"]}
+    todo = [view for view in views if tuple(view.as_list()) not in done]
+    print(f"{len(done)} of {len(views)} views recorded in earlier sittings, {len(todo)} to measure")
     started = time.perf_counter()
-    with make_executor(cfg.execution) as executor:
-        d0 = run_single(executor, DemosJob(cfg, run_dir, cfg.execution.workers), "demonstrations + D0")
-        base = run_single(executor, BaseJob(cfg, run_dir, d0), "π0")
-        views = [Viewpoint(h, v) for h, v in candidates]
-        jobs = [CandidateJob(cfg, run_dir, base, d0, (view,)) for view in views]
-        records: list[dict | None] = [None] * len(jobs)
-        for outcome in tqdm(executor.run(execute, jobs), total=len(jobs), desc="landscape", unit="view"):
-            if not outcome.ok:
-                raise SystemExit(f"view {views[outcome.index]}: {outcome.error}")
-            value = outcome.value
-            records[outcome.index] = {
-                "view": views[outcome.index].as_list(),
-                "successes": value["successes"],
-                "trials": value["trials"],
-                "per_view": [
-                    {"view": r["view"], "successes": r["successes"], "trials": r["trials"]} for r in value["per_view"]
-                ],
-            }
+    if todo:
+        with make_executor(cfg.execution) as executor:
+            d0 = run_single(executor, DemosJob(cfg, run_dir, cfg.execution.workers), "demonstrations + D0")
+            base = run_single(executor, BaseJob(cfg, run_dir, d0), "π0")
+            jobs = [CandidateJob(cfg, run_dir, base, d0, (view,)) for view in todo]
+            for outcome in tqdm(executor.run(execute, jobs), total=len(jobs), desc="landscape", unit="view"):
+                if not outcome.ok:
+                    raise SystemExit(f"view {todo[outcome.index]}: {outcome.error}")
+                value = outcome.value
+                record = {
+                    "view": todo[outcome.index].as_list(),
+                    "successes": value["successes"],
+                    "trials": value["trials"],
+                    "per_view": [
+                        {"view": r["view"], "successes": r["successes"], "trials": r["trials"]}
+                        for r in value["per_view"]
+                    ],
+                }
+                done[tuple(record["view"])] = record
+                work = merged_work(partial["work"], RunDir(run_dir))
+                partial = {**partial, "views": list(done.values()), "work": work}
+                write_json(partial_path, partial)  # atomic: a kill loses at most the views in flight
+    records = [done[tuple(view.as_list())] for view in views]
     ev = cfg.evaluation
-    per = work_minutes_per_candidate(RunDir(run_dir), len(ev.objective_views()))
+    per = work_minutes_per_candidate(partial["work"], len(ev.objective_views()))
     landscape = {
         "format": "vantage-landscape",
         "version": 2,  # 2: each view's record also holds its per-view counts (1: the sums only)
@@ -102,6 +155,7 @@ def main() -> None:
         "views": records,
     }
     path = write_json(LANDSCAPES / f"{args.name}.json", landscape)
+    partial_path.unlink(missing_ok=True)
     cost = ", ".join(f"{k} {v:g} min" for k, v in per.items())
     update_section(
         f"landscape_{args.name}",

@@ -2,7 +2,7 @@
 
 Runs the command in a fresh run folder as a subprocess (what ``make demo`` does) and samples the
 resident memory of its whole process tree (the run, its worker processes and their children)
-every half second; peak = the largest sum seen. Targets (issue #7): ≤ 20 minutes, ≤ 8 GB.
+every half second; peak = the largest sum seen. Targets: ≤ 15 minutes on 2 CPU cores, ≤ 8 GB.
 Afterwards (not timed) π0 and every fine-tune are evaluated at the default view with
 ``--default-rollouts`` rollouts each, the same scenes for all: does a fine-tune keep what π0 knew?
 
@@ -28,7 +28,7 @@ from vantage.pipeline.results import wilson_interval
 from vantage.pipeline.run_results import load_results
 from vantage.viewpoints import DEFAULT_VIEW
 
-WALL_TARGET_MIN = 20.0
+WALL_TARGET_MIN = 15.0
 MEMORY_TARGET_GB = 8.0
 
 

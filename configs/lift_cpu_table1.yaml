@@ -14,6 +14,9 @@ demos:
 policy:
   family: bc
   preset: cpu
+  # π0 as this config's own train step makes it (checkpoints/README.md: how, and the numbers it scores);
+  # delete the line to train it again here (about an hour on one core)
+  checkpoint: checkpoints/lift_bc_cpu_faces50
 # every fine-tune: the BC cpu preset's fine-tune settings (warm-up + cosine, 3 epochs ≈ 1770 steps here)
 finetune: {}
 evaluation:

@@ -34,7 +34,7 @@ def test_quickstart_budget_and_views() -> None:
     (entry,) = cfg.entries()
     assert entry.strategy == "vantage"
     assert cfg.rounds_of(entry) == 1 + cfg.study.rounds
-    assert [cfg.batch_size(entry, r) for r in range(cfg.rounds_of(entry))] == [3, 3]
+    assert [cfg.batch_size(entry, r) for r in range(cfg.rounds_of(entry))] == [2, 2, 2]  # two workers, two at a time
     assert len(cfg.evaluation.objective_views()) == 8
 
 

@@ -109,9 +109,22 @@ def preflight(cfg: RunConfig) -> None:
     if cfg.demos.source and not Path(cfg.demos.source).is_file():
         raise VantageError(f"demos.source {cfg.demos.source}: no such file: give a robomimic HDF5 dataset")
     if cfg.policy.checkpoint:
-        from vantage.training import read_checkpoint
+        check_checkpoint_fits(cfg)
 
-        read_checkpoint(cfg.policy.checkpoint)
+
+def check_checkpoint_fits(cfg: RunConfig) -> None:
+    """A given π0 must have seen the images the run will draw: its image size and render profile."""
+    from vantage.sim.meshes import ROBOSUITE_PROFILE
+    from vantage.training import read_checkpoint
+
+    spec = read_checkpoint(cfg.policy.checkpoint).meta.get("spec") or {}
+    size, profile = spec.get("image_size", cfg.image_size), spec.get("render_profile", ROBOSUITE_PROFILE)
+    if (size, profile) != (cfg.image_size, cfg.render_profile):
+        raise VantageError(
+            f"policy.checkpoint {cfg.policy.checkpoint} was trained on {size} px images of render profile "
+            f"{profile!r}, the run draws {cfg.image_size} px {cfg.render_profile!r}: set image_size: {size} and "
+            f"render_profile: {profile}"
+        )
 
 
 def _start(run: RunDir, cfg: RunConfig, resume: bool, recompute_stale: bool) -> tuple[str, list[dict[str, Any]]]:

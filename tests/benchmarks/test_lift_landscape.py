@@ -1,0 +1,59 @@
+"""The landscape recorder's resume across sittings: what a view's counts depend on, and nothing else."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from lift_landscape import landscape_fingerprint, merged_work, recorded_so_far  # noqa: E402
+from vantage.pipeline.artifacts import RunDir  # noqa: E402
+from vantage.pipeline.config import config_from_dict, load_config  # noqa: E402
+
+
+def test_the_fingerprint_follows_what_the_counts_depend_on() -> None:
+    base = {"evaluation": {"views": "0,0;30,0", "rollouts": 2}}
+    plain = landscape_fingerprint(config_from_dict(base))
+    spread = {**base, "execution": {"workers": 1}, "name": "other", "study": {"n_init": 3}}
+    assert landscape_fingerprint(config_from_dict(spread)) == plain  # how work is spread changes no count
+    for changes in (
+        {"evaluation": {"views": "0,0;30,0", "rollouts": 3}},
+        {"finetune": {"epochs": 1}},
+        {"render_profile": "full"},
+        {"demos": {"episodes": 7}},
+        {"seed": 1},
+    ):
+        assert landscape_fingerprint(config_from_dict({**base, **changes})) != plain, changes
+
+
+def test_a_given_pi0_counts_by_its_weights_not_its_folder(tmp_path) -> None:
+    import shutil
+
+    cfg = load_config(ROOT / "configs/lift_cpu_table1.yaml")
+    shipped = ROOT / cfg.policy.checkpoint
+    copy = tmp_path / "elsewhere"
+    shutil.copytree(shipped, copy)
+    at = lambda path: cfg.model_copy(update={"policy": cfg.policy.model_copy(update={"checkpoint": str(path)})})  # noqa: E731
+    assert landscape_fingerprint(at(shipped)) == landscape_fingerprint(at(copy))
+
+
+def test_an_earlier_sittings_records_are_kept_only_under_the_same_fingerprint(tmp_path) -> None:
+    path = tmp_path / "lift.partial.json"
+    assert recorded_so_far(path, "abc") == {"fingerprint": "abc", "views": [], "work": []}
+    path.write_text(json.dumps({"fingerprint": "abc", "views": [{"view": [0, 0]}], "work": []}))
+    assert recorded_so_far(path, "abc")["views"] == [{"view": [0, 0]}]
+    with pytest.raises(SystemExit, match="recorded under other settings"):
+        recorded_so_far(path, "xyz")
+
+
+def test_logged_work_is_merged_once(tmp_path) -> None:
+    run = RunDir(tmp_path)
+    lines = [{"kind": "render", "key": "a", "seconds": 1.0}, {"kind": "finetune", "key": "b", "seconds": 2.0}]
+    run.work_log.write_text("".join(json.dumps(w) + "\n" for w in lines))
+    assert merged_work(lines[:1], run) == lines
+    assert merged_work(lines, run) == lines

@@ -1,0 +1,47 @@
+"""The π0 the quickstart ships: whole, a π0, fitting the quickstart's images, and refused when edited."""
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from vantage.errors import VantageError
+from vantage.pipeline.config import load_config
+from vantage.pipeline.jobs import BaseJob
+from vantage.pipeline.run import check_checkpoint_fits
+from vantage.training import checkpoint_intact, read_checkpoint
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def quickstart_config():
+    cfg = load_config(ROOT / "configs/quickstart.yaml")
+    shipped = ROOT / cfg.policy.checkpoint  # the config names it from the repository root, where `make demo` runs
+    return cfg.model_copy(update={"policy": cfg.policy.model_copy(update={"checkpoint": str(shipped)})})
+
+
+def test_the_quickstart_ships_a_whole_pi0_that_fits_its_images():
+    cfg = quickstart_config()
+    ckpt = read_checkpoint(cfg.policy.checkpoint)
+    assert checkpoint_intact(ckpt.path) and ckpt.meta["base"] is None
+    assert (ckpt.meta["family"], ckpt.meta["preset"]) == (cfg.policy.family, cfg.policy.preset)
+    check_checkpoint_fits(cfg)
+    other = cfg.model_copy(update={"image_size": 64})
+    with pytest.raises(VantageError, match="trained on 84 px images of render profile 'faces50'") as error:
+        check_checkpoint_fits(other)
+    assert "set image_size: 84" in str(error.value) and "\n" not in str(error.value)
+
+
+def test_an_edited_copy_of_the_shipped_pi0_is_refused(tmp_path):
+    cfg = quickstart_config()
+    copy = tmp_path / "pi0"
+    shutil.copytree(cfg.policy.checkpoint, copy)
+    cfg = cfg.model_copy(update={"policy": cfg.policy.model_copy(update={"checkpoint": str(copy)})})
+    assert BaseJob(cfg, str(tmp_path / "run"), "unused-d0.hdf5").run() == str(copy)
+    weights = copy / "weights.pt"
+    data = bytearray(weights.read_bytes())
+    data[-100] ^= 0x01  # one bit of the last tensor
+    weights.write_bytes(bytes(data))
+    with pytest.raises(VantageError, match="weights do not match the digest") as error:
+        BaseJob(cfg, str(tmp_path / "run"), "unused-d0.hdf5").run()
+    assert "\n" not in str(error.value)
