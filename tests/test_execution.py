@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 from pydantic import ValidationError
 
+from vantage.errors import VantageError
 from vantage.execution import (
     ExecutionConfig,
     JobOutcome,
@@ -256,6 +257,38 @@ def test_map_ordered_passes_a_failure_to_the_caller(workers: int) -> None:
 
     with pytest.raises(ValueError, match="negative item -1"):
         map_ordered(Offset.add, [1, -1, 2], partial(Offset, 0), workers=workers, progress=False)
+
+
+def die_once_at(marks: str, state: Offset, x: int) -> int:
+    """Kill this worker process at item ``x`` the first time it is seen (a mark file remembers), then add."""
+    mark = Path(marks) / str(x)
+    if x in (2, 5) and not mark.exists():
+        mark.touch()
+        os._exit(1)  # as a segfault or the out-of-memory killer would: no exception, no result
+    return x + state.offset
+
+
+def test_map_ordered_survives_a_dead_worker_and_gives_every_result_once(tmp_path: Path) -> None:
+    """A worker that dies mid-item must not hang the map (a multiprocessing.Pool waits for it forever):
+    the workers start again and the unfinished items, the dead one's included, run once more."""
+    from functools import partial
+
+    items = list(range(8))
+    results = map_ordered(partial(die_once_at, str(tmp_path)), items, partial(Offset, 10), workers=2, progress=False)
+    assert results == [x + 10 for x in items]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["2", "5"]  # both deaths happened
+
+
+def test_map_ordered_stops_with_one_line_when_workers_keep_dying() -> None:
+    from functools import partial
+
+    with pytest.raises(VantageError, match="rendering: worker processes died twice in a row") as error:
+        map_ordered(exit_in_state, [1, 2, 3], partial(Offset, 0), workers=2, desc="rendering", progress=False)
+    assert "\n" not in str(error.value)
+
+
+def exit_in_state(state: Offset, x: int) -> int:
+    os._exit(x)
 
 
 def test_map_ordered_limits_threads_in_process_and_restores_them() -> None:

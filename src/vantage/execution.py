@@ -27,7 +27,6 @@ from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass
-from functools import partial
 from typing import TYPE_CHECKING, Any, Generic, Literal, Self, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -41,6 +40,8 @@ if TYPE_CHECKING:
 J = TypeVar("J")
 R = TypeVar("R")
 S = TypeVar("S")
+
+logger = logging.getLogger(__name__)
 
 
 class ExecutionConfig(BaseModel):
@@ -184,6 +185,7 @@ def map_ordered(
     ``functools.partial`` of them). The bar counts ``weight(item)`` per item (default 1) and shows
     ``postfix(results so far)``. An exception in ``work`` stops the map and reaches the caller; the
     state's ``close()``, if it has one, is called in this process (worker processes end with the pool).
+    A worker process that dies is replaced and its unfinished items run again (:func:`_map_in_processes`).
     """
     if workers < 1:
         raise VantageError(f"--workers {workers}: give at least 1")
@@ -208,13 +210,65 @@ def map_ordered(
                     if callable(getattr(local, "close", None)):
                         local.close()
         elif items:
-            context = multiprocessing.get_context("spawn")
-            with context.Pool(min(workers, len(items)), initializer=_start_process, initargs=(state,)) as pool:
-                for index, result in pool.imap_unordered(partial(_apply_in_process, work), enumerate(items)):
-                    record(index, result)
+            _map_in_processes(work, items, state, workers, record, done, desc or "a map")
     finally:
         bar.close()
     return [done[i] for i in range(len(items))]
+
+
+def _map_in_processes(
+    work: Callable[[S, J], R],
+    items: Sequence[J],
+    state: Callable[[], S],
+    workers: int,
+    record: Callable[[int, R], None],
+    done: Mapping[int, R],
+    what: str,
+) -> None:
+    """``map_ordered``'s spawned workers: ``record(index, result)`` for each item as it finishes.
+
+    A worker that dies (a native crash, the kernel's out-of-memory killer) takes its item with it;
+    a ``multiprocessing.Pool`` would then wait for that item forever. Here the workers are started
+    again and the unfinished items handed out anew (a result depends on its item alone, so a retry
+    gives what the lost try would have), as long as the workers keep finishing items: two deaths in a
+    row with nothing finished between them are a one-line error. An exception in ``work``, or
+    Ctrl-C, stops the workers at once instead of letting the queued items run.
+    """
+    context = multiprocessing.get_context("spawn")
+    fruitless = 0  # starts in a row that finished nothing
+    while True:
+        pending = [i for i in range(len(items)) if i not in done]
+        pool = ProcessPoolExecutor(
+            min(workers, len(pending)), mp_context=context, initializer=_start_process, initargs=(state,)
+        )
+        try:
+            futures = [pool.submit(_apply_in_process, work, (i, items[i])) for i in pending]
+            for future in as_completed(futures):
+                record(*future.result())
+        except BrokenProcessPool as exc:
+            _terminate(pool)
+            fruitless = fruitless + 1 if len(done) == len(items) - len(pending) else 0
+            if fruitless == 2:
+                raise VantageError(
+                    f"{what}: worker processes died twice in a row without finishing an item (a native "
+                    "crash or the out-of-memory killer): rerun with fewer workers, or look for the crash"
+                ) from exc
+            logger.warning("%s: a worker process died; starting the workers again for %d unfinished items",
+                           what, len(items) - len(done))  # fmt: skip
+            continue
+        except BaseException:
+            _terminate(pool)
+            raise
+        pool.shutdown()
+        return
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    """Shut ``pool`` down without waiting for its queued work, and kill its workers."""
+    processes = list(pool._processes.values())  # no public handle on the workers before Python 3.14
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
 
 
 class Executor(ABC):
@@ -309,10 +363,7 @@ class LocalExecutor(Executor):
         """Shut the pool down without waiting and kill its workers."""
         pool, self._pool = self._pool, None
         if pool is not None:
-            processes = list(pool._processes.values())  # no public handle on the workers before Python 3.14
-            pool.shutdown(wait=False, cancel_futures=True)
-            for process in processes:
-                process.terminate()
+            _terminate(pool)
 
     def close(self) -> None:
         """Cancel queued jobs, wait for running ones, and stop the worker processes."""
