@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import subprocess
 import sys
 import tempfile
@@ -73,12 +74,48 @@ def _count(c: dict[str, int]) -> str:
     return f"{c['successes']}/{c['trials']} [{100 * low:.0f}, {100 * high:.0f}]"
 
 
+def quickstart_section(record: dict, command: str, default_rollouts: int) -> str:
+    """BENCHMARKS.md's section from the measured record (``--section-only`` rewrites it from the file)."""
+    work = ", ".join(f"{k} {v['count']}× {v['seconds'] / 60:.1f} min" for k, v in record["work"].items())
+    wall_min = record["wall_s"] / 60
+    ok_wall = "meets" if wall_min <= WALL_TARGET_MIN else "misses"
+    ok_mem = "meets" if record["peak_rss_gb"] <= MEMORY_TARGET_GB else "misses"
+    selected = f"{record['selected_over_views'] or 0:.1%} at {record['selected_view']}"
+    cells = [
+        f"{wall_min:.1f} min ({ok_wall} ≤ {WALL_TARGET_MIN:g} min)",
+        f"{record['peak_rss_gb']:.2f} GB ({ok_mem} ≤ {MEMORY_TARGET_GB:g} GB)",
+        str(record["fine_tunes"]),
+        f"{record['base_over_views']:.1%}",
+        selected,
+    ]
+    at_default = record["default_view"]
+    return f"""## Quickstart end to end (`make demo`)
+
+`{command}` runs `vantage run {record["config"]}` in a fresh folder
+({record["machine"]["cpu_count"]} shared CPU cores, no GPU) and samples the memory of its whole process tree.
+
+| wall time | peak memory (process tree RSS) | fine-tunes | π0 over the final views | selected policy, same views |
+|---|---|---|---|---|
+| {" | ".join(cells)} |
+
+Work done (summed over worker processes, which run side by side): {work}.
+
+At the default view ({default_rollouts} rollouts each, scene seed 0, 95% Wilson interval), π0:
+{_count(at_default["base"])}; its fine-tunes: {", ".join(_count(c) for c in at_default["fine_tunes"])}.
+"""
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", default="configs/quickstart.yaml")
     parser.add_argument("--keep", help="run folder to keep (default: a temporary one)")
     parser.add_argument("--default-rollouts", type=int, default=20, help="π0 and each fine-tune at (0, 0)")
+    parser.add_argument("--section-only", action="store_true", help="rewrite BENCHMARKS.md from the last record")
     args = parser.parse_args()
+    if args.section_only:
+        record = json.loads((RESULTS / "quickstart.json").read_text())
+        update_section("quickstart", quickstart_section(record, record["command"], args.default_rollouts))
+        return
     config = ROOT / args.config
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(args.keep) if args.keep else Path(tmp) / "run"
@@ -97,35 +134,11 @@ def main() -> None:
         "selected_over_views": best.views.mean if best else None,
         "selected_view": [list(v) for v in strategy.best.views] if strategy.best else None,
         "default_view": {"base": at_default[0], "fine_tunes": at_default[1:]},
+        "command": reproduce_command("quickstart.py", parser, args),
         "machine": machine(),
     }
     write_json(RESULTS / "quickstart.json", record)
-    work = ", ".join(f"{k} {v.count}× {v.seconds / 60:.1f} min" for k, v in results.work.items())
-    wall_min = m["wall_s"] / 60
-    ok_wall = "meets" if wall_min <= WALL_TARGET_MIN else "misses"
-    ok_mem = "meets" if m["peak_rss_gb"] <= MEMORY_TARGET_GB else "misses"
-    selected = f"{record['selected_over_views'] or 0:.1%} at {record['selected_view']}"
-    cells = [
-        f"{wall_min:.1f} min ({ok_wall} ≤ {WALL_TARGET_MIN:g} min)",
-        f"{m['peak_rss_gb']:.2f} GB ({ok_mem} ≤ {MEMORY_TARGET_GB:g} GB)",
-        str(record["fine_tunes"]),
-        f"{base['views']['mean']:.1%}",
-        selected,
-    ]
-    markdown = f"""## Quickstart end to end (`make demo`)
-
-`{reproduce_command("quickstart.py", parser, args)}` runs `vantage run {args.config}` in a fresh folder
-({record["machine"]["cpu_count"]} shared CPU cores, no GPU) and samples the memory of its whole process tree.
-
-| wall time | peak memory (process tree RSS) | fine-tunes | base π0 over the objective views | selected policy |
-|---|---|---|---|---|
-| {" | ".join(cells)} |
-
-Work done (summed over worker processes, which run side by side): {work}.
-
-At the default view ({args.default_rollouts} rollouts each, scene seed 0, 95% Wilson interval), π0:
-{_count(at_default[0])}; its fine-tunes: {", ".join(_count(c) for c in at_default[1:])}.
-"""
+    markdown = quickstart_section(record, reproduce_command("quickstart.py", parser, args), args.default_rollouts)
     update_section("quickstart", markdown)
     print(markdown)
 

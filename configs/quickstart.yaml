@@ -24,7 +24,8 @@ evaluation:
   rollouts: 2
   horizon: 130            # the task's is 200; this π0's successful rollouts end within 120 steps
   dynamic: true           # the final evaluation adds the six moving-camera paths
-  seed: 0
+  seed: 0                 # the search's scenes
+  final_seed: 1           # π0 and the pick re-evaluated on held-out scenes: the pick's search score is biased up
 study:
   strategy: vantage
   n_init: 2               # initial views, then `rounds` rounds of `q` views chosen by q-UCB: 6 fine-tunes,
