@@ -86,6 +86,13 @@ def work_minutes_per_candidate(work: list[dict], n_views: int) -> dict[str, floa
     return {k: round(float(np.median(v)) / 60, 1) for k, v in kinds.items() if v}
 
 
+def view_record(view: Viewpoint, observation: dict) -> dict:
+    """A mount's record from its candidate job's observation: the sums and the counts per objective view."""
+    per_view = [{key: r[key] for key in ("view", "successes", "trials")} for r in observation["per_view"]]
+    return {"view": view.as_list(), "successes": observation["successes"], "trials": observation["trials"],
+            "per_view": per_view}  # fmt: skip
+
+
 def landscape_table(records: list[dict]) -> str:
     """The landscape as a markdown grid: rows v, columns h, cells successes/trials."""
     hs = sorted({r["view"][0] for r in records})
@@ -122,16 +129,7 @@ def main() -> None:
             for outcome in tqdm(executor.run(execute, jobs), total=len(jobs), desc="landscape", unit="view"):
                 if not outcome.ok:
                     raise SystemExit(f"view {todo[outcome.index]}: {outcome.error}")
-                value = outcome.value
-                record = {
-                    "view": todo[outcome.index].as_list(),
-                    "successes": value["successes"],
-                    "trials": value["trials"],
-                    "per_view": [
-                        {"view": r["view"], "successes": r["successes"], "trials": r["trials"]}
-                        for r in value["per_view"]
-                    ],
-                }
+                record = view_record(todo[outcome.index], outcome.value)
                 done[tuple(record["view"])] = record
                 work = merged_work(partial["work"], RunDir(run_dir))
                 partial = {**partial, "views": list(done.values()), "work": work}

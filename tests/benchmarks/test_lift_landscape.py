@@ -11,9 +11,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from lift_landscape import landscape_fingerprint, merged_work, recorded_so_far  # noqa: E402
+from lift_landscape import landscape_fingerprint, merged_work, recorded_so_far, view_record  # noqa: E402
 from vantage.pipeline.artifacts import RunDir  # noqa: E402
 from vantage.pipeline.config import config_from_dict, load_config  # noqa: E402
+from vantage.viewpoints import Viewpoint  # noqa: E402
 
 
 def test_the_fingerprint_follows_what_the_counts_depend_on() -> None:
@@ -57,3 +58,18 @@ def test_logged_work_is_merged_once(tmp_path) -> None:
     run.work_log.write_text("".join(json.dumps(w) + "\n" for w in lines))
     assert merged_work(lines[:1], run) == lines
     assert merged_work(lines, run) == lines
+
+
+def test_a_mounts_record_keeps_its_sums_and_its_counts_per_view() -> None:
+    per_view = [{"view": [0.0, 0.0], "successes": 3, "trials": 4, "rate": 0.75, "camera": "x"},
+                {"view": [45.0, 0.0], "successes": 0, "trials": 4, "rate": 0.0, "camera": "y"}]  # fmt: skip
+    record = view_record(Viewpoint(25.71, 0), {"successes": 3, "trials": 8, "per_view": per_view, "policy": "p"})
+    assert record == {
+        "view": [25.71, 0.0],
+        "successes": 3,
+        "trials": 8,
+        "per_view": [
+            {"view": [0.0, 0.0], "successes": 3, "trials": 4},
+            {"view": [45.0, 0.0], "successes": 0, "trials": 4},
+        ],
+    }
