@@ -45,3 +45,15 @@ def test_an_edited_copy_of_the_shipped_pi0_is_refused(tmp_path):
     with pytest.raises(VantageError, match="weights do not match the digest") as error:
         BaseJob(cfg, str(tmp_path / "run"), "unused-d0.hdf5").run()
     assert "\n" not in str(error.value)
+
+
+def test_run_check_reads_the_files_the_config_names(tmp_path, monkeypatch, capsys):
+    """`vantage run --check` from the repository root finds the shipped π0; from elsewhere, one line says why not."""
+    from vantage.cli.main import main
+
+    monkeypatch.chdir(ROOT)
+    assert main(["run", "configs/quickstart.yaml", "--check"]) == 0
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(ROOT / "configs/quickstart.yaml"), "--check"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "policy.checkpoint checkpoints/lift_bc_cpu_faces50: no such folder" in err and "\n" not in err

@@ -18,7 +18,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument("--executor", choices=["local", "ray"], help="override execution.executor")
     run.add_argument("--workers", type=int, help="override execution.workers (jobs in parallel)")
     run.add_argument("--ray-address", help="join this Ray cluster (e.g. auto or ray://head:10001)")
-    run.add_argument("--check", action="store_true", help="validate the config, print the plan and stop")
+    run.add_argument(
+        "--check", action="store_true", help="validate the config and the files it names, print the plan and stop"
+    )
     run.set_defaults(func=run_run)
 
     report = subparsers.add_parser("report", help="(re)write RUN_DIR/report/report.html from a run's results")
@@ -51,9 +53,11 @@ def run_run(args: argparse.Namespace) -> int:
     entries = cfg.entries()
     plan = ", ".join(f"{e.name} ({e.strategy}, {cfg.rounds_of(e)} round(s))" for e in entries)
     print(f"{cfg.name}: {cfg.task}, {cfg.policy.family}/{cfg.policy.preset}, budget {cfg.study.budget}: {plan}")
+    from vantage.pipeline.run import preflight, run_pipeline
+
+    preflight(cfg)  # the files the config names (demos.source, policy.checkpoint), before any work
     if args.check:
         return 0
-    from vantage.pipeline.run import run_pipeline
 
     results = run_pipeline(cfg, out, resume=args.resume, recompute_stale=args.recompute_stale)
     if results.tables.table1 or results.tables.table2:

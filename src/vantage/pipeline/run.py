@@ -117,6 +117,11 @@ def check_checkpoint_fits(cfg: RunConfig) -> None:
     from vantage.sim.meshes import ROBOSUITE_PROFILE
     from vantage.training import read_checkpoint
 
+    if not Path(cfg.policy.checkpoint).is_dir():
+        raise VantageError(
+            f"policy.checkpoint {cfg.policy.checkpoint}: no such folder (a relative path is read from the current "
+            "directory): run from the folder the config expects, or give an absolute path"
+        )
     spec = read_checkpoint(cfg.policy.checkpoint).meta.get("spec") or {}
     size, profile = spec.get("image_size", cfg.image_size), spec.get("render_profile", ROBOSUITE_PROFILE)
     if (size, profile) != (cfg.image_size, cfg.render_profile):
