@@ -74,7 +74,7 @@ def _count(c: dict[str, int]) -> str:
     return f"{c['successes']}/{c['trials']} [{100 * low:.0f}, {100 * high:.0f}]"
 
 
-def quickstart_section(record: dict, command: str, default_rollouts: int) -> str:
+def quickstart_section(record: dict, default_rollouts: int) -> str:
     """BENCHMARKS.md's section from the measured record (``--section-only`` rewrites it from the file)."""
     work = ", ".join(f"{k} {v['count']}× {v['seconds'] / 60:.1f} min" for k, v in record["work"].items())
     wall_min = record["wall_s"] / 60
@@ -91,7 +91,7 @@ def quickstart_section(record: dict, command: str, default_rollouts: int) -> str
     at_default = record["default_view"]
     return f"""## Quickstart end to end (`make demo`)
 
-`{command}` runs `vantage run {record["config"]}` in a fresh folder
+`{record["command"]}` runs `vantage run {record["config"]}` in a fresh folder
 ({record["machine"]["cpu_count"]} shared CPU cores, no GPU) and samples the memory of its whole process tree.
 
 | wall time | peak memory (process tree RSS) | fine-tunes | π0 over the final views | selected policy, same views |
@@ -114,7 +114,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.section_only:
         record = json.loads((RESULTS / "quickstart.json").read_text())
-        update_section("quickstart", quickstart_section(record, record["command"], args.default_rollouts))
+        update_section("quickstart", quickstart_section(record, args.default_rollouts))
         return
     config = ROOT / args.config
     with tempfile.TemporaryDirectory() as tmp:
@@ -138,7 +138,7 @@ def main() -> None:
         "machine": machine(),
     }
     write_json(RESULTS / "quickstart.json", record)
-    markdown = quickstart_section(record, reproduce_command("quickstart.py", parser, args), args.default_rollouts)
+    markdown = quickstart_section(record, args.default_rollouts)
     update_section("quickstart", markdown)
     print(markdown)
 

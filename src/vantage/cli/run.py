@@ -55,8 +55,8 @@ def run_run(args: argparse.Namespace) -> int:
     print(f"{cfg.name}: {cfg.task}, {cfg.policy.family}/{cfg.policy.preset}, budget {cfg.study.budget}: {plan}")
     from vantage.pipeline.run import preflight, run_pipeline
 
-    preflight(cfg)  # the files the config names (demos.source, policy.checkpoint), before any work
     if args.check:
+        preflight(cfg)  # the files the config names (demos.source, policy.checkpoint); a run does it itself
         return 0
 
     results = run_pipeline(cfg, out, resume=args.resume, recompute_stale=args.recompute_stale)

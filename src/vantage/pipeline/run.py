@@ -114,7 +114,7 @@ def preflight(cfg: RunConfig) -> None:
 
 def check_checkpoint_fits(cfg: RunConfig) -> None:
     """A given π0 must have seen the images the run will draw: its image size and render profile."""
-    from vantage.sim.meshes import ROBOSUITE_PROFILE
+    from vantage.policies.base import ObsSpec
     from vantage.training import read_checkpoint
 
     if not Path(cfg.policy.checkpoint).is_dir():
@@ -122,8 +122,8 @@ def check_checkpoint_fits(cfg: RunConfig) -> None:
             f"policy.checkpoint {cfg.policy.checkpoint}: no such folder (a relative path is read from the current "
             "directory): run from the folder the config expects, or give an absolute path"
         )
-    spec = read_checkpoint(cfg.policy.checkpoint).meta.get("spec") or {}
-    size, profile = spec.get("image_size", cfg.image_size), spec.get("render_profile", ROBOSUITE_PROFILE)
+    spec = ObsSpec.from_dict(read_checkpoint(cfg.policy.checkpoint).meta["spec"])
+    size, profile = spec.image_size, spec.render_profile
     if (size, profile) != (cfg.image_size, cfg.render_profile):
         raise VantageError(
             f"policy.checkpoint {cfg.policy.checkpoint} was trained on {size} px images of render profile "
