@@ -12,6 +12,9 @@ candidate mounts and at equal views (K) per final fine-tune:
   budget), each fine-tune answered by Binomial(rollouts, f(S ∪ {θ}, φ_j)) at every objective view;
 * ``vr``: K random mounts (VR-K), one fine-tune;
 * ``grid_set``: K space-filling mounts (grid-K), one fine-tune;
+* ``vantage_cover``: one search of ``stage_budget`` single-view fine-tunes, told per view, then the
+  K of them predicted to cover the objective's views best together (rule ``max`` or ``noisy_or``,
+  from the observed rates or, with the composite model, its posterior), and one fine-tune on the set;
 * ``greedy-oracle``: the greedy set built on the *true* J (a reference no strategy can see).
 
 Each is scored by the true J of its final set, over 20 seeds (the landscapes are fixed; the seeds
@@ -34,6 +37,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import machine, publish
 from per_view_landscapes import MODELS, FineTuneModel, lift_objective_views
+from vantage.optim.observations import ViewResult
 from vantage.optim.selection import best_observed
 from vantage.optim.strategies import StrategyConfig, make_strategy, preset_config
 from vantage.viewpoints import Viewpoint
@@ -64,6 +68,11 @@ class SetLandscape:
 
     def true(self, views: list[Viewpoint]) -> float:
         return float(self.rates(views).mean())
+
+    def draw_per_view(self, views: list[Viewpoint], rng: np.random.Generator) -> tuple[ViewResult, ...]:
+        """One evaluation of the fine-tune on ``views``, split by objective view."""
+        counts = rng.binomial(self.rollouts, self.rates(views))
+        return tuple(ViewResult(phi, int(c), self.rollouts) for phi, c in zip(self.objective, counts, strict=True))
 
     def draw(self, views: list[Viewpoint], rng: np.random.Generator) -> tuple[int, int]:
         """One evaluation of the fine-tune on ``views``: successes and trials over the objective views."""
@@ -118,17 +127,55 @@ def run_vantage_set(land: SetLandscape, size: int, seed: int, arm: SetArm) -> li
     return [*best.context, best.view]
 
 
+@dataclass(frozen=True)
+class CoverArm:
+    """A vantage_cover variant: the surrogate of its search and how it predicts a set from its members."""
+
+    model: str = "scalar"
+    coverage: str = "max"
+
+
+#: vantage_cover's variants: the coverage rule, and raw per-view rates against the composite posterior
+COVER_ARMS = {
+    "cover:max": CoverArm(),
+    "cover:noisy_or": CoverArm(coverage="noisy_or"),
+    "cover:composite": CoverArm(model="composite"),
+}
+
+
+def run_vantage_cover(land: SetLandscape, size: int, seed: int, arm: CoverArm, budget: int) -> list[Viewpoint]:
+    """A whole vantage_cover study (every fine-tune told per objective view); its final fine-tune's views."""
+    mounts = [m.as_list() for m in MOUNTS]
+    config = preset_config("vantage", strategy="vantage_cover", set_size=size, stage_budget=budget, seed=seed,
+                           model=arm.model, coverage=arm.coverage, candidates=mounts)  # fmt: skip
+    strategy = make_strategy(config)
+    rng = np.random.default_rng([seed, 7])
+    while views := strategy.ask():
+        context = list(strategy.last_context)
+        for view in views:
+            per_view = land.draw_per_view([*context, view], rng)
+            strategy.tell(view, sum(r.successes for r in per_view), sum(r.trials for r in per_view), per_view)
+    (final,) = [strategy.observations[i] for i in strategy.final_pool(strategy.observations)]
+    return [*final.context, final.view]
+
+
 def one_fine_tune_arm(strategy: str, size: int, seed: int) -> list[Viewpoint]:
     config = StrategyConfig(strategy=strategy, vr_views=size, seed=seed, candidates=[m.as_list() for m in MOUNTS])
     return make_strategy(config).ask()
 
 
-def replay(land: SetLandscape, size: int, seeds: int, arms: dict[str, SetArm]) -> dict:
+def replay(
+    land: SetLandscape, size: int, seeds: int, arms: dict[str, SetArm], covers: dict[str, CoverArm] | None = None
+) -> dict:
     started = time.perf_counter()
-    scores: dict[str, list[float]] = {name: [] for name in arms} | {"vr": [], "grid_set": []}
+    covers = covers or {}
+    budget = arms["vantage_set"].stage_budget
+    scores: dict[str, list[float]] = {name: [] for name in [*arms, *covers]} | {"vr": [], "grid_set": []}
     for seed in range(seeds):
         for name, arm in arms.items():
             scores[name].append(land.true(run_vantage_set(land, size, seed, arm)))
+        for name, cover in covers.items():
+            scores[name].append(land.true(run_vantage_cover(land, size, seed, cover, budget)))
         scores["vr"].append(land.true(one_fine_tune_arm("vr", size, seed)))
         scores["grid_set"].append(land.true(one_fine_tune_arm("grid_set", size, seed)))
     oracle = land.true(greedy_oracle(land, size))
@@ -140,8 +187,18 @@ def replay(land: SetLandscape, size: int, seeds: int, arms: dict[str, SetArm]) -
         "median": {arm: round(float(np.median(v)), 4) for arm, v in scores.items()},
         "wins_over": {arm: int(np.sum(vs > np.array(v))) for arm, v in scores.items() if arm != "vantage_set"},
         "ties_with": {arm: int(np.sum(vs == np.array(v))) for arm, v in scores.items() if arm != "vantage_set"},
-        "finetunes": {**{name: size * arm.stage_budget for name, arm in arms.items()}, "vr": 1, "grid_set": 1},
-        "vs_headline": {name: _paired(scores[name], scores["vantage_set"]) for name in arms if name != "vantage_set"},
+        "finetunes": {
+            **{name: size * arm.stage_budget for name, arm in arms.items()},
+            **{name: budget + (size > 1) for name in covers},
+            "vr": 1,
+            "grid_set": 1,
+        },
+        "vs_headline": {
+            name: _paired(scores[name], scores["vantage_set"]) for name in [*arms, *covers] if name != "vantage_set"
+        },
+        "cover_vs": {
+            name: {other: _paired(scores[name], scores[other]) for other in ("vr", "grid_set")} for name in covers
+        },
         "scores": {arm: [round(x, 4) for x in v] for arm, v in scores.items()},
         "seconds": round(time.perf_counter() - started, 1),
     }
@@ -178,6 +235,26 @@ def markdown(result: dict, command: str) -> str:
             f"{m['grid_set']:.3f} | {w['vr']}/{result['seeds']} (ties {t['vr']}) | "
             f"{w['grid_set']}/{result['seeds']} (ties {t['grid_set']}) |"
         )
+    covers = list(result.get("covers", {}))
+    if covers:
+        lines += [
+            "",
+            "One search instead of K (`vantage_cover`): the stage-1 search of single-view fine-tunes, told per "
+            "objective view, then the K views predicted to cover the objective's views best together (`max`: each "
+            "view as its best member; `noisy_or`: members lift a view independently; `composite`: `max` on the "
+            "composite GP's posterior, whose search is also composite, instead of the observed rates), and one "
+            "fine-tune on them. Same seeds; paired counts of "
+            "seeds better / worse:",
+            "",
+            "| landscape | K | arm | fine-tunes | median J | vs `vantage_set` | vs VR-K | vs grid-K |",
+            "|---|---:|---|---:|---:|---:|---:|---:|",
+        ]
+        for r in result["replays"]:
+            for name in covers:
+                h, v, g = r["vs_headline"][name], r["cover_vs"][name]["vr"], r["cover_vs"][name]["grid_set"]
+                lines.append(f"| {r['landscape']} | {r['size']} | {name.removeprefix('cover:')} | "
+                             f"{r['finetunes'][name]} | {r['median'][name]:.3f} | {h['better']} / {h['worse']} | "
+                             f"{v['better']} / {v['worse']} | {g['better']} / {g['worse']} |")  # fmt: skip
     variants = [name for name in result.get("arms", {}) if name != "vantage_set"]
     if variants:
         lines += [
@@ -208,6 +285,8 @@ def main() -> None:
     parser.add_argument("--sizes", default="2,4")
     parser.add_argument("--landscapes", default=",".join(MODELS))
     parser.add_argument("--rollouts", type=int, default=4)
+    parser.add_argument("--covers", default=",".join(COVER_ARMS),
+                        help="vantage_cover arms to run beside it (comma-separated names; empty: none)")  # fmt: skip
     parser.add_argument("--variants", action=argparse.BooleanOptionalAction, default=True,
                         help="also the cheaper vantage_set variants (8 fine-tunes a stage, stages begun where the "
                         "last found value)")  # fmt: skip
@@ -217,12 +296,16 @@ def main() -> None:
     arms = {
         name: SET_ARMS[name] for name in ["vantage_set", *(n for n in SET_ARMS if n != "vantage_set" and args.variants)]
     }
+    names = [name.strip() for name in args.covers.split(",") if name.strip()]
+    if unknown := [name for name in names if name not in COVER_ARMS]:
+        parser.error(f"unknown --covers arm {unknown[0]!r}: choose from {', '.join(COVER_ARMS)}")
+    covers = {name: COVER_ARMS[name] for name in names}
     started = time.perf_counter()
     replays = []
     for name in args.landscapes.split(","):
         land = SetLandscape(name, MODELS[name], objective, args.rollouts)
         for size in (int(k) for k in args.sizes.split(",")):
-            replays.append(replay(land, size, args.seeds, arms))
+            replays.append(replay(land, size, args.seeds, arms, covers))
             print(f"{name} K={size}: {replays[-1]['median']} oracle {replays[-1]['oracle']}", flush=True)
     result = {
         "seeds": args.seeds,
@@ -230,6 +313,7 @@ def main() -> None:
         "objective_views": len(objective),
         "stage_budget": SET_ARMS["vantage_set"].stage_budget,
         "arms": {name: asdict(arm) | {"stage_budget": arm.stage_budget} for name, arm in arms.items()},
+        "covers": {name: asdict(arm) for name, arm in covers.items()},
         "replays": replays,
         "seconds": round(time.perf_counter() - started, 1),
         "machine": machine(),

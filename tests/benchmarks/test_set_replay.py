@@ -11,7 +11,16 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from per_view_landscapes import MODELS, lift_objective_views  # noqa: E402
-from set_replay import MOUNTS, SetArm, SetLandscape, greedy_oracle, replay, run_vantage_set  # noqa: E402
+from set_replay import (  # noqa: E402
+    MOUNTS,
+    CoverArm,
+    SetArm,
+    SetLandscape,
+    greedy_oracle,
+    replay,
+    run_vantage_cover,
+    run_vantage_set,
+)
 from vantage.viewpoints import Viewpoint  # noqa: E402
 
 
@@ -35,9 +44,12 @@ def test_the_greedy_oracle_bounds_one_fine_tune_arms_and_the_replay_is_whole():
     oracle = land.true(greedy_oracle(land, 2))
     small = SetArm(rounds=1, n_init=2, q=2)
     arms = {"vantage_set": small, "vantage_set, previous": SetArm(rounds=1, n_init=2, q=2, stage_start="previous")}
-    result = replay(land, 2, seeds=2, arms=arms)
+    result = replay(land, 2, seeds=2, arms=arms, covers={"cover:max": CoverArm()})
     assert result["oracle"] == round(oracle, 4)
-    assert set(result["scores"]) == {*arms, "vr", "grid_set"} and all(len(v) == 2 for v in result["scores"].values())
+    assert set(result["scores"]) == {*arms, "cover:max", "vr", "grid_set"}
+    assert all(len(v) == 2 for v in result["scores"].values())
+    assert result["finetunes"]["cover:max"] == 4 + 1  # one search of a stage's budget, then the set's fine-tune
+    assert set(result["cover_vs"]["cover:max"]) == {"vr", "grid_set"}
     assert max(max(v) for v in result["scores"].values()) <= oracle + 1e-9
     assert result["finetunes"]["vantage_set"] == 2 * 4
     paired = result["vs_headline"]["vantage_set, previous"]
@@ -45,3 +57,10 @@ def test_the_greedy_oracle_bounds_one_fine_tune_arms_and_the_replay_is_whole():
     views = run_vantage_set(land, 2, seed=0, arm=small)
     assert len(views) == 2 and len(set(views)) == 2 and set(views) <= set(MOUNTS)
     assert views == run_vantage_set(land, 2, seed=0, arm=small)  # seeded
+
+
+def test_a_cover_study_ends_with_k_distinct_searched_mounts():
+    land = _land("broad")
+    views = run_vantage_cover(land, 3, seed=1, arm=CoverArm(coverage="noisy_or"), budget=6)
+    assert len(views) == 3 and len(set(views)) == 3 and set(views) <= set(MOUNTS)
+    assert views == run_vantage_cover(land, 3, seed=1, arm=CoverArm(coverage="noisy_or"), budget=6)

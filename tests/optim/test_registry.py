@@ -22,17 +22,19 @@ from vantage.viewpoints import Viewpoint
 
 
 def test_builtin_strategies_carry_their_facts() -> None:
-    built_in = ("vantage", "random", "grid", "default", "vr", "grid_set", "vantage_set")
+    built_in = ("vantage", "random", "grid", "default", "vr", "grid_set", "vantage_set", "vantage_cover")
     assert set(strategy_names()) >= set(built_in)
     facts = {name: strategy_class(name) for name in built_in}
     assert [n for n, c in facts.items() if c.grouped] == ["vr", "grid_set"]
     assert [n for n, c in facts.items() if c.single_round] == ["default", "vr", "grid_set"]
     assert [n for n, c in facts.items() if c.needs_budget] == ["grid"]
-    assert [n for n, c in facts.items() if c.builds_set] == ["vantage_set"]
-    assert [n for n, c in facts.items() if c.surrogate] == ["vantage", "vantage_set"]
+    assert [n for n, c in facts.items() if c.builds_set] == ["vantage_set", "vantage_cover"]
+    assert [n for n, c in facts.items() if c.final_round] == ["vantage_cover"]
+    assert [n for n, c in facts.items() if c.builds_set and c.set_stages == "one"] == ["vantage_cover"]
+    assert [n for n, c in facts.items() if c.surrogate] == ["vantage", "vantage_set", "vantage_cover"]
     assert strategy_class("random").column_label() == "standard"
     assert table_strategies("table1")[-1] == "vantage" and table_strategies("table1")[:2] == ("grid", "random")
-    assert table_strategies("table2") == ("vr", "grid_set", "vantage_set", "vantage")
+    assert table_strategies("table2") == ("vr", "grid_set", "vantage_set", "vantage_cover", "vantage")
 
 
 def test_unknown_strategy_is_one_line_naming_the_choices() -> None:

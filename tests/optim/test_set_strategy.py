@@ -8,6 +8,7 @@ import pytest
 from pydantic import ValidationError
 
 from vantage.cli.main import main
+from vantage.errors import VantageError
 from vantage.optim.strategies import StrategyConfig, make_strategy, preset_config
 from vantage.viewpoints import Viewpoint
 
@@ -154,3 +155,107 @@ def test_stage_start_previous_through_the_cli(tmp_path, cli):
     stage_two = json.loads(cli("study", "suggest", "--store", store, "--json"))
     assert all(s["context"] == [stage_one[1]["view"]] for s in stage_two)  # 4/4 joined S
     assert [s["view"] for s in stage_two[:2]] == [stage_one[2]["view"], stage_one[0]["view"]]  # 3/4, then 1/4
+
+
+# ---------------------------------------------------------------- vantage_cover: one search, then the covering set
+
+OBJECTIVE = [Viewpoint(h, v) for h in (-60.0, 0.0, 60.0) for v in (-30.0, 30.0)]
+
+
+def _per_view(views: list[Viewpoint], rng: np.random.Generator, trials: int = 8):
+    """Each view's data teach the objective views within 40° of it; π0 alone gets 1 in 8 everywhere."""
+    from vantage.optim.observations import ViewResult
+
+    rates = [0.9 if any(abs(v.h - phi.h) + abs(v.v - phi.v) <= 40 for v in views) else 0.125 for phi in OBJECTIVE]
+    return tuple(ViewResult(phi, int(rng.binomial(trials, p)), trials) for phi, p in zip(OBJECTIVE, rates, strict=True))
+
+
+def _play_per_view(strategy, seed: int = 0) -> list[tuple[tuple, Viewpoint, int]]:
+    rng = np.random.default_rng(seed)
+    history = []
+    while views := strategy.ask():
+        context = strategy.last_context
+        for view in views:
+            per_view = _per_view([*context, view], rng)
+            successes = sum(r.successes for r in per_view)
+            strategy.tell(view, successes, sum(r.trials for r in per_view), per_view)
+            history.append((context, view, successes))
+    return history
+
+
+def test_vantage_cover_searches_once_then_fine_tunes_the_set_that_covers_most():
+    config = _set_config(strategy="vantage_cover", set_size=3, stage_budget=6, n_init=3, q=3)
+    strategy = make_strategy(config)
+    history = _play_per_view(strategy)
+    assert len(history) == 7  # six single-view fine-tunes and the set's
+    assert all(context == () for context, _, _ in history[:6])
+    context, view, _ = history[6]
+    chosen = [*context, view]
+    assert len(set(chosen)) == 3 and set(chosen) <= {v for _, v, _ in history[:6]}
+    singles = strategy.observations[:6]
+    from vantage.optim.coverage import greedy_cover, per_view_rates
+
+    _, rates = per_view_rates(singles)
+    assert chosen == [singles[i].view for i in greedy_cover(rates, 3, "max")]
+    assert strategy.final_pool(strategy.observations) == [6]  # the final choice is the set's fine-tune
+    assert strategy.ask() == []
+    # its search is vantage_set's first stage: told the same results, it asks the same views (in one
+    # run the two share those fine-tunes)
+    first_stage = _play_per_view(make_strategy(_set_config(set_size=3, stage_budget=6, n_init=3, q=3)))[:6]
+    assert first_stage == history[:6]
+
+
+def test_vantage_cover_asks_for_the_set_only_when_the_search_is_in_and_rebuilds_from_its_records():
+    config = _set_config(strategy="vantage_cover", set_size=2, stage_budget=4, n_init=2, q=2)
+    strategy = make_strategy(config)
+    rng = np.random.default_rng(3)
+    asked = strategy.ask() + strategy.ask()
+    assert len(asked) == 4 and strategy.ask() == []  # the search is spent; its results are not in
+    for view in asked[:3]:
+        per_view = _per_view([view], rng)
+        strategy.tell(view, sum(r.successes for r in per_view), 48, per_view)
+    assert strategy.ask() == []  # one result is still out
+    per_view = _per_view([asked[3]], rng)
+    strategy.tell(asked[3], sum(r.successes for r in per_view), 48, per_view)
+    reopened = make_strategy(config)
+    reopened.restore(strategy.observations, strategy.pending, strategy.n_suggested)
+    final = strategy.ask()
+    assert len(final) == 1 and len(strategy.last_context) == 1 and final[0] not in strategy.last_context
+    assert reopened.ask() == final and reopened.last_context == strategy.last_context
+    with pytest.raises(VantageError, match="needs per-view results"):
+        bare = make_strategy(config)
+        for view in bare.ask() + bare.ask():
+            bare.tell(view, 2, 8)
+        bare.ask()
+
+
+def test_vantage_cover_with_the_composite_posterior_and_k_of_one():
+    config = _set_config(strategy="vantage_cover", set_size=2, stage_budget=4, n_init=2, q=2, model="composite",
+                         coverage="noisy_or")  # fmt: skip
+    history = _play_per_view(make_strategy(config))
+    assert len(history) == 5 and len(history[4][0]) == 1
+    assert history == _play_per_view(make_strategy(config))  # seeded, the GP fit included
+    one = make_strategy(_set_config(strategy="vantage_cover", set_size=1, stage_budget=3, n_init=3, q=3))
+    assert len(_play_per_view(one)) == 3  # K = 1: the search's own choice, nothing more to fine-tune
+    with pytest.raises(ValidationError, match="coverage"):
+        _set_config(strategy="vantage_cover", coverage="union")
+
+
+def test_a_cover_study_through_the_cli_takes_per_view_results_and_suggests_the_set(tmp_path, cli):
+    store = str(tmp_path / "cover.db")
+    cli("study", "create", "--store", store, "--task", "Lift", "--strategy", "vantage_cover", "--set-size", "2",
+        "--stage-budget", "3", "--init", "3", "--q", "3", "--candidates", "grid:5x3", "--coverage", "max",
+        "--objective-views", "-60,0;60,0")  # fmt: skip
+    search = json.loads(cli("study", "suggest", "--store", store, "--json"))
+    assert len(search) == 3 and all(s["context"] == [] for s in search)
+    # the first teaches the left view, the second the right one, the third nothing much
+    counts = [(4, 0), (1, 3), (2, 2)]
+    rows = [{"id": s["id"], "per_view": [{"view": [-60, 0], "successes": a, "trials": 4},
+                                         {"view": [60, 0], "successes": b, "trials": 4}]}
+            for s, (a, b) in zip(search, counts, strict=True)]  # fmt: skip
+    results = tmp_path / "per_view.json"
+    results.write_text(json.dumps(rows))
+    cli("study", "observe", "--store", store, "--from", str(results))
+    (final,) = json.loads(cli("study", "suggest", "--store", store, "--json"))
+    assert final["finetune_views"] == [search[0]["view"], search[1]["view"]]  # 4/4 left + 3/4 right, not 2+2
+    assert json.loads(cli("study", "suggest", "--store", store, "--json")) == []

@@ -29,6 +29,24 @@ def test_shipped_configs_validate(path: Path) -> None:
     assert cfg.entries()
 
 
+def test_the_lift_set_config_reuses_the_lift_tables_fine_tunes_and_gives_each_set_its_rounds() -> None:
+    """configs/lift_cpu_sets.yaml shares π0, data, objective and candidates with the Lift table run, so in
+    the same run folder every single-view fine-tune (and its evaluation) is found by key."""
+    from vantage.pipeline.jobs import evaluation_key, finetune_key
+    from vantage.viewpoints import Viewpoint
+
+    table, sets = (load_config(ROOT / "configs" / f"lift_cpu_{n}.yaml") for n in ("table1", "sets"))
+    view = Viewpoint(-51.43, -30)
+    assert finetune_key(table, [view]) == finetune_key(sets, [view])
+    assert evaluation_key(table, "p", view, 4, 0) == evaluation_key(sets, "p", view, 4, 0)
+    assert table.study.optimizer["candidates"] == sets.study.optimizer["candidates"]
+    entries = {e.name: e for e in sets.entries()}
+    per_stage = 1 + sets.study.rounds
+    assert sets.rounds_of(entries["cover4"]) == per_stage + 1  # one search, then the set's fine-tune
+    assert sets.rounds_of(entries["vset2"]) == 2 * per_stage  # a search per view of the set
+    assert sets.strategy_config(entries["cover4"]).set_size == 4
+
+
 def test_quickstart_budget_and_views() -> None:
     cfg = load_config(ROOT / "configs" / "quickstart.yaml")
     (entry,) = cfg.entries()

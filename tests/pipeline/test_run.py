@@ -181,6 +181,7 @@ def test_a_set_study_runs_through_the_cli_and_every_fine_tune_starts_from_pi0(tm
     config = {**TINY, "name": "sets", "study": {**TINY["study"], "n_init": 1, "set_size": 2},
               "demos": {**TINY["demos"], "per_view": 1},
               "compare": [{"name": "vset", "strategy": "vantage_set"},
+                          {"name": "vcover", "strategy": "vantage_cover"},
                           {"name": "grid2", "strategy": "grid_set", "vr_views": 2}]}  # fmt: skip
     path, out = tmp_path / "sets.yaml", tmp_path / "run"
     path.write_text(yaml.safe_dump(config))
@@ -188,24 +189,30 @@ def test_a_set_study_runs_through_the_cli_and_every_fine_tune_starts_from_pi0(tm
                           capture_output=True, text=True)  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]
     results = load_results(out)
-    vset, grid2 = results.strategies
+    vset, vcover, grid2 = results.strategies
     assert [len(t.views) for t in vset.trials] == [1, 1, 2, 2]  # stage 2 fine-tunes on S ∪ {θ}
     stage_one = vset.trials[:2]
     chosen = max(stage_one, key=lambda t: (t.rate, t.trials, -t.id)).views[0]
     assert all(t.views[0] == chosen and t.context == 1 and t.views[1] != chosen for t in vset.trials[2:])
     assert [len(t.views) for t in grid2.trials] == [2]
+    # vantage_cover: vantage_set's first stage (the same fine-tunes), then one fine-tune on the two views
+    assert [t.views for t in vcover.trials[:2]] == [t.views for t in stage_one]
+    assert [t.policy for t in vcover.trials[:2]] == [t.policy for t in stage_one]
+    assert len(vcover.trials) == 3 and sorted(vcover.trials[2].views) == sorted(t.views[0] for t in stage_one)
+    assert vcover.best.id == vcover.trials[2].id
     assert vset.best.id in {t.id for t in vset.trials[2:]}  # the final choice is a fine-tune on K views
     pi0 = json.loads(next((out / "policies").glob("pi0-*/policy.json")).read_text())
     finetunes = [json.loads(p.read_text()) for p in (out / "policies").glob("ft-*/policy.json")]
-    assert len(finetunes) == 5 and all(ft["base"]["key"] == pi0["key"] for ft in finetunes)  # never cumulative
-    assert sorted(len(ft["datasets"]) for ft in finetunes) == [2, 2, 3, 3, 3]  # D0 + the views' data
+    assert len(finetunes) == 6 and all(ft["base"]["key"] == pi0["key"] for ft in finetunes)  # never cumulative
+    assert sorted(len(ft["datasets"]) for ft in finetunes) == [2, 2, 3, 3, 3, 3]  # D0 + the views' data
     for ft in finetunes:  # D0 whole, every view's data its first demo only
         assert ft["datasets"][0]["name"] == "view_0_0.hdf5"
         assert all(d["name"].endswith("_first1.hdf5") for d in ft["datasets"][1:])
-    assert results.tables.table2.columns == ["base", "grid2", "vset"]
+    assert results.tables.table2.columns == ["base", "grid2", "vset", "vcover"]
     # the budget each strategy's search used: fine-tunes, views recorded (one demo each here), CPU time
     assert (vset.budget.finetunes, vset.budget.views, vset.budget.demos) == (4, 4, 4)
     assert (grid2.budget.finetunes, grid2.budget.views, grid2.budget.demos) == (1, 2, 2)
+    assert (vcover.budget.finetunes, vcover.budget.views, vcover.budget.demos) == (3, 2, 2)
     assert vset.budget.cpu_minutes > grid2.budget.cpu_minutes > 0
     assert "<h3>Budget</h3>" in (out / "report" / "report.html").read_text()
 

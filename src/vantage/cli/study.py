@@ -62,8 +62,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     create.add_argument("--seed", type=int, help="seed of every random choice (default 0)")
     create.add_argument("--budget", type=int, help="total evaluations (needed by --strategy grid)")
     create.add_argument("--vr-views", type=int, help="views per fine-tune for --strategy vr or grid_set")
-    create.add_argument("--set-size", type=int, help="K, the views --strategy vantage_set chooses (default 2)")
-    create.add_argument("--stage-budget", type=int, help="fine-tunes per stage of --strategy vantage_set")
+    create.add_argument(
+        "--set-size", type=int, help="K, the views --strategy vantage_set or vantage_cover chooses (default 2)"
+    )
+    create.add_argument(
+        "--stage-budget", type=int, help="fine-tunes per stage of vantage_set (of the one search of vantage_cover)"
+    )
+    create.add_argument(
+        "--coverage",
+        choices=["max", "noisy_or"],
+        help="how vantage_cover predicts a set from its members' per-view results (default max)",
+    )
     create.add_argument(
         "--stage-start",
         choices=["design", "previous"],
@@ -177,6 +186,7 @@ def _optimizer_config(args: argparse.Namespace):
         ("set_size", args.set_size),
         ("stage_budget", args.stage_budget),
         ("stage_start", args.stage_start),
+        ("coverage", args.coverage),
         ("selection", args.selection),
         ("model", args.model),
     ):

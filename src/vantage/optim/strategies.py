@@ -17,6 +17,9 @@ Strategies (the paper's method and its baselines, Sec. IV):
 * ``grid_set``: one fine-tune on ``vr_views`` space-filling views at once (grid-K, VR's fair twin).
 * ``vantage_set``: K views chosen one stage at a time; stage k runs ``vantage`` over θ, each θ
   fine-tuned on D0 ∪ D_S ∪ Dθ with S the views the earlier stages chose (always from π0).
+* ``vantage_cover``: K views from one ``vantage`` search of single-view fine-tunes: the K whose
+  per-view results together cover the objective's views best (:mod:`vantage.optim.coverage`),
+  then one fine-tune on all K.
 
 Strategies register themselves with :func:`register_strategy` and carry their own facts (see
 :class:`Strategy`); configs, the CLI, the study store and the reports read those facts from the
@@ -36,7 +39,8 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from vantage.errors import VantageError
 from vantage.execution import torch_threads
 from vantage.optim.acquisition import AcquisitionConfig, optimize_qucb
-from vantage.optim.composite import composite_domain, fit_composite, per_view_matrix
+from vantage.optim.composite import cell_features, composite_domain, fit_composite, per_view_matrix
+from vantage.optim.coverage import CoverageRule, greedy_cover, per_view_rates
 from vantage.optim.models import GPConfig, fit_gp, posterior_snapshot
 from vantage.optim.observations import Observation, ViewResult
 from vantage.optim.space import (
@@ -127,6 +131,11 @@ class StrategyConfig(BaseModel):
         description="how a set strategy's stage after the first begins: its own space-filling design of n_init "
         "views, or the n_init best views of the stage before (vantage_set)",
     )
+    coverage: CoverageRule = Field(
+        "max",
+        description="how vantage_cover predicts a set's per-view success from its members': max (each view as "
+        "its best member) or noisy_or (members lift a view independently)",
+    )
 
     @field_validator("strategy")
     @classmethod
@@ -191,6 +200,9 @@ class Strategy(ABC):
     * ``needs_budget``: it lays out ``config.budget`` views in advance (a grid).
     * ``builds_set``: it chooses a set of views stage by stage; each suggestion's fine-tune also
       trains on the views chosen so far (:attr:`last_context`, stored with the suggestion).
+    * ``set_stages``: for a set strategy, whether its search runs once per view of the set
+      (``"per_view"``) or once (``"one"``); ``final_round``: after its search it asks once more,
+      for the fine-tune on the set it chose.
     * ``surrogate``: it fits a model of the landscape (:meth:`fit_model`); the stopping rules read
       it and each BO round stores a posterior snapshot for the report's maps.
     * ``tables``: which of the paper's tables compare it: ``"table1"`` (one view per fine-tune)
@@ -205,6 +217,8 @@ class Strategy(ABC):
     single_round: ClassVar[bool] = False
     needs_budget: ClassVar[bool] = False
     builds_set: ClassVar[bool] = False
+    set_stages: ClassVar[Literal["per_view", "one"]] = "per_view"
+    final_round: ClassVar[bool] = False
     surrogate: ClassVar[bool] = False
     tables: ClassVar[tuple[str, ...]] = ()
     table_order: ClassVar[int] = 50
@@ -580,6 +594,66 @@ class VantageSetStrategy(Strategy):
             return []
         widest = max(len(o.context) for o in observations)
         return [i for i, o in enumerate(observations) if len(o.context) == widest]
+
+
+@register_strategy
+class VantageCoverStrategy(VantageSetStrategy):
+    """K views for one fine-tune from a single search: the K single-view fine-tunes that cover the most together.
+
+    The search is ``vantage_set``'s first stage (the same seeded views: in one run the two share
+    those fine-tunes): ``stage_budget`` fine-tunes of D0 ∪ Dθ from π0, each told per objective view.
+    When its results are all in, the set S is built greedily from their per-view results
+    (:func:`~vantage.optim.coverage.greedy_cover`, rule ``coverage``): with ``model="composite"``
+    from the composite GP's posterior mean of each cell, which pools the noisy few-rollout cells of
+    neighbouring fine-tunes, else from the observed rates. The last ask is that set's fine-tune (its
+    last view, with the others as context), and the final choice is that fine-tune. It costs
+    ``stage_budget + 1`` fine-tunes where ``vantage_set`` spends K × ``stage_budget``: it predicts
+    what a set does from what its members did alone instead of measuring each stage. With K = 1 it
+    asks nothing after the search, and its choice is the search's.
+    """
+
+    name = "vantage_cover"
+    set_stages = "one"
+    final_round = True
+    table_order = 91
+    colour = "tab:brown"
+
+    def _propose(self, q: int, seed: int) -> list[Viewpoint]:
+        budget = self.config.stage_budget
+        assert budget is not None
+        if self.n_suggested < budget:
+            return super()._propose(min(q, budget - self.n_suggested), seed)
+        if self.n_suggested > budget or self.pending or self.config.set_size < 2:
+            return []  # the set is asked once, after every search result is in
+        chosen = self.covering_set()
+        self.last_fit, self.last_context = None, tuple(chosen[:-1])
+        return [chosen[-1]]
+
+    def covering_set(self) -> list[Viewpoint]:
+        """S: ``set_size`` of the searched views, chosen greedily by predicted coverage (best first)."""
+        singles = self._results_with(())
+        if len(singles) < self.config.set_size:
+            raise VantageError(
+                f"{self.name} has {len(singles)} results for a set of {self.config.set_size}: "
+                "nothing to choose the set from (did its fine-tunes fail?)"
+            )
+        views, rates = per_view_rates(singles)
+        if self.config.model == "composite":
+            rates = self._smoothed(singles, views)
+        return [singles[i].view for i in greedy_cover(rates, self.config.set_size, self.config.coverage)]
+
+    def _smoothed(self, singles: Sequence[Observation], views: Sequence[Viewpoint]) -> np.ndarray:
+        """The composite GP's posterior mean of every (θ_i, φ_j) cell, clipped to [0, 1]."""
+        with torch_threads(self.config.torch_threads):
+            model = fit_surrogate(singles, "composite", self.config.gp, seed=self.config.seed)
+            cells = cell_features(views_to_unit([o.view for o in singles]), views_to_unit(list(views)))
+            with torch.no_grad():
+                mean = model.cells.posterior(cells).mean.reshape(len(singles), len(views))
+        return mean.clamp(0.0, 1.0).numpy()
+
+    def fit_model(self, seed: int = 0):
+        """The search's surrogate on the single-view results (None before it has two)."""
+        return self._stage_search(0, []).fit_model(seed)
 
 
 def fit_surrogate(observations: Sequence[Observation], model: SurrogateName, gp: GPConfig, seed: int = 0):

@@ -240,12 +240,14 @@ class RunConfig(_Locked):
 
     def rounds_of(self, entry: StrategyEntry) -> int:
         """Suggestion rounds a strategy gets: a single-round one (vr, default) asks once, a set strategy
-        runs the rounds once per stage."""
+        runs the rounds once per stage (vantage_set: a stage per view of the set), and one that
+        fine-tunes its chosen set at the end (vantage_cover) one round more."""
         cls = strategy_class(entry.strategy)
         if cls.single_round:
             return 1
-        stages = (entry.set_size or self.study.set_size) if cls.builds_set else 1
-        return stages * (1 + self.study.rounds)
+        per_view = cls.builds_set and cls.set_stages == "per_view"
+        stages = (entry.set_size or self.study.set_size) if per_view else 1
+        return stages * (1 + self.study.rounds) + int(cls.final_round)
 
     def batch_size(self, entry: StrategyEntry, round_index: int) -> int:
         """Views asked in round ``round_index`` of ``entry`` (the first of each stage: the initial design)."""
