@@ -12,27 +12,16 @@ into benchmarks/results/lift_sets.json.
 
 from __future__ import annotations
 
-import argparse
-import time
-
-from _report import RESULTS, ROOT, machine, reproduce_command, update_section
-from lift_table1 import compute_minutes, held_out, wall_note
+from _report import RESULTS, machine, reproduce_command, update_section
+from lift_table1 import compute_minutes, held_out, resume_run, run_parser, wall_note
 from vantage.fileio import write_json
-from vantage.pipeline.artifacts import RunDir
-from vantage.pipeline.config import load_config
-from vantage.pipeline.run import run_pipeline
 from vantage.report import tables_markdown
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--config", default="configs/lift_cpu_sets.yaml")
-    parser.add_argument("--out", default="runs/lift_cpu_table1")
+    parser = run_parser(__doc__.splitlines()[0], "configs/lift_cpu_sets.yaml")
     args = parser.parse_args()
-    cfg = load_config(ROOT / args.config)
-    run = RunDir(ROOT / args.out)
-    started = time.perf_counter()
-    results = run_pipeline(cfg, run.root, resume=True)
+    cfg, _, results, wall_min = resume_run(args)
     minutes = compute_minutes(results)
     write_json(
         RESULTS / "lift_sets.json",
@@ -41,19 +30,20 @@ def main() -> None:
             "tables": results.tables.as_json(),
             "selected": {s.name: s.best.as_json() if s.best else None for s in results.strategies},
             "budgets": {s.name: s.budget.as_json() if s.budget else None for s in results.strategies},
-            "last_sitting_wall_min": round((time.perf_counter() - started) / 60, 1),
+            "last_sitting_wall_min": round(wall_min, 1),
             "compute_min_by_kind": minutes,
             "machine": machine(),
         },
     )
     selected = "; ".join(f"{s.name}: {[list(v) for v in s.best.views]}" for s in results.strategies if s.best)
     ev = results.evaluation
+    per_view = f"its first {cfg.demos.per_view}" if cfg.demos.per_view else f"all {cfg.demos.episodes}"
     markdown = f"""## Lift at CPU scale: K views for one fine-tune (set strategies, VR-K, grid-K)
 
 `{reproduce_command("lift_sets.py", parser, args)}` = `vantage run {args.config} --out {args.out} --resume`:
-the Lift table's π0, demonstrations, 21 candidate mounts and objective ({len(ev.views)} views ×
-{ev.rollouts} rollouts, scene seed {ev.seed}); every view's data is all {cfg.demos.episodes} demonstrations
-(equal views, equal demonstrations per view). π0 and each strategy's final K-view fine-tune re-evaluated on
+the Lift table's π0, demonstrations, {len(cfg.study.optimizer.get("candidates") or [])} candidate mounts and
+objective ({len(ev.views)} views × {ev.rollouts} rollouts, scene seed {ev.seed}); every view's data is
+{per_view} demonstrations (equal views, equal demonstrations per view). π0 and each strategy's final K-view fine-tune re-evaluated on
 {held_out(ev)}: "over Θ" = {len(ev.final_views)} views × {ev.final_rollouts} rollouts. Run {results.created} →
 {results.finished}; {wall_note(results)}. Work logged in the run folder, which the table run and the landscape
 share, summed over processes: {", ".join(f"{k} {v:.0f} min" for k, v in minutes.items())}; each strategy's own

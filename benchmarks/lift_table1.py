@@ -17,7 +17,7 @@ import time
 from _report import RESULTS, ROOT, machine, reproduce_command, update_section
 from vantage.fileio import write_json
 from vantage.pipeline.artifacts import RunDir
-from vantage.pipeline.config import load_config
+from vantage.pipeline.config import RunConfig, load_config
 from vantage.pipeline.run import run_pipeline
 from vantage.pipeline.run_results import EvaluationSummary, RunResults
 from vantage.report import tables_markdown
@@ -71,16 +71,27 @@ def reused_note(minutes: dict[str, float]) -> str:
     return f" {' and '.join(missing).capitalize()} were found by key, made earlier by the same job (see Policies)."
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--config", default="configs/lift_cpu_table1.yaml")
+def run_parser(description: str, config: str) -> argparse.ArgumentParser:
+    """The command line of a benchmark that runs (or resumes) one config in the Lift table's run folder."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--config", default=config)
     parser.add_argument("--out", default="runs/lift_cpu_table1")
-    args = parser.parse_args()
+    return parser
+
+
+def resume_run(args: argparse.Namespace) -> tuple[RunConfig, RunDir, RunResults, float]:
+    """Run or resume ``args.config`` in ``args.out``: its config, folder, results and this sitting's minutes."""
     cfg = load_config(ROOT / args.config)
     run = RunDir(ROOT / args.out)
     started = time.perf_counter()
     results = run_pipeline(cfg, run.root, resume=True)
-    wall_min = (time.perf_counter() - started) / 60
+    return cfg, run, results, (time.perf_counter() - started) / 60
+
+
+def main() -> None:
+    parser = run_parser(__doc__.splitlines()[0], "configs/lift_cpu_table1.yaml")
+    args = parser.parse_args()
+    cfg, run, results, wall_min = resume_run(args)
     minutes = compute_minutes(results)
     DOCS.mkdir(parents=True, exist_ok=True)
     figures = sorted(run.report.glob("*.png"))
