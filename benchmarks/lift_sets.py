@@ -43,11 +43,12 @@ def main() -> None:
 `{reproduce_command("lift_sets.py", parser, args)}` = `vantage run {args.config} --out {args.out} --resume`:
 the Lift table's π0, demonstrations, {len(cfg.study.optimizer.get("candidates") or [])} candidate mounts and
 objective ({len(ev.views)} views × {ev.rollouts} rollouts, scene seed {ev.seed}); every view's data is
-{per_view} demonstrations (equal views, equal demonstrations per view). π0 and each strategy's final K-view fine-tune re-evaluated on
-{held_out(ev)}: "over Θ" = {len(ev.final_views)} views × {ev.final_rollouts} rollouts. Run {results.created} →
-{results.finished}; {wall_note(results)}. Work logged in the run folder, which the table run and the landscape
-share, summed over processes: {", ".join(f"{k} {v:.0f} min" for k, v in minutes.items())}; each strategy's own
-cost is its budget row below (a fine-tune two strategies share is counted in full for both).
+{per_view} demonstrations (equal views, equal demonstrations per view). π0 and each strategy's final
+K-view fine-tune re-evaluated on {held_out(ev)}: "over Θ" = {len(ev.final_views)} views ×
+{ev.final_rollouts} rollouts. Run {results.created} → {results.finished}; {wall_note(results)}.
+Work logged in the run folder, which the table run and the landscape share, summed over processes:
+{", ".join(f"{k} {v:.0f} min" for k, v in minutes.items())}; each strategy's own cost is its budget row
+below (a fine-tune two strategies share is counted in full for both).
 
 {tables_markdown(results)}
 
