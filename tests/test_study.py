@@ -163,6 +163,26 @@ def test_vr_results_apply_to_the_whole_group(tmp_path):
         assert len(group) == 3 and len({t.group for t in group}) == 1
         study.observe(group[1].id, 7, 10)
         assert {(t.state, t.successes) for t in study.trials()} == {("done", 7)}
+        assert study.stopping().rule != "budget"  # another ask is another random set
+    with Study.create(tmp_path / "grid_set.db", _config(strategy="grid_set", vr_views=3)) as study:
+        group = study.suggest()
+        assert not study.stopping().stop  # its one fine-tune's result is not in yet
+        study.observe(group[0].id, 7, 10)
+        assert study.stopping().rule == "budget"  # asked again it would give the same views
+
+
+def test_a_strategy_with_a_fixed_budget_says_it_is_done_when_it_is_spent(tmp_path):
+    with Study.create(tmp_path / "grid.db", _config(strategy="grid", budget=3, q=2)) as study:
+        for _ in range(2):
+            for t in study.suggest():
+                study.observe(t.id, 3, 10)
+            assert study.stopping().rule != "budget" or study.strategy().n_suggested == 3
+        stop = study.stopping()
+        assert stop.stop and stop.rule == "budget" and "nothing left to ask" in stop.message
+    with Study.create(tmp_path / "open.db", _config(strategy="random", q=2)) as study:
+        for t in study.suggest():
+            study.observe(t.id, 3, 10)
+        assert study.stopping().rule != "budget"  # a search without a fixed budget is never spent
 
 
 def test_not_a_study_is_refused_without_writing(tmp_path):

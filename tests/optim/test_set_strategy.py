@@ -259,3 +259,6 @@ def test_a_cover_study_through_the_cli_takes_per_view_results_and_suggests_the_s
     (final,) = json.loads(cli("study", "suggest", "--store", store, "--json"))
     assert final["finetune_views"] == [search[0]["view"], search[1]["view"]]  # 4/4 left + 3/4 right, not 2+2
     assert json.loads(cli("study", "suggest", "--store", store, "--json")) == []
+    assert "stopping: continue" in cli("study", "status", "--store", store)  # the set's result is not in yet
+    cli("study", "observe", "--store", store, "--id", str(final["id"]), "--successes", "7", "--trials", "8")
+    assert "stopping: stop (budget)" in cli("study", "status", "--store", store)

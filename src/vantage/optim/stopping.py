@@ -1,7 +1,9 @@
 """Stopping rules for a viewpoint search.
 
 Two rules, checked after every completed round (a round is one ``ask`` whose views were all
-observed or failed):
+observed or failed), and before them the budget: a strategy with a fixed one (a grid, a set
+strategy's stages, a single round) that has suggested all of it and has no result pending is done
+(rule ``budget``):
 
 * ``no_improvement``: the best observed success rate has not improved by more than ε over the
   last ``patience`` completed rounds, b_R − b_{R−k} ≤ ε.
@@ -103,12 +105,16 @@ class _Searcher(Protocol):
 
     config: Any
     observations: Sequence[Any]
+    pending: Sequence[Any]
 
     def fit_model(self, seed: int = 0):
         """The strategy's surrogate fitted with ``seed``, or None."""
 
     def search_domain(self) -> torch.Tensor:
         """ν of the views the strategy may suggest (n × 2)."""
+
+    def exhausted(self) -> bool:
+        """Whether the strategy has suggested all it ever will."""
 
 
 def strategy_stopping(round_rates: Sequence[Sequence[float]], strategy: _Searcher) -> StopState:
@@ -118,6 +124,9 @@ def strategy_stopping(round_rates: Sequence[Sequence[float]], strategy: _Searche
     The domain is the strategy's :meth:`search_domain` (its candidates, or a dense grid over Θ).
     """
     config = strategy.config.stopping
+    if strategy.exhausted() and not strategy.pending:
+        message = "the strategy has suggested its whole budget and every result is in: nothing left to ask"
+        return StopState(True, "budget", len(round_rates), message=message)
     model = strategy.fit_model(seed=0)
     if model is None:
         return check_stopping(round_rates, config)

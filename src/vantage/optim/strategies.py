@@ -290,6 +290,11 @@ class Strategy(ABC):
         """The surrogate of the success landscape on the observations; None for a strategy without one."""
         return None
 
+    def exhausted(self) -> bool:
+        """Whether the strategy has suggested all it ever will (one without a fixed budget never has: another
+        ask gives new views, e.g. another random set for ``vr``)."""
+        return False
+
     def search_domain(self) -> torch.Tensor:
         """ν of the views the strategy may suggest: its candidate set, else a dense grid over Θ."""
         return views_to_unit(self._candidates) if self._candidates is not None else dense_domain()
@@ -449,6 +454,10 @@ class GridStrategy(Strategy):
             )
         return grid[self.n_suggested : self.n_suggested + q]
 
+    def exhausted(self) -> bool:
+        assert self.config.budget is not None
+        return self.n_suggested >= len(self._space_filling(self.config.budget))
+
 
 @register_strategy
 class DefaultStrategy(Strategy):
@@ -459,6 +468,9 @@ class DefaultStrategy(Strategy):
 
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         return [DEFAULT_VIEW] if self.n_suggested == 0 else []
+
+    def exhausted(self) -> bool:
+        return self.n_suggested > 0
 
 
 @register_strategy
@@ -490,6 +502,9 @@ class GridSetStrategy(Strategy):
 
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         return self._space_filling(self.config.vr_views)
+
+    def exhausted(self) -> bool:
+        return self.n_suggested > 0  # asked again, it would lay out the same views: the same fine-tune
 
 
 @register_strategy
@@ -588,6 +603,9 @@ class VantageSetStrategy(Strategy):
         stage, chosen = self.stage()
         return self._stage_search(stage, chosen).fit_model(seed)
 
+    def exhausted(self) -> bool:
+        return self.n_suggested >= self.total
+
     def final_pool(self, observations: Sequence[Observation]) -> list[int]:
         """The results of the furthest stage reached: the fine-tunes on the most views."""
         if not observations:
@@ -654,6 +672,10 @@ class VantageCoverStrategy(VantageSetStrategy):
     def fit_model(self, seed: int = 0):
         """The search's surrogate on the single-view results (None before it has two)."""
         return self._stage_search(0, []).fit_model(seed)
+
+    def exhausted(self) -> bool:
+        assert self.config.stage_budget is not None
+        return self.n_suggested >= self.config.stage_budget + (self.config.set_size > 1)
 
 
 def fit_surrogate(observations: Sequence[Observation], model: SurrogateName, gp: GPConfig, seed: int = 0):
