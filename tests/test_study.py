@@ -297,19 +297,23 @@ def _drive(path, total, kill_after_lines=None):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("model", ["scalar", "composite", "set"])
+@pytest.mark.parametrize("model", ["scalar", "composite", "set", "cover"])
 def test_sigkill_mid_study_resumes_with_identical_state(tmp_path, model):
     """``set``: a two-stage vantage_set study killed as its second stage begins (the step that chooses
-    the first stage's view and fits the new stage's model)."""
+    the first stage's view and fits the new stage's model); ``cover``: a vantage_cover study killed as
+    it chooses its covering set from the search's per-view results."""
     ref, killed = tmp_path / "ref.db", tmp_path / "killed.db"
     config = {
         "scalar": lambda: _config(q=2, n_init=2),
         "composite": lambda: _composite_config(q=2, n_init=2),
         "set": lambda: _config(q=2, n_init=2, strategy="vantage_set", set_size=2, stage_budget=4),
+        "cover": lambda: _composite_config(q=2, n_init=2, strategy="vantage_cover", set_size=2, stage_budget=4,
+                                           model="scalar"),  # fmt: skip
     }[model]()
+    total = 5 if model == "cover" else 8  # the cover study: four single-view fine-tunes and the set's
     for path in (ref, killed):
         Study.create(path, config).close()
-    assert _drive(ref, 8)[-1] == "finished"
+    assert _drive(ref, total)[-1] == "finished"
     # lines: suggested, observed 1, observed 2, suggested, observed 3, observed 4 → kill during the BO step
     printed = _drive(killed, 8, kill_after_lines=6)
     observed_ids = [int(line.split()[1]) for line in printed if line.startswith("observed")]
@@ -319,9 +323,13 @@ def test_sigkill_mid_study_resumes_with_identical_state(tmp_path, model):
     done = {r[0] for r in conn.execute("SELECT suggestion_id FROM observations")}
     conn.close()
     assert set(observed_ids) <= done  # no completed observation is lost
-    assert _drive(killed, 8)[-1] == "finished"
+    assert _drive(killed, total)[-1] == "finished"
     assert _state(killed) == _state(ref)
-    assert sum(1 for row in _state(ref) if len(row) == 9 and row[6] == "done") == 8
+    assert sum(1 for row in _state(ref) if len(row) == 9 and row[6] == "done") == total
+    if model == "cover":
+        with Study.open(ref, write=False) as study:
+            trials = study.trials()
+        assert [len(t.context) for t in trials] == [0, 0, 0, 0, 1] and trials[4].view != trials[4].context[0]
     if model == "set":  # the second stage's four suggestions extend the set by the first stage's choice
         with Study.open(ref, write=False) as study:
             trials = study.trials()
