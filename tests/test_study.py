@@ -307,8 +307,9 @@ def test_sigkill_mid_study_resumes_with_identical_state(tmp_path, model):
         "scalar": lambda: _config(q=2, n_init=2),
         "composite": lambda: _composite_config(q=2, n_init=2),
         "set": lambda: _config(q=2, n_init=2, strategy="vantage_set", set_size=2, stage_budget=4),
-        "cover": lambda: _composite_config(q=2, n_init=2, strategy="vantage_cover", set_size=2, stage_budget=4,
-                                           model="scalar"),  # fmt: skip
+        "cover": lambda: _composite_config(
+            q=2, n_init=2, strategy="vantage_cover", set_size=2, stage_budget=4, model="scalar"
+        ),
     }[model]()
     total = 5 if model == "cover" else 8  # the cover study: four single-view fine-tunes and the set's
     for path in (ref, killed):
