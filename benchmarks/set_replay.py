@@ -76,8 +76,8 @@ class SetLandscape:
 
     def draw(self, views: list[Viewpoint], rng: np.random.Generator) -> tuple[int, int]:
         """One evaluation of the fine-tune on ``views``: successes and trials over the objective views."""
-        counts = rng.binomial(self.rollouts, self.rates(views))
-        return int(counts.sum()), self.rollouts * len(self._phi)
+        per_view = self.draw_per_view(views, rng)
+        return sum(r.successes for r in per_view), sum(r.trials for r in per_view)
 
 
 def greedy_oracle(land: SetLandscape, size: int) -> list[Viewpoint]:

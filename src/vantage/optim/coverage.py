@@ -25,14 +25,16 @@ from typing import Literal
 import numpy as np
 
 from vantage.errors import VantageError
+from vantage.optim.composite import per_view_matrix
 from vantage.optim.observations import Observation
+from vantage.viewpoints import Viewpoint
 
 CoverageRule = Literal["max", "noisy_or"]
 #: which quantile of a view's per-fine-tune successes estimates the success it has without its own data
 BASELINE_QUANTILE = 0.25
 
 
-def per_view_rates(observations: Sequence[Observation]) -> tuple[list, np.ndarray]:
+def per_view_rates(observations: Sequence[Observation]) -> tuple[list[Viewpoint], np.ndarray]:
     """The objective views (the first observation's order) and the N × M observed per-view success rates."""
     if not observations:
         raise VantageError("no fine-tune results to choose a set from")
@@ -42,15 +44,16 @@ def per_view_rates(observations: Sequence[Observation]) -> tuple[list, np.ndarra
             f"choosing a covering set needs per-view results, and view {missing[0]} has none: "
             "observe with --from a file of per_view lists"
         )
-    views = [r.view for r in observations[0].per_view]
-    index = {v: j for j, v in enumerate(views)}
-    rates = np.zeros((len(observations), len(views)))
-    for i, o in enumerate(observations):
-        if len(o.per_view) != len(views) or any(r.view not in index for r in o.per_view):
-            raise VantageError(f"the result of view {o.view} is for other objective views than the first's")
-        for r in o.per_view:
-            rates[i, index[r.view]] = r.successes / r.trials
-    return views, rates
+    rows = [[(r.view.as_list(), r.successes, r.trials) for r in o.per_view] for o in observations]
+    try:
+        views, successes, trials = per_view_matrix(rows)
+    except ValueError:  # a row for other views than the first's: name its fine-tune
+        first = {r.view for r in observations[0].per_view}
+        bad = next(
+            o.view for o in observations if len(o.per_view) != len(first) or {r.view for r in o.per_view} - first
+        )
+        raise VantageError(f"the result of view {bad} is for other objective views than the first's") from None
+    return [Viewpoint(h, v) for h, v in views], (successes / trials).numpy()
 
 
 def view_baseline(rates: np.ndarray) -> np.ndarray:

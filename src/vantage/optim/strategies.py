@@ -540,7 +540,7 @@ class VantageSetStrategy(Strategy):
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         budget = self.config.stage_budget
         assert budget is not None
-        if self.n_suggested >= self.total:
+        if self.exhausted():
             return []
         if self.pending and self.n_suggested % budget == 0:
             return []  # the stage's last results are not in yet: its choice (and so S) is not known
@@ -641,7 +641,7 @@ class VantageCoverStrategy(VantageSetStrategy):
         assert budget is not None
         if self.n_suggested < budget:
             return super()._propose(min(q, budget - self.n_suggested), seed)
-        if self.n_suggested > budget or self.pending or self.config.set_size < 2:
+        if self.exhausted() or self.pending:
             return []  # the set is asked once, after every search result is in
         chosen = self.covering_set()
         self.last_fit, self.last_context = None, tuple(chosen[:-1])
