@@ -35,13 +35,13 @@ from vantage.training import (
     OPTIMIZER,
     WEIGHTS,
     Checkpoint,
-    curves_folder,
     datasets_record,
     existing_checkpoint,
     fit,
     load_policy,
     policy_dataset,
     resolve_device,
+    resumable,
     run_key,
     seed_everything,
     weights_digest,
@@ -151,7 +151,7 @@ def finetune(
         split = held_out_split(paths[0])
         check_batches = d0_batches(policy, paths[0], split)
         before = mean_loss(policy, check_batches)
-        with curves_folder(Path(out)) as curves:
+        with resumable(Path(out), key) as resume:
             fitted = fit(
                 policy,
                 paths,
@@ -162,7 +162,7 @@ def finetune(
                 f"finetune {meta0['family']}",
                 learning_rate=learning_rate_schedule(settings, peak),
                 base_fraction=settings.base_fraction,
-                curves=curves,
+                resume=resume,
             )
             after = mean_loss(policy, check_batches)
             ratio = after / before if before > 0 else math.inf
@@ -184,7 +184,8 @@ def finetune(
                 },
                 **fitted,
             }
-            return write_checkpoint(Path(out), policy, meta, curves=curves)
+            checkpoint = write_checkpoint(Path(out), policy, meta, curves=resume.curves)
+        return checkpoint
 
 
 def forgetting_warning(checkpoint: Checkpoint) -> str | None:

@@ -9,7 +9,8 @@ A checkpoint is a folder::
 
 Its ``key`` hashes (family, config, dataset digests, seed, base key), so asking for a run that
 exists already returns it instead of training again. The folder is written under a temporary
-name and renamed at the end.
+name and renamed at the end; until then ``.<out name>.partial/`` beside it holds the curves and the
+state of the last finished pass over the data, from which the same run, started again, goes on.
 """
 
 from __future__ import annotations
@@ -40,14 +41,17 @@ from vantage.execution import torch_threads
 from vantage.fileio import disk_refusals_named, file_digest, json_digest, make_parent, write_json
 from vantage.policies import get_family
 from vantage.policies.base import ObsSpec, Policy
-from vantage.policies.batches import batch_loader, infinite_batches, spec_of_dataset, training_dataset
+from vantage.policies.batches import batch_loader, spec_of_dataset, training_dataset
 
 META = "policy.json"
 WEIGHTS = "weights.pt"
 OPTIMIZER = "optimizer.pt"
 TENSORBOARD = "tensorboard"
+RESUME_STATE = "resume.pt"
 #: steps between two samples/s points of the training curves
 THROUGHPUT_EVERY = 20
+#: seconds of training between two saved resume states (each at the end of a pass over the data)
+RESUME_EVERY_S = 60.0
 
 
 @dataclass(frozen=True)
@@ -244,15 +248,17 @@ def fit(
     *,
     learning_rate: Callable[[int, int], float] | None = None,
     base_fraction: float | None = None,
-    curves: Path | None = None,
+    resume: ResumePoint | None = None,
 ) -> dict[str, Any]:
     """Train ``policy`` on the union of ``datasets`` for ``steps`` (or ``epochs``) gradient steps.
 
     ``learning_rate(step, total)``, when given, is written into every optimizer before each step
     (a fine-tune's schedule; π0 trains at its config's rate). ``base_fraction`` draws that share
     of every batch from the first dataset (D0) instead of sampling the union uniformly. With
-    ``curves``, TensorBoard scalars go there: ``loss/total`` and the family's ``loss/<term>`` every
-    step, ``learning_rate``, and ``samples_per_s`` every ``THROUGHPUT_EVERY`` steps.
+    ``resume``, TensorBoard scalars go into its curves folder (``loss/total`` and the family's
+    ``loss/<term>`` every step, ``learning_rate``, and ``samples_per_s`` every ``THROUGHPUT_EVERY``
+    steps), the state is saved there at the end of a pass over the data, and a run stopped earlier
+    continues from its last saved pass.
     """
     cfg = policy.config
     data = policy_dataset(policy, datasets)
@@ -261,36 +267,49 @@ def fit(
     if base_fraction is not None and isinstance(data, ConcatDataset):
         weights = sampling_weights([len(part) for part in data.datasets], base_fraction)
     loader = batch_loader(data, cfg.batch_size, seed, cfg.num_workers, weights=weights)
-    losses: list[float] = []
-    started = time.perf_counter()
-    bar = tqdm(total=total, desc=label, unit="step", disable=not progress)
     optimizers = policy.optimizers()
-    writer = _curve_writer(curves)
+    step, losses, earlier_seconds = 0, [], 0.0
+    saved = resume.load() if resume is not None else None
+    if saved is not None:
+        step, losses, earlier_seconds = restore_training(policy, loader, saved)
+    started = time.perf_counter()
+    bar = tqdm(total=total, initial=step, desc=label, unit="step", disable=not progress)
+    writer = _curve_writer(resume.curves if resume is not None else None, purge_step=step)
     window = time.perf_counter()
-    for step, batch in zip(range(total), infinite_batches(loader), strict=False):
-        if learning_rate is not None:
-            rate = learning_rate(step, total)
-            for optimizer in optimizers:
-                for group in optimizer.param_groups:
-                    group["lr"] = rate
-        losses.append(policy.train_step(batch))
-        bar.update(1)
-        if len(losses) % 10 == 0:
-            bar.set_postfix(loss=f"{np.mean(losses[-10:]):.4f}")
-        if writer is not None:
-            writer.add_scalar("loss/total", losses[-1], step)
-            for name, value in policy.loss_terms.items():
-                writer.add_scalar(f"loss/{name}", value, step)
-            writer.add_scalar("learning_rate", optimizers[0].param_groups[0]["lr"], step)
-            if (step + 1) % THROUGHPUT_EVERY == 0:
-                now = time.perf_counter()
-                writer.add_scalar("samples_per_s", THROUGHPUT_EVERY * cfg.batch_size / (now - window), step)
-                window = now
+    while step < total:
+        for batch in loader:
+            if learning_rate is not None:
+                rate = learning_rate(step, total)
+                for optimizer in optimizers:
+                    for group in optimizer.param_groups:
+                        group["lr"] = rate
+            losses.append(policy.train_step(batch))
+            bar.update(1)
+            if len(losses) % 10 == 0:
+                bar.set_postfix(loss=f"{np.mean(losses[-10:]):.4f}")
+            if writer is not None:
+                writer.add_scalar("loss/total", losses[-1], step)
+                for name, value in policy.loss_terms.items():
+                    writer.add_scalar(f"loss/{name}", value, step)
+                writer.add_scalar("learning_rate", optimizers[0].param_groups[0]["lr"], step)
+                if (step + 1) % THROUGHPUT_EVERY == 0:
+                    now = time.perf_counter()
+                    writer.add_scalar("samples_per_s", THROUGHPUT_EVERY * cfg.batch_size / (now - window), step)
+                    window = now
+            step += 1
+            if step == total:
+                break
+        else:  # a whole pass over the data: the loader's next order depends on its generator alone
+            if resume is not None and resume.due():
+                if writer is not None:
+                    writer.flush()
+                seconds = earlier_seconds + time.perf_counter() - started
+                resume.save(training_state(policy, loader, step, losses, seconds))
     bar.close()
     if writer is not None:
         writer.close()
-    seconds = time.perf_counter() - started
-    return {
+    seconds = earlier_seconds + time.perf_counter() - started
+    fitted = {
         "steps": total,
         "samples": len(data),
         "first_loss": losses[0],
@@ -298,27 +317,113 @@ def fit(
         "train_seconds": round(seconds, 2),
         "samples_per_s": round(total * cfg.batch_size / seconds, 2),
     }
+    if saved is not None:
+        fitted["resumed_at_step"] = int(saved["step"])
+    return fitted
 
 
-def _curve_writer(folder: Path | None):
-    """A TensorBoard ``SummaryWriter`` into ``folder`` (None: no curves)."""
+def training_state(policy: Policy, loader, step: int, losses: list[float], seconds: float) -> dict[str, Any]:
+    """Everything a run needs to go on from the end of a pass exactly as if it had not stopped:
+    weights, optimizers (and the family's schedules), every random stream and the loader's generator."""
+    return {
+        "step": step,
+        "losses": losses,
+        "seconds": seconds,
+        "policy": policy.state_dict(),
+        "training": policy.training_state(),
+        "loader": loader.generator.get_state(),
+        "torch": torch.get_rng_state(),
+        "numpy": np.random.get_state(),
+        "python": random.getstate(),
+    }
+
+
+def restore_training(policy: Policy, loader, saved: dict[str, Any]) -> tuple[int, list[float], float]:
+    """Put back what :func:`training_state` saved; returns (step, losses, seconds trained so far)."""
+    policy.load_state_dict(saved["policy"])
+    policy.load_training_state(saved["training"])  # after the weights: a family may reset its EMA there
+    loader.generator.set_state(saved["loader"])
+    torch.set_rng_state(saved["torch"])
+    np.random.set_state(saved["numpy"])
+    random.setstate(saved["python"])
+    return int(saved["step"]), list(saved["losses"]), float(saved["seconds"])
+
+
+def _curve_writer(folder: Path | None, purge_step: int = 0):
+    """A TensorBoard ``SummaryWriter`` into ``folder`` (None: no curves); a resumed run purges the
+    points it is about to write again (those at ``purge_step`` and later)."""
     if folder is None:
         return None
     from torch.utils.tensorboard import SummaryWriter
 
-    return SummaryWriter(str(folder))
+    return SummaryWriter(str(folder), purge_step=purge_step or None)
+
+
+class ResumePoint:
+    """The folder beside a checkpoint's ``out`` where its training run keeps what it has done so far:
+    the training curves and, at the end of a pass over the data, the state to go on from.
+
+    A pass boundary is where the loader's next order depends only on its generator, so a run that
+    goes on from there ends with the same weights as one that never stopped. The state is written at
+    most every ``every_s`` seconds of training, under a temporary name and renamed.
+    """
+
+    def __init__(self, folder: Path, key: str, every_s: float) -> None:
+        self.folder, self.key, self.every_s = folder, key, every_s
+        self._last = time.perf_counter()
+
+    @property
+    def curves(self) -> Path:
+        return self.folder / TENSORBOARD
+
+    @property
+    def state_path(self) -> Path:
+        return self.folder / RESUME_STATE
+
+    def due(self) -> bool:
+        return time.perf_counter() - self._last >= self.every_s
+
+    def load(self) -> dict[str, Any] | None:
+        """The saved state of this very run, or None (nothing saved, or a file cut short)."""
+        if not self.state_path.is_file():
+            return None
+        try:
+            saved = torch.load(self.state_path, map_location="cpu", weights_only=False)
+        except Exception:  # truncated or foreign: torch's and pickle's errors are many
+            return None
+        return saved if isinstance(saved, dict) and saved.get("key") == self.key else None
+
+    def save(self, state: dict[str, Any]) -> None:
+        tmp = self.state_path.with_name(f".{RESUME_STATE}.tmp")
+        with disk_refusals_named(self.state_path):
+            torch.save({**state, "key": self.key}, tmp)
+            os.replace(tmp, self.state_path)
+        self._last = time.perf_counter()
 
 
 @contextlib.contextmanager
-def curves_folder(out: Path) -> Iterator[Path]:
-    """A temporary folder beside ``out`` for the training curves; :func:`write_checkpoint` moves it
-    into the checkpoint, and it is removed if training stops first."""
+def resumable(out: Path, key: str, every_s: float | None = None) -> Iterator[ResumePoint]:
+    """The :class:`ResumePoint` of the run ``key`` that writes ``out``: ``.<out name>.partial`` beside it.
+
+    It is kept when training stops early (an error, a kill) after saving a pass, so that the same run
+    started again goes on from there; a folder left by another run (another key) is cleared first. After
+    the checkpoint is written (:func:`write_checkpoint` moves the curves into it) it is removed.
+    """
     out.parent.mkdir(parents=True, exist_ok=True)
-    folder = Path(tempfile.mkdtemp(prefix=f".{out.name}.curves.", dir=out.parent))
+    folder = out.parent / f".{out.name}.partial"
+    marker = folder / "key"
+    if folder.exists() and (not marker.is_file() or marker.read_text().strip() != key):
+        shutil.rmtree(folder, ignore_errors=True)  # another run's work towards ``out``: it cannot go on here
+    folder.mkdir(exist_ok=True)
+    marker.write_text(key)
+    point = ResumePoint(folder, key, RESUME_EVERY_S if every_s is None else every_s)
     try:
-        yield folder
-    finally:
-        shutil.rmtree(folder, ignore_errors=True)
+        yield point
+    except BaseException:
+        if not point.state_path.is_file():  # stopped before its first saved pass: nothing to go on from
+            shutil.rmtree(folder, ignore_errors=True)
+        raise
+    shutil.rmtree(folder, ignore_errors=True)
 
 
 def sampling_weights(sizes: Sequence[int], base_fraction: float) -> torch.Tensor:
@@ -368,9 +473,9 @@ def train(
     with torch_threads(threads):  # the user's --threads for this run, restored after it
         seed_everything(seed)
         policy = family.policy_class(config, spec, resolve_device(device))
-        with curves_folder(Path(out)) as curves:
+        with resumable(Path(out), key) as resume:
             label = f"train {family.name}"
-            fitted = fit(policy, paths, config.steps, config.epochs, seed, progress, label, curves=curves)
+            fitted = fit(policy, paths, config.steps, config.epochs, seed, progress, label, resume=resume)
             meta = {
                 "family": family.name,
                 "preset": preset,
@@ -382,4 +487,5 @@ def train(
                 "key": key,
                 **fitted,
             }
-            return write_checkpoint(Path(out), policy, meta, with_optimizer=True, curves=curves)
+            checkpoint = write_checkpoint(Path(out), policy, meta, with_optimizer=True, curves=resume.curves)
+        return checkpoint

@@ -169,3 +169,41 @@ def test_memorizes_its_demonstrations(name, lift_default, tmp_path):
     policy, _ = load_policy(checkpoint.path)
     successes = sum(success_from_demo_starts(policy, lift_default, "Lift", DEFAULT_VIEW))
     assert successes >= 2, f"{name}: {successes}/3 from its own demonstrations' initial states"
+
+
+class Interrupted(Exception):
+    """Raised inside a training step to stop a run the way a crash would."""
+
+
+@pytest.mark.parametrize("name", family_names())
+def test_an_interrupted_training_run_goes_on_to_the_same_weights(name, lift_default, tmp_path, monkeypatch):
+    """Stopped after its first saved pass, the same run started again ends with the weights of a run
+    that never stopped: the resume state holds every optimizer, schedule and random stream."""
+    import vantage.training as training
+
+    monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)  # save at every pass's end
+    family = get_family(name)
+    probe = family.policy_class(family.config("tiny"), spec_of_dataset(lift_default))
+    per_pass = len(batch_loader(policy_dataset(probe, [lift_default]), probe.config.batch_size, seed=0))
+    steps = 2 * per_pass + 3
+    whole = train(name, "tiny", [lift_default], tmp_path / "whole", overrides={"steps": steps}, progress=False)
+
+    calls = {"n": 0}
+    real_step = family.policy_class.train_step
+
+    def crashing_step(self, batch):
+        calls["n"] += 1
+        if calls["n"] == per_pass + 2:
+            raise Interrupted
+        return real_step(self, batch)
+
+    monkeypatch.setattr(family.policy_class, "train_step", crashing_step)
+    with pytest.raises(Interrupted):
+        train(name, "tiny", [lift_default], tmp_path / "cut", overrides={"steps": steps}, progress=False)
+    assert (tmp_path / ".cut.partial" / training.RESUME_STATE).is_file() and not (tmp_path / "cut").exists()
+    monkeypatch.setattr(family.policy_class, "train_step", real_step)
+    resumed = train(name, "tiny", [lift_default], tmp_path / "cut", overrides={"steps": steps}, progress=False)
+    assert resumed.meta["resumed_at_step"] == per_pass and not (tmp_path / ".cut.partial").exists()
+    assert resumed.key == whole.key and resumed.meta["steps"] == steps
+    assert resumed.meta["weights_sha256"] == whole.meta["weights_sha256"], f"{name}: resumed weights differ"
+    assert resumed.meta["final_loss"] == whole.meta["final_loss"]

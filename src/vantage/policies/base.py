@@ -204,6 +204,16 @@ class Policy(ABC):
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore what :meth:`state_dict` returned."""
 
+    def training_state(self) -> dict[str, Any]:
+        """What training needs beyond :meth:`state_dict` to go on exactly where it stopped (an
+        interrupted run's resume state): the optimizers' state; a family adds its schedules."""
+        return {"optimizers": [optimizer.state_dict() for optimizer in self.optimizers()]}
+
+    def load_training_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`training_state` returned (after :meth:`load_state_dict`)."""
+        for optimizer, saved in zip(self.optimizers(), state["optimizers"], strict=True):
+            optimizer.load_state_dict(saved)
+
 
 @dataclass(frozen=True)
 class Family:

@@ -358,6 +358,15 @@ class DiffusionPolicy(Policy):
         self.ema_model.load_state_dict(state["ema"])
         self.ema.step = 0
 
+    def training_state(self) -> dict[str, Any]:
+        """The optimizer's state, the warm-up schedule's position and the EMA's step count."""
+        return {**super().training_state(), "lr_schedule": self.lr_schedule.state_dict(), "ema_step": self.ema.step}
+
+    def load_training_state(self, state: dict[str, Any]) -> None:
+        super().load_training_state(state)
+        self.lr_schedule.load_state_dict(state["lr_schedule"])
+        self.ema.step = int(state["ema_step"])
+
 
 # cpu: ~190 samples/s at 84 px with one torch thread here: 50 Lift demos (~2,600 samples) × 20 epochs ≈ 4–5 min
 # (one thread: see execution.torch_threads for what two cost on a shared 2-core machine). paper: the paper's
