@@ -83,15 +83,18 @@ def render(view: Viewpoint) -> Path:
     return render_dataset(DATA / "demos.hdf5", view, out, profile="full", workers=1, progress=False).path  # as D0
 
 
-def success(policy: Path, views: list[Viewpoint], rollouts: int, work: Path, seed: int = 0) -> dict[str, int]:
-    """Successes summed over ``views`` × ``rollouts``; each view's result is a file, found again on a rerun."""
+def success(
+    policy: Path, views: list[Viewpoint], rollouts: int, work: Path, seed: int = 0, task: str = "Lift", envs: int = 1
+) -> dict[str, int]:
+    """Successes summed over ``views`` × ``rollouts`` (``envs`` environments in lockstep); each view's
+    result is a file, found again on a rerun."""
     key = json.loads((policy / "policy.json").read_text())["key"]
     total = {"successes": 0, "trials": 0}
     for view in views:
         path = work / "evaluations" / f"{content_key(key, view.as_list(), rollouts, seed)}.json"
         if not path.exists():
-            result = evaluate(CheckpointPolicy(str(policy)), "Lift", [view], rollouts=rollouts, seed=seed,
-                              workers=1, progress=False)  # fmt: skip
+            result = evaluate(CheckpointPolicy(str(policy)), task, [view], rollouts=rollouts, seed=seed,
+                              workers=1, envs=envs, progress=False)  # fmt: skip
             camera = result.cameras[0]
             write_json(path, {"policy": key, "view": view.as_list(), "successes": camera.successes,
                               "trials": camera.trials, "seed": seed})  # fmt: skip

@@ -1,0 +1,161 @@
+"""π0 for the paper's other tasks at CPU scale: can a family learn PickPlaceCan / NutAssemblySquare here?
+
+The gate before those tasks' Table 1 rows: π0 at the default view over ``--rollouts`` seeded
+rollouts (evaluation seed 0, never a demonstration's scene) must reach 70% on PickPlaceCan and 50%
+on NutAssemblySquare. For one task and family:
+
+1. ``--episodes`` scripted demonstrations (collection seed 0) in ``data/<task>_<episodes>/demos.hdf5``;
+2. rendered at the default view, 84 px, with the default render profile (``faces50``);
+3. π0 trained with the family's ``cpu`` preset (``--set key=value`` changes it, ``--label`` names
+   the change) in ``runs/task_pi0/<task>_<family>[-<label>]``;
+4. evaluated at the default view, 8 environments in lockstep.
+
+Every step is found again on a rerun (the demos and the render by file, π0 by key, the evaluation
+by file) and training goes on from its last saved pass, so a stopped command, started again, goes
+on where it stopped. Each result is merged into ``benchmarks/results/task_pi0.json`` and its
+BENCHMARKS.md table as soon as it is measured.
+
+    .venv/bin/python benchmarks/task_pi0.py --task PickPlaceCan --family act [--episodes 200] [--rollouts 50]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import time
+from pathlib import Path
+from typing import Any
+
+from _report import RESULTS, ROOT, machine, update_section
+from capability import parse_overrides
+from finetune import fmt, success
+from vantage.data.collect import collect_demos
+from vantage.data.render import render_dataset
+from vantage.errors import VantageError
+from vantage.fileio import write_json
+from vantage.policies import get_family
+from vantage.sim.tasks import get_task
+from vantage.training import train
+from vantage.viewpoints import DEFAULT_VIEW
+
+WORK = ROOT / "runs" / "task_pi0"
+RESULT = RESULTS / "task_pi0.json"
+#: success at the default view each task's π0 must reach before its Table 1 row is worth running
+GATES = {"PickPlaceCan": 0.7, "NutAssemblySquare": 0.5}
+SHORT = {"PickPlaceCan": "can", "NutAssemblySquare": "square"}
+
+
+def default_view_dataset(task: str, episodes: int) -> tuple[Path, dict[str, Any]]:
+    """The task's demonstrations rendered at the default view (collected first if missing)."""
+    folder = ROOT / "data" / f"{SHORT[task]}{episodes}"
+    demos = folder / "demos.hdf5"
+    facts: dict[str, Any] = {}
+    if not demos.exists():
+        started = time.perf_counter()
+        _, attempted, kept = collect_demos(task, episodes, 0, demos, workers=1, progress=True)
+        facts.update(collect_minutes=round((time.perf_counter() - started) / 60, 1), attempted=attempted, kept=kept)
+    started = time.perf_counter()
+    rendered = render_dataset(demos, DEFAULT_VIEW, folder / "view_0_0.hdf5", workers=1, progress=True)
+    if not rendered.reused:
+        facts["render_minutes"] = round((time.perf_counter() - started) / 60, 1)
+    facts["frames"] = rendered.frames
+    return rendered.path, facts
+
+
+def policy_folder(task: str, family: str, label: str | None) -> Path:
+    name = f"{SHORT[task]}_{family}"
+    if label:
+        name += "-" + re.sub(r"[^A-Za-z0-9.]+", "_", label).strip("_")
+    return WORK / name
+
+
+def task_pi0(task: str, family: str, episodes: int, rollouts: int, overrides: dict, label: str | None) -> dict:
+    d0, data_facts = default_view_dataset(task, episodes)
+    checkpoint = train(family, "cpu", [d0], policy_folder(task, family, label), overrides=overrides, seed=0)
+    meta = checkpoint.meta
+    started = time.perf_counter()
+    at_default = success(checkpoint.path, [DEFAULT_VIEW], rollouts, WORK, task=task, envs=8)
+    rate = at_default["successes"] / at_default["trials"]
+    return {
+        "task": task,
+        "family": family,
+        "preset": "cpu",
+        "overrides": overrides,
+        "label": label,
+        "episodes": episodes,
+        "samples": meta["samples"],
+        "steps": meta["steps"],
+        "train_minutes": round(meta["train_seconds"] / 60, 1),
+        "samples_per_s": meta["samples_per_s"],
+        "final_loss": meta["final_loss"],
+        "data": data_facts,
+        "evaluate_minutes_this_run": round((time.perf_counter() - started) / 60, 1),
+        "default view": at_default,
+        "gate": GATES[task],
+        "passes": rate >= GATES[task],
+    }
+
+
+def markdown(runs: dict[str, dict]) -> str:
+    rows = []
+    for r in sorted(runs.values(), key=lambda r: (r["task"], r["family"], r["label"] or "")):
+        change = r["label"] or "the `cpu` preset"
+        verdict = "meets the gate" if r["passes"] else "below the gate"
+        rows.append(
+            f"| {r['task']} | `{r['family']}` | {change} | {r['episodes']} ({r['samples']} samples) | {r['steps']} |"
+            f" {r['train_minutes']:.1f} | {fmt(r['default view'])} | ≥ {100 * r['gate']:.0f}%: {verdict} |"
+        )
+    return f"""## Policies: π0 for PickPlaceCan and NutAssemblySquare
+
+Scripted demonstrations (collection seed 0) rendered at the default view (0, 0), 84 × 84, render
+profile `faces50`; π0 with the family's `cpu` preset (or the change shown), one torch thread on 2
+shared cores; evaluated at (0, 0) on evaluation seed 0 (never a demonstration's scene), horizon 400.
+Success with its 95% Wilson interval against the gate a task's π0 must meet before its Table 1 row
+is worth running.
+
+| task | family | preset | demos | steps | training minutes | at (0, 0) | gate |
+|---|---|---|---|---:|---:|---|---|
+{chr(10).join(rows)}
+
+Reproduce: `.venv/bin/python benchmarks/task_pi0.py --task TASK --family FAMILY [--set key=value --label "…"]`
+(merges into `benchmarks/results/task_pi0.json`).
+"""
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--task", required=True, choices=sorted(GATES))
+    parser.add_argument("--family", default="act")
+    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--rollouts", type=int, default=50)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change the cpu preset")
+    parser.add_argument("--label", help="the change's name in the table (needed with --set)")
+    args = parser.parse_args()
+    overrides = parse_overrides(args.set)
+    if overrides and not args.label:
+        raise SystemExit('--set needs --label, the change\'s name in the table, e.g. --label "lr 1e-3"')
+    try:  # an unknown family, key or task is a one-line error before any work
+        get_family(args.family).config("cpu", overrides)
+        get_task(args.task)
+    except VantageError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    measured = task_pi0(args.task, args.family, args.episodes, args.rollouts, overrides, args.label)
+    measured["command"] = " ".join(
+        [".venv/bin/python benchmarks/task_pi0.py", f"--task {args.task}", f"--family {args.family}"]
+        + [f"--episodes {args.episodes}", f"--rollouts {args.rollouts}"]
+        + [f"--set {pair}" for pair in args.set]
+        + ([f'--label "{args.label}"'] if args.label else [])
+    )
+    # read again just before writing: another run may have merged its result meanwhile
+    stored = json.loads(RESULT.read_text()) if RESULT.exists() else {"runs": {}}
+    name = f"{args.task}/{args.family}" + (f": {args.label}" if args.label else "") + f"/{args.episodes}"
+    stored["runs"][name] = measured
+    stored["machine"] = machine()
+    write_json(RESULT, stored)
+    update_section("task_pi0", markdown(stored["runs"]))
+    print(json.dumps(measured), flush=True)
+
+
+if __name__ == "__main__":
+    main()
