@@ -1,0 +1,48 @@
+# The paper's Table 1 (base, grid, standard, vantage) and Table 2 (VR with 1 and 8 views) for PickPlaceCan
+# at CPU scale, 200 scripted demos, with the same budget and protocol as configs/lift_cpu_table1.yaml
+# (4 initial views + 2 rounds of 4 over the same 21 camera mounts, the same 26 objective views).
+# The paper uses Diffusion Policy here; on this machine ACT is the family that learnt Lift best (BENCHMARKS.md,
+# "Policies: every family on Lift"), and benchmarks/task_pi0.py measures whether its π0 meets this
+# task's gate before this run is worth its cost.
+name: can_cpu_table1
+task: PickPlaceCan
+seed: 0
+image_size: 84
+render_profile: faces50  # the fast profile: D0, every Dθ and every evaluation frame are drawn with it
+demos:
+  episodes: 200
+  seed: 0
+policy:
+  family: act
+  preset: cpu
+# every fine-tune: the family cpu preset's fine-tune settings
+finetune: {}
+evaluation:
+  # a documented 26-view subset of grid67: h ∈ {±90, ±45, 0} on the v = -30, 0, 15, 30 rows,
+  # h ∈ {±90, ±30, 0} on the v = -15 row, and the overhead view (0, -45); 4 rollouts each, kept per view
+  # (what the composite model learns from)
+  views: "-90,-30;-45,-30;0,-30;45,-30;90,-30;-90,-15;-30,-15;0,-15;30,-15;90,-15;-90,0;-45,0;0,0;45,0;90,0;-90,15;-45,15;0,15;45,15;90,15;-90,30;-45,30;0,30;45,30;90,30;0,-45"
+  rollouts: 4
+  envs: 8   # environments stepped in lockstep per evaluation job (benchmarks/engine.py)
+  # the tables: π0 and every selection re-evaluated on held-out scenes (seed 1), 4 rollouts per view,
+  # at the default view and under the six moving-camera paths
+  final_rollouts: 4
+  final_seed: 1
+  dynamic: true
+  seed: 0
+study:
+  n_init: 4
+  rounds: 2
+  q: 4
+  optimizer:
+    candidates: [[-77.14, -30], [-51.43, -30], [-25.71, -30], [0, -30], [25.71, -30], [51.43, -30], [77.14, -30], [-77.14, 0], [-51.43, 0], [-25.71, 0], [0, 0], [25.71, 0], [51.43, 0], [77.14, 0], [-77.14, 30], [-51.43, 30], [-25.71, 30], [0, 30], [25.71, 30], [51.43, 30], [77.14, 30]]
+compare:
+  - {name: grid, strategy: grid}
+  - {name: standard, strategy: random}
+  - {name: vantage, strategy: vantage}
+  - {name: vantage_composite, strategy: vantage, optimizer: {model: composite}}
+  - {name: vr1, strategy: vr, vr_views: 1}
+  - {name: vr8, strategy: vr, vr_views: 8}
+execution:
+  executor: local
+  workers: 2
