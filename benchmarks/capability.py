@@ -84,6 +84,20 @@ def parse_overrides(pairs: list[str]) -> dict[str, Any]:
     return overrides
 
 
+def add_preset_change(parser: argparse.ArgumentParser) -> None:
+    """``--set key=value`` (repeated) changes the ``cpu`` preset; ``--label`` names the change."""
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change the cpu preset")
+    parser.add_argument("--label", help="the change's name in the results (needed with --set)")
+
+
+def preset_change(args: argparse.Namespace) -> dict[str, Any]:
+    """The overrides of ``--set``; a change without a ``--label`` is refused in one line."""
+    overrides = parse_overrides(args.set)
+    if overrides and not args.label:
+        raise SystemExit('--set needs --label, the change\'s name in the results, e.g. --label "lr 1e-3"')
+    return overrides
+
+
 def tried_markdown(probes: dict[str, dict]) -> str:
     """The probes: each family's preset changes with what they measured."""
     if not probes:
@@ -140,12 +154,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--families", default=",".join(BUILT_IN_FAMILIES))
     parser.add_argument("--rollouts", type=int, default=50)
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change the cpu preset")
-    parser.add_argument("--label", help="the probe's name in the tried table (needed with --set)")
+    add_preset_change(parser)
     args = parser.parse_args()
-    overrides = parse_overrides(args.set)
-    if overrides and not args.label:
-        raise SystemExit('--set needs --label, the probe\'s name in the tried table, e.g. --label "lr 1e-3"')
+    overrides = preset_change(args)
     path = RESULTS / "capability.json"
     for name in args.families.split(","):
         try:  # an unknown name or key is a one-line error before any work

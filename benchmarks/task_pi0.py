@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from _report import RESULTS, ROOT, machine, update_section
-from capability import parse_overrides
+from capability import add_preset_change, preset_change
 from finetune import fmt, success
 from vantage.data.collect import collect_demos
 from vantage.data.render import render_dataset
@@ -129,12 +129,9 @@ def main() -> None:
     parser.add_argument("--family", default="act")
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--rollouts", type=int, default=50)
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change the cpu preset")
-    parser.add_argument("--label", help="the change's name in the table (needed with --set)")
+    add_preset_change(parser)
     args = parser.parse_args()
-    overrides = parse_overrides(args.set)
-    if overrides and not args.label:
-        raise SystemExit('--set needs --label, the change\'s name in the table, e.g. --label "lr 1e-3"')
+    overrides = preset_change(args)
     try:  # an unknown family, key or task is a one-line error before any work
         get_family(args.family).config("cpu", overrides)
         get_task(args.task)
