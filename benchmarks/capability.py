@@ -24,8 +24,8 @@ from typing import Any
 
 import yaml
 
-from _report import RESULTS, ROOT, machine, update_section
-from finetune import DATA, PI0, fmt, subset26, success
+from _report import RESULTS, machine, update_section
+from finetune import DATA, OTHER_PI0S, fmt, pi0_of, subset26, success
 from finetune import WORK as EVALUATED  # evaluations are keyed by the policy: BC's π0 is evaluated there
 from policies import lift_default_dataset
 from vantage.errors import VantageError
@@ -34,14 +34,14 @@ from vantage.policies import BUILT_IN_FAMILIES, get_family
 from vantage.training import train
 from vantage.viewpoints import DEFAULT_VIEW
 
-WORK = ROOT / "runs" / "capability"
+WORK = OTHER_PI0S
 TARGET = 0.8
 
 
 def pi0_folder(name: str, label: str | None = None):
     if label:
         return WORK / f"{name}-{re.sub(r'[^A-Za-z0-9.]+', '_', label).strip('_')}"
-    return PI0 if name == "bc" else WORK / name  # BC's π0 is the fine-tune benchmark's
+    return pi0_of(name)  # BC's π0 is the fine-tune benchmark's
 
 
 def family_capability(name: str, rollouts: int, overrides: dict[str, Any], label: str | None) -> dict:

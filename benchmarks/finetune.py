@@ -39,6 +39,7 @@ import yaml
 from _report import RESULTS, ROOT, machine, reproduce_command, update_section
 from policies import lift_default_dataset
 from vantage.data.render import render_dataset
+from vantage.errors import VantageError
 from vantage.evaluation import CheckpointPolicy, evaluate
 from vantage.fileio import write_json
 from vantage.finetuning import d0_batches, finetune, mean_loss
@@ -52,6 +53,8 @@ from vantage.viewpoints import DEFAULT_VIEW, Viewpoint, resolve_view_set
 WORK = ROOT / "runs" / "finetune_bench"
 DATA = ROOT / "data" / "lift200"
 PI0 = ROOT / "runs" / "lift_bc0"
+#: π0 of every other family: the capability benchmark's (``capability.py`` trains it there)
+OTHER_PI0S = ROOT / "runs" / "capability"
 PROBE_VIEW = Viewpoint(25.71, 0)
 #: five views spread over Θ, cell centres of the Lift comparison's 7 × 3 mounts
 VIEWS = [Viewpoint(-51.43, 0), Viewpoint(25.71, 0), Viewpoint(0, -30), Viewpoint(-25.71, 30), Viewpoint(77.14, 30)]
@@ -70,6 +73,15 @@ FAR_ARMS: dict[str, dict[str, Any]] = {
     "lr 1e-3, warm-up 100, cosine, 3 epochs": {**WARM_COSINE, "epochs": 3},
     "lr 1e-3, warm-up 100, cosine, 6 epochs": {**WARM_COSINE, "epochs": 6},
 }
+
+
+def pi0_of(family: str) -> Path:
+    """The capability benchmark's π0 of ``family`` (BC's is this benchmark's own)."""
+    return PI0 if family == "bc" else OTHER_PI0S / family
+
+
+def family_of(policy: Path) -> str:
+    return json.loads((policy / "policy.json").read_text())["family"]
 
 
 def subset26() -> list[Viewpoint]:
@@ -110,9 +122,11 @@ def arm(
     """Fine-tune π0 on D0 ∪ Dθ (D0 ∪ D0 when ``view`` is None) with ``overrides``, then evaluate."""
     d0 = DATA / f"{view_name(DEFAULT_VIEW)}.hdf5"
     second = d0 if view is None else render(view)
-    settings = get_family("bc").finetune_settings("cpu", overrides)
+    family = family_of(pi0)
+    settings = get_family(family).finetune_settings("cpu", overrides)
     # named by what it trains on and how: a probe arm that equals the preset is the same fine-tune
-    folder = work / "ft" / content_key(None if view is None else view.as_list(), settings.model_dump(mode="json"))
+    name_key = content_key(None if view is None else view.as_list(), settings.model_dump(mode="json"))
+    folder = work / "ft" / (name_key if family == "bc" else f"{family}-{name_key}")
     started = time.perf_counter()
     checkpoint = finetune(pi0, [d0, second], folder, seed=0, overrides=overrides, progress=False)
     minutes = (time.perf_counter() - started) / 60
@@ -165,11 +179,11 @@ def fmt(count: dict[str, int] | None) -> str:
     return f"{count['successes']}/{count['trials']} = {100 * rate:.0f}% [{100 * low:.0f}, {100 * high:.0f}]"
 
 
-def run_parallel(jobs: list[tuple], workers: int) -> list[dict]:
+def run_parallel(jobs: list[tuple], workers: int, pi0: Path = PI0) -> list[dict]:
     """``arm(*job)`` (``base_result`` for π0) for every job on ``workers`` spawned processes, in order."""
     context = multiprocessing.get_context("spawn")
     with futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
-        return list(pool.map(_arm_or_base, [(*job, PI0, WORK) for job in jobs]))
+        return list(pool.map(_arm_or_base, [(*job, pi0, WORK) for job in jobs]))
 
 
 def _arm_or_base(job: tuple) -> dict:
@@ -203,11 +217,11 @@ def preset_run(args: argparse.Namespace) -> dict:
         if not args.skip_subset:
             evaluations["subset26"] = (subset, 2)
         jobs.append(("preset", view, overrides, evaluations))
-    arms = run_parallel(jobs, args.workers)
+    arms = run_parallel(jobs, args.workers, pi0_of(args.family))
     base, same = arms[0], arms[1]
     z = two_proportion_z(same["default view"], base["default view"])
-    return {"rollouts": n, "base_rollouts": nb, "epochs": args.epochs, "overrides": overrides, "arms": arms,
-            "z_d0_d0": z}  # fmt: skip
+    return {"family": args.family, "rollouts": n, "base_rollouts": nb, "epochs": args.epochs,
+            "overrides": overrides, "arms": arms, "z_d0_d0": z}  # fmt: skip
 
 
 #: the five views, those the preset's fine-tune learnt worst first (16, 20, 22, 26, 26 of 30 at θ)
@@ -321,10 +335,13 @@ def preset_markdown(result: dict, command: str) -> str:
         if overrides
         else "the preset's settings"
     )
-    return f"""## Fine-tuning: {title} on five views
+    family = result.get("family", "bc")
+    heading = title if family == "bc" else f"{family}, {title}"
+    return f"""## Fine-tuning: {heading} on five views
 
-BC `cpu` preset fine-tune settings ({FinetuneSettings(**settings).describe()}),
-π0 of the capability benchmark (200 scripted Lift demos). Evaluation seed 0, success with its 95% Wilson interval.
+`{family}` `cpu` preset fine-tune settings ({FinetuneSettings(**settings).describe()}),
+π0 of the capability benchmark (`{family}` `cpu`, 200 scripted Lift demos). Evaluation seed 0, success with its
+95% Wilson interval.
 
 - π0 at (0, 0): {fmt(base["default view"])}; over the 26-view subset × 2: {fmt(base["subset26"])}.
 - Fine-tune on D0 ∪ D0 at (0, 0): {fmt(same["default view"])} (D0 loss × held-out / train {_ratios(same)});
@@ -334,7 +351,7 @@ BC `cpu` preset fine-tune settings ({FinetuneSettings(**settings).describe()}),
 |---|---|---|---|---:|
 {chr(10).join(rows)}
 
-Reproduce: `{command}` (writes `benchmarks/results/{results_name(overrides)}.json`).
+Reproduce: `{command}` (writes `benchmarks/results/{results_name(overrides, family)}.json`).
 """
 
 
@@ -354,8 +371,8 @@ def stored_overrides(result: dict) -> dict[str, Any]:
     return {} if result.get("epochs") is None else {"epochs": result["epochs"]}  # results written before
 
 
-def results_name(overrides: dict[str, Any]) -> str:
-    parts = ["finetune"]
+def results_name(overrides: dict[str, Any], family: str = "bc") -> str:
+    parts = ["finetune"] if family == "bc" else ["finetune", family]
     if "epochs" in overrides:
         parts.append(f"epochs{overrides['epochs']}")
     if "base_fraction" in overrides:
@@ -373,16 +390,24 @@ def main() -> None:
     parser.add_argument("--epochs", type=int, help="the five views with this fine-tune length instead of the preset's")
     parser.add_argument("--base-fraction", type=float, help="the five views with this share of D0 in every batch")
     parser.add_argument("--skip-subset", action="store_true", help="no 26-view evaluation of the five fine-tunes")
+    parser.add_argument("--family", default="bc", help="the five views with this family's π0 and fine-tune preset")
     args = parser.parse_args()
+    if args.family != "bc" and (args.probe or args.ceiling):
+        raise SystemExit("--family: the probe and the ceiling are BC's; drop --probe/--ceiling or --family")
+    try:
+        get_family(args.family)
+    except VantageError as exc:
+        raise SystemExit(f"error: {exc}") from None
     d0 = lift_default_dataset(DATA, 200)
-    train("bc", "cpu", [d0], PI0, seed=0, progress=False)  # the capability benchmark's π0 (found by key)
+    # the capability benchmark's π0 (found by key, trained here if missing)
+    train(args.family, "cpu", [d0], pi0_of(args.family), seed=0, progress=False)
     if args.ceiling:
         ceiling_run(args)
         return
     result = probe(args) if args.probe else preset_run(args)
     result["machine"] = machine()
     command = reproduce_command("finetune.py", parser, args)
-    name = "finetune_probe" if args.probe else results_name(variant(args))
+    name = "finetune_probe" if args.probe else results_name(variant(args), args.family)
     write_json(RESULTS / f"{name}.json", result)
     markdown = (probe_markdown if args.probe else preset_markdown)(result, command)
     update_section(name, markdown)
