@@ -203,6 +203,8 @@ def test_a_truncated_resume_state_starts_the_run_again(lift_default, tmp_path, m
     again = train("bc", "cpu", [lift_default], tmp_path / "pi0", overrides=overrides, progress=False)
     whole = train("bc", "cpu", [lift_default], tmp_path / "whole", overrides=overrides, progress=False)
     assert "resumed_at_step" not in again.meta and again.meta["weights_sha256"] == whole.meta["weights_sha256"]
+    curves = read_curves(again.path / TENSORBOARD)
+    assert [step for step, _ in curves["loss/total"]] == list(range(30))  # the stopped attempt's points are gone
 
 
 def test_an_interrupted_finetune_goes_on_to_the_same_weights(pi0, lift_default, lift_view, tmp_path, monkeypatch):

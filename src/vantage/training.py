@@ -384,14 +384,16 @@ class ResumePoint:
         return time.perf_counter() - self._last >= self.every_s
 
     def load(self) -> dict[str, Any] | None:
-        """The saved state of this very run, or None (nothing saved, or a file cut short)."""
-        if not self.state_path.is_file():
-            return None
-        try:
-            saved = torch.load(self.state_path, map_location="cpu", weights_only=False)
-        except Exception:  # truncated or foreign: torch's and pickle's errors are many
-            return None
-        return saved if isinstance(saved, dict) and saved.get("key") == self.key else None
+        """The saved state of this very run, or None (nothing saved, or a file cut short); with None,
+        the curves a stopped attempt left are cleared, since the run starts again from step 0."""
+        saved = None
+        if self.state_path.is_file():
+            with contextlib.suppress(Exception):  # truncated or foreign: torch's and pickle's errors are many
+                saved = torch.load(self.state_path, map_location="cpu", weights_only=False)
+        if isinstance(saved, dict) and saved.get("key") == self.key:
+            return saved
+        shutil.rmtree(self.curves, ignore_errors=True)
+        return None
 
     def save(self, state: dict[str, Any]) -> None:
         tmp = self.state_path.with_name(f".{RESUME_STATE}.tmp")
