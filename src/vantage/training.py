@@ -255,10 +255,8 @@ def fit(
     ``learning_rate(step, total)``, when given, is written into every optimizer before each step
     (a fine-tune's schedule; π0 trains at its config's rate). ``base_fraction`` draws that share
     of every batch from the first dataset (D0) instead of sampling the union uniformly. With
-    ``resume``, TensorBoard scalars go into its curves folder (``loss/total`` and the family's
-    ``loss/<term>`` every step, ``learning_rate``, and ``samples_per_s`` every ``THROUGHPUT_EVERY``
-    steps), the state is saved there at the end of a pass over the data, and a run stopped earlier
-    continues from its last saved pass.
+    ``resume``, the training curves go into its folder (:class:`CurveWriter`), the state is saved
+    there at the end of a pass over the data, and a run stopped earlier goes on from its last saved pass.
     """
     cfg = policy.config
     data = policy_dataset(policy, datasets)
@@ -274,40 +272,28 @@ def fit(
         step, losses, earlier_seconds = restore_training(policy, loader, saved)
     started = time.perf_counter()
     bar = tqdm(total=total, initial=step, desc=label, unit="step", disable=not progress)
-    writer = _curve_writer(resume.curves if resume is not None else None, purge_step=step)
-    window = time.perf_counter()
+    curves = CurveWriter(resume.curves, cfg.batch_size, first_step=step) if resume is not None else None
     while step < total:
         for batch in loader:
             if learning_rate is not None:
-                rate = learning_rate(step, total)
-                for optimizer in optimizers:
-                    for group in optimizer.param_groups:
-                        group["lr"] = rate
+                set_learning_rate(optimizers, learning_rate(step, total))
             losses.append(policy.train_step(batch))
             bar.update(1)
             if len(losses) % 10 == 0:
                 bar.set_postfix(loss=f"{np.mean(losses[-10:]):.4f}")
-            if writer is not None:
-                writer.add_scalar("loss/total", losses[-1], step)
-                for name, value in policy.loss_terms.items():
-                    writer.add_scalar(f"loss/{name}", value, step)
-                writer.add_scalar("learning_rate", optimizers[0].param_groups[0]["lr"], step)
-                if (step + 1) % THROUGHPUT_EVERY == 0:
-                    now = time.perf_counter()
-                    writer.add_scalar("samples_per_s", THROUGHPUT_EVERY * cfg.batch_size / (now - window), step)
-                    window = now
+            if curves is not None:
+                curves.add(step, losses[-1], policy.loss_terms, optimizers[0].param_groups[0]["lr"])
             step += 1
             if step == total:
                 break
         else:  # a whole pass over the data: the loader's next order depends on its generator alone
             if resume is not None and resume.due():
-                if writer is not None:
-                    writer.flush()
+                curves.flush()
                 seconds = earlier_seconds + time.perf_counter() - started
                 resume.save(training_state(policy, loader, step, losses, seconds))
     bar.close()
-    if writer is not None:
-        writer.close()
+    if curves is not None:
+        curves.close()
     seconds = earlier_seconds + time.perf_counter() - started
     fitted = {
         "steps": total,
@@ -349,14 +335,39 @@ def restore_training(policy: Policy, loader, saved: dict[str, Any]) -> tuple[int
     return int(saved["step"]), list(saved["losses"]), float(saved["seconds"])
 
 
-def _curve_writer(folder: Path | None, purge_step: int = 0):
-    """A TensorBoard ``SummaryWriter`` into ``folder`` (None: no curves); a resumed run purges the
-    points it is about to write again (those at ``purge_step`` and later)."""
-    if folder is None:
-        return None
-    from torch.utils.tensorboard import SummaryWriter
+def set_learning_rate(optimizers: Sequence[torch.optim.Optimizer], rate: float) -> None:
+    for optimizer in optimizers:
+        for group in optimizer.param_groups:
+            group["lr"] = rate
 
-    return SummaryWriter(str(folder), purge_step=purge_step or None)
+
+class CurveWriter:
+    """TensorBoard scalars of a training run: ``loss/total`` and the family's ``loss/<term>`` every
+    step, ``learning_rate``, and ``samples_per_s`` every ``THROUGHPUT_EVERY`` steps. A resumed run
+    (``first_step`` > 0) purges the points it is about to write again."""
+
+    def __init__(self, folder: Path, batch_size: int, first_step: int = 0) -> None:
+        from torch.utils.tensorboard import SummaryWriter
+
+        self.writer = SummaryWriter(str(folder), purge_step=first_step or None)
+        self.batch_size = batch_size
+        self._window = time.perf_counter()
+
+    def add(self, step: int, loss: float, terms: dict[str, float], learning_rate: float) -> None:
+        self.writer.add_scalar("loss/total", loss, step)
+        for name, value in terms.items():
+            self.writer.add_scalar(f"loss/{name}", value, step)
+        self.writer.add_scalar("learning_rate", learning_rate, step)
+        if (step + 1) % THROUGHPUT_EVERY == 0:
+            now = time.perf_counter()
+            self.writer.add_scalar("samples_per_s", THROUGHPUT_EVERY * self.batch_size / (now - self._window), step)
+            self._window = now
+
+    def flush(self) -> None:
+        self.writer.flush()
+
+    def close(self) -> None:
+        self.writer.close()
 
 
 class ResumePoint:
