@@ -237,3 +237,31 @@ def torch_load(path):
     import torch
 
     return torch.load(path, weights_only=False)
+
+
+def test_a_killed_cli_training_goes_on_where_it_stopped(lift_default, tmp_path):
+    """SIGKILL once a pass is saved; the same command again goes on from there to an unbroken run's weights."""
+    import os
+    import signal
+    import time
+
+    import vantage.training as training
+
+    out = tmp_path / "pi0"
+    script = "import sys, vantage.training as t, vantage.cli.main as cli; t.RESUME_EVERY_S = 0; sys.exit(cli.main())"
+    command = [sys.executable, "-c", script, "train", "--policy", "bc", "--preset", "tiny", "--dataset",
+               str(lift_default), "--out", str(out), "--steps", "300"]  # fmt: skip
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    state = tmp_path / ".pi0.partial" / training.RESUME_STATE
+    deadline = time.monotonic() + 300
+    while not state.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert state.exists() and not out.exists(), "killed before its first saved pass, or after it finished"
+    again = subprocess.run(command, capture_output=True, text=True)
+    assert again.returncode == 0 and again.stdout.startswith("trained"), again.stderr
+    assert "going on from step" in again.stderr
+    whole = train("bc", "tiny", [lift_default], tmp_path / "whole", overrides={"steps": 300}, progress=False)
+    resumed = read_checkpoint(out)
+    assert resumed.meta["resumed_at_step"] > 0 and resumed.meta["weights_sha256"] == whole.meta["weights_sha256"]

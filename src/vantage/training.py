@@ -270,6 +270,8 @@ def fit(
     saved = resume.load() if resume is not None else None
     if saved is not None:
         step, losses, earlier_seconds = restore_training(policy, loader, saved)
+        if progress:
+            print(f"{label}: going on from step {step} of {total}, saved by a run that stopped", file=sys.stderr)
     started = time.perf_counter()
     bar = tqdm(total=total, initial=step, desc=label, unit="step", disable=not progress)
     curves = CurveWriter(resume.curves, cfg.batch_size, first_step=step) if resume is not None else None
