@@ -1,9 +1,10 @@
 """Record a real success landscape: fine-tune π0 on every candidate view once and evaluate each.
 
-Uses a run config with a finite candidate set (``study.optimizer.candidates``) and the run folder
-``vantage run`` wrote for it: every candidate θ gets the run's own candidate job (render Dθ,
-fine-tune from π0 on D0 ∪ Dθ, success over the objective's views), so what the run did already is
-reused by key and the rest is filled in. The result, view → (successes, trials), goes to
+Uses a run config with a finite candidate set (``study.optimizer.candidates``) and its run folder:
+every candidate θ gets the run's own candidate job (render Dθ, fine-tune from π0 on D0 ∪ Dθ, success
+over the objective's views), so what a run did already is reused by key and the rest is filled in;
+a ``vantage run --resume`` started later in the same folder reuses the landscape's jobs the same way.
+The result, view → (successes, trials), goes to
 ``benchmarks/landscapes/<name>.json`` for ``benchmarks/landscape_replay.py`` and, since format version 2
 (each record also holds its counts per objective view), for ``benchmarks/composite_replay.py``.
 

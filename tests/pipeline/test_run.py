@@ -68,6 +68,29 @@ def test_rerun_without_resume_is_refused_and_resume_redoes_nothing(local_run) ->
     assert _observed(again) == _observed(results) and _finals(again) == _finals(results)
 
 
+def test_a_folder_of_jobs_artifacts_without_a_run_is_taken_over_with_resume(local_run, tmp_path: Path) -> None:
+    """A landscape's jobs fill a run folder before any run: --resume adopts the artifacts (they are keyed)."""
+    out, results = local_run
+    copy = tmp_path / "run"
+    shutil.copytree(out, copy)
+    for name in ("run.json", "config.yaml", "results.json", "report", "studies"):
+        path = copy / name
+        shutil.rmtree(path) if path.is_dir() else path.unlink()
+    assert RunDir(copy).holds_only_artifacts()
+    with pytest.raises(VantageError, match="holds jobs' artifacts but no run: pass --resume"):
+        run_pipeline(config_from_dict(TINY), copy, progress=False)
+    before = _done_work(copy)
+    again = run_pipeline(config_from_dict(TINY), copy, resume=True, progress=False)
+    redone = collections.Counter(kind for kind, _ in _done_work(copy) - before)
+    assert redone["finetune"] == redone["train"] == redone["demos"] == 0
+    assert _observed(again) == _observed(results)
+    stray = tmp_path / "other"
+    (stray / "data").mkdir(parents=True)
+    (stray / "notes.txt").write_text("mine")
+    with pytest.raises(VantageError, match="is not empty and holds no run"):
+        run_pipeline(config_from_dict(TINY), stray, resume=True, progress=False)
+
+
 def test_larger_budget_reuses_every_finished_job(local_run, tmp_path: Path) -> None:
     out, results = local_run
     copy = tmp_path / "run"

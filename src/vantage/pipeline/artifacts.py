@@ -56,8 +56,15 @@ def camera_spec(camera: Camera) -> dict[str, Any]:
 class RunDir:
     """Paths inside one run folder (nothing here does work)."""
 
+    #: what content-addressed jobs write, with or without a run around them (a landscape's jobs, say)
+    ARTIFACTS = frozenset({"data", "policies", "evals", "studies", "work.jsonl"})
+
     def __init__(self, root: str | os.PathLike[str]) -> None:
         self.root = Path(root).resolve()
+
+    def holds_only_artifacts(self) -> bool:
+        """Whether everything in the folder is a job's artifact (found again by key), and no run's state."""
+        return all(entry.name in self.ARTIFACTS for entry in self.root.iterdir())
 
     @property
     def config(self) -> Path:

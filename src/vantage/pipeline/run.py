@@ -141,7 +141,12 @@ def _start(run: RunDir, cfg: RunConfig, resume: bool, recompute_stale: bool) -> 
     if run.state.exists() and not resume:
         raise VantageError(f"{run.root} holds a run already: pass --resume to continue it, or choose another --out")
     if not run.state.exists() and run.root.exists() and any(run.root.iterdir()):
-        raise VantageError(f"{run.root} is not empty and holds no run: choose an empty or new --out folder")
+        if not run.holds_only_artifacts():
+            raise VantageError(f"{run.root} is not empty and holds no run: choose an empty or new --out folder")
+        if not resume:  # jobs of this config run outside a run (benchmarks/lift_landscape.py): keyed, so reusable
+            raise VantageError(
+                f"{run.root} holds jobs' artifacts but no run: pass --resume to reuse them, or choose another --out"
+            )
     run.root.mkdir(parents=True, exist_ok=True)
     started = _now()
     sittings: list[dict[str, Any]] = []
