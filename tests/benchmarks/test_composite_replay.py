@@ -77,3 +77,24 @@ def test_recorded_landscape_of_format_2(tmp_path):
                               "views": [{"view": [0, 0], "successes": 1, "trials": 2}]}))  # fmt: skip
     with pytest.raises(VantageError, match="needs a landscape of format 2"):
         RecordedPerViewLandscape.load(v1, rollouts=4)
+
+
+LIFT_V2 = ROOT / "benchmarks" / "landscapes" / "lift_bc_cpu_v2.json"
+
+
+def test_the_recorded_lift_landscape_is_whole_and_replays_per_view():
+    """Every mount of the Lift config, each with 4 rollouts at each of its 26 objective views; a brief replay."""
+    data = json.loads(LIFT_V2.read_text())
+    assert data["format"] == "vantage-landscape" and data["version"] == 2 and data["task"] == "Lift"
+    mounts = {tuple(r["view"]) for r in data["views"]}
+    assert len(mounts) == len(data["views"]) == 21
+    objective = {tuple(v) for v in data["objective"]["views"]}
+    for record in data["views"]:
+        assert {tuple(c["view"]) for c in record["per_view"]} == objective and len(objective) == 26
+        assert all(c["trials"] == 4 and 0 <= c["successes"] <= 4 for c in record["per_view"])
+        assert record["successes"] == sum(c["successes"] for c in record["per_view"])
+    land = RecordedPerViewLandscape.load(LIFT_V2, rollouts=4)
+    out = replay(land, ["vantage-composite", "grid"], seeds=1, budget=4, q=4)
+    truths = {round(land.true(v), 4) for v in land.mounts}
+    for stats in out["arms"].values():  # the selection after one batch is one of the recorded mounts
+        assert stats["curves"][0][0] in truths
