@@ -92,7 +92,11 @@ def test_a_broken_plugin_is_one_line_and_the_built_in_families_still_work(site, 
 
 def test_the_contract_test_takes_the_plugin_without_being_edited(site):
     """The registry's contract test, run as it is with the plugin installed, checks the plugin too."""
-    result = run(["-m", "pytest", "-q", "-p", "no:cacheprovider", "-k", "toy_mlp", "-m", "not long",
-                  str(TESTS / "policies" / "test_contract.py")], site, cwd=TESTS.parent)  # fmt: skip
+    contract = ["-m", "pytest", "-q", "-p", "no:cacheprovider", "-k", "toy_mlp", "-m", "not long",
+                str(TESTS / "policies" / "test_contract.py")]  # fmt: skip
+    collected = run([*contract, "--collect-only"], site, cwd=TESTS.parent)
+    cases = [line for line in collected.stdout.splitlines() if "[toy_mlp]" in line]
+    assert len(cases) >= 6, collected.stdout[-2000:]  # every contract test parametrized over the registry
+    result = run(contract, site, cwd=TESTS.parent)
     assert result.returncode == 0, result.stdout[-2000:]
-    assert "5 passed" in result.stdout, result.stdout[-2000:]
+    assert f"{len(cases)} passed" in result.stdout, result.stdout[-2000:]
