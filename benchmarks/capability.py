@@ -38,9 +38,14 @@ WORK = OTHER_PI0S
 TARGET = 0.8
 
 
+def label_slug(label: str) -> str:
+    """A preset change's label as a folder-name part (``"lr 1e-3, 30 epochs"`` → ``lr_1e_3_30_epochs``)."""
+    return re.sub(r"[^A-Za-z0-9.]+", "_", label).strip("_")
+
+
 def pi0_folder(name: str, label: str | None = None):
     if label:
-        return WORK / f"{name}-{re.sub(r'[^A-Za-z0-9.]+', '_', label).strip('_')}"
+        return WORK / f"{name}-{label_slug(label)}"
     return pi0_of(name)  # BC's π0 is the fine-tune benchmark's
 
 

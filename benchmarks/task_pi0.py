@@ -22,13 +22,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import time
 from pathlib import Path
 from typing import Any
 
 from _report import RESULTS, ROOT, machine, update_section
-from capability import add_preset_change, preset_change
+from capability import add_preset_change, label_slug, preset_change
 from finetune import fmt, success
 from vantage.data.collect import collect_demos
 from vantage.data.render import render_dataset
@@ -66,7 +65,7 @@ def default_view_dataset(task: str, episodes: int) -> tuple[Path, dict[str, Any]
 def policy_folder(task: str, family: str, label: str | None) -> Path:
     name = f"{SHORT[task]}_{family}"
     if label:
-        name += "-" + re.sub(r"[^A-Za-z0-9.]+", "_", label).strip("_")
+        name += f"-{label_slug(label)}"
     return WORK / name
 
 

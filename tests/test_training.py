@@ -7,8 +7,10 @@ import sys
 import numpy as np
 import pytest
 
+from training_stops import Interrupted, crash_after, steps_per_pass
 from vantage.errors import VantageError
 from vantage.finetuning import finetune
+from vantage.policies.robomimic_algos import BCPolicy
 from vantage.training import OPTIMIZER, TENSORBOARD, load_policy, read_checkpoint, train
 
 TINY = {"batch_size": 8, "feature_dim": 16, "keypoints": 8, "actor_layers": (32, 32), "steps": 4, "crop": None}
@@ -138,33 +140,13 @@ def test_cli_train_and_finetune(lift_default, lift_view, tmp_path):
         assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and needle in bad.stderr
 
 
-class Interrupted(Exception):
-    """Raised inside a training step to stop a run the way a crash would."""
-
-
-def crash_after(monkeypatch, calls: int) -> None:
-    """Make BC's training step raise on its ``calls``-th call from now."""
-    from vantage.policies.robomimic_algos import BCPolicy
-
-    real_step, count = BCPolicy.train_step, {"n": 0}
-
-    def crashing_step(self, batch):
-        count["n"] += 1
-        if count["n"] == calls:
-            monkeypatch.setattr(BCPolicy, "train_step", real_step)  # the next run trains normally
-            raise Interrupted
-        return real_step(self, batch)
-
-    monkeypatch.setattr(BCPolicy, "train_step", crashing_step)
-
-
 def test_a_resumed_run_keeps_one_curve_and_its_total_time(lift_default, tmp_path, monkeypatch):
     import vantage.training as training
 
     monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)
-    per_pass = steps_per_pass(lift_default)
+    per_pass = steps_per_pass("bc", "cpu", lift_default, TINY)
     overrides = {**TINY, "steps": 2 * per_pass + 10}
-    crash_after(monkeypatch, 2 * per_pass + 5)
+    crash_after(monkeypatch, BCPolicy, 2 * per_pass + 5)
     with pytest.raises(Interrupted):
         train("bc", "cpu", [lift_default], tmp_path / "pi0", overrides=overrides, progress=False)
     saved = torch_load(tmp_path / ".pi0.partial" / training.RESUME_STATE)
@@ -181,7 +163,7 @@ def test_a_partial_run_of_other_inputs_is_cleared_not_resumed(lift_default, tmp_
     import vantage.training as training
 
     monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)
-    crash_after(monkeypatch, steps_per_pass(lift_default) + 3)
+    crash_after(monkeypatch, BCPolicy, steps_per_pass("bc", "cpu", lift_default, TINY) + 3)
     with pytest.raises(Interrupted):
         train("bc", "cpu", [lift_default], tmp_path / "pi0", overrides={**TINY, "steps": 50}, progress=False)
     assert (tmp_path / ".pi0.partial" / training.RESUME_STATE).is_file()
@@ -195,7 +177,7 @@ def test_a_truncated_resume_state_starts_the_run_again(lift_default, tmp_path, m
 
     monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)
     overrides = {**TINY, "steps": 30}
-    crash_after(monkeypatch, steps_per_pass(lift_default) + 3)
+    crash_after(monkeypatch, BCPolicy, steps_per_pass("bc", "cpu", lift_default, TINY) + 3)
     with pytest.raises(Interrupted):
         train("bc", "cpu", [lift_default], tmp_path / "pi0", overrides=overrides, progress=False)
     state = tmp_path / ".pi0.partial" / training.RESUME_STATE
@@ -213,24 +195,13 @@ def test_an_interrupted_finetune_goes_on_to_the_same_weights(pi0, lift_default, 
     monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)
     overrides = {"steps": 60, "warmup_steps": 10}  # warm-up and cosine: the schedule must pick up at its step
     whole = finetune(pi0.path, [lift_default, lift_view], tmp_path / "whole", overrides=overrides, progress=False)
-    crash_after(monkeypatch, 50)
+    crash_after(monkeypatch, BCPolicy, 50)
     with pytest.raises(Interrupted):
         finetune(pi0.path, [lift_default, lift_view], tmp_path / "ft", overrides=overrides, progress=False)
     resumed = finetune(pi0.path, [lift_default, lift_view], tmp_path / "ft", overrides=overrides, progress=False)
     assert resumed.meta["resumed_at_step"] > 0 and resumed.key == whole.key
     assert resumed.meta["weights_sha256"] == whole.meta["weights_sha256"]
     assert resumed.meta["d0_loss"] == whole.meta["d0_loss"]
-
-
-def steps_per_pass(dataset) -> int:
-    """Gradient steps in one pass of the TINY BC config over ``dataset``."""
-    from vantage.policies import get_family
-    from vantage.policies.batches import batch_loader, spec_of_dataset
-    from vantage.training import policy_dataset
-
-    family = get_family("bc")
-    policy = family.policy_class(family.config("cpu", TINY), spec_of_dataset(dataset))
-    return len(batch_loader(policy_dataset(policy, [dataset]), TINY["batch_size"], seed=0))
 
 
 def torch_load(path):

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 import torch
-from torch.utils.data import ConcatDataset
+from torch.utils.data import ConcatDataset, DataLoader
 from tqdm import tqdm
 
 from vantage import protocols
@@ -248,15 +248,15 @@ def fit(
     *,
     learning_rate: Callable[[int, int], float] | None = None,
     base_fraction: float | None = None,
-    resume: ResumePoint | None = None,
+    resume: ResumePoint,
 ) -> dict[str, Any]:
     """Train ``policy`` on the union of ``datasets`` for ``steps`` (or ``epochs``) gradient steps.
 
     ``learning_rate(step, total)``, when given, is written into every optimizer before each step
     (a fine-tune's schedule; π0 trains at its config's rate). ``base_fraction`` draws that share
-    of every batch from the first dataset (D0) instead of sampling the union uniformly. With
-    ``resume``, the training curves go into its folder (:class:`CurveWriter`), the state is saved
-    there at the end of a pass over the data, and a run stopped earlier goes on from its last saved pass.
+    of every batch from the first dataset (D0) instead of sampling the union uniformly. The training
+    curves go into ``resume``'s folder (:class:`CurveWriter`), the state is saved there at the end of a
+    pass over the data, and a run stopped earlier goes on from its last saved pass.
     """
     cfg = policy.config
     data = policy_dataset(policy, datasets)
@@ -267,14 +267,14 @@ def fit(
     loader = batch_loader(data, cfg.batch_size, seed, cfg.num_workers, weights=weights)
     optimizers = policy.optimizers()
     step, losses, earlier_seconds = 0, [], 0.0
-    saved = resume.load() if resume is not None else None
+    saved = resume.load()
     if saved is not None:
         step, losses, earlier_seconds = restore_training(policy, loader, saved)
         if progress:
             print(f"{label}: going on from step {step} of {total}, saved by a run that stopped", file=sys.stderr)
     started = time.perf_counter()
     bar = tqdm(total=total, initial=step, desc=label, unit="step", disable=not progress)
-    curves = CurveWriter(resume.curves, cfg.batch_size, first_step=step) if resume is not None else None
+    curves = CurveWriter(resume.curves, cfg.batch_size, first_step=step)
     while step < total:
         for batch in loader:
             if learning_rate is not None:
@@ -283,19 +283,17 @@ def fit(
             bar.update(1)
             if len(losses) % 10 == 0:
                 bar.set_postfix(loss=f"{np.mean(losses[-10:]):.4f}")
-            if curves is not None:
-                curves.add(step, losses[-1], policy.loss_terms, optimizers[0].param_groups[0]["lr"])
+            curves.add(step, losses[-1], policy.loss_terms, optimizers[0].param_groups[0]["lr"])
             step += 1
             if step == total:
                 break
         else:  # a whole pass over the data: the loader's next order depends on its generator alone
-            if resume is not None and resume.due():
+            if resume.due():
                 curves.flush()
                 seconds = earlier_seconds + time.perf_counter() - started
                 resume.save(training_state(policy, loader, step, losses, seconds))
     bar.close()
-    if curves is not None:
-        curves.close()
+    curves.close()
     seconds = earlier_seconds + time.perf_counter() - started
     fitted = {
         "steps": total,
@@ -310,7 +308,9 @@ def fit(
     return fitted
 
 
-def training_state(policy: Policy, loader, step: int, losses: list[float], seconds: float) -> dict[str, Any]:
+def training_state(
+    policy: Policy, loader: DataLoader, step: int, losses: list[float], seconds: float
+) -> dict[str, Any]:
     """Everything a run needs to go on from the end of a pass exactly as if it had not stopped:
     weights, optimizers (and the family's schedules), every random stream and the loader's generator."""
     return {
@@ -326,7 +326,7 @@ def training_state(policy: Policy, loader, step: int, losses: list[float], secon
     }
 
 
-def restore_training(policy: Policy, loader, saved: dict[str, Any]) -> tuple[int, list[float], float]:
+def restore_training(policy: Policy, loader: DataLoader, saved: dict[str, Any]) -> tuple[int, list[float], float]:
     """Put back what :func:`training_state` saved; returns (step, losses, seconds trained so far)."""
     policy.load_state_dict(saved["policy"])
     policy.load_training_state(saved["training"])  # after the weights: a family may reset its EMA there
@@ -417,7 +417,7 @@ class ResumePoint:
 
 
 @contextlib.contextmanager
-def resumable(out: Path, key: str, every_s: float | None = None) -> Iterator[ResumePoint]:
+def resumable(out: Path, key: str) -> Iterator[ResumePoint]:
     """The :class:`ResumePoint` of the run ``key`` that writes ``out``: ``.<out name>.partial`` beside it.
 
     It is kept when training stops early (an error, a kill) after saving a pass, so that the same run
@@ -431,7 +431,7 @@ def resumable(out: Path, key: str, every_s: float | None = None) -> Iterator[Res
         shutil.rmtree(folder, ignore_errors=True)  # another run's work towards ``out``: it cannot go on here
     folder.mkdir(exist_ok=True)
     marker.write_text(key)
-    point = ResumePoint(folder, key, RESUME_EVERY_S if every_s is None else every_s)
+    point = ResumePoint(folder, key, RESUME_EVERY_S)
     try:
         yield point
     except BaseException:

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import torch
 
+from training_stops import Interrupted, crash_after, steps_per_pass
 from vantage.evaluation import CheckpointPolicy, evaluate, success_from_demo_starts
 from vantage.finetuning import finetune
 from vantage.policies import family_names, get_family
@@ -171,10 +172,6 @@ def test_memorizes_its_demonstrations(name, lift_default, tmp_path):
     assert successes >= 2, f"{name}: {successes}/3 from its own demonstrations' initial states"
 
 
-class Interrupted(Exception):
-    """Raised inside a training step to stop a run the way a crash would."""
-
-
 @pytest.mark.parametrize("name", family_names())
 def test_an_interrupted_training_run_goes_on_to_the_same_weights(name, lift_default, tmp_path, monkeypatch):
     """Stopped after its first saved pass, the same run started again ends with the weights of a run
@@ -182,26 +179,13 @@ def test_an_interrupted_training_run_goes_on_to_the_same_weights(name, lift_defa
     import vantage.training as training
 
     monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)  # save at every pass's end
-    family = get_family(name)
-    probe = family.policy_class(family.config("tiny"), spec_of_dataset(lift_default))
-    per_pass = len(batch_loader(policy_dataset(probe, [lift_default]), probe.config.batch_size, seed=0))
+    per_pass = steps_per_pass(name, "tiny", lift_default)
     steps = 2 * per_pass + 3
     whole = train(name, "tiny", [lift_default], tmp_path / "whole", overrides={"steps": steps}, progress=False)
-
-    calls = {"n": 0}
-    real_step = family.policy_class.train_step
-
-    def crashing_step(self, batch):
-        calls["n"] += 1
-        if calls["n"] == per_pass + 2:
-            raise Interrupted
-        return real_step(self, batch)
-
-    monkeypatch.setattr(family.policy_class, "train_step", crashing_step)
+    crash_after(monkeypatch, get_family(name).policy_class, per_pass + 2)
     with pytest.raises(Interrupted):
         train(name, "tiny", [lift_default], tmp_path / "cut", overrides={"steps": steps}, progress=False)
     assert (tmp_path / ".cut.partial" / training.RESUME_STATE).is_file() and not (tmp_path / "cut").exists()
-    monkeypatch.setattr(family.policy_class, "train_step", real_step)
     resumed = train(name, "tiny", [lift_default], tmp_path / "cut", overrides={"steps": steps}, progress=False)
     assert resumed.meta["resumed_at_step"] == per_pass and not (tmp_path / ".cut.partial").exists()
     assert resumed.key == whole.key and resumed.meta["steps"] == steps
