@@ -291,6 +291,53 @@ def exit_in_state(state: Offset, x: int) -> int:
     os._exit(x)
 
 
+def add_and_mark(marks: str, state: Offset, x: int) -> int:
+    """``x + offset``, leaving a mark file per computed item; item 4 fails while ``marks``/stop exists."""
+    if x == 4 and (Path(marks) / "stop").exists():
+        raise ValueError("stopped at 4")
+    (Path(marks) / str(x)).touch()
+    return x + state.offset
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_map_ordered_with_a_spool_goes_on_where_a_stopped_map_stopped(workers: int, tmp_path: Path) -> None:
+    from functools import partial
+
+    from vantage.spool import spooled
+
+    marks, out = tmp_path / "marks", tmp_path / "out"
+    marks.mkdir()
+    (marks / "stop").touch()
+    items = list(range(8))
+    work = partial(add_and_mark, str(marks))
+    with pytest.raises(ValueError, match="stopped at 4"), spooled(out, "job") as spool:
+        map_ordered(work, items, partial(Offset, 10), workers=workers, progress=False, spool=spool)
+    computed = {int(p.name) for p in marks.iterdir() if p.name != "stop"}
+    for path in marks.iterdir():
+        path.unlink()
+    with spooled(out, "job") as spool:
+        kept = set(spool.load(len(items)))  # a worker's result still in flight when the map stopped is lost
+        assert 0 in kept and kept <= computed and 4 not in kept
+        results = map_ordered(work, items, partial(Offset, 10), workers=workers, progress=False, spool=spool)
+    assert results == [x + 10 for x in items]
+    assert {int(p.name) for p in marks.iterdir()} == set(items) - kept  # only the rest ran
+    assert not (tmp_path / ".out.partial").exists()
+
+
+def test_map_ordered_builds_no_state_when_the_spool_holds_every_result(tmp_path: Path) -> None:
+    from vantage.spool import Spool
+
+    spool = Spool(tmp_path)
+    for x in range(3):
+        spool.put(x, x + 10)
+    results = map_ordered(Offset.add, list(range(3)), refuse_state, workers=2, progress=False, spool=spool)
+    assert results == [10, 11, 12]
+
+
+def refuse_state() -> Offset:
+    raise AssertionError("a state was built for a map with nothing left to compute")
+
+
 def test_map_ordered_limits_threads_in_process_and_restores_them() -> None:
     from functools import partial
 

@@ -20,6 +20,7 @@ import logging
 import math
 import multiprocessing
 import os
+import sys
 import traceback
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
@@ -36,6 +37,8 @@ from vantage.errors import VantageError
 
 if TYPE_CHECKING:
     from ray import ObjectRef
+
+    from vantage.spool import Spool
 
 J = TypeVar("J")
 R = TypeVar("R")
@@ -174,6 +177,7 @@ def map_ordered(
     progress: bool = True,
     weight: Callable[[J], int] | None = None,
     postfix: Callable[[list[R]], dict[str, Any]] | None = None,
+    spool: Spool | None = None,
 ) -> list[R]:
     """``[work(state, item) for item in items]``, with ``state = state()`` built once per process.
 
@@ -186,6 +190,8 @@ def map_ordered(
     ``postfix(results so far)``. An exception in ``work`` stops the map and reaches the caller; the
     state's ``close()``, if it has one, is called in this process (worker processes end with the pool).
     A worker process that dies is replaced and its unfinished items run again (:func:`_map_in_processes`).
+    With a ``spool`` (:mod:`vantage.spool`), each result is kept there as it comes and the results found
+    there are taken instead of computed: a map stopped by a kill, started again, does only the rest.
     """
     if workers < 1:
         raise VantageError(f"--workers {workers}: give at least 1")
@@ -193,23 +199,38 @@ def map_ordered(
     total = sum(weight(item) for item in items) if weight else len(items)
     bar = tqdm(total=total, desc=desc, unit=unit, disable=not progress)
 
-    def record(index: int, result: R) -> None:
-        done[index] = result
-        bar.update(weight(items[index]) if weight else 1)
+    def count(results: Mapping[int, R]) -> None:
+        bar.update(sum(weight(items[i]) for i in results) if weight else len(results))
         if postfix is not None:
             bar.set_postfix(postfix(list(done.values())))
 
+    def record(index: int, result: R) -> None:
+        if spool is not None:
+            spool.put(index, result)
+        done[index] = result
+        count({index: result})
+
+    if spool is not None and (kept := spool.load(len(items))):
+        done.update(kept)
+        if progress:
+            print(f"{desc or 'map'}: going on with {len(kept)} of {len(items)} {unit}s kept by a run that stopped",
+                  file=sys.stderr)  # fmt: skip
+        count(kept)
+
     try:
-        if workers == 1 or len(items) == 1:
+        if len(done) == len(items):
+            pass  # nothing left to compute (no items, or all kept in the spool): no state to build
+        elif workers == 1 or len(items) - len(done) == 1:
             with torch_threads(1):
                 local = state()
                 try:
                     for index, item in enumerate(items):
-                        record(index, work(local, item))
+                        if index not in done:
+                            record(index, work(local, item))
                 finally:
                     if callable(getattr(local, "close", None)):
                         local.close()
-        elif items:
+        else:
             _map_in_processes(work, items, state, workers, record, done, desc or "a map")
     finally:
         bar.close()

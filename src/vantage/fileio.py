@@ -106,6 +106,34 @@ def atomic_dir(target: str | os.PathLike[str]) -> Iterator[Path]:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+@contextlib.contextmanager
+def work_folder(out: str | os.PathLike[str], key: str, *, keep: Callable[[Path], bool]) -> Iterator[Path]:
+    """``.<out name>.partial/`` beside ``out``: where a long job that writes ``out`` keeps what it has done.
+
+    The folder is the job ``key``'s (a ``key`` file inside says so); one left by another job towards
+    ``out`` cannot be gone on from and is cleared first. When the block stops early (an error, Ctrl-C)
+    the folder is kept if ``keep(folder)`` says it holds something worth going on from, so that the same
+    job started again goes on from there; a kill keeps it as it is. After the block ends normally (the
+    job has written ``out``) it is removed.
+    """
+    out = Path(out)
+    make_parent(out)
+    folder = out.parent / f".{out.name}.partial"
+    marker = folder / "key"
+    if folder.exists() and (not marker.is_file() or marker.read_text().strip() != key):
+        shutil.rmtree(folder, ignore_errors=True)
+    with disk_refusals_named(folder):
+        folder.mkdir(exist_ok=True)
+        marker.write_text(key)
+    try:
+        yield folder
+    except BaseException:
+        if not keep(folder):
+            shutil.rmtree(folder, ignore_errors=True)
+        raise
+    shutil.rmtree(folder, ignore_errors=True)
+
+
 def json_digest(value: Any, length: int | None = None, *, sort_keys: bool = True) -> str:
     """SHA-256 (hex, its first ``length`` digits) of ``value`` as JSON; the one hash of every key and record.
 

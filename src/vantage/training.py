@@ -38,7 +38,7 @@ from tqdm import tqdm
 from vantage import protocols
 from vantage.errors import VantageError
 from vantage.execution import torch_threads
-from vantage.fileio import disk_refusals_named, file_digest, json_digest, make_parent, write_json
+from vantage.fileio import disk_refusals_named, file_digest, json_digest, make_parent, work_folder, write_json
 from vantage.policies import get_family
 from vantage.policies.base import ObsSpec, Policy
 from vantage.policies.batches import batch_loader, spec_of_dataset, training_dataset
@@ -418,27 +418,14 @@ class ResumePoint:
 
 @contextlib.contextmanager
 def resumable(out: Path, key: str) -> Iterator[ResumePoint]:
-    """The :class:`ResumePoint` of the run ``key`` that writes ``out``: ``.<out name>.partial`` beside it.
+    """The :class:`ResumePoint` of the run ``key`` that writes ``out``, in its :func:`work_folder`.
 
     It is kept when training stops early (an error, a kill) after saving a pass, so that the same run
-    started again goes on from there; a folder left by another run (another key) is cleared first. After
-    the checkpoint is written (:func:`write_checkpoint` moves the curves into it) it is removed.
+    started again goes on from there. After the checkpoint is written (:func:`write_checkpoint` moves
+    the curves into it) it is removed.
     """
-    out.parent.mkdir(parents=True, exist_ok=True)
-    folder = out.parent / f".{out.name}.partial"
-    marker = folder / "key"
-    if folder.exists() and (not marker.is_file() or marker.read_text().strip() != key):
-        shutil.rmtree(folder, ignore_errors=True)  # another run's work towards ``out``: it cannot go on here
-    folder.mkdir(exist_ok=True)
-    marker.write_text(key)
-    point = ResumePoint(folder, key, RESUME_EVERY_S)
-    try:
-        yield point
-    except BaseException:
-        if not point.state_path.is_file():  # stopped before its first saved pass: nothing to go on from
-            shutil.rmtree(folder, ignore_errors=True)
-        raise
-    shutil.rmtree(folder, ignore_errors=True)
+    with work_folder(out, key, keep=lambda folder: (folder / RESUME_STATE).is_file()) as folder:
+        yield ResumePoint(folder, key, RESUME_EVERY_S)
 
 
 def sampling_weights(sizes: Sequence[int], base_fraction: float) -> torch.Tensor:

@@ -62,6 +62,37 @@ def test_collection_is_the_same_for_any_number_of_workers(tmp_path, lift_raw):
                 assert np.array_equal(a["data"][name][key][()], b["data"][name][key][()])
 
 
+def test_a_killed_collection_goes_on_where_it_stopped(tmp_path, lift_raw):
+    """SIGKILL once an episode is kept; the same command again records only the rest, and the file is the
+    one an unbroken collection writes."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "demos.hdf5"
+    command = [sys.executable, "-m", "vantage.cli.main", "demos", "--task", "Lift", "--episodes", "3", "--seed", "0",
+               "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    spool = tmp_path / ".demos.hdf5.partial"
+    deadline = time.monotonic() + 300
+    while not list(spool.glob("*.pkl.z")) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert list(spool.glob("*.pkl.z")) and not out.exists(), "killed before its first episode, or after the end"
+    again = subprocess.run(command, capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    assert "going on with 1 of 3 eps kept by a run that stopped" in again.stderr
+    assert not spool.exists()
+    with h5py.File(lift_raw) as a, h5py.File(out) as b:
+        assert demo_names(a) == demo_names(b)
+        for name in demo_names(a):
+            for key in ("states", "actions", "rewards"):
+                assert np.array_equal(a["data"][name][key][()], b["data"][name][key][()])
+
+
 def test_episode_seeds_do_not_overlap_between_collections():
     assert {episode_seed(0, i) for i in range(1000)}.isdisjoint({episode_seed(1, i) for i in range(1000)})
 

@@ -65,6 +65,35 @@ def test_a_repeated_render_finds_the_existing_result(lift_raw, lift_view):
     assert not other.reused
 
 
+def test_a_stopped_render_goes_on_where_it_stopped(lift_raw, lift_view, tmp_path, monkeypatch):
+    """A render that fails on its second demo keeps the first; started again it renders only the rest, and
+    the file equals an unbroken render's."""
+    from vantage.data.render import DemoRenderer
+
+    real_render, calls, failed = DemoRenderer.render, [], []
+
+    def failing_render(self, name, xml, states):
+        calls.append(name)
+        if len(calls) == 2 and not failed:
+            failed.append(name)
+            raise RuntimeError("stopped")
+        return real_render(self, name, xml, states)
+
+    monkeypatch.setattr(DemoRenderer, "render", failing_render)
+    out = tmp_path / "view.hdf5"
+    with pytest.raises(RuntimeError, match="stopped"):
+        render_dataset(lift_raw, Viewpoint(30, 15), out, size=48, progress=False)
+    assert not out.exists() and (tmp_path / ".view.hdf5.partial").is_dir()
+    calls.clear()
+    result = render_dataset(lift_raw, Viewpoint(30, 15), out, size=48, progress=False)
+    with h5py.File(lift_raw) as f:
+        names = demo_names(f)
+    assert calls == names[1:] and not result.reused  # demo_0 was kept
+    assert not (tmp_path / ".view.hdf5.partial").exists()
+    for name in names:
+        assert np.array_equal(images(lift_view, name), images(out, name))
+
+
 def test_states_that_do_not_fit_the_model_are_refused(lift_raw, tmp_path):
     broken = tmp_path / "broken.hdf5"
     with h5py.File(lift_raw) as src, h5py.File(broken, "w") as dst:

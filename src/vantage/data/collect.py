@@ -4,6 +4,10 @@ Episode i of a collection with seed s starts from the scene of seed ``s * 100_00
 the result is the same for any number of workers, and collections with different seeds
 do not share scenes. Every worker builds its environment once (with the collection seed, so
 every demo shares one model) and records many episodes in it.
+
+Each finished episode is kept in the output's work folder (:mod:`vantage.spool`) until the file is
+written, so a collection stopped by a kill or Ctrl-C, started again with the same task and seed,
+records only the episodes it had not finished.
 """
 
 from __future__ import annotations
@@ -13,11 +17,25 @@ from functools import partial
 from pathlib import Path
 
 from vantage.data.demos import Episode, record_episode, write_demos
+from vantage.data.hdf5 import FORMAT_VERSION
 from vantage.errors import VantageError
 from vantage.execution import map_ordered
+from vantage.fileio import json_digest
 from vantage.sim.tasks import get_task
+from vantage.spool import spooled
 
 SEED_STRIDE = 100_000
+
+
+def collection_key(task: str, seed: int) -> str:
+    """What an episode of a collection depends on besides its index: the key of its kept episodes."""
+    import robosuite
+
+    return json_digest(
+        {"what": "demos", "task": task, "seed": seed, "stride": SEED_STRIDE, "format": FORMAT_VERSION,
+         "robosuite": robosuite.__version__},
+        16,
+    )  # fmt: skip
 
 
 def episode_seed(seed: int, index: int) -> int:
@@ -60,15 +78,17 @@ def collect_demos(
         raise VantageError(f"--workers {workers}: give at least 1")
     if seed < 0:
         raise VantageError(f"--seed {seed}: give a non-negative seed")
-    ordered = map_ordered(
-        _Collector.record,
-        range(episodes),
-        partial(_Collector, task.name, seed),
-        workers=workers,
-        desc=f"demos {task.name}",
-        unit="ep",
-        progress=progress,
-        postfix=lambda done: {"kept": sum(ep.success for ep in done)},
-    )
-    path = write_demos(out, task, ordered, attempted=episodes, seed=seed)
+    with spooled(out, collection_key(task.name, seed)) as spool:
+        ordered = map_ordered(
+            _Collector.record,
+            range(episodes),
+            partial(_Collector, task.name, seed),
+            workers=workers,
+            desc=f"demos {task.name}",
+            unit="ep",
+            progress=progress,
+            postfix=lambda done: {"kept": sum(ep.success for ep in done)},
+            spool=spool,
+        )
+        path = write_demos(out, task, ordered, attempted=episodes, seed=seed)
     return path, episodes, sum(ep.success for ep in ordered)

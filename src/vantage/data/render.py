@@ -36,6 +36,7 @@ from vantage.fileio import atomic_path, file_digest, json_digest, seal, verified
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, ROBOSUITE_PROFILE, check_profile
 from vantage.sim.render import FastRenderer
 from vantage.sim.tasks import get_task
+from vantage.spool import spooled
 from vantage.viewpoints import Viewpoint
 
 
@@ -199,19 +200,38 @@ def render_dataset(
     if _existing_key(out) == key and verified(out, unsealed_ok=lambda _path: True):
         return RenderResult(out, reused=True, demos=len(names), frames=frame_count)
 
-    rendered = map_ordered(
-        partial(_render_demo, str(source)),
-        names,
-        partial(DemoRenderer, task, view, size, profile),
-        workers=workers,
-        desc=f"render {view}",
-        unit="demo",
-        progress=progress,
-    )
-    images = dict(zip(names, rendered, strict=True))
+    with spooled(out, key) as spool:  # a stopped render, started again, renders only the demos it had not
+        rendered = map_ordered(
+            partial(_render_demo, str(source)),
+            names,
+            partial(DemoRenderer, task, view, size, profile),
+            workers=workers,
+            desc=f"render {view}",
+            unit="demo",
+            progress=progress,
+            spool=spool,
+        )
+        images = dict(zip(names, rendered, strict=True))
+        write_rendered(source, out, names, images, view, key, size, profile, whole=demos is None)
+    seal(out)
+    return RenderResult(out, reused=False, demos=len(names), frames=frame_count)
 
+
+def write_rendered(
+    source: Path,
+    out: Path,
+    names: list[str],
+    images: dict[str, np.ndarray],
+    view: Viewpoint,
+    key: str,
+    size: int,
+    profile: str,
+    *,
+    whole: bool,
+) -> None:
+    """``out``, atomically: ``source`` (all of it, or only ``names`` and their masks) with each demo's frames."""
     with atomic_path(out) as tmp, open_dataset(source) as src, h5py.File(tmp, "w") as dst:
-        if demos is None:
+        if whole:
             for name in src:
                 src.copy(src[name], dst, name=name)
         else:
@@ -226,5 +246,3 @@ def render_dataset(
         data.attrs["vantage_render_profile"] = profile
         data.attrs["vantage_source"] = source.name
         dst.flush()
-    seal(out)
-    return RenderResult(out, reused=False, demos=len(names), frames=frame_count)
