@@ -150,13 +150,50 @@ def test_a_resumed_run_keeps_one_curve_and_its_total_time(lift_default, tmp_path
     with pytest.raises(Interrupted):
         train("bc", "cpu", [lift_default], tmp_path / "pi0", overrides=overrides, progress=False)
     saved = torch_load(tmp_path / ".pi0.partial" / training.RESUME_STATE)
-    assert saved["step"] == len(saved["losses"]) == 2 * per_pass and saved["seconds"] > 0
+    assert saved["step"] == len(saved["losses"]) == 2 * per_pass + 4 and saved["seconds"] > 0
+    assert saved["into_pass"] == 4  # four batches into the third pass
     resumed = train("bc", "cpu", [lift_default], tmp_path / "pi0", overrides=overrides, progress=False)
-    assert resumed.meta["resumed_at_step"] == 2 * per_pass and resumed.meta["train_seconds"] >= saved["seconds"]
+    assert resumed.meta["resumed_at_step"] == 2 * per_pass + 4
+    assert resumed.meta["train_seconds"] >= saved["seconds"]
     curves = read_curves(resumed.path / TENSORBOARD)
-    # the steps trained after the last saved pass and before the crash are on the curve once, not twice
+    # the steps trained after the last saved state and before the crash are on the curve once, not twice
     assert [step for step, _ in curves["loss/total"]] == list(range(2 * per_pass + 10))
     assert curves["loss/total"][0][1] == pytest.approx(resumed.meta["first_loss"])
+
+
+def test_a_state_saved_at_a_pass_end_in_the_first_layout_still_resumes(lift_default, tmp_path, monkeypatch):
+    """States saved before a save could fall inside a pass held the loader's generator after the pass
+    and the random streams at the top level; such a state goes on to the unbroken run's weights."""
+    import torch
+
+    import vantage.training as training
+    from vantage.policies import get_family
+    from vantage.policies.batches import batch_loader, spec_of_dataset
+    from vantage.training import policy_dataset
+
+    monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)
+    per_pass = steps_per_pass("bc", "cpu", lift_default, TINY)
+    overrides = {**TINY, "steps": 2 * per_pass + 3}
+    crash_after(monkeypatch, BCPolicy, per_pass + 1)
+    with pytest.raises(Interrupted):
+        train("bc", "cpu", [lift_default], tmp_path / "pi0", overrides=overrides, progress=False)
+    path = tmp_path / ".pi0.partial" / training.RESUME_STATE
+    saved = torch_load(path)
+    assert saved["step"] == saved["into_pass"] == per_pass
+    family = get_family("bc")
+    policy = family.policy_class(family.config("cpu", TINY), spec_of_dataset(lift_default))
+    loader = batch_loader(policy_dataset(policy, [lift_default]), policy.config.batch_size, seed=0)
+    loader.generator.set_state(saved["loader"])
+    batches = iter(loader)
+    training.skip_batches(batches, per_pass)
+    assert next(batches, None) is None  # the pass runs out: its sampler has drawn all it draws
+    first_layout = {k: v for k, v in saved.items() if k not in ("into_pass", "random")}
+    first_layout.update(saved["random"], loader=loader.generator.get_state())
+    torch.save(first_layout, path)
+    resumed = train("bc", "cpu", [lift_default], tmp_path / "pi0", overrides=overrides, progress=False)
+    whole = train("bc", "cpu", [lift_default], tmp_path / "whole", overrides=overrides, progress=False)
+    assert resumed.meta["resumed_at_step"] == per_pass
+    assert resumed.meta["weights_sha256"] == whole.meta["weights_sha256"]
 
 
 def test_a_partial_run_of_other_inputs_is_cleared_not_resumed(lift_default, tmp_path, monkeypatch):

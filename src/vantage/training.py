@@ -10,7 +10,7 @@ A checkpoint is a folder::
 Its ``key`` hashes (family, config, dataset digests, seed, base key), so asking for a run that
 exists already returns it instead of training again. The folder is written under a temporary
 name and renamed at the end; until then ``.<out name>.partial/`` beside it holds the curves and the
-state of the last finished pass over the data, from which the same run, started again, goes on.
+state of the run at its last save (at most a minute old), from which the same run, started again, goes on.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ TENSORBOARD = "tensorboard"
 RESUME_STATE = "resume.pt"
 #: steps between two samples/s points of the training curves
 THROUGHPUT_EVERY = 20
-#: seconds of training between two saved resume states (each at the end of a pass over the data)
+#: seconds of training between two saved resume states (each after a step, wherever it falls in a pass)
 RESUME_EVERY_S = 60.0
 
 
@@ -234,6 +234,7 @@ def policy_dataset(policy: Policy, datasets: Sequence[Path], split: str = "train
         seq_length=cfg.seq_length,
         split=split,
         dataset_keys=getattr(policy, "dataset_keys", ("actions",)),
+        future_images=policy.future_images,
     )
 
 
@@ -255,8 +256,8 @@ def fit(
     ``learning_rate(step, total)``, when given, is written into every optimizer before each step
     (a fine-tune's schedule; π0 trains at its config's rate). ``base_fraction`` draws that share
     of every batch from the first dataset (D0) instead of sampling the union uniformly. The training
-    curves go into ``resume``'s folder (:class:`CurveWriter`), the state is saved there at the end of a
-    pass over the data, and a run stopped earlier goes on from its last saved pass.
+    curves go into ``resume``'s folder (:class:`CurveWriter`), the state is saved there at most every
+    ``RESUME_EVERY_S`` seconds, and a run stopped earlier goes on from its last saved step.
     """
     cfg = policy.config
     data = policy_dataset(policy, datasets)
@@ -266,17 +267,22 @@ def fit(
         weights = sampling_weights([len(part) for part in data.datasets], base_fraction)
     loader = batch_loader(data, cfg.batch_size, seed, cfg.num_workers, weights=weights)
     optimizers = policy.optimizers()
-    step, losses, earlier_seconds = 0, [], 0.0
+    step, losses, earlier_seconds, into_pass = 0, [], 0.0, 0
     saved = resume.load()
     if saved is not None:
-        step, losses, earlier_seconds = restore_training(policy, loader, saved)
+        step, losses, earlier_seconds, into_pass = restore_training(policy, loader, saved)
         if progress:
             print(f"{label}: going on from step {step} of {total}, saved by a run that stopped", file=sys.stderr)
     started = time.perf_counter()
     bar = tqdm(total=total, initial=step, desc=label, unit="step", disable=not progress)
     curves = CurveWriter(resume.curves, cfg.batch_size, first_step=step)
     while step < total:
-        for batch in loader:
+        pass_start = loader.generator.get_state()  # with the steps taken in the pass, where a pass stands
+        batches = iter(loader)
+        if into_pass:  # a run saved part-way through this pass: draw its order again, skip what it trained on
+            skip_batches(batches, into_pass)
+            set_random_streams(saved_streams(saved))
+        for batch in batches:
             if learning_rate is not None:
                 set_learning_rate(optimizers, learning_rate(step, total))
             losses.append(policy.train_step(batch))
@@ -284,14 +290,14 @@ def fit(
             if len(losses) % 10 == 0:
                 bar.set_postfix(loss=f"{np.mean(losses[-10:]):.4f}")
             curves.add(step, losses[-1], policy.loss_terms, optimizers[0].param_groups[0]["lr"])
-            step += 1
+            step, into_pass = step + 1, into_pass + 1
             if step == total:
                 break
-        else:  # a whole pass over the data: the loader's next order depends on its generator alone
             if resume.due():
                 curves.flush()
                 seconds = earlier_seconds + time.perf_counter() - started
-                resume.save(training_state(policy, loader, step, losses, seconds))
+                resume.save(training_state(policy, pass_start, into_pass, step, losses, seconds))
+        into_pass = 0
     bar.close()
     curves.close()
     seconds = earlier_seconds + time.perf_counter() - started
@@ -309,32 +315,62 @@ def fit(
 
 
 def training_state(
-    policy: Policy, loader: DataLoader, step: int, losses: list[float], seconds: float
+    policy: Policy, pass_start: torch.Tensor, into_pass: int, step: int, losses: list[float], seconds: float
 ) -> dict[str, Any]:
-    """Everything a run needs to go on from the end of a pass exactly as if it had not stopped:
-    weights, optimizers (and the family's schedules), every random stream and the loader's generator."""
+    """Everything a run needs to go on from ``step`` exactly as if it had not stopped: weights,
+    optimizers (and the family's schedules), every random stream, and where it stands in its pass
+    over the data (the loader's generator as the pass began, and the batches trained on since)."""
     return {
         "step": step,
         "losses": losses,
         "seconds": seconds,
         "policy": policy.state_dict(),
         "training": policy.training_state(),
-        "loader": loader.generator.get_state(),
-        "torch": torch.get_rng_state(),
-        "numpy": np.random.get_state(),
-        "python": random.getstate(),
+        "loader": pass_start,
+        "into_pass": into_pass,
+        "random": random_streams(),
     }
 
 
-def restore_training(policy: Policy, loader: DataLoader, saved: dict[str, Any]) -> tuple[int, list[float], float]:
-    """Put back what :func:`training_state` saved; returns (step, losses, seconds trained so far)."""
+def random_streams() -> dict[str, Any]:
+    """The global random streams a training step may draw from (torch's, NumPy's, Python's)."""
+    return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()}
+
+
+def saved_streams(saved: dict[str, Any]) -> dict[str, Any]:
+    """The random streams of a saved state (one saved before states could stand inside a pass kept
+    them at its top level)."""
+    return saved["random"] if "random" in saved else {k: saved[k] for k in ("torch", "numpy", "python")}
+
+
+def set_random_streams(streams: dict[str, Any]) -> None:
+    torch.set_rng_state(streams["torch"])
+    np.random.set_state(streams["numpy"])
+    random.setstate(streams["python"])
+
+
+def skip_batches(batches: Iterator[Any], count: int) -> None:
+    """Advance a loader's iterator past ``count`` batches, decoding as few as it can.
+
+    In this process (``num_workers == 0``) only the sampler's indices are drawn, through the iterator's
+    ``_next_index`` (torch has no public way to skip); with worker processes, whose indices are handed
+    out ahead, the batches are loaded and dropped.
+    """
+    next_index = getattr(batches, "_next_index", None)
+    in_process = getattr(batches, "_num_workers", 1) == 0 and callable(next_index)
+    for _ in range(count):
+        next_index() if in_process else next(batches)
+
+
+def restore_training(policy: Policy, loader: DataLoader, saved: dict[str, Any]) -> tuple[int, list[float], float, int]:
+    """Put back what :func:`training_state` saved; returns (step, losses, seconds trained so far,
+    batches of the current pass already trained on). The random streams are put back here for a state
+    saved at a pass's end, and by the caller after :func:`skip_batches` for one saved inside a pass."""
     policy.load_state_dict(saved["policy"])
     policy.load_training_state(saved["training"])  # after the weights: a family may reset its EMA there
     loader.generator.set_state(saved["loader"])
-    torch.set_rng_state(saved["torch"])
-    np.random.set_state(saved["numpy"])
-    random.setstate(saved["python"])
-    return int(saved["step"]), list(saved["losses"]), float(saved["seconds"])
+    set_random_streams(saved_streams(saved))
+    return int(saved["step"]), list(saved["losses"]), float(saved["seconds"]), int(saved.get("into_pass", 0))
 
 
 def set_learning_rate(optimizers: Sequence[torch.optim.Optimizer], rate: float) -> None:
@@ -374,11 +410,12 @@ class CurveWriter:
 
 class ResumePoint:
     """The folder beside a checkpoint's ``out`` where its training run keeps what it has done so far:
-    the training curves and, at the end of a pass over the data, the state to go on from.
+    the training curves and the state to go on from.
 
-    A pass boundary is where the loader's next order depends only on its generator, so a run that
-    goes on from there ends with the same weights as one that never stopped. The state is written at
-    most every ``every_s`` seconds of training, under a temporary name and renamed.
+    A state may be saved after any step: it holds the loader's generator as the current pass began and
+    how many of that pass's batches were trained on, so a run that goes on draws the pass's order again,
+    skips those batches and ends with the same weights as one that never stopped. The state is written
+    at most every ``every_s`` seconds of training, under a temporary name and renamed.
     """
 
     def __init__(self, folder: Path, key: str, every_s: float) -> None:

@@ -95,6 +95,37 @@ def test_training_lowers_the_loss_and_the_state_dict_round_trips(name, spec, lif
 
 
 @pytest.mark.parametrize("name", family_names())
+def test_the_training_batch_holds_every_frame_the_loss_reads(name, spec, lift_default):
+    """A family that says its loss sees no image after the current step gets only the first frame_stack
+    frames; its loss and training step on that batch are those on robomimic's full windows."""
+    from torch.utils.data import DataLoader
+
+    from vantage.policies.batches import training_dataset
+
+    policy = build(name, "tiny", spec)
+    cfg = policy.config
+    full_data = training_dataset([lift_default], spec, frame_stack=cfg.frame_stack, seq_length=cfg.seq_length,
+                                 dataset_keys=getattr(policy, "dataset_keys", ("actions",)))  # fmt: skip
+    order = list(range(0, len(full_data), 7))[: cfg.batch_size]
+    full = next(iter(DataLoader(torch.utils.data.Subset(full_data, order), batch_size=len(order))))
+    data = policy_dataset(policy, [lift_default])
+    batch = next(iter(DataLoader(torch.utils.data.Subset(data, order), batch_size=len(order))))
+    window = cfg.frame_stack - 1 + cfg.seq_length
+    kept = window if policy.future_images else cfg.frame_stack
+    assert batch["obs"][spec.image_key].shape[1] == kept and full["obs"][spec.image_key].shape[1] == window
+    for key, values in full["obs"].items():
+        assert torch.equal(batch["obs"][key], values[:, :kept] if key == spec.image_key else values), key
+    assert torch.equal(batch["actions"], full["actions"])
+    twin = build(name, "tiny", spec)
+    twin.load_state_dict(policy.state_dict())
+    torch.manual_seed(0)
+    policy.train_step(batch)
+    torch.manual_seed(0)
+    twin.train_step(full)
+    assert policy.loss(batch) == twin.loss(full)
+
+
+@pytest.mark.parametrize("name", family_names())
 def test_reset_clears_every_per_rollout_state(name, spec, lift_default):
     policy = build(name, "tiny", spec)
     batch = first_batch(policy, lift_default)
@@ -174,20 +205,22 @@ def test_memorizes_its_demonstrations(name, lift_default, tmp_path):
 
 @pytest.mark.parametrize("name", family_names())
 def test_an_interrupted_training_run_goes_on_to_the_same_weights(name, lift_default, tmp_path, monkeypatch):
-    """Stopped after its first saved pass, the same run started again ends with the weights of a run
-    that never stopped: the resume state holds every optimizer, schedule and random stream."""
+    """Stopped half-way through its second pass, the same run started again ends with the weights of a
+    run that never stopped: the resume state holds every optimizer, schedule and random stream, and where
+    the run stood in its pass over the data."""
     import vantage.training as training
 
-    monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)  # save at every pass's end
+    monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)  # save after every step
     per_pass = steps_per_pass(name, "tiny", lift_default)
     steps = 2 * per_pass + 3
     whole = train(name, "tiny", [lift_default], tmp_path / "whole", overrides={"steps": steps}, progress=False)
-    crash_after(monkeypatch, get_family(name).policy_class, per_pass + 2)
+    stopped_at = per_pass + per_pass // 2
+    crash_after(monkeypatch, get_family(name).policy_class, stopped_at + 1)
     with pytest.raises(Interrupted):
         train(name, "tiny", [lift_default], tmp_path / "cut", overrides={"steps": steps}, progress=False)
     assert (tmp_path / ".cut.partial" / training.RESUME_STATE).is_file() and not (tmp_path / "cut").exists()
     resumed = train(name, "tiny", [lift_default], tmp_path / "cut", overrides={"steps": steps}, progress=False)
-    assert resumed.meta["resumed_at_step"] == per_pass and not (tmp_path / ".cut.partial").exists()
+    assert resumed.meta["resumed_at_step"] == stopped_at and not (tmp_path / ".cut.partial").exists()
     assert resumed.key == whole.key and resumed.meta["steps"] == steps
     assert resumed.meta["weights_sha256"] == whole.meta["weights_sha256"], f"{name}: resumed weights differ"
     assert resumed.meta["final_loss"] == whole.meta["final_loss"]

@@ -216,6 +216,7 @@ class ACTPolicy(Policy):
     """ACT: L1 + β·KL training, z = 0 at inference, temporal ensembling over chunks."""
 
     family = "act"
+    future_images = False  # its loss sees no frame after the current step
     config_class = ACTConfig
     config: ACTConfig
 

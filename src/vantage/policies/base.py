@@ -15,6 +15,9 @@ Batches (from ``torch.utils.data.DataLoader`` over ``SequenceDataset``)::
 Index ``t`` of the time axis is one step: ``actions[:, t]`` was taken at ``obs[:, t]``. The current
 step is ``t = frame_stack - 1``; earlier indices are history (padded by repeating the first
 frame at an episode's start), later ones the future actions to predict (padded at its end).
+A family whose loss sees no image after the current step (an action-chunking policy: ACT,
+Diffusion Policy) sets ``future_images = False`` and gets only the first ``frame_stack`` frames
+of ``obs[image_key]`` (L = frame_stack there), the others never decoded from the file.
 
 Observations given to :meth:`Policy.act` are one environment step of the same keys, without
 the batch and time axes (image (H, W, 3) uint8). :meth:`Policy.act_batch` acts for several episodes
@@ -138,6 +141,8 @@ class Policy(ABC):
 
     family: ClassVar[str]
     config_class: ClassVar[type[PolicyConfig]] = PolicyConfig
+    #: whether :meth:`train_step` reads images of steps after the current one (a sequence model does)
+    future_images: ClassVar[bool] = True
 
     def __init__(self, config: PolicyConfig, spec: ObsSpec, device: str = "cpu") -> None:
         self.config = config

@@ -79,10 +79,17 @@ def training_dataset(
     seq_length: int,
     split: str = "train",
     dataset_keys: tuple[str, ...] = ("actions",),
+    future_images: bool = True,
 ) -> Dataset:
-    """The union of ``paths``' demos in ``split`` (all demos where a file has no such mask)."""
+    """The union of ``paths``' demos in ``split`` (all demos where a file has no such mask); with
+    ``future_images=False`` a window's images stop at its current step (:mod:`vantage.policies.windows`)."""
     from robomimic.utils.dataset import SequenceDataset
 
+    from vantage.policies.windows import ImagesToTheCurrentStep
+
+    trimmed = not future_images and seq_length > 1
+    dataset_class = ImagesToTheCurrentStep if trimmed else SequenceDataset
+    extra = {"image_key": spec.image_key} if trimmed else {}
     if not paths:
         raise VantageError("no dataset given: pass at least one --dataset")
     parts = []
@@ -92,7 +99,7 @@ def training_dataset(
         init_robomimic_obs(spec)
         for path in map(Path, paths):
             parts.append(
-                SequenceDataset(
+                dataset_class(
                     hdf5_path=str(path),
                     obs_keys=spec.obs_keys,
                     dataset_keys=dataset_keys,
@@ -107,6 +114,7 @@ def training_dataset(
                     hdf5_use_swmr=True,
                     hdf5_normalize_obs=False,
                     filter_by_attribute=split if _has_split(path, split) else None,
+                    **extra,
                 )
             )
     return parts[0] if len(parts) == 1 else ConcatDataset(parts)

@@ -242,6 +242,7 @@ class DiffusionPolicy(Policy):
     """Diffusion Policy with a CNN U-Net, DDPM training, DDPM (or DDIM) sampling and EMA weights."""
 
     family = "diffusion"
+    future_images = False  # its loss sees no frame after the current step
     config_class = DiffusionConfig
     config: DiffusionConfig
 
