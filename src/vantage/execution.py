@@ -196,6 +196,10 @@ def map_ordered(
     if workers < 1:
         raise VantageError(f"--workers {workers}: give at least 1")
     done: dict[int, R] = {}
+    kept = spool.load(len(items)) if spool is not None else {}
+    if kept and progress:
+        print(f"{desc or 'map'}: going on with {len(kept)} of {len(items)} {unit}s kept by a run that stopped",
+              file=sys.stderr)  # fmt: skip
     total = sum(weight(item) for item in items) if weight else len(items)
     bar = tqdm(total=total, desc=desc, unit=unit, disable=not progress)
 
@@ -210,11 +214,8 @@ def map_ordered(
         done[index] = result
         count({index: result})
 
-    if spool is not None and (kept := spool.load(len(items))):
+    if kept:
         done.update(kept)
-        if progress:
-            print(f"{desc or 'map'}: going on with {len(kept)} of {len(items)} {unit}s kept by a run that stopped",
-                  file=sys.stderr)  # fmt: skip
         count(kept)
 
     try:
