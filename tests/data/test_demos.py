@@ -81,10 +81,11 @@ def test_a_killed_collection_goes_on_where_it_stopped(tmp_path, lift_raw):
         time.sleep(0.01)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    assert list(spool.glob("*.pkl.z")) and not out.exists(), "killed before its first episode, or after the end"
+    kept = len(list(spool.glob("*.pkl.z")))
+    assert 0 < kept < 3 and not out.exists(), "killed before its first episode, or after the end"
     again = subprocess.run(command, capture_output=True, text=True)
     assert again.returncode == 0, again.stderr
-    assert "going on with 1 of 3 eps kept by a run that stopped" in again.stderr
+    assert f"going on with {kept} of 3 eps kept by a run that stopped" in again.stderr
     assert not spool.exists()
     with h5py.File(lift_raw) as a, h5py.File(out) as b:
         assert demo_names(a) == demo_names(b)
