@@ -53,3 +53,17 @@ def test_another_jobs_folder_is_cleared_first(tmp_path: Path) -> None:
     with pytest.raises(RuntimeError), spooled(out, "render at (30, 15)") as spool:
         assert spool.load(1) == {}
         raise RuntimeError
+
+
+def test_a_write_the_disk_refused_clears_the_folder_whatever_it_holds(tmp_path: Path) -> None:
+    """The error says nothing was kept, and the folder's space is what the disk lacks."""
+    import errno
+
+    from vantage.errors import VantageError
+    from vantage.fileio import write_failure
+
+    out = tmp_path / "view.hdf5"
+    with pytest.raises(VantageError, match="No space left on device"), spooled(out, "render") as spool:
+        spool.put(0, "frames")
+        raise write_failure(out, OSError(errno.ENOSPC, "No space left on device"))
+    assert not (tmp_path / ".view.hdf5.partial").exists()

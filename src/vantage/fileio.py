@@ -37,10 +37,14 @@ def is_write_failure(exc: BaseException) -> bool:
     )
 
 
-def write_failure(target: str | os.PathLike[str], exc: BaseException) -> VantageError:
+class DiskRefused(VantageError):
+    """A write the disk refused (full, over quota, read-only), as one line naming the file."""
+
+
+def write_failure(target: str | os.PathLike[str], exc: BaseException) -> DiskRefused:
     """The one-line error for a write of ``target`` the disk refused."""
     reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc).splitlines()[0][:120]
-    return VantageError(f"cannot write {target}: {reason}: free some space or write somewhere else (nothing was kept)")
+    return DiskRefused(f"cannot write {target}: {reason}: free some space or write somewhere else (nothing was kept)")
 
 
 @contextlib.contextmanager
@@ -113,8 +117,9 @@ def work_folder(out: str | os.PathLike[str], key: str, *, keep: Callable[[Path],
     The folder is the job ``key``'s (a ``key`` file inside says so); one left by another job towards
     ``out`` cannot be gone on from and is cleared first. When the block stops early (an error, Ctrl-C)
     the folder is kept if ``keep(folder)`` says it holds something worth going on from, so that the same
-    job started again goes on from there; a kill keeps it as it is. After the block ends normally (the
-    job has written ``out``) it is removed.
+    job started again goes on from there; a kill keeps it as it is. A write the disk refused clears it
+    whatever it holds: the space it takes is what the disk lacks, and the error says nothing was kept.
+    After the block ends normally (the job has written ``out``) it is removed.
     """
     out = Path(out)
     make_parent(out)
@@ -127,8 +132,8 @@ def work_folder(out: str | os.PathLike[str], key: str, *, keep: Callable[[Path],
         marker.write_text(key)
     try:
         yield folder
-    except BaseException:
-        if not keep(folder):
+    except BaseException as exc:
+        if isinstance(exc, DiskRefused) or not keep(folder):
             shutil.rmtree(folder, ignore_errors=True)
         raise
     shutil.rmtree(folder, ignore_errors=True)
