@@ -151,6 +151,36 @@ def test_lockstep_environments_give_the_results_of_one_for_any_workers():
     assert runs[(3, 2)].settings["envs"] == 3
 
 
+def test_a_stopped_evaluation_with_a_spool_runs_only_the_rest(tmp_path, monkeypatch):
+    """Stopped on its second lockstep group, an evaluation kept the first; started again it runs only the
+    others, and its results are an unbroken evaluation's."""
+    from vantage.evaluation import Rollout, _Evaluator, rollout_chunks
+    from vantage.spool import spooled
+
+    expert, settings = ExpertPolicy("Lift"), {"rollouts": 4, "horizon": 70, "envs": 1, "progress": False}
+    whole = evaluate(expert, "Lift", VIEWS, **settings)
+    groups = len(rollout_chunks([Rollout(c, i) for i in range(4) for c in range(len(VIEWS))], 1))
+    assert groups > 1
+    real_run, calls = _Evaluator.run, []
+
+    def stopping_run(self, chunk):
+        calls.append(chunk)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real_run(self, chunk)
+
+    monkeypatch.setattr(_Evaluator, "run", stopping_run)
+    out = tmp_path / "eval.json"
+    with pytest.raises(KeyboardInterrupt), spooled(out, "expert at two views") as spool:
+        evaluate(expert, "Lift", VIEWS, spool=spool, **settings)
+    calls.clear()
+    with spooled(out, "expert at two views") as spool:
+        again = evaluate(expert, "Lift", VIEWS, spool=spool, **settings)
+    assert len(calls) == groups - 1
+    assert [c.as_dict() for c in again.cameras] == [c.as_dict() for c in whole.cameras]
+    assert again.rollouts == whole.rollouts
+
+
 def test_rollout_chunks_depend_on_the_environments_only():
     from vantage.evaluation import ROLLOUTS_PER_SLOT, Rollout, rollout_chunks
 

@@ -43,6 +43,7 @@ from vantage.viewpoints import H_RANGE, V_RANGE, CameraPath, Viewpoint
 
 if TYPE_CHECKING:
     from vantage.sim.env import Actor, ControlPath
+    from vantage.spool import Spool
 
 EVAL_SEED_BASE = 1_000_000_000
 NoiseKind = Literal["gaussian", "uniform"]
@@ -358,10 +359,14 @@ def evaluate(
     progress: bool = True,
     label: str = "evaluate",
     control: ControlPath = "lean",
+    spool: Spool | None = None,
 ) -> Evaluation:
     """Success of ``source`` from each camera (static views or moving paths), ``rollouts`` each; ``envs``
     environments per worker in lockstep, the policy acting on their batch. ``control`` picks the
-    environments' control path (:class:`~vantage.sim.env.ViewpointEnv`); both give identical physics."""
+    environments' control path (:class:`~vantage.sim.env.ViewpointEnv`); both give identical physics.
+    With a ``spool`` (:mod:`vantage.spool`; its key must cover these arguments) each lockstep group of
+    rollouts is kept as it ends, and an evaluation stopped by a kill, started again, runs only the rest:
+    a rollout's result depends on its scene and camera alone."""
     task = get_task(task_name)
     if rollouts < 1:
         raise VantageError(f"--rollouts {rollouts}: give at least 1")
@@ -397,6 +402,7 @@ def evaluate(
         progress=progress,
         weight=len,
         postfix=lambda chunks: {"success": f"{np.mean([r.success for c in chunks for r in c]):.2f}"},
+        spool=spool,
     )
     results = [result for chunk in done for result in chunk]
     per_camera = []

@@ -19,6 +19,7 @@ from vantage.fileio import file_digest, read_sealed_json, seal, verified, write_
 from vantage.pipeline.artifacts import Camera, RunDir, camera_spec, content_key, sorted_views, timed_work
 from vantage.pipeline.config import RunConfig
 from vantage.sim.meshes import ROBOSUITE_PROFILE
+from vantage.spool import spooled
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
 
 
@@ -255,13 +256,18 @@ class EvaluationJob:
         todo = [i for i, r in enumerate(records) if r is None]
         if todo:
             missing = [self.cameras[i] for i in todo]
-            # logged once every camera's file is written: a job killed half-way is not counted as done
-            with timed_work(run, "evaluate", content_key([paths[i].stem for i in todo]), cameras=len(todo),
-                            policy=Path(self.policy).name):  # fmt: skip
+            work = content_key([paths[i].stem for i in todo])
+            # logged once every camera's file is written: a job killed half-way is not counted as done;
+            # its finished rollouts are kept for the same job started again, in one folder per job (named
+            # by all its cameras) whose key is the cameras still to do and the lockstep count that groups
+            # their rollouts
+            spool_at = run.evaluation(content_key([p.stem for p in paths]))
+            with timed_work(run, "evaluate", work, cameras=len(todo), policy=Path(self.policy).name), \
+                    spooled(spool_at, content_key(work, cfg.evaluation.envs)) as spool:  # fmt: skip
                 ev = evaluate(
                     CheckpointPolicy(self.policy, cfg.policy.device), cfg.task, missing,
                     rollouts=self.rollouts, seed=self.seed, horizon=cfg.evaluation.horizon,
-                    image_size=cfg.image_size, workers=1, envs=cfg.evaluation.envs, progress=False,
+                    image_size=cfg.image_size, workers=1, envs=cfg.evaluation.envs, progress=False, spool=spool,
                 )  # fmt: skip
                 for j, i in enumerate(todo):
                     record = ev.cameras[j].as_dict()
