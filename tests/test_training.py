@@ -196,6 +196,24 @@ def test_a_state_saved_at_a_pass_end_in_the_first_layout_still_resumes(lift_defa
     assert resumed.meta["weights_sha256"] == whole.meta["weights_sha256"]
 
 
+def test_a_run_with_loader_workers_goes_on_mid_pass_to_the_same_weights(lift_default, tmp_path, monkeypatch):
+    """With DataLoader worker processes the skipped batches are loaded and dropped (their indices are
+    handed out ahead); the resumed run still ends with the unbroken run's weights."""
+    import vantage.training as training
+
+    monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)
+    per_pass = steps_per_pass("bc", "cpu", lift_default, TINY)
+    overrides = {**TINY, "num_workers": 1, "steps": per_pass + 4}
+    crash_after(monkeypatch, BCPolicy, per_pass // 2 + 1)
+    with pytest.raises(Interrupted):
+        train("bc", "cpu", [lift_default], tmp_path / "pi0", overrides=overrides, progress=False)
+    assert torch_load(tmp_path / ".pi0.partial" / training.RESUME_STATE)["into_pass"] == per_pass // 2
+    resumed = train("bc", "cpu", [lift_default], tmp_path / "pi0", overrides=overrides, progress=False)
+    whole = train("bc", "cpu", [lift_default], tmp_path / "whole", overrides=overrides, progress=False)
+    assert resumed.meta["resumed_at_step"] == per_pass // 2
+    assert resumed.meta["weights_sha256"] == whole.meta["weights_sha256"]
+
+
 def test_a_partial_run_of_other_inputs_is_cleared_not_resumed(lift_default, tmp_path, monkeypatch):
     import vantage.training as training
 
