@@ -277,7 +277,7 @@ def fit(
     bar = tqdm(total=total, initial=step, desc=label, unit="step", disable=not progress)
     curves = CurveWriter(resume.curves, cfg.batch_size, first_step=step)
     while step < total:
-        pass_start = loader.generator.get_state()  # with the steps taken in the pass, where a pass stands
+        pass_start = loader.generator.get_state()  # with into_pass, enough to draw this pass again
         batches = iter(loader)
         if into_pass:  # a run saved part-way through this pass: draw its order again, skip what it trained on
             skip_batches(batches, into_pass)
