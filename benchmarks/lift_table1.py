@@ -115,6 +115,7 @@ def main() -> None:
     )
     work = ", ".join(f"{k} {v:.0f} min" for k, v in minutes.items())
     ev = results.evaluation
+    default_rollouts = ev.final_default_rollouts or ev.final_rollouts
     markdown = f"""## Lift at CPU scale: the paper's Table 1 and Table 2 (BC, `cpu` preset)
 
 `{reproduce_command("lift_table1.py", parser, args)}` = `vantage run {args.config} --out {args.out} --resume`:
@@ -125,9 +126,9 @@ fine-tune each on 1 or 8 random mounts. Every strategy shares π0, the demonstra
 Objective (what the search maximizes): {len(ev.views)} views of grid67 (listed in the config) ×
 {ev.rollouts} rollouts, scene seed {ev.seed}. The tables re-evaluate π0 and each selection on
 {held_out(ev)}: "over Θ" = the same {len(ev.final_views)} views × {ev.final_rollouts} rollouts,
-"dynamic" = the six moving-camera paths × {ev.final_rollouts}, "default view" = (0, 0) × {ev.final_rollouts}.
-Cells: success % (mean over cameras) [95% Wilson interval]; the default-view cell is {ev.final_rollouts}
-rollouts, so its interval is wide.
+"dynamic" = the six moving-camera paths × {ev.final_rollouts}, "default view" = (0, 0) × {default_rollouts}.
+Cells: success % (mean over cameras) [95% Wilson interval]; the default-view cell is {default_rollouts}
+rollouts{", so its interval is wide" if default_rollouts < 10 else ""}.
 Run {results.created} → {results.finished}; {wall_note(results)}. Work done in this run folder,
 summed over worker processes: {work}.{reused_note(minutes)}
 

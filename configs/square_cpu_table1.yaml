@@ -24,9 +24,10 @@ evaluation:
   views: "-90,-30;-45,-30;0,-30;45,-30;90,-30;-90,-15;-30,-15;0,-15;30,-15;90,-15;-90,0;-45,0;0,0;45,0;90,0;-90,15;-45,15;0,15;45,15;90,15;-90,30;-45,30;0,30;45,30;90,30;0,-45"
   rollouts: 4
   envs: 8   # environments stepped in lockstep per evaluation job (benchmarks/engine.py)
-  # the tables: π0 and every selection re-evaluated on held-out scenes (seed 1), 4 rollouts per view,
-  # at the default view and under the six moving-camera paths
+  # the tables: π0 and every selection re-evaluated on held-out scenes (seed 1), 4 rollouts per view
+  # and under the six moving-camera paths, 20 at the default view (its own row of the tables)
   final_rollouts: 4
+  final_default_rollouts: 20
   final_seed: 1
   dynamic: true
   seed: 0

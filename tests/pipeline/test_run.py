@@ -169,6 +169,24 @@ def test_final_seed_reevaluates_on_held_out_scenes_only(local_run, tmp_path: Pat
         assert final.views.trials == 2 and final.dynamic.trials == 6
 
 
+def test_the_default_view_row_takes_its_own_rollouts(local_run, tmp_path: Path) -> None:
+    """``final_default_rollouts`` measures the default view's row apart: only that job runs again, and the
+    default view among the final views keeps their count (the over-Θ cell weighs every view alike)."""
+    out, results = local_run
+    copy = tmp_path / "run"
+    shutil.copytree(out, copy)
+    before = _done_work(copy)
+    more = {**TINY, "evaluation": {**TINY["evaluation"], "final_default_rollouts": 3}}
+    again = run_pipeline(config_from_dict(more), copy, resume=True, progress=False)
+    assert _observed(again) == _observed(results)
+    new = _done_work(copy) - before
+    assert {kind for kind, _ in new} == {"evaluate"} and sum(new.values()) == 2  # π0's and the selection's
+    assert again.evaluation.final_default_rollouts == 3
+    for final, earlier in zip(_finals(again), _finals(results), strict=True):
+        assert final.default.trials == 3 and earlier.default.trials == 1
+        assert final.views == earlier.views and final.dynamic == earlier.dynamic
+
+
 def test_ray_executor_gives_the_same_study(local_run, tmp_path: Path) -> None:
     _, results = local_run
     cfg = config_from_dict({**TINY, "execution": {"executor": "ray", "workers": 2}})

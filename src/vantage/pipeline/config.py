@@ -102,6 +102,9 @@ class EvaluationSection(_Locked):
     rollouts: int = Field(2, ge=1, description="rollouts per view for the objective")
     final_views: str | list[tuple[float, float]] | None = Field(None, description="default: views")
     final_rollouts: int | None = Field(None, ge=1, description="default: rollouts")
+    final_default_rollouts: int | None = Field(
+        None, ge=1, description="rollouts at the default view in the final evaluation (default: final_rollouts)"
+    )
     dynamic: bool = Field(True, description="evaluate the selected policies under the six moving-camera paths")
     horizon: int | None = Field(None, ge=1, description="steps per rollout (default: the task's)")
     envs: int = Field(1, ge=1, description="environments an evaluation job steps in lockstep (batched policy)")
@@ -128,6 +131,11 @@ class EvaluationSection(_Locked):
     def final_rollout_count(self) -> int:
         """Rollouts per final view (the objective's unless ``final_rollouts`` is given)."""
         return self.final_rollouts or self.rollouts
+
+    def final_default_rollout_count(self) -> int:
+        """Rollouts at the default view in the final evaluation: its own row of the tables, measured apart
+        from the default view's cell among the final views (which keeps the final views' count)."""
+        return self.final_default_rollouts or self.final_rollout_count()
 
     def final_scene_seed(self) -> int:
         """The final evaluation's scene seed: held-out scenes, unless it is the objective's own."""

@@ -326,27 +326,36 @@ def _final_evaluation(
     base: str,
     progress: bool,
 ) -> dict[str, FinalSummary | None]:
-    """Evaluate π0 and each strategy's selection on every final camera, spread over the executor."""
+    """Evaluate π0 and each strategy's selection on every final camera, spread over the executor.
+
+    The default view's row gets its own ``final_default_rollouts`` (a job of its own when that differs
+    from the final views' count); the default view among the final views keeps their count, so the
+    over-Θ cell weighs every view alike."""
     cameras = final_cameras(cfg)
     rollouts = cfg.evaluation.final_rollout_count()
+    default_rollouts = cfg.evaluation.final_default_rollout_count()
     seed = cfg.evaluation.final_scene_seed()
     policies: dict[str, str | None] = {"base": base}
     policies.update({name: selected_policy(cfg, run, study, choices[name]) for name, study in studies.items()})
     distinct = sorted({p for p in policies.values() if p is not None})
+    if default_rollouts != rollouts and DEFAULT_VIEW not in cfg.evaluation.final_view_list():
+        cameras = [c for c in cameras if c != DEFAULT_VIEW]  # measured only by its own job below
     chunk = max(1, math.ceil(len(cameras) / max(1, cfg.execution.workers)))
     jobs = [
         EvaluationJob(cfg, str(run.root), policy, tuple(cameras[i : i + chunk]), rollouts, seed)
         for policy in distinct
         for i in range(0, len(cameras), chunk)
     ]
-    records: dict[str, dict[str, dict]] = {p: {} for p in distinct}
+    if default_rollouts != rollouts:
+        jobs += [EvaluationJob(cfg, str(run.root), p, (DEFAULT_VIEW,), default_rollouts, seed) for p in distinct]
+    records: dict[str, dict[tuple[str, int], dict]] = {p: {} for p in distinct}
     bar = tqdm(total=len(jobs), desc="final evaluation", unit="job", disable=not progress)
     for outcome in executor.run(execute, jobs):
         if not outcome.ok:
             raise VantageError(f"final evaluation failed: {outcome.error}")
         job = jobs[outcome.index]
         for camera, record in zip(job.cameras, outcome.value, strict=True):
-            records[job.policy][str(camera_spec(camera))] = record
+            records[job.policy][(str(camera_spec(camera)), job.rollouts)] = record
         bar.update(1)
     bar.close()
     finals: dict[str, FinalSummary | None] = {}
@@ -355,9 +364,10 @@ def _final_evaluation(
             finals[name] = None
             continue
         by_camera = records[policy]
-        views = [by_camera[str(camera_spec(v))] for v in cfg.evaluation.final_view_list()]
-        paths = [by_camera[str(camera_spec(p))] for p in cameras if not isinstance(p, Viewpoint)]
-        finals[name] = res.final_summary(by_camera[str(camera_spec(DEFAULT_VIEW))], views, paths)
+        views = [by_camera[(str(camera_spec(v)), rollouts)] for v in cfg.evaluation.final_view_list()]
+        paths = [by_camera[(str(camera_spec(p)), rollouts)] for p in cameras if not isinstance(p, Viewpoint)]
+        default = by_camera[(str(camera_spec(DEFAULT_VIEW)), default_rollouts)]
+        finals[name] = res.final_summary(default, views, paths)
     return finals
 
 
@@ -407,6 +417,7 @@ def _results(
             rollouts=ev.rollouts,
             final_views=[v.as_list() for v in ev.final_view_list()],
             final_rollouts=ev.final_rollout_count(),
+            final_default_rollouts=ev.final_default_rollout_count(),
             paths=[p.label() for p in REFERENCE_PATHS] if ev.dynamic else [],
             seed=ev.seed,
             final_seed=ev.final_scene_seed(),

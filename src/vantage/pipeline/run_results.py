@@ -172,6 +172,7 @@ class EvaluationSummary(_Record):
     rollouts: int | None = None
     final_views: list[View] = []
     final_rollouts: int | None = None
+    final_default_rollouts: int | None = None
     paths: list[str] = []
     seed: int | None = None
     final_seed: int | None = None

@@ -284,9 +284,11 @@ def _evaluation_section(results: RunResults) -> str:
     views, final_views = ev.views, ev.final_views
     rollouts = "?" if ev.rollouts is None else ev.rollouts
     final_rollouts = "?" if ev.final_rollouts is None else ev.final_rollouts
+    default = ev.final_default_rollouts or ev.final_rollouts
+    at_default = f", the default view × {_e(default)}" if default not in (None, ev.final_rollouts) else ""
     items = [
         f"search objective: mean success over {len(views)} views × {_e(rollouts)} rollouts",
-        f"final evaluation: {len(final_views)} views × {_e(final_rollouts)} rollouts",
+        f"final evaluation: {len(final_views)} views × {_e(final_rollouts)} rollouts{at_default}",
         f"moving-camera paths: {_e(', '.join(ev.paths) or 'none')}",
     ]
     lists = "".join(
