@@ -42,6 +42,7 @@ compare:
   - {name: standard, strategy: random}
   - {name: vantage, strategy: vantage}
   - {name: vantage_composite, strategy: vantage, optimizer: {model: composite}}
+  - {name: vantage_paper, strategy: vantage, preset: paper}
   - {name: vr1, strategy: vr, vr_views: 1}
   - {name: vr8, strategy: vr, vr_views: 8}
 execution:

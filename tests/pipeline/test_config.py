@@ -114,6 +114,21 @@ def test_grid_and_vr_get_their_budget() -> None:
     assert cfg.strategy_config(vr).vr_views == 1 and cfg.rounds_of(vr) == 1
 
 
+def test_a_column_can_take_another_optimizer_preset() -> None:
+    cfg = config_from_dict(
+        {
+            "study": {"n_init": 2, "rounds": 1, "q": 2},
+            "compare": [{"name": "v", "strategy": "vantage"}, {"name": "vp", "strategy": "vantage", "preset": "paper"}],
+        }
+    )
+    ours, paper = (cfg.strategy_config(e) for e in cfg.entries())
+    assert (ours.init, paper.init) == ("sobol", "random")
+    assert paper.acquisition.beta == pytest.approx(0.3) and ours.acquisition.beta != pytest.approx(0.3)
+    assert (paper.n_init, paper.q) == (2, 2)  # the budget is the study's, whatever the preset says
+    with pytest.raises(VantageError, match="unknown optimizer preset 'papr'"):
+        config_from_dict({"compare": [{"name": "vp", "strategy": "vantage", "preset": "papr"}]})
+
+
 def test_load_config_file_errors(tmp_path: Path) -> None:
     with pytest.raises(VantageError, match="no such config file"):
         load_config(tmp_path / "missing.yaml")

@@ -169,7 +169,15 @@ class StrategyEntry(_Locked):
     strategy: StrategyName
     vr_views: int | None = Field(None, ge=1)
     set_size: int | None = Field(None, ge=1, le=16, description="K of a set strategy (default: study.set_size)")
+    preset: str | None = Field(None, description="this column's optimizer preset (default: study.preset)")
     optimizer: dict[str, Any] = Field(default_factory=dict)
+
+    @field_validator("preset")
+    @classmethod
+    def _preset_known(cls, value: str | None) -> str | None:
+        if value is not None and value not in PRESETS:
+            raise ValueError(f"unknown optimizer preset {value!r}: use one of {', '.join(PRESETS)}")
+        return value
 
 
 class RunConfig(_Locked):
@@ -242,7 +250,7 @@ class RunConfig(_Locked):
         if cls.builds_set:  # every stage gets the budget a one-view strategy gets in all
             overrides.update(set_size=entry.set_size or study.set_size, stage_budget=study.budget)
         try:
-            return preset_config(study.preset, **overrides)
+            return preset_config(entry.preset or study.preset, **overrides)
         except ValidationError as exc:
             raise VantageError(f"strategy {entry.name}: {validation_message(exc)}") from None
 
