@@ -151,16 +151,23 @@ def test_an_edited_evaluation_is_recomputed_not_used(local_run, tmp_path: Path) 
     assert collections.Counter(k for k, _ in _done_work(copy) - _done_work(out))["evaluate"] == 1
 
 
-def test_final_seed_reevaluates_on_held_out_scenes_only(local_run, tmp_path: Path) -> None:
+def rerun_with_evaluation(local_run, tmp_path: Path, **evaluation) -> tuple[Path, RunResults, collections.Counter]:
+    """A copy of the tiny run resumed with these ``evaluation`` keys changed: (its folder, its results,
+    the work it did). Its search must be the tiny run's own."""
     out, results = local_run
     copy = tmp_path / "run"
     shutil.copytree(out, copy)
     before = _done_work(copy)
-    held_out = {**TINY, "evaluation": {**TINY["evaluation"], "final_seed": 1}}
-    again = run_pipeline(config_from_dict(held_out), copy, resume=True, progress=False)
+    changed = {**TINY, "evaluation": {**TINY["evaluation"], **evaluation}}
+    again = run_pipeline(config_from_dict(changed), copy, resume=True, progress=False)
     assert _observed(again) == _observed(results)  # the search itself is untouched
+    return copy, again, _done_work(copy) - before
+
+
+def test_final_seed_reevaluates_on_held_out_scenes_only(local_run, tmp_path: Path) -> None:
+    out, results = local_run
+    copy, again, new = rerun_with_evaluation(local_run, tmp_path, final_seed=1)
     assert again.evaluation.final_seed == 1 and results.evaluation.final_seed == 0
-    new = _done_work(copy) - before
     assert {kind for kind, _ in new} == {"evaluate"}, "only the final evaluation runs again"
     cameras = sum(w["cameras"] for w in RunDir(copy).work()[len(RunDir(out).work()) :])
     distinct_policies = len({results.base.policy, results.strategies[0].best.policy})
@@ -172,14 +179,8 @@ def test_final_seed_reevaluates_on_held_out_scenes_only(local_run, tmp_path: Pat
 def test_the_default_view_row_takes_its_own_rollouts(local_run, tmp_path: Path) -> None:
     """``final_default_rollouts`` measures the default view's row apart: only that job runs again, and the
     default view among the final views keeps their count (the over-Θ cell weighs every view alike)."""
-    out, results = local_run
-    copy = tmp_path / "run"
-    shutil.copytree(out, copy)
-    before = _done_work(copy)
-    more = {**TINY, "evaluation": {**TINY["evaluation"], "final_default_rollouts": 3}}
-    again = run_pipeline(config_from_dict(more), copy, resume=True, progress=False)
-    assert _observed(again) == _observed(results)
-    new = _done_work(copy) - before
+    _, results = local_run
+    _, again, new = rerun_with_evaluation(local_run, tmp_path, final_default_rollouts=3)
     assert {kind for kind, _ in new} == {"evaluate"} and sum(new.values()) == 2  # π0's and the selection's
     assert again.evaluation.final_default_rollouts == 3
     for final, earlier in zip(_finals(again), _finals(results), strict=True):
