@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from training_stops import Interrupted, crash_after, steps_per_pass
+from training_stops import Interrupted, crash_after, pass_loader, steps_per_pass
 from vantage.errors import VantageError
 from vantage.finetuning import finetune
 from vantage.policies.robomimic_algos import BCPolicy
@@ -167,9 +167,6 @@ def test_a_state_saved_at_a_pass_end_in_the_first_layout_still_resumes(lift_defa
     import torch
 
     import vantage.training as training
-    from vantage.policies import get_family
-    from vantage.policies.batches import batch_loader, spec_of_dataset
-    from vantage.training import policy_dataset
 
     monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)
     per_pass = steps_per_pass("bc", "cpu", lift_default, TINY)
@@ -180,9 +177,7 @@ def test_a_state_saved_at_a_pass_end_in_the_first_layout_still_resumes(lift_defa
     path = tmp_path / ".pi0.partial" / training.RESUME_STATE
     saved = torch_load(path)
     assert saved["step"] == saved["into_pass"] == per_pass
-    family = get_family("bc")
-    policy = family.policy_class(family.config("cpu", TINY), spec_of_dataset(lift_default))
-    loader = batch_loader(policy_dataset(policy, [lift_default]), policy.config.batch_size, seed=0)
+    loader = pass_loader("bc", "cpu", lift_default, TINY)
     loader.generator.set_state(saved["loader"])
     batches = iter(loader)
     training.skip_batches(batches, per_pass)

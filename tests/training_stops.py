@@ -29,8 +29,13 @@ def crash_after(monkeypatch, policy_class: type, calls: int) -> None:
     monkeypatch.setattr(policy_class, "train_step", crashing_step)
 
 
-def steps_per_pass(family_name: str, preset: str, dataset: Path, overrides: dict[str, Any] | None = None) -> int:
-    """Gradient steps in one pass of the family's config over ``dataset`` (where resume states are saved)."""
+def pass_loader(family_name: str, preset: str, dataset: Path, overrides: dict[str, Any] | None = None):
+    """The loader a training run of the family's config draws its passes over ``dataset`` from (seed 0)."""
     family = get_family(family_name)
     policy = family.policy_class(family.config(preset, overrides), spec_of_dataset(dataset))
-    return len(batch_loader(policy_dataset(policy, [dataset]), policy.config.batch_size, seed=0))
+    return batch_loader(policy_dataset(policy, [dataset]), policy.config.batch_size, seed=0)
+
+
+def steps_per_pass(family_name: str, preset: str, dataset: Path, overrides: dict[str, Any] | None = None) -> int:
+    """Gradient steps in one pass of the family's config over ``dataset``."""
+    return len(pass_loader(family_name, preset, dataset, overrides))

@@ -9,7 +9,7 @@ result depends on its item alone (and the job's key on everything else), so a ma
 with what an unbroken one would have given.
 
 Each result is pickled, compressed (zlib level 1: frames shrink several-fold for little time) and
-written under a temporary name, then renamed: an entry is whole or absent.
+written with :func:`~vantage.fileio.atomic_path`: an entry is whole or absent.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from vantage.fileio import disk_refusals_named, work_folder
+from vantage.fileio import atomic_path, work_folder
 
 _SUFFIX = ".pkl.z"
 
@@ -38,11 +38,8 @@ class Spool:
 
     def put(self, index: int, result: Any) -> None:
         """Keep ``result`` as item ``index``'s (whole or not at all)."""
-        target = self._path(index)
-        tmp = target.with_name(f".{target.name}.tmp")
-        with disk_refusals_named(target):
+        with atomic_path(self._path(index)) as tmp:
             tmp.write_bytes(zlib.compress(pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL), 1))
-            os.replace(tmp, target)
 
     def load(self, count: int) -> dict[int, Any]:
         """The kept results of items ``0 … count-1``; an entry that cannot be read is dropped (it is

@@ -38,7 +38,15 @@ from tqdm import tqdm
 from vantage import protocols
 from vantage.errors import VantageError
 from vantage.execution import torch_threads
-from vantage.fileio import disk_refusals_named, file_digest, json_digest, make_parent, work_folder, write_json
+from vantage.fileio import (
+    atomic_path,
+    disk_refusals_named,
+    file_digest,
+    json_digest,
+    make_parent,
+    work_folder,
+    write_json,
+)
 from vantage.policies import get_family
 from vantage.policies.base import ObsSpec, Policy
 from vantage.policies.batches import batch_loader, spec_of_dataset, training_dataset
@@ -364,8 +372,8 @@ def skip_batches(batches: Iterator[Any], count: int) -> None:
 
 def restore_training(policy: Policy, loader: DataLoader, saved: dict[str, Any]) -> tuple[int, list[float], float, int]:
     """Put back what :func:`training_state` saved; returns (step, losses, seconds trained so far,
-    batches of the current pass already trained on). The random streams are put back here for a state
-    saved at a pass's end, and by the caller after :func:`skip_batches` for one saved inside a pass."""
+    batches of the current pass already trained on). The caller puts the random streams back once more
+    after :func:`skip_batches`, for a state saved inside a pass, so that skipping cannot move them."""
     policy.load_state_dict(saved["policy"])
     policy.load_training_state(saved["training"])  # after the weights: a family may reset its EMA there
     loader.generator.set_state(saved["loader"])
@@ -446,10 +454,8 @@ class ResumePoint:
         return None
 
     def save(self, state: dict[str, Any]) -> None:
-        tmp = self.state_path.with_name(f".{RESUME_STATE}.tmp")
-        with disk_refusals_named(self.state_path):
+        with atomic_path(self.state_path) as tmp:
             torch.save({**state, "key": self.key}, tmp)
-            os.replace(tmp, self.state_path)
         self._last = time.perf_counter()
 
 
