@@ -398,12 +398,12 @@ def main() -> None:
         get_family(args.family)
     except VantageError as exc:
         raise SystemExit(f"error: {exc}") from None
+    if args.ceiling:  # from scratch: no π0 involved
+        ceiling_run(args)
+        return
     d0 = lift_default_dataset(DATA, 200)
     # the capability benchmark's π0 (found by key, trained here if missing)
     train(args.family, "cpu", [d0], pi0_of(args.family), seed=0, progress=False)
-    if args.ceiling:
-        ceiling_run(args)
-        return
     result = probe(args) if args.probe else preset_run(args)
     result["machine"] = machine()
     command = reproduce_command("finetune.py", parser, args)

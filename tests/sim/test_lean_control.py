@@ -7,7 +7,7 @@ from robosuite.controllers.parts.arm.osc import OperationalSpaceController
 from vantage.errors import VantageError
 from vantage.sim.env import ViewpointEnv
 from vantage.sim.experts import make_expert
-from vantage.sim.lean_control import install_lean_control, lean_control_supported
+from vantage.sim.lean_control import as_slice, install_lean_control, lean_control_supported
 from vantage.sim.tasks import TASKS
 
 
@@ -105,3 +105,16 @@ def test_an_unsupported_controller_is_left_to_robosuite():
 def test_an_unknown_control_path_is_one_line():
     with pytest.raises(VantageError, match="unknown control path 'fast'"):
         ViewpointEnv("Lift", images=False, control="fast")
+
+
+def test_consecutive_indices_become_a_slice_and_others_stay_as_given():
+    assert as_slice(np.arange(3, 10)) == slice(3, 10)
+    assert as_slice([0, 1, 2]) == slice(0, 3)
+    gaps = np.array([0, 2, 3])
+    assert as_slice(gaps) is gaps
+    descending = np.array([2, 1, 0])
+    assert as_slice(descending) is descending
+    assert as_slice(np.array([], dtype=int)).size == 0
+    data = np.arange(20.0)
+    for index in (np.arange(4, 11), np.array([1, 5, 6])):
+        assert np.array_equal(data[as_slice(index)], data[index])

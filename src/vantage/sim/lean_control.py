@@ -11,7 +11,9 @@ allocated and filled twice, a gripper's control range restacked.
 :func:`install_lean_control` replaces, on one environment, the substeps *between* actions with a
 path that performs exactly robosuite's arithmetic (the same MuJoCo calls, the same NumPy
 operations in the same order, robosuite's own compiled ``opspace_matrices``, ``nullspace_torques``
-and ``orientation_error``) on ids and arrays resolved once. The substep at which a new action
+and ``orientation_error``, fed arrays of the memory layout robosuite feeds them) on ids and arrays
+resolved once: Jacobian buffers reused, consecutive joint indices read as slices instead of gathered,
+``np.clip``'s max-then-min called without its Python wrapper. The substep at which a new action
 arrives still runs robosuite's own code, so goals, interpolators and proprioceptive histories are
 robosuite's. Physics are therefore bit-identical (a test steps a stock and a lean environment
 side by side and compares every state); anything the lean path does not know (another composite
@@ -95,6 +97,18 @@ def lean_control_supported(env: Any) -> bool:
     return _unsupported_reason(env) is None
 
 
+def as_slice(index: Any) -> Any:
+    """``index`` as a slice when it lists consecutive increasing positions (a view instead of a gather:
+    the same numbers, without fancy indexing's copy), else unchanged."""
+    positions = np.asarray(index)
+    if positions.ndim != 1 or not len(positions) or positions.dtype.kind not in "iu":
+        return index
+    start = int(positions[0])
+    if not np.array_equal(positions, np.arange(start, start + len(positions))):
+        return index
+    return slice(start, start + len(positions))
+
+
 class _ArmPlan:
     """One OSC arm's ids and buffers, resolved against one simulation."""
 
@@ -104,30 +118,43 @@ class _ArmPlan:
         self.nv = model.nv
         self.ref_id = model.site_name2id(part.ref_name)
         self.base_id = model.site_name2id(f"{part.naming_prefix}{part.part_name}_center")
-        self.qpos_index = part.qpos_index
-        self.qvel_index = part.qvel_index
+        self.qpos_index = as_slice(part.qpos_index)
+        self.qvel_index = as_slice(part.qvel_index)
         self.mass = np.ndarray(shape=(model.nv, model.nv), dtype=np.float64, order="C")
+        gathered = self.mass[part.qvel_index, :][:, part.qvel_index]
+        layout = "F" if gathered.flags.f_contiguous else "C" if gathered.flags.c_contiguous else None
+        self.mass_order = layout if isinstance(self.qvel_index, slice) else None
+        # mj_jacSite overwrites every entry of its outputs, so one set of buffers serves every substep
+        self.jacp, self.jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+        self.base_jacp, self.base_jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
 
     def torques(self, raw_model: Any, raw_data: Any, origin_pos: np.ndarray, origin_ori: np.ndarray) -> np.ndarray:
         """The arm's torques: robosuite's ``OperationalSpaceController.update`` and ``run_controller``."""
         rs = _robosuite()
         c = self.part
         qvel = raw_data.qvel
+        joints = self.qvel_index
         # update(): reference site pose, velocity and Jacobians (robosuite's get_site_jac*/xvel*).
-        jacp = np.zeros((3, self.nv))
-        jacr = np.zeros((3, self.nv))
+        jacp, jacr = self.jacp, self.jacr
         mujoco.mj_jacSite(raw_model, raw_data, jacp, jacr, self.ref_id)  # each as robosuite's separate calls give
         c.ref_pos[:] = raw_data.site_xpos[self.ref_id]
         c.ref_ori_mat[:, :] = raw_data.site_xmat[self.ref_id].reshape([3, 3])
         c.ref_pos_vel[:] = np.dot(jacp, qvel)
         c.ref_ori_vel[:] = np.dot(jacr, qvel)
-        c.J_pos[:, :] = jacp[:, self.qvel_index]
-        c.J_ori[:, :] = jacr[:, self.qvel_index]
-        c.J_full[:, :] = np.vstack([c.J_pos, c.J_ori])
+        c.J_pos[:, :] = jacp[:, joints]
+        c.J_ori[:, :] = jacr[:, joints]
+        c.J_full[:3] = c.J_pos  # robosuite's np.vstack([J_pos, J_ori]), into the array it already holds
+        c.J_full[3:] = c.J_ori
         c.joint_pos = np.array(raw_data.qpos[self.qpos_index])
-        c.joint_vel = np.array(qvel[self.qvel_index])
+        c.joint_vel = np.array(qvel[joints])
         mujoco.mj_fullM(raw_model, self.mass, raw_data.qM)
-        c.mass_matrix = self.mass[self.qvel_index, :][:, self.qvel_index]
+        # robosuite's gather self.mass[i, :][:, i], in the memory order that gather gives (Fortran): numba
+        # compiles opspace_matrices once per layout, and another layout's code rounds differently
+        c.mass_matrix = (
+            np.array(self.mass[joints, joints], order=self.mass_order)
+            if self.mass_order
+            else (self.mass[joints, :][:, joints])
+        )
         # run_controller()
         if c.input_ref_frame == "base":
             desired_world_pos = origin_pos + np.dot(origin_ori, c.goal_pos)
@@ -137,8 +164,7 @@ class _ArmPlan:
             desired_world_ori = c.goal_ori
         ori_error = rs.orientation_error(desired_world_ori, c.ref_ori_mat)
         position_error = desired_world_pos - c.ref_pos
-        base_jacp = np.zeros((3, self.nv))
-        base_jacr = np.zeros((3, self.nv))
+        base_jacp, base_jacr = self.base_jacp, self.base_jacr
         mujoco.mj_jacSite(raw_model, raw_data, base_jacp, base_jacr, self.base_id)
         vel_pos_error = -(c.ref_pos_vel - np.dot(base_jacp, qvel))
         desired_force = np.multiply(position_error, c.kp[0:3]) + np.multiply(vel_pos_error, c.kd[0:3])
@@ -151,7 +177,7 @@ class _ArmPlan:
             decoupled_wrench = np.concatenate([np.dot(lambda_pos, desired_force), np.dot(lambda_ori, desired_torque)])
         else:
             decoupled_wrench = np.dot(lambda_full, np.concatenate([desired_force, desired_torque]))
-        c.torques = np.dot(c.J_full.T, decoupled_wrench) + raw_data.qfrc_bias[self.qvel_index]
+        c.torques = np.dot(c.J_full.T, decoupled_wrench) + raw_data.qfrc_bias[joints]
         c.torques += rs.nullspace_torques(c.mass_matrix, nullspace_matrix, c.initial_joint, c.joint_pos, c.joint_vel)
         c.new_update = True
         return c.torques
@@ -162,6 +188,7 @@ class _GripperPlan:
 
     def __init__(self, part: Any) -> None:
         self.part = part
+        self.qpos_index, self.qvel_index = as_slice(part.qpos_index), as_slice(part.qvel_index)
         ctrl_range = np.stack([part.actuator_min, part.actuator_max], axis=-1)
         self.bias = 0.5 * (ctrl_range[:, 1] + ctrl_range[:, 0])
         self.weight = 0.5 * (ctrl_range[:, 1] - ctrl_range[:, 0])
@@ -170,8 +197,8 @@ class _GripperPlan:
         c = self.part
         if c.goal_qvel is None:
             c.set_goal(np.zeros(c.control_dim))
-        c.joint_pos = np.array(raw_data.qpos[c.qpos_index])
-        c.joint_vel = np.array(raw_data.qvel[c.qvel_index])
+        c.joint_pos = np.array(raw_data.qpos[self.qpos_index])
+        c.joint_vel = np.array(raw_data.qvel[self.qvel_index])
         desired_qvel = np.array(c.goal_qvel)
         c.vels = self.bias + self.weight * desired_qvel if c.use_action_scaling else desired_qvel
         c.new_update = True
@@ -195,7 +222,7 @@ class _RobotPlan:
             else:
                 self.grippers[name] = _GripperPlan(part)
         ranges = sim.model.actuator_ctrlrange
-        self.actuators = {name: robot._ref_actuators_indexes_dict[name] for name in self.order}
+        self.actuators = {name: as_slice(robot._ref_actuators_indexes_dict[name]) for name in self.order}
         self.low = {name: ranges[idx, 0] for name, idx in self.actuators.items()}
         self.high = {name: ranges[idx, 1] for name, idx in self.actuators.items()}
 
@@ -212,7 +239,8 @@ class _RobotPlan:
                 applied = self.arms[name].torques(raw_model, raw_data, *origins[name])
             else:
                 applied = self.grippers[name].command(raw_data)
-            raw_data.ctrl[self.actuators[name]] = np.clip(applied, self.low[name], self.high[name])
+            # np.clip's arithmetic (the clip ufunc is max-then-min) without its Python wrapper
+            raw_data.ctrl[self.actuators[name]] = np.minimum(np.maximum(applied, self.low[name]), self.high[name])
 
 
 def install_lean_control(env: Any) -> bool:
