@@ -99,7 +99,11 @@ def markdown(result: dict, command: str) -> str:
             f" {split['physics_ms']:.1f} | {split['render_ms']:.1f} | {split['policy_ms']:.1f} |"
             f" {fmt(r['count'])} | {r['z_vs_first']:+.2f} |"
         )
-    return f"""## Evaluation engine: environments per worker in lockstep, render profiles, control path
+    section = result.get("section", "engine")
+    title = "Evaluation engine: environments per worker in lockstep, render profiles, control path"
+    if section != "engine":
+        title += f" (`--section {section}`)"
+    return f"""## {title}
 
 π0 = `{result["policy"]}` on {len(result["views"])} views × {result["rollouts"]} rollouts (the same scenes for
 every arm), one worker process on one core, {result["repeats"]} alternating repeats (best shown; start-up included).

@@ -130,3 +130,13 @@ def test_paper_preset_computes_a_loss(spec, make_batch):
     config = get_family("act").config("paper")
     policy = ACTPolicy(config, spec)
     assert np.isfinite(policy.loss(make_batch(config, batch_size=2)))
+
+
+def test_acting_after_a_training_step_runs_the_model_in_eval_mode(spec, make_batch, obs_sequence):
+    policy = tiny_policy(spec)
+    batch = make_batch(policy.config)
+    policy.train_step(batch)
+    assert policy.model.training
+    policy.reset()
+    policy.act(obs_sequence(batch, 1)[0])
+    assert not any(module.training for module in policy.model.modules())

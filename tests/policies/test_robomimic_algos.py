@@ -129,3 +129,13 @@ def test_bcq_scores_as_many_candidate_actions_as_its_config_asks(samples, lift_d
     finally:
         handle.remove()
     assert seen == [samples]
+
+
+@pytest.mark.parametrize("name", ["bc", "bc_rnn"])
+def test_acting_after_a_training_step_runs_the_networks_in_eval_mode(name, lift_default):
+    _, policy, batch = make(name, lift_default)
+    policy.train_step(batch)
+    assert policy.algo.nets.training
+    policy.reset()
+    policy.act(observations(batch, policy, 1)[0])
+    assert not any(module.training for module in policy.algo.nets.modules())

@@ -35,7 +35,7 @@ import torch.nn.functional as F
 from pydantic import Field
 from torch import nn
 
-from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig
+from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig, eval_mode
 from vantage.policies.encoders import (
     ActionNormalization,
     ActionNormalizer,
@@ -262,7 +262,7 @@ class ACTPolicy(Policy):
     @torch.no_grad()
     def predict_chunks(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         """The chunks (B, k, action_dim) for a batch of observations (B, ...), z = 0."""
-        self.model.eval()
+        eval_mode(self.model)
         tensors = {k: torch.as_tensor(np.asarray(obs[k])) for k in self.spec.obs_keys}
         batch = batch_to_device({"obs": tensors}, self.device)
         chunks, _, _ = self.model(batch["obs"])

@@ -252,3 +252,11 @@ def _validated(model: type[BaseModel], values: dict[str, Any], what: str) -> Any
         return model(**values)
     except ValueError as exc:  # pydantic.ValidationError
         raise VantageError(f"{what}: {validation_message(exc)}") from None
+
+
+def eval_mode(module: torch.nn.Module) -> torch.nn.Module:
+    """``module`` in eval mode, switched only when it is in train mode: ``eval()`` walks every submodule,
+    0.14 ms for BC's networks on one CPU core (6% of an action), which acting would pay at every step."""
+    if module.training:
+        module.eval()
+    return module

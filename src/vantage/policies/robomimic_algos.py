@@ -24,7 +24,7 @@ import torch
 from pydantic import Field, model_validator
 
 from vantage.errors import VantageError
-from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig
+from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig, eval_mode
 from vantage.policies.batches import quiet_stdout
 
 
@@ -251,7 +251,7 @@ class RobomimicPolicy(Policy):
 
     @torch.no_grad()
     def act_episodes(self, obs: dict[str, np.ndarray], episodes: list[_Episode]) -> np.ndarray:
-        self.algo.set_eval()
+        eval_mode(self.algo.nets)  # robomimic's set_eval(), without walking the networks at every step
         current = self._processed(obs)
         if self.config.frame_stack > 1:
             current = self._stacked(current, episodes)
