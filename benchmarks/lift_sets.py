@@ -13,7 +13,7 @@ into benchmarks/results/lift_sets.json.
 from __future__ import annotations
 
 from _report import RESULTS, machine, reproduce_command, update_section
-from lift_table1 import compute_minutes, held_out, resume_run, run_parser, wall_note
+from table1 import compute_minutes, held_out, resume_run, run_parser, wall_note
 from vantage.fileio import write_json
 from vantage.report import tables_markdown
 

@@ -1,0 +1,42 @@
+"""Table 1 per task: the paper's numbers for the task, and the three tasks side by side from stored results."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from table1 import PAPER_TABLE1, measured_cell, paper_table, summary_markdown  # noqa: E402
+
+LIFT = json.loads((ROOT / "benchmarks" / "results" / "lift_table1.json").read_text())
+
+
+def test_a_family_the_paper_ran_gets_its_own_rows_and_act_gets_every_group():
+    bc = paper_table("PickPlaceCan", "bc")
+    assert "BC, over Θ | 0.8 | 1.0 | 2.5 | 3.9 |" in bc and "Diffusion" not in bc
+    act = paper_table("PickPlaceCan", "act")
+    assert all(f"{group}, default view" in act for group in ("BC", "Diffusion", "BCT"))
+    assert "Diffusion, over Θ | 37.0 | 22.1 | 66.1 | 83.2 |" in act
+
+
+def test_a_stored_cell_reads_as_its_mean_and_interval_and_a_missing_column_as_a_dash():
+    table = LIFT["tables"]["table1"]
+    column, row = table["columns"].index("base"), table["rows"].index("over Θ")
+    cell = table["cells"][row][column]
+    text = measured_cell(table, "over Θ", "base")
+    assert text == f"{100 * cell['mean']:.1f} [{100 * cell['low']:.0f}, {100 * cell['high']:.0f}]"
+    assert measured_cell(table, "over Θ", "no_such_column") == "–"
+
+
+def test_the_summary_sets_each_stored_task_beside_the_papers_row_and_names_the_rest():
+    text = summary_markdown({"Lift": LIFT})
+    lift_rows = [line for line in text.splitlines() if line.startswith("| Lift (`bc`)")]
+    assert [line.split(" | ")[1] for line in lift_rows] == ["default view", "over Θ", "dynamic"]
+    paper = " / ".join(f"{c:.1f}" for c in PAPER_TABLE1["Lift"]["BC"]["over Θ"])
+    assert lift_rows[1].endswith(f"BC: {paper} |")
+    assert measured_cell(LIFT["tables"]["table1"], "over Θ", "vantage") in lift_rows[1]
+    assert "Not run yet: PickPlaceCan, NutAssemblySquare." in text
+    assert "Not run yet" not in summary_markdown({task: LIFT for task in PAPER_TABLE1})
