@@ -16,18 +16,16 @@ trains its own π0 (``runs/capability/<family>-<label>``) and goes into the "tri
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import re
 import time
 from typing import Any
 
-import yaml
-
 from _report import RESULTS, machine, update_section
 from finetune import DATA, OTHER_PI0S, fmt, pi0_of, subset26, success
 from finetune import WORK as EVALUATED  # evaluations are keyed by the policy: BC's π0 is evaluated there
 from policies import lift_default_dataset
+from vantage.cli.pairs import key_values
 from vantage.errors import VantageError
 from vantage.fileio import write_json
 from vantage.policies import BUILT_IN_FAMILIES, get_family
@@ -76,17 +74,10 @@ def family_capability(name: str, rollouts: int, overrides: dict[str, Any], label
 
 def parse_overrides(pairs: list[str]) -> dict[str, Any]:
     """``key=value`` pairs, each value read as YAML (``1e-3`` a float, ``[64, 128]`` a list)."""
-    overrides = {}
-    for pair in pairs:
-        key, sep, value = pair.partition("=")
-        if not sep or not key:
-            raise SystemExit(f"--set {pair!r}: write it as key=value, e.g. --set learning_rate=1e-3")
-        parsed = yaml.safe_load(value)
-        if isinstance(parsed, str):  # YAML 1.1 reads 1e-3 (no dot) as text
-            with contextlib.suppress(ValueError):
-                parsed = float(parsed)
-        overrides[key] = parsed
-    return overrides
+    try:
+        return key_values(pairs, "--set")
+    except VantageError as exc:
+        raise SystemExit(str(exc)) from None
 
 
 def add_preset_change(parser: argparse.ArgumentParser) -> None:

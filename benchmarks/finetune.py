@@ -96,17 +96,25 @@ def render(view: Viewpoint) -> Path:
 
 
 def success(
-    policy: Path, views: list[Viewpoint], rollouts: int, work: Path, seed: int = 0, task: str = "Lift", envs: int = 1
+    policy: Path,
+    views: list[Viewpoint],
+    rollouts: int,
+    work: Path,
+    seed: int = 0,
+    task: str = "Lift",
+    envs: int = 1,
+    acting: tuple[tuple[str, Any], ...] = (),
 ) -> dict[str, int]:
-    """Successes summed over ``views`` × ``rollouts`` (``envs`` environments in lockstep); each view's
-    result is a file, found again on a rerun."""
+    """Successes summed over ``views`` × ``rollouts`` (``envs`` environments in lockstep; ``acting``: the
+    checkpoint's settings of how it acts); each view's result is a file, found again on a rerun."""
     key = json.loads((policy / "policy.json").read_text())["key"]
     total = {"successes": 0, "trials": 0}
     for view in views:
-        path = work / "evaluations" / f"{content_key(key, view.as_list(), rollouts, seed)}.json"
+        parts = (key, view.as_list(), rollouts, seed) + ((list(map(list, acting)),) if acting else ())
+        path = work / "evaluations" / f"{content_key(*parts)}.json"
         if not path.exists():
-            result = evaluate(CheckpointPolicy(str(policy)), task, [view], rollouts=rollouts, seed=seed,
-                              workers=1, envs=envs, progress=False)  # fmt: skip
+            result = evaluate(CheckpointPolicy(str(policy), acting=acting), task, [view], rollouts=rollouts,
+                              seed=seed, workers=1, envs=envs, progress=False)  # fmt: skip
             camera = result.cameras[0]
             write_json(path, {"policy": key, "view": view.as_list(), "successes": camera.successes,
                               "trials": camera.trials, "seed": seed})  # fmt: skip

@@ -29,13 +29,14 @@ from typing import Any
 from _report import RESULTS, ROOT, machine, update_section
 from capability import add_preset_change, label_slug, preset_change
 from finetune import fmt, success
+from vantage.cli.pairs import key_values
 from vantage.data.collect import collect_demos
 from vantage.data.render import render_dataset
 from vantage.errors import VantageError
 from vantage.fileio import write_json
 from vantage.policies import get_family
 from vantage.sim.tasks import get_task
-from vantage.training import train
+from vantage.training import acting_config, train
 from vantage.viewpoints import DEFAULT_VIEW
 
 WORK = ROOT / "runs" / "task_pi0"
@@ -69,12 +70,15 @@ def policy_folder(task: str, family: str, label: str | None) -> Path:
     return WORK / name
 
 
-def task_pi0(task: str, family: str, episodes: int, rollouts: int, overrides: dict, label: str | None) -> dict:
+def task_pi0(
+    task: str, family: str, episodes: int, rollouts: int, overrides: dict, label: str | None, acting: dict
+) -> dict:
     d0, data_facts = default_view_dataset(task, episodes)
     checkpoint = train(family, "cpu", [d0], policy_folder(task, family, label), overrides=overrides, seed=0)
     meta = checkpoint.meta
     started = time.perf_counter()
-    at_default = success(checkpoint.path, [DEFAULT_VIEW], rollouts, WORK, task=task, envs=8)
+    how = tuple(sorted(acting.items()))
+    at_default = success(checkpoint.path, [DEFAULT_VIEW], rollouts, WORK, task=task, envs=8, acting=how)
     rate = at_default["successes"] / at_default["trials"]
     return {
         "task": task,
@@ -82,6 +86,7 @@ def task_pi0(task: str, family: str, episodes: int, rollouts: int, overrides: di
         "preset": "cpu",
         "overrides": overrides,
         "label": label,
+        "acting": acting,
         "episodes": episodes,
         "samples": meta["samples"],
         "steps": meta["steps"],
@@ -100,6 +105,8 @@ def markdown(runs: dict[str, dict]) -> str:
     rows = []
     for r in sorted(runs.values(), key=lambda r: (r["task"], r["family"], r["label"] or "")):
         change = r["label"] or "the `cpu` preset"
+        if r.get("acting"):
+            change += ", acting with " + ", ".join(f"`{k}={v}`" for k, v in r["acting"].items())
         verdict = "meets the gate" if r["passes"] else "below the gate"
         rows.append(
             f"| {r['task']} | `{r['family']}` | {change} | {r['episodes']} ({r['samples']} samples) | {r['steps']} |"
@@ -129,23 +136,30 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--rollouts", type=int, default=50)
     add_preset_change(parser)
+    parser.add_argument(
+        "--acting", action="append", default=[], metavar="KEY=VALUE", help="evaluate π0 acting so (weights unchanged)"
+    )
     args = parser.parse_args()
     overrides = preset_change(args)
     try:  # an unknown family, key or task is a one-line error before any work
-        get_family(args.family).config("cpu", overrides)
+        acting = key_values(args.acting, "--acting")
+        config = get_family(args.family).config("cpu", overrides)
+        acting_config({"family": args.family, "config": config.model_dump()}, acting)
         get_task(args.task)
     except VantageError as exc:
         raise SystemExit(f"error: {exc}") from None
-    measured = task_pi0(args.task, args.family, args.episodes, args.rollouts, overrides, args.label)
+    measured = task_pi0(args.task, args.family, args.episodes, args.rollouts, overrides, args.label, acting)
     measured["command"] = " ".join(
         [".venv/bin/python benchmarks/task_pi0.py", f"--task {args.task}", f"--family {args.family}"]
         + [f"--episodes {args.episodes}", f"--rollouts {args.rollouts}"]
         + [f"--set {pair}" for pair in args.set]
         + ([f'--label "{args.label}"'] if args.label else [])
+        + [f"--acting {pair}" for pair in args.acting]
     )
     # read again just before writing: another run may have merged its result meanwhile
     stored = json.loads(RESULT.read_text()) if RESULT.exists() else {"runs": {}}
     name = f"{args.task}/{args.family}" + (f": {args.label}" if args.label else "") + f"/{args.episodes}"
+    name += "".join(f" {k}={v}" for k, v in sorted(acting.items()))
     stored["runs"][name] = measured
     stored["machine"] = machine()
     write_json(RESULT, stored)

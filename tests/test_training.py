@@ -9,9 +9,10 @@ import pytest
 
 from training_stops import Interrupted, crash_after, pass_loader, steps_per_pass
 from vantage.errors import VantageError
+from vantage.evaluation import CheckpointPolicy
 from vantage.finetuning import finetune
 from vantage.policies.robomimic_algos import BCPolicy
-from vantage.training import OPTIMIZER, TENSORBOARD, load_policy, read_checkpoint, train
+from vantage.training import OPTIMIZER, TENSORBOARD, load_policy, read_checkpoint, train, weights_digest
 
 TINY = {"batch_size": 8, "feature_dim": 16, "keypoints": 8, "actor_layers": (32, 32), "steps": 4, "crop": None}
 
@@ -286,3 +287,48 @@ def test_a_killed_cli_training_goes_on_where_it_stopped(lift_default, tmp_path):
     whole = train("bc", "tiny", [lift_default], tmp_path / "whole", overrides={"steps": 300}, progress=False)
     resumed = read_checkpoint(out)
     assert resumed.meta["resumed_at_step"] > 0 and resumed.meta["weights_sha256"] == whole.meta["weights_sha256"]
+
+
+ACT_TINY = {**{"encoder": "small_conv", "conv_channels": 8, "token_grid": 2, "hidden_dim": 32, "n_heads": 2},
+            "feedforward_dim": 64, "n_encoder_layers": 1, "n_decoder_layers": 1, "n_vae_encoder_layers": 1,
+            "latent_dim": 8, "seq_length": 5, "batch_size": 8, "steps": 2}  # fmt: skip
+
+
+def test_acting_settings_change_how_a_checkpoint_acts_and_nothing_else(lift_default, tmp_path):
+    act = train("act", "cpu", [lift_default], tmp_path / "act", overrides=ACT_TINY, progress=False)
+    ensembled, _ = load_policy(act.path)
+    open_loop, _ = load_policy(act.path, acting={"temporal_ensemble": False})
+    assert ensembled.config.temporal_ensemble and not open_loop.config.temporal_ensemble
+    assert open_loop.config.model_dump(exclude={"temporal_ensemble"}) == ensembled.config.model_dump(
+        exclude={"temporal_ensemble"}
+    )
+    assert weights_digest(open_loop) == weights_digest(ensembled)
+    as_acted = CheckpointPolicy(str(act.path), acting=(("temporal_ensemble", False),))
+    assert as_acted.describe() != CheckpointPolicy(str(act.path)).describe()  # its evaluations are keyed apart
+    obs = {k: v[0, 0].numpy() for k, v in next(iter(_act_batches(ensembled, lift_default)))["obs"].items()}
+    for policy in (ensembled, open_loop):
+        policy.reset()
+        for _ in range(5):  # one chunk of 5 actions
+            policy.act(obs)
+    assert (ensembled.n_chunks, open_loop.n_chunks) == (5, 1)  # a chunk a step, against one per chunk
+    with pytest.raises(VantageError, match="not a setting of how a trained act policy acts"):
+        load_policy(act.path, acting={"learning_rate": 1.0})
+    with pytest.raises(VantageError, match=r"--acting: .*ensemble_m"):
+        load_policy(act.path, acting={"ensemble_m": -1})
+
+
+def _act_batches(policy, dataset):
+    from vantage.policies.batches import batch_loader, training_dataset
+
+    data = training_dataset([dataset], policy.spec, frame_stack=1, seq_length=policy.config.seq_length)
+    return batch_loader(data, 1, seed=0)
+
+
+def test_cli_evaluate_refuses_an_acting_setting_the_family_lacks(pi0):
+    bad = subprocess.run(
+        [sys.executable, "-m", "vantage.cli.main", "evaluate", "--policy", str(pi0.path), "--task", "Lift",
+         "--views", "0,0", "--rollouts", "1", "--acting", "temporal_ensemble=false"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+    assert "not a setting of how a trained bc policy acts (none: it acts as it was trained)" in bad.stderr

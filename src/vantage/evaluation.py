@@ -59,10 +59,12 @@ class PolicySource(Protocol):
 
 @dataclass(frozen=True)
 class CheckpointPolicy:
-    """A trained checkpoint folder (``vantage train`` / ``vantage finetune``)."""
+    """A trained checkpoint folder (``vantage train`` / ``vantage finetune``); ``acting``: (key, value)
+    pairs of the family's settings of how it acts (e.g. ACT's ``temporal_ensemble``), weights unchanged."""
 
     path: str
     device: str = "cpu"
+    acting: tuple[tuple[str, Any], ...] = ()
 
     @property
     def render_profile(self) -> str:
@@ -74,7 +76,7 @@ class CheckpointPolicy:
     def build(self, env: Any) -> Actor:
         from vantage.training import load_policy
 
-        policy, _ = load_policy(self.path, self.device)
+        policy, _ = load_policy(self.path, self.device, dict(self.acting))
         if policy.spec.image_size != env.image_size:
             raise VantageError(
                 f"{self.path}: trained on {policy.spec.image_size}px images, evaluated at {env.image_size}px: "
@@ -88,7 +90,7 @@ class CheckpointPolicy:
         return policy
 
     def describe(self) -> str:
-        return self.path
+        return self.path + "".join(f" {key}={value}" for key, value in self.acting)
 
 
 @dataclass(frozen=True)

@@ -32,11 +32,12 @@ from typing import Any
 
 import numpy as np
 import torch
+from pydantic import ValidationError
 from torch.utils.data import ConcatDataset, DataLoader
 from tqdm import tqdm
 
 from vantage import protocols
-from vantage.errors import VantageError
+from vantage.errors import VantageError, validation_message
 from vantage.execution import torch_threads
 from vantage.fileio import (
     atomic_path,
@@ -48,7 +49,7 @@ from vantage.fileio import (
     write_json,
 )
 from vantage.policies import get_family
-from vantage.policies.base import ObsSpec, Policy
+from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig
 from vantage.policies.batches import batch_loader, spec_of_dataset, training_dataset
 
 META = "policy.json"
@@ -103,12 +104,14 @@ def read_checkpoint(path: str | os.PathLike[str]) -> Checkpoint:
     return Checkpoint(path, meta)
 
 
-def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> tuple[Policy, Checkpoint]:
-    """A checkpoint's policy with its weights, ready to act."""
+def load_policy(
+    path: str | os.PathLike[str], device: str = "cpu", acting: dict[str, Any] | None = None
+) -> tuple[Policy, Checkpoint]:
+    """A checkpoint's policy with its weights, ready to act; ``acting`` changes settings of how it acts
+    (the family's ``acting_settings``, e.g. ACT's temporal ensembling), never its weights."""
     checkpoint = read_checkpoint(path)
     meta = checkpoint.meta
-    family = get_family(meta["family"])
-    config = family.policy_class.config_class(**meta["config"])
+    family, config = acting_config(meta, acting)
     policy = family.policy_class(config, ObsSpec.from_dict(meta["spec"]), resolve_device(device))
     # robomimic state dicts hold numpy arrays, which weights_only loading refuses
     state = torch.load(checkpoint.path / WEIGHTS, map_location=policy.device, weights_only=False)
@@ -118,6 +121,22 @@ def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> tuple[Poli
         message = str(exc).splitlines()[0][:120]
         raise VantageError(f"{path}: weights do not fit a {meta['family']} policy ({message}): retrain") from None
     return policy, checkpoint
+
+
+def acting_config(meta: dict[str, Any], acting: dict[str, Any] | None = None) -> tuple[Family, PolicyConfig]:
+    """A checkpoint's family and config (its ``policy.json`` ``meta``), with ``acting``'s settings of how it
+    acts; a key the family does not list in ``acting_settings``, or a bad value, is a one-line error."""
+    family = get_family(meta["family"])
+    acting = dict(acting or {})
+    allowed = family.policy_class.acting_settings
+    for key in acting:
+        if key not in allowed:
+            choices = ", ".join(sorted(allowed)) or "none: it acts as it was trained"
+            raise VantageError(f"--acting {key}: not a setting of how a trained {family.name} policy acts ({choices})")
+    try:
+        return family, family.policy_class.config_class(**{**meta["config"], **acting})
+    except ValidationError as exc:
+        raise VantageError(f"--acting: {validation_message(exc)}") from None
 
 
 def run_key(payload: dict[str, Any]) -> str:

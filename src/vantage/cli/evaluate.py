@@ -24,22 +24,35 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ev.add_argument("--horizon", type=int, help="steps per rollout (default: the task's)")
     ev.add_argument("--size", type=int, default=84, help="image size the policy was trained on")
     ev.add_argument("--device", default="cpu", help="cpu or cuda")
+    ev.add_argument(
+        "--acting",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a setting of how the trained policy acts (ACT: temporal_ensemble, ensemble_m; Diffusion Policy: "
+        "action_horizon, n_inference_steps, sampler, inference_seed); repeatable; the weights are unchanged",
+    )
     ev.add_argument("--video", help="folder for mp4s of the first rollout of each view")
     ev.add_argument("--json", help="write the results here")
     ev.set_defaults(func=run_evaluate)
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
+    from vantage.cli.pairs import key_values
+    from vantage.errors import VantageError
     from vantage.evaluation import CheckpointPolicy, ExpertPolicy, PlacementNoise, evaluate
     from vantage.fileio import write_json
-    from vantage.training import read_checkpoint
+    from vantage.training import acting_config, read_checkpoint
     from vantage.viewpoints import REFERENCE_PATHS, parse_path, resolve_view_set
 
+    if args.policy == "expert" and args.acting:
+        raise VantageError("--acting sets how a trained checkpoint acts: give --policy a checkpoint folder")
     if args.policy == "expert":
         source = ExpertPolicy(args.task)
     else:
-        read_checkpoint(args.policy)  # a clear error before any worker starts
-        source = CheckpointPolicy(args.policy, args.device)
+        acting = key_values(args.acting, "--acting")
+        acting_config(read_checkpoint(args.policy).meta, acting)  # a clear error before any worker starts
+        source = CheckpointPolicy(args.policy, args.device, tuple(sorted(acting.items())))
     views = resolve_view_set(args.views, seed=args.seed)
     noise = PlacementNoise(args.noise_deg, args.noise) if args.noise_deg else None
     common = {

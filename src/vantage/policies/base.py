@@ -143,6 +143,9 @@ class Policy(ABC):
     config_class: ClassVar[type[PolicyConfig]] = PolicyConfig
     #: whether :meth:`train_step` reads images of steps after the current one (a sequence model does)
     future_images: ClassVar[bool] = True
+    #: config fields that change only how a trained policy acts, never what it learns: an evaluation may
+    #: set them on a checkpoint (``vantage evaluate --acting key=value``) without training again
+    acting_settings: ClassVar[frozenset[str]] = frozenset()
 
     def __init__(self, config: PolicyConfig, spec: ObsSpec, device: str = "cpu") -> None:
         self.config = config
