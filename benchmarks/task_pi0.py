@@ -124,8 +124,8 @@ is worth running.
 |---|---|---|---|---:|---:|---|---|
 {chr(10).join(rows)}
 
-Reproduce: `.venv/bin/python benchmarks/task_pi0.py --task TASK --family FAMILY [--set key=value --label "…"] [--acting key=value]`
-(merges into `benchmarks/results/task_pi0.json`).
+Reproduce: `.venv/bin/python benchmarks/task_pi0.py --task TASK --family FAMILY [--set key=value --label "…"]
+[--acting key=value]` (merges into `benchmarks/results/task_pi0.json`).
 """
 
 
