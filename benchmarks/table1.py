@@ -32,51 +32,28 @@ SHORT = {"Lift": "lift", "PickPlaceCan": "can", "NutAssemblySquare": "square"}
 COLUMNS = ("base", "grid", "standard", "vantage")
 ROWS = ("default view", "over Θ", "dynamic")
 #: The paper's Table 1 (success %, robomimic datasets, 67 views × 10 rollouts, GPU scale): task -> family ->
-#: row -> the base, grid, standard and vantage columns.
-PAPER_TABLE1: dict[str, dict[str, dict[str, tuple[float, float, float, float]]]] = {
+#: the rows of ROWS, each the base, grid, standard and vantage columns.
+_PAPER_ROWS: dict[str, dict[str, tuple[tuple[float, float, float, float], ...]]] = {
     "Lift": {
-        "BC": {
-            "default view": (100, 100, 100, 100),
-            "over Θ": (6.90, 9.18, 23.15, 23.50),
-            "dynamic": (91.66, 93.33, 100, 100),
-        },
-        "Diffusion": {
-            "default view": (100, 100, 100, 100),
-            "over Θ": (50.40, 58.57, 65.82, 66.10),
-            "dynamic": (98.33, 100, 100, 100),
-        },
-        "BCT": {
-            "default view": (100, 100, 100, 100),
-            "over Θ": (6.71, 10.12, 10.12, 10.44),
-            "dynamic": (91.66, 97.33, 97.33, 98.12),
-        },
+        "BC": ((100, 100, 100, 100), (6.90, 9.18, 23.15, 23.50), (91.66, 93.33, 100, 100)),
+        "Diffusion": ((100, 100, 100, 100), (50.40, 58.57, 65.82, 66.10), (98.33, 100, 100, 100)),
+        "BCT": ((100, 100, 100, 100), (6.71, 10.12, 10.12, 10.44), (91.66, 97.33, 97.33, 98.12)),
     },
     "PickPlaceCan": {
-        "BC": {
-            "default view": (70, 70, 70, 70),
-            "over Θ": (0.80, 1.04, 2.53, 3.90),
-            "dynamic": (3.00, 4.23, 7.66, 9.88),
-        },
-        "Diffusion": {
-            "default view": (90, 90, 90, 90),
-            "over Θ": (37.01, 22.09, 66.11, 83.20),
-            "dynamic": (88.33, 71.54, 92.33, 97.16),
-        },
-        "BCT": {
-            "default view": (90, 90, 90, 90),
-            "over Θ": (1.69, 1.70, 1.94, 1.94),
-            "dynamic": (13.33, 16.17, 18.04, 18.04),
-        },
+        "BC": ((70, 70, 70, 70), (0.80, 1.04, 2.53, 3.90), (3.00, 4.23, 7.66, 9.88)),
+        "Diffusion": ((90, 90, 90, 90), (37.01, 22.09, 66.11, 83.20), (88.33, 71.54, 92.33, 97.16)),
+        "BCT": ((90, 90, 90, 90), (1.69, 1.70, 1.94, 1.94), (13.33, 16.17, 18.04, 18.04)),
     },
     "NutAssemblySquare": {
-        "BC": {"default view": (30, 20, 30, 20), "over Θ": (0.24, 0.61, 0.74, 1.00), "dynamic": (0, 0, 0, 0)},
-        "Diffusion": {
-            "default view": (60, 60, 60, 70),
-            "over Θ": (2.38, 2.38, 12.08, 14.80),
-            "dynamic": (8.33, 8.33, 40.0, 54.66),
-        },
-        "BCT": {"default view": (50, 50, 60, 60), "over Θ": (0.74, 1.49, 1.49, 1.49), "dynamic": (0, 0.51, 0.51, 0.51)},
+        "BC": ((30, 20, 30, 20), (0.24, 0.61, 0.74, 1.00), (0, 0, 0, 0)),
+        "Diffusion": ((60, 60, 60, 70), (2.38, 2.38, 12.08, 14.80), (8.33, 8.33, 40.0, 54.66)),
+        "BCT": ((50, 50, 60, 60), (0.74, 1.49, 1.49, 1.49), (0, 0.51, 0.51, 0.51)),
     },
+}
+#: the same, each family's rows by name: task -> family -> row -> columns
+PAPER_TABLE1 = {
+    task: {family: dict(zip(ROWS, rows, strict=True)) for family, rows in groups.items()}
+    for task, groups in _PAPER_ROWS.items()
 }
 #: our family -> the paper's column group of the same family (ACT and BC-RNN have none in Table 1)
 PAPER_FAMILY = {"bc": "BC", "diffusion": "Diffusion", "bc_transformer": "BCT"}

@@ -45,9 +45,9 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from vantage.training import acting_config, read_checkpoint
     from vantage.viewpoints import REFERENCE_PATHS, parse_path, resolve_view_set
 
-    if args.policy == "expert" and args.acting:
-        raise VantageError("--acting sets how a trained checkpoint acts: give --policy a checkpoint folder")
     if args.policy == "expert":
+        if args.acting:
+            raise VantageError("--acting sets how a trained checkpoint acts: give --policy a checkpoint folder")
         source = ExpertPolicy(args.task)
     else:
         acting = key_values(args.acting, "--acting")

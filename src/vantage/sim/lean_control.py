@@ -115,15 +115,15 @@ class _ArmPlan:
     def __init__(self, part: Any, sim: Any) -> None:
         model = sim.model
         self.part = part
-        self.nv = model.nv
         self.ref_id = model.site_name2id(part.ref_name)
         self.base_id = model.site_name2id(f"{part.naming_prefix}{part.part_name}_center")
         self.qpos_index = as_slice(part.qpos_index)
         self.qvel_index = as_slice(part.qvel_index)
         self.mass = np.ndarray(shape=(model.nv, model.nv), dtype=np.float64, order="C")
+        # the memory order robosuite's gather self.mass[i, :][:, i] gives (Fortran): numba compiles
+        # opspace_matrices once per layout, and another layout's code rounds differently
         gathered = self.mass[part.qvel_index, :][:, part.qvel_index]
-        layout = "F" if gathered.flags.f_contiguous else "C" if gathered.flags.c_contiguous else None
-        self.mass_order = layout if isinstance(self.qvel_index, slice) else None
+        self.mass_order = "F" if gathered.flags.f_contiguous else "C"
         # mj_jacSite overwrites every entry of its outputs, so one set of buffers serves every substep
         self.jacp, self.jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
         self.base_jacp, self.base_jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
@@ -148,13 +148,10 @@ class _ArmPlan:
         c.joint_pos = np.array(raw_data.qpos[self.qpos_index])
         c.joint_vel = np.array(qvel[joints])
         mujoco.mj_fullM(raw_model, self.mass, raw_data.qM)
-        # robosuite's gather self.mass[i, :][:, i], in the memory order that gather gives (Fortran): numba
-        # compiles opspace_matrices once per layout, and another layout's code rounds differently
-        c.mass_matrix = (
-            np.array(self.mass[joints, joints], order=self.mass_order)
-            if self.mass_order
-            else (self.mass[joints, :][:, joints])
-        )
+        if isinstance(joints, slice):  # robosuite's gather, as a copy in the order the gather gives
+            c.mass_matrix = np.array(self.mass[joints, joints], order=self.mass_order)
+        else:
+            c.mass_matrix = self.mass[joints, :][:, joints]
         # run_controller()
         if c.input_ref_frame == "base":
             desired_world_pos = origin_pos + np.dot(origin_ori, c.goal_pos)
