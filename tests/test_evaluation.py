@@ -241,3 +241,30 @@ def test_a_policy_acts_on_the_batch_of_environments_as_on_each_alone(family, lif
     assert len(logs[1]) == len(logs[4]) == 6
     for alone, batched in zip(logs[1], logs[4], strict=True):
         np.testing.assert_allclose(np.stack(batched), np.stack(alone), atol=1e-5)
+
+
+@dataclass
+class EnvsSeen(LoggedCheckpoint):
+    """A trained checkpoint that remembers the environments it was built in."""
+
+    envs: list
+
+    def build(self, env):
+        self.envs.append(env)
+        return super().build(env)
+
+
+def test_the_lean_path_computes_only_what_the_policy_reads_and_it_acts_the_same(lift_default, tmp_path):
+    from vantage.training import train
+
+    pi0 = train("bc", "tiny", [lift_default], tmp_path / "pi0", overrides={"steps": 3}, progress=False)
+    actions, enabled = {}, {}
+    for control in ("lean", "robosuite"):
+        seen = EnvsSeen(str(pi0.path), actions.setdefault(control, []), [])
+        evaluate(seen, "Lift", VIEWS[:1], rollouts=2, horizon=6, envs=2, image_size=48, control=control, progress=False)
+        (env,) = seen.envs  # built once, in the first environment, for the batch
+        enabled[control] = {name for name, o in env.env._observables.items() if o.is_enabled()}
+    assert enabled["lean"] == {"robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos"}
+    assert {"cube_pos", "robot0_joint_pos"} <= enabled["robosuite"]
+    for lean, stock in zip(actions["lean"], actions["robosuite"], strict=True):
+        np.testing.assert_array_equal(np.stack(lean), np.stack(stock))

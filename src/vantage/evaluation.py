@@ -220,6 +220,13 @@ class _SlotActors:
         first = source.build(envs[0])
         self.policy = first if callable(getattr(first, "act_batch", None)) else None
         if self.policy is not None:
+            keys = self.policy.spec.obs_keys
+            missing = [k for k in keys if k not in envs[0].observation_keys]
+            if missing:
+                raise VantageError(
+                    f"the policy reads observation {missing[0]!r}, which the simulator does not give: it was "
+                    "trained on data recorded outside it (a real robot's state?): evaluate it where that data came from"
+                )
             self.policy.reset(len(envs))
         else:
             self.alone = [first, *(source.build(env) for env in envs[1:])]
@@ -234,12 +241,6 @@ class _SlotActors:
     def act(self, observations: Sequence[dict[str, np.ndarray]], slots: Sequence[int]) -> Sequence[np.ndarray]:
         if self.policy is None:
             return [self.alone[slot].act(obs) for obs, slot in zip(observations, slots, strict=True)]
-        missing = [k for k in self.policy.spec.obs_keys if k not in observations[0]]
-        if missing:
-            raise VantageError(
-                f"the policy reads observation {missing[0]!r}, which the simulator does not give: it was trained "
-                "on data recorded outside it (a real robot's state?): evaluate it where that data came from"
-            )
         stacked = {k: np.stack([obs[k] for obs in observations]) for k in self.policy.spec.obs_keys}
         return self.policy.act_batch(stacked, slots)
 
@@ -275,7 +276,12 @@ class _Evaluator:
             )
             for _ in range(settings["envs"])
         ]
+        for env in self.envs[1:]:  # one task and seed: one renderer draws them all
+            env.share_renderer(self.envs[0])
         self.actors = _SlotActors(source, self.envs)
+        if settings["control"] == "lean" and self.actors.policy is not None:
+            for env in self.envs:  # robosuite would compute the others at every step for nothing
+                env.keep_observations(self.actors.policy.spec.obs_keys)
         noise = settings.get("noise")
         self.noise = PlacementNoise(**noise) if noise else None
 
@@ -364,8 +370,10 @@ def evaluate(
     spool: Spool | None = None,
 ) -> Evaluation:
     """Success of ``source`` from each camera (static views or moving paths), ``rollouts`` each; ``envs``
-    environments per worker in lockstep, the policy acting on their batch. ``control`` picks the
-    environments' control path (:class:`~vantage.sim.env.ViewpointEnv`); both give identical physics.
+    environments per worker in lockstep, the policy acting on their batch. ``control="lean"`` steps the
+    environments through the lean control path (:class:`~vantage.sim.env.ViewpointEnv`) and computes
+    only the observations the policy reads; ``"robosuite"`` keeps robosuite's own step, its controllers
+    and every observable (the baseline of speed checks). Both give identical physics and observations.
     With a ``spool`` (:mod:`vantage.spool`; its key must cover these arguments) each lockstep group of
     rollouts is kept as it ends, and an evaluation stopped by a kill, started again, runs only the rest:
     a rollout's result depends on its scene and camera alone."""

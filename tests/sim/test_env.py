@@ -196,3 +196,57 @@ def test_torchvision_imports_after_rendering():
     )
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0 and result.stdout.strip() == "ok", result.stderr[-500:]
+
+
+KEPT = {
+    "Lift": ("robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos", "robot0_joint_pos_cos"),
+    # a pose relative to the gripper: its sensor reads three others, and its sibling reads what it writes
+    "PickPlaceCan": ("robot0_eef_pos", "robot0_gripper_qpos", "Can_to_robot0_eef_quat"),
+    "NutAssemblySquare": ("robot0_eef_pos", "SquareNut_to_robot0_eef_pos"),
+}
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_kept_observations_have_the_numbers_they_have_with_all_of_them(task):
+    """Two episodes of random actions: the kept observations bit-identical to an env computing all of them."""
+    every = ViewpointEnv(task, seed=2, images=False)
+    kept = ViewpointEnv(task, seed=2, images=False)
+    kept.keep_observations(KEPT[task])
+    actions = np.random.default_rng(5).uniform(-1, 1, (25, every.action_dim))
+    with every, kept:
+        for episode in range(2):
+            pairs = [(every.reset(seed=episode), kept.reset(seed=episode))]
+            pairs += [(every.step(a)[0], kept.step(a)[0]) for a in actions]
+            for obs_all, obs_kept in pairs:
+                for key in KEPT[task]:
+                    assert np.array_equal(obs_all[key], obs_kept[key]), key
+            enabled = {name for name, o in kept.env._observables.items() if o.is_enabled()}
+            assert set(KEPT[task]) <= enabled < set(every.env._observables)
+            assert np.array_equal(every.get_state(), kept.get_state())
+
+
+def test_keeping_an_observation_the_task_lacks_is_one_line():
+    with ViewpointEnv("Lift", images=False) as env, pytest.raises(VantageError, match="'Can_pos' is not one of Lift's"):
+        env.keep_observations(["robot0_eef_pos", "Can_pos"])
+
+
+def test_environments_sharing_a_renderer_see_their_own_scene_and_camera():
+    owner = ViewpointEnv("Lift", seed=0, camera=Viewpoint(30, 15))
+    sharer = ViewpointEnv("Lift", seed=0, camera=Viewpoint(-45, 20))
+    alone = ViewpointEnv("Lift", seed=0, camera=Viewpoint(-45, 20))
+    other_seed = ViewpointEnv("Lift", seed=1, camera=Viewpoint(-45, 20))  # another cube size
+    other_alone = ViewpointEnv("Lift", seed=1, camera=Viewpoint(-45, 20))
+    sharer.share_renderer(owner)
+    other_seed.share_renderer(owner)
+    action = np.full(owner.action_dim, 0.3)
+    with owner, sharer, alone, other_seed, other_alone:
+        owner.reset(seed=4)
+        for env in (sharer, alone, other_seed, other_alone):
+            env.reset(seed=9)
+        for _ in range(3):
+            images = [env.step(action)[0][env.image_key] for env in (owner, sharer, alone, other_seed, other_alone)]
+            assert np.array_equal(images[1], images[2])
+            assert np.array_equal(images[3], images[4])
+            assert not np.array_equal(images[0], images[1])
+        assert sharer._renderer is None, "the sharer built a renderer of its own"
+        assert other_seed._renderer is not None, "a model with other scenery must not use the owner's renderer"

@@ -22,8 +22,9 @@ Whatever acts in it (a scripted expert, a trained policy) is an :class:`Actor`.
 
 from __future__ import annotations
 
+import collections
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from typing import Any, Literal, Protocol
 
 import mujoco
@@ -32,7 +33,7 @@ import numpy as np
 from vantage.errors import VantageError
 from vantage.sim.lean_control import install_lean_control
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, ROBOSUITE_PROFILE, check_profile
-from vantage.sim.render import FastRenderer, load_triton_before_gl, robosuite_flips_images
+from vantage.sim.render import FastRenderer, load_triton_before_gl, robosuite_flips_images, same_scenery
 from vantage.sim.tasks import TaskSpec, get_task
 from vantage.viewpoints import DEFAULT_VIEW, CameraPath, CameraPose, Viewpoint
 
@@ -105,6 +106,36 @@ def seed_robosuite_env(env: Any, seed: int) -> None:
         sampler.rng = env.rng
 
 
+class _CacheLog(dict):
+    """robosuite's observation cache, recording for each observable's sensor whose results it looks up
+    (``current``: the observable whose sensor runs now; an entry counts as its last writer's)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.current = ""
+        self.reads: dict[str, set[str]] = collections.defaultdict(set)
+        self.writers: dict[str, str] = {}
+
+    def __setitem__(self, key: str, value: Any) -> None:
+        self.writers[key] = self.current
+        super().__setitem__(key, value)
+
+    def __contains__(self, key: object) -> bool:
+        self._read(str(key))
+        return super().__contains__(key)
+
+    def __getitem__(self, key: str) -> Any:
+        self._read(key)
+        return super().__getitem__(key)
+
+    def get(self, key: str, default: Any = None) -> Any:
+        self._read(key)
+        return super().get(key, default)
+
+    def _read(self, key: str) -> None:
+        self.reads[self.current].add(self.writers.get(key, key))
+
+
 class ViewpointEnv:
     """A task whose camera observation comes from viewpoint θ, or from a moving camera.
 
@@ -163,9 +194,12 @@ class ViewpointEnv:
         self.control = "lean" if control == "lean" and install_lean_control(self.env) else "robosuite"
         self._seed = seed
         self._episode = 0
+        self._kept_observations: set[str] | None = None  # None: all of robosuite's (keep_observations)
         self.timing: dict[str, float] = {}  # seconds spent rendering observations, for cost splits
         self._renderer: FastRenderer | None = None
         self._renderer_model: Any = None
+        self._renderer_owner: ViewpointEnv | None = None  # share_renderer
+        self._shared_models: tuple[Any, Any] | None = None  # (this model, the owner's) last found alike
         self._camera: Viewpoint | CameraPath = camera
         self._pose: CameraPose = self._first_pose()
         self.steps = 0
@@ -221,18 +255,44 @@ class ViewpointEnv:
             raw = self.sim.render(camera_name=self.task.camera, width=self.image_size, height=self.image_size)
             return np.ascontiguousarray(raw[::-1])  # the GL buffer is bottom-up
         model = self.sim.model._model
+        data = self.sim.data._data
+        # After mj_step the kinematics describe the state before the last substep; bring them up to
+        # the current qpos so the image is the one a re-render of this state gives.
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_camlight(model, data)
+        return self._fast_renderer().render(data)
+
+    def share_renderer(self, owner: ViewpointEnv) -> None:
+        """Draw this environment's images with ``owner``'s renderer while their models hold the same scenery.
+
+        Environments stepped side by side in one process are built from one task and seed: one GL
+        context and one upload of the meshes serve them all, instead of one each (on a CPU's llvmpipe
+        a renderer costs about a second to build, and its copy of the meshes memory and cache). The
+        image is the same: the renderer draws this environment's own state and camera pose from a
+        model whose meshes, geoms, materials, lights and cameras equal this one's (checked; where they
+        do not, e.g. another seed's cube size, this environment builds its own).
+        """
+        if owner is self or owner.renderer_name != "fast" or self.renderer_name != "fast":
+            return
+        self._renderer_owner = owner
+
+    def _fast_renderer(self) -> FastRenderer:
+        """The renderer for the current model: the owner's if this env shares one and the scenery matches."""
+        model = self.sim.model._model
+        owner = self._renderer_owner
+        if owner is not None and (owner.image_size, owner.profile) == (self.image_size, self.profile):
+            owner_model = owner.sim.model._model
+            if self._shared_models != (model, owner_model):
+                self._shared_models = (model, owner_model) if same_scenery(model, owner_model) else None
+            if self._shared_models is not None:
+                return owner._fast_renderer()
         if self._renderer is None or self._renderer_model is not model:
             if self._renderer is not None:
                 self._renderer.close()
             size = self.image_size
             self._renderer = FastRenderer(model, self.task.camera, size, size, profile=self.profile)
             self._renderer_model = model
-        data = self.sim.data._data
-        # After mj_step the kinematics describe the state before the last substep; bring them up to
-        # the current qpos so the image is the one a re-render of this state gives.
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_camlight(model, data)
-        return self._renderer.render(data)
+        return self._renderer
 
     def _robosuite_context_current(self) -> None:
         """robosuite renders into whichever GL context is current; make it its own."""
@@ -257,6 +317,64 @@ class ViewpointEnv:
         self.timing["render"] = self.timing.get("render", 0.0) + time.perf_counter() - start
         return obs
 
+    @property
+    def observation_keys(self) -> tuple[str, ...]:
+        """Every observation this environment can give: the camera image, then robosuite's observables."""
+        return (self.image_key, *self.env._observables)
+
+    def keep_observations(self, keys: Iterable[str]) -> None:
+        """Compute only the observations named in ``keys`` (and those their sensors read) from now on.
+
+        robosuite computes every observable of a task at every control step (PickPlaceCan has 27,
+        mostly poses of objects relative to the gripper) and updates each at every substep; a policy
+        reads a few. The others are switched off with robosuite's ``modify_observable``, which a
+        reset keeps. A sensor may read another's result from robosuite's observation cache (e.g.
+        ``robot0_joint_pos_cos`` reads ``robot0_joint_pos``): each sensor is run once on a cache that
+        records what it looks up, and those observables are kept too, so every kept observation has
+        the numbers it has with all of them on. A key the task does not have is refused in one line.
+        """
+        names = self.observation_keys[1:]
+        wanted = set(keys) - {self.image_key}
+        unknown = sorted(wanted - set(names))
+        if unknown:
+            raise VantageError(
+                f"observation {unknown[0]!r} is not one of {self.task.name}'s: use one of {', '.join(names)}"
+            )
+        reads = self._sensor_reads()
+        kept, frontier = set(), list(wanted)
+        while frontier:
+            name = frontier.pop()
+            if name not in kept:
+                kept.add(name)
+                frontier.extend(reads[name] & set(names))
+        self._kept_observations = kept
+        self._apply_kept_observations()
+
+    def _apply_kept_observations(self) -> None:
+        """Switch off robosuite's observables that are not kept (a pick-and-place reset re-enables its
+        object's). Only those: robosuite's ``set_enabled`` also zeroes an observable's value and timer."""
+        if self._kept_observations is None:
+            return
+        for name, observable in self.env._observables.items():
+            if name not in self._kept_observations and observable.is_enabled():
+                observable.set_enabled(False)
+
+    def _sensor_reads(self) -> dict[str, set[str]]:
+        """For each robosuite observable, the observables whose results its sensor reads.
+
+        The sensors run in robosuite's order on one cache, as its updates do, twice: the cache outlives
+        an update, and a sensor may read an entry that a later one writes (PickPlaceCan's
+        ``Can_to_robot0_eef_pos`` reads ``Can_pos``, which comes after it, and returns zeros until it is
+        there). An entry a sensor wrote for another (that sensor writes the ``…_quat`` entry its sibling
+        reads) counts as its writer's.
+        """
+        log = _CacheLog()
+        for _ in range(2):
+            for name, observable in self.env._observables.items():
+                log.current = name
+                log[name] = observable._sensor(log)
+        return {name: log.reads[name] - {name} for name in self.env._observables}
+
     # ----------------------------------------------------------------- episode
 
     def reset(self, seed: int | None = None) -> dict[str, Any]:
@@ -269,6 +387,7 @@ class ViewpointEnv:
         seed_robosuite_env(self.env, scene_seed)
         self._robosuite_context_current()
         obs = self.env.reset()
+        self._apply_kept_observations()
         self.sim.forward()
         self._pose = self._first_pose()
         self._apply_pose(self._pose)

@@ -12,11 +12,15 @@ allocated and filled twice, a gripper's control range restacked.
 path that performs exactly robosuite's arithmetic (the same MuJoCo calls, the same NumPy
 operations in the same order, robosuite's own compiled ``opspace_matrices``, ``nullspace_torques``
 and ``orientation_error``, fed arrays of the memory layout robosuite feeds them) on ids and arrays
-resolved once: Jacobian buffers reused, consecutive joint indices read as slices instead of gathered,
-``np.clip``'s max-then-min called without its Python wrapper. The substep at which a new action
-arrives still runs robosuite's own code, so goals, interpolators and proprioceptive histories are
-robosuite's. Physics are therefore bit-identical (a test steps a stock and a lean environment
-side by side and compares every state); anything the lean path does not know (another composite
+resolved once per model and set of controllers: Jacobian buffers reused, consecutive joint indices
+read as slices instead of gathered, ``np.clip``'s max-then-min called without its Python wrapper.
+It computes only what changes between actions: the arms' torques (a simple gripper's command
+depends on its goal alone, so ``ctrl`` already holds it), and it writes back to the controller
+only the torques, since robosuite's own ``update()`` recomputes the state a controller caches
+before anything reads it. The substep at which a new action arrives still runs robosuite's own
+code, so goals, interpolators and proprioceptive histories are robosuite's. Physics are therefore
+bit-identical (a test steps a stock and a lean environment side by side and compares every state
+and ``ctrl``); anything the lean path does not know (another composite
 controller, an interpolator, a mobile base, full physics) is left to robosuite untouched.
 """
 
@@ -127,9 +131,17 @@ class _ArmPlan:
         # mj_jacSite overwrites every entry of its outputs, so one set of buffers serves every substep
         self.jacp, self.jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
         self.base_jacp, self.base_jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+        joints = len(part.qvel_index)
+        self.J_pos, self.J_ori, self.J_full = np.zeros((3, joints)), np.zeros((3, joints)), np.zeros((6, joints))
 
     def torques(self, raw_model: Any, raw_data: Any, origin_pos: np.ndarray, origin_ori: np.ndarray) -> np.ndarray:
-        """The arm's torques: robosuite's ``OperationalSpaceController.update`` and ``run_controller``."""
+        """The arm's torques: robosuite's ``OperationalSpaceController.update`` and ``run_controller``.
+
+        Only the torques (and the ``new_update`` flag) are written back to the controller: the state
+        ``update()`` caches (reference pose and velocity, Jacobians, joint state, mass matrix) is
+        recomputed by robosuite's own ``update()`` at the next action before anything reads it, so
+        here it lives in this plan's buffers and in views of the simulation's arrays.
+        """
         rs = _robosuite()
         c = self.part
         qvel = raw_data.qvel
@@ -137,21 +149,20 @@ class _ArmPlan:
         # update(): reference site pose, velocity and Jacobians (robosuite's get_site_jac*/xvel*).
         jacp, jacr = self.jacp, self.jacr
         mujoco.mj_jacSite(raw_model, raw_data, jacp, jacr, self.ref_id)  # each as robosuite's separate calls give
-        c.ref_pos[:] = raw_data.site_xpos[self.ref_id]
-        c.ref_ori_mat[:, :] = raw_data.site_xmat[self.ref_id].reshape([3, 3])
-        c.ref_pos_vel[:] = np.dot(jacp, qvel)
-        c.ref_ori_vel[:] = np.dot(jacr, qvel)
-        c.J_pos[:, :] = jacp[:, joints]
-        c.J_ori[:, :] = jacr[:, joints]
-        c.J_full[:3] = c.J_pos  # robosuite's np.vstack([J_pos, J_ori]), into the array it already holds
-        c.J_full[3:] = c.J_ori
-        c.joint_pos = np.array(raw_data.qpos[self.qpos_index])
-        c.joint_vel = np.array(qvel[joints])
+        ref_pos = raw_data.site_xpos[self.ref_id]
+        ref_ori_mat = raw_data.site_xmat[self.ref_id].reshape([3, 3])
+        ref_pos_vel = np.dot(jacp, qvel)
+        ref_ori_vel = np.dot(jacr, qvel)
+        J_pos, J_ori, J_full = self.J_pos, self.J_ori, self.J_full
+        J_pos[:, :] = jacp[:, joints]
+        J_ori[:, :] = jacr[:, joints]
+        J_full[:3] = J_pos  # robosuite's np.vstack([J_pos, J_ori]), into a buffer of the same layout
+        J_full[3:] = J_ori
         mujoco.mj_fullM(raw_model, self.mass, raw_data.qM)
         if isinstance(joints, slice):  # robosuite's gather, as a copy in the order the gather gives
-            c.mass_matrix = np.array(self.mass[joints, joints], order=self.mass_order)
+            mass_matrix = np.array(self.mass[joints, joints], order=self.mass_order)
         else:
-            c.mass_matrix = self.mass[joints, :][:, joints]
+            mass_matrix = self.mass[joints, :][:, joints]
         # run_controller()
         if c.input_ref_frame == "base":
             desired_world_pos = origin_pos + np.dot(origin_ori, c.goal_pos)
@@ -159,83 +170,73 @@ class _ArmPlan:
         else:
             desired_world_pos = c.goal_pos
             desired_world_ori = c.goal_ori
-        ori_error = rs.orientation_error(desired_world_ori, c.ref_ori_mat)
-        position_error = desired_world_pos - c.ref_pos
+        ori_error = rs.orientation_error(desired_world_ori, ref_ori_mat)
+        position_error = desired_world_pos - ref_pos
         base_jacp, base_jacr = self.base_jacp, self.base_jacr
         mujoco.mj_jacSite(raw_model, raw_data, base_jacp, base_jacr, self.base_id)
-        vel_pos_error = -(c.ref_pos_vel - np.dot(base_jacp, qvel))
+        vel_pos_error = -(ref_pos_vel - np.dot(base_jacp, qvel))
         desired_force = np.multiply(position_error, c.kp[0:3]) + np.multiply(vel_pos_error, c.kd[0:3])
-        vel_ori_error = -(c.ref_ori_vel - np.dot(base_jacr, qvel))
+        vel_ori_error = -(ref_ori_vel - np.dot(base_jacr, qvel))
         desired_torque = np.multiply(ori_error, c.kp[3:6]) + np.multiply(vel_ori_error, c.kd[3:6])
-        lambda_full, lambda_pos, lambda_ori, nullspace_matrix = rs.opspace_matrices(
-            c.mass_matrix, c.J_full, c.J_pos, c.J_ori
-        )
+        lambda_full, lambda_pos, lambda_ori, nullspace_matrix = rs.opspace_matrices(mass_matrix, J_full, J_pos, J_ori)
         if c.uncoupling:
             decoupled_wrench = np.concatenate([np.dot(lambda_pos, desired_force), np.dot(lambda_ori, desired_torque)])
         else:
             decoupled_wrench = np.dot(lambda_full, np.concatenate([desired_force, desired_torque]))
-        c.torques = np.dot(c.J_full.T, decoupled_wrench) + raw_data.qfrc_bias[joints]
-        c.torques += rs.nullspace_torques(c.mass_matrix, nullspace_matrix, c.initial_joint, c.joint_pos, c.joint_vel)
+        torques = np.dot(J_full.T, decoupled_wrench) + raw_data.qfrc_bias[joints]
+        # robosuite's joint_pos / joint_vel are copies: the same numbers, in arrays of the same layout
+        torques += rs.nullspace_torques(
+            mass_matrix, nullspace_matrix, c.initial_joint, raw_data.qpos[self.qpos_index], qvel[joints]
+        )
+        c.torques = torques
         c.new_update = True
-        return c.torques
-
-
-class _GripperPlan:
-    """One simple gripper's joint indices and control range (robosuite's ``SimpleGripController``)."""
-
-    def __init__(self, part: Any) -> None:
-        self.part = part
-        self.qpos_index, self.qvel_index = as_slice(part.qpos_index), as_slice(part.qvel_index)
-        ctrl_range = np.stack([part.actuator_min, part.actuator_max], axis=-1)
-        self.bias = 0.5 * (ctrl_range[:, 1] + ctrl_range[:, 0])
-        self.weight = 0.5 * (ctrl_range[:, 1] - ctrl_range[:, 0])
-
-    def command(self, raw_data: Any) -> np.ndarray:
-        c = self.part
-        if c.goal_qvel is None:
-            c.set_goal(np.zeros(c.control_dim))
-        c.joint_pos = np.array(raw_data.qpos[self.qpos_index])
-        c.joint_vel = np.array(raw_data.qvel[self.qvel_index])
-        desired_qvel = np.array(c.goal_qvel)
-        c.vels = self.bias + self.weight * desired_qvel if c.use_action_scaling else desired_qvel
-        c.new_update = True
-        return c.vels
+        return torques
 
 
 class _RobotPlan:
-    """Everything one robot's between-action substep reads, resolved against one simulation."""
+    """Everything one robot's between-action substep reads, resolved against one simulation.
+
+    Only the arms are recomputed between actions. A simple gripper's command depends on its goal
+    alone (``bias + weight · goal_qvel``, clipped), so the value robosuite's own code wrote into
+    ``ctrl`` at the action's first substep is the one every later substep would write again.
+    """
 
     def __init__(self, robot: Any, sim: Any) -> None:
         osc = _robosuite().osc
         self.arms: dict[str, _ArmPlan] = {}
-        self.grippers: dict[str, _GripperPlan] = {}
-        self.order: list[str] = []  # the enabled parts, in the composite controller's order
-        for name, part in robot.composite_controller.part_controllers.items():
-            if not robot._enabled_parts.get(name, False):
-                continue
-            self.order.append(name)
-            if type(part) is osc:
-                self.arms[name] = _ArmPlan(part, sim)
-            else:
-                self.grippers[name] = _GripperPlan(part)
         ranges = sim.model.actuator_ctrlrange
-        self.actuators = {name: as_slice(robot._ref_actuators_indexes_dict[name]) for name in self.order}
-        self.low = {name: ranges[idx, 0] for name, idx in self.actuators.items()}
-        self.high = {name: ranges[idx, 1] for name, idx in self.actuators.items()}
+        self.actuators: dict[str, Any] = {}
+        self.low: dict[str, np.ndarray] = {}
+        self.high: dict[str, np.ndarray] = {}
+        for name, part in robot.composite_controller.part_controllers.items():
+            if not robot._enabled_parts.get(name, False) or type(part) is not osc:
+                continue
+            self.arms[name] = _ArmPlan(part, sim)
+            index = as_slice(robot._ref_actuators_indexes_dict[name])
+            self.actuators[name] = index
+            self.low[name], self.high[name] = ranges[index, 0], ranges[index, 1]
+        #: what the plan was resolved against: a reset that rebuilds the model or the controllers
+        #: (robosuite makes new controllers at every reset) makes it stale
+        self.model = sim.model._model
+        self.parts = tuple(robot.composite_controller.part_controllers.values())
+
+    def holds(self, robot: Any, sim: Any) -> bool:
+        """Whether this plan was resolved against ``robot``'s current controllers and ``sim``'s model."""
+        parts = tuple(robot.composite_controller.part_controllers.values())
+        return (
+            sim.model._model is self.model
+            and len(parts) == len(self.parts)
+            and all(a is b for a, b in zip(parts, self.parts, strict=True))
+        )
 
     def substep(self, raw_model: Any, raw_data: Any) -> None:
         """robosuite's ``FixedBaseRobot.control(action, policy_step=False)`` for this robot."""
-        origins = {}
-        for name, arm in self.arms.items():  # CompositeController.update_state: each arm's base frame
-            origin_pos = np.array(raw_data.site_xpos[arm.base_id])
-            origin_ori = np.array(raw_data.site_xmat[arm.base_id].reshape([3, 3]))
-            arm.part.update_origin(origin_pos, origin_ori)
-            origins[name] = (origin_pos, origin_ori)
-        for name in self.order:
-            if name in self.arms:
-                applied = self.arms[name].torques(raw_model, raw_data, *origins[name])
-            else:
-                applied = self.grippers[name].command(raw_data)
+        for name, arm in self.arms.items():
+            # CompositeController.update_state: the arm's base frame (robosuite stores copies in the
+            # controller; its next update_state, at the next action, replaces them)
+            origin_pos = raw_data.site_xpos[arm.base_id]
+            origin_ori = raw_data.site_xmat[arm.base_id].reshape([3, 3])
+            applied = arm.torques(raw_model, raw_data, origin_pos, origin_ori)
             # np.clip's arithmetic (the clip ufunc is max-then-min) without its Python wrapper
             raw_data.ctrl[self.actuators[name]] = np.minimum(np.maximum(applied, self.low[name]), self.high[name])
 
@@ -243,9 +244,9 @@ class _RobotPlan:
 def install_lean_control(env: Any) -> bool:
     """Give ``env`` (a robosuite environment) the lean between-action substeps; False if it is not supported.
 
-    The plan (site ids, index arrays, control ranges, the controller objects) is rebuilt at every
-    new action, after robosuite's own substep, so it never holds a model or a controller that a
-    reset replaced.
+    The plan (site ids, index arrays, control ranges, the controller objects) is checked at every
+    new action, after robosuite's own substep, and rebuilt when a reset replaced the model or the
+    controllers, so it never holds stale ones.
     """
     if _unsupported_reason(env) is not None:
         return False
@@ -255,7 +256,11 @@ def install_lean_control(env: Any) -> bool:
     def pre_action(self: Any, action: Any, policy_step: bool = False) -> None:
         if policy_step:
             stock_pre_action(self, action, policy_step)
-            plans[:] = [_RobotPlan(robot, self.sim) for robot in self.robots]
+            current = len(plans) == len(self.robots) and all(
+                plan.holds(robot, self.sim) for plan, robot in zip(plans, self.robots, strict=True)
+            )
+            if not current:
+                plans[:] = [_RobotPlan(robot, self.sim) for robot in self.robots]
             return
         raw_model, raw_data = self.sim.model._model, self.sim.data._data
         for plan in plans:

@@ -40,6 +40,37 @@ def robosuite_flips_images() -> bool:
     return macros.IMAGE_CONVENTION == "opengl"
 
 
+#: the model fields a frame is drawn from, besides the state (poses come from the data)
+SCENERY_FIELDS = (
+    "geom_type", "geom_dataid", "geom_matid", "geom_group", "geom_size", "geom_rgba",
+    "mat_rgba", "mat_texid", "mat_emission", "mat_specular", "mat_shininess", "mat_reflectance",
+    "mesh_vertadr", "mesh_vertnum", "mesh_faceadr", "mesh_facenum", "mesh_vert", "mesh_face",
+    "tex_type", "tex_height", "tex_width", "tex_adr", "tex_data",
+    "light_type", "light_directional", "light_castshadow",
+    "light_ambient", "light_diffuse", "light_specular", "light_attenuation",
+    "cam_fovy", "cam_ipd", "site_group",
+)  # fmt: skip
+
+
+def _visual_settings(model: mujoco.MjModel) -> tuple:
+    """The model's settings of how a scene looks (not the offscreen buffer's size, which each renderer
+    sets on its own copy)."""
+    looks = (repr(getattr(model.vis, part)) for part in ("headlight", "map", "rgba", "quality"))
+    return (model.stat.extent, model.vis.global_.fovy, model.vis.global_.ipd, *looks)
+
+
+def same_scenery(a: mujoco.MjModel, b: mujoco.MjModel) -> bool:
+    """Whether a renderer built from model ``a`` draws model ``b``'s states as ``b``'s own would: the same
+    meshes, geoms, materials, textures, lights and cameras, and the same visual settings."""
+    if a is b:
+        return True
+    for field in SCENERY_FIELDS:
+        x, y = getattr(a, field, None), getattr(b, field, None)
+        if (x is None) != (y is None) or (x is not None and not np.array_equal(x, y)):
+            return False
+    return _visual_settings(a) == _visual_settings(b)
+
+
 class FastRenderer:
     """Render one named camera of a MuJoCo model at a fixed size.
 
