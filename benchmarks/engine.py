@@ -52,7 +52,7 @@ Arm = tuple[int, str, str]  # environments per worker, render profile, control p
 
 def one_run(source: CheckpointPolicy, arm: Arm, rollouts: int, horizon: int | None) -> dict:
     envs, profile, control = arm
-    drawn = DrawnWith(source.path, source.device, profile)
+    drawn = DrawnWith(source.path, source.device, profile=profile)
     started = time.perf_counter()
     result = evaluate(
         drawn, "Lift", THROUGHPUT_VIEWS, rollouts=rollouts, horizon=horizon, envs=envs, progress=False, control=control
