@@ -6,8 +6,10 @@ that render profile, the control substeps between actions run by robosuite's own
 the baseline, by default the old path (one environment, robosuite's full meshes, robosuite's control).
 One worker process, the same policy, views, scenes and horizon for every arm; each arm runs
 ``--repeats`` times, the arms alternating so that a busy spell of the shared machine falls on all of
-them. Reported per arm: rollouts per second of wall time on one core (the best repeat, start-up
-included), its ratio to the baseline, the per-step cost split (physics, render, policy; the policy's
+them. Reported per arm: rollouts per CPU-second of the process, all its threads counted (the best
+repeat, start-up included; CPU time, unlike wall time, does not count the spells a busy host gives
+the core to someone else), its ratio to the baseline and the ratio of the medians over the repeats,
+rollouts per second of wall time, the per-step cost split (physics, render, policy; the policy's
 time per rollout-step, a batched call shared among the slots it served), and the success count with
 a two-proportion z against the baseline (the same scenes: counts may differ where batched
 inference's rounding, or a profile's slightly different pixels, changes an outcome).
@@ -18,6 +20,7 @@ inference's rounding, or a profile's slightly different pixels, changes an outco
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -53,14 +56,20 @@ Arm = tuple[int, str, str]  # environments per worker, render profile, control p
 def one_run(source: CheckpointPolicy, arm: Arm, rollouts: int, horizon: int | None) -> dict:
     envs, profile, control = arm
     drawn = DrawnWith(source.path, source.device, profile=profile)
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     result = evaluate(
         drawn, "Lift", THROUGHPUT_VIEWS, rollouts=rollouts, horizon=horizon, envs=envs, progress=False, control=control
     )
-    seconds = time.perf_counter() - started
+    seconds, cpu_seconds = time.perf_counter() - started, time.process_time() - cpu_started
     count = {"successes": sum(c.successes for c in result.cameras), "trials": sum(c.trials for c in result.cameras)}
     steps = sum(r["steps"] for r in result.rollouts)
-    return {"rollouts_per_s": count["trials"] / seconds, "steps": steps, "count": count, "split": result.step_seconds}
+    return {
+        "rollouts_per_cpu_s": count["trials"] / cpu_seconds,
+        "rollouts_per_s": count["trials"] / seconds,
+        "steps": steps,
+        "count": count,
+        "split": result.step_seconds,
+    }
 
 
 def measure(source: CheckpointPolicy, arms: list[Arm], rollouts: int, horizon: int | None, repeats: int) -> dict:
@@ -68,7 +77,8 @@ def measure(source: CheckpointPolicy, arms: list[Arm], rollouts: int, horizon: i
     for _ in range(repeats):
         for arm in arms:
             runs[arm].append(one_run(source, arm, rollouts, horizon))
-    best = {arm: max(runs[arm], key=lambda r: r["rollouts_per_s"]) for arm in arms}
+    best = {arm: max(runs[arm], key=lambda r: r["rollouts_per_cpu_s"]) for arm in arms}
+    median = {arm: statistics.median(r["rollouts_per_cpu_s"] for r in runs[arm]) for arm in arms}
     base = best[arms[0]]
     rows = {}
     for arm in arms:
@@ -78,9 +88,12 @@ def measure(source: CheckpointPolicy, arms: list[Arm], rollouts: int, horizon: i
             "envs": n,
             "profile": profile,
             "control": control,
+            "rollouts_per_cpu_s": r["rollouts_per_cpu_s"],
+            "all_rollouts_per_cpu_s": [run["rollouts_per_cpu_s"] for run in runs[arm]],
             "rollouts_per_s": r["rollouts_per_s"],
             "all_rollouts_per_s": [run["rollouts_per_s"] for run in runs[arm]],
-            "ratio": r["rollouts_per_s"] / base["rollouts_per_s"],
+            "ratio": r["rollouts_per_cpu_s"] / base["rollouts_per_cpu_s"],
+            "median_ratio": median[arm] / median[arms[0]],
             "split_ms": r["split"],
             "count": r["count"],
             "z_vs_first": two_proportion_z(r["count"], base["count"]),
@@ -94,8 +107,8 @@ def markdown(result: dict, command: str) -> str:
     for r in result["arms"].values():
         split = r["split_ms"]
         rows.append(
-            f"| {r['envs']} | `{r['profile']}` | {r.get('control', 'robosuite')} | {r['rollouts_per_s']:.3f} |"
-            f" {r['ratio']:.2f}× |"
+            f"| {r['envs']} | `{r['profile']}` | {r.get('control', 'robosuite')} | {r['rollouts_per_cpu_s']:.3f} |"
+            f" {r['ratio']:.2f}× | {r['median_ratio']:.2f}× | {r['rollouts_per_s']:.3f} |"
             f" {split['physics_ms']:.1f} | {split['render_ms']:.1f} | {split['policy_ms']:.1f} |"
             f" {fmt(r['count'])} | {r['z_vs_first']:+.2f} |"
         )
@@ -106,12 +119,14 @@ def markdown(result: dict, command: str) -> str:
     return f"""## {title}
 
 π0 = `{result["policy"]}` on {len(result["views"])} views × {result["rollouts"]} rollouts (the same scenes for
-every arm), one worker process on one core, {result["repeats"]} alternating repeats (best shown; start-up included).
-The first row is the baseline. Per-step split in ms per rollout-step; the policy's batched call is
-shared among the slots it served.
+every arm), one worker process, {result["repeats"]} alternating repeats (start-up included). Rollouts per
+CPU-second of the process (all its threads, the renderer's included): the best repeat, its ratio to the
+baseline's best, and the ratio of the medians; rollouts per second of wall time of that best repeat.
+The first row is the baseline. Per-step split (of the best repeat) in ms of wall time per rollout-step;
+the policy's batched call is shared among the slots it served.
 
-| envs N | render profile | control | rollouts/s | vs baseline | physics | render | policy | successes | z vs baseline |
-|---:|---|---|---:|---:|---:|---:|---:|---|---:|
+| N | profile | control | per CPU-s | vs base | medians | wall /s | physics | render | policy | successes | z |
+|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|
 {chr(10).join(rows)}
 
 Reproduce: `{command}` (writes `benchmarks/results/{result["section"]}.json`).
