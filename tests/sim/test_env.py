@@ -202,7 +202,7 @@ KEPT = {
     "Lift": ("robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos", "robot0_joint_pos_cos"),
     # a pose relative to the gripper: its sensor reads three others, and its sibling reads what it writes
     "PickPlaceCan": ("robot0_eef_pos", "robot0_gripper_qpos", "Can_to_robot0_eef_quat"),
-    "NutAssemblySquare": ("robot0_eef_pos", "SquareNut_to_robot0_eef_pos"),
+    "NutAssemblySquare": ("robot0_eef_pos", "SquareNut_to_robot0_eef_pos", "robot0_proprio-state"),
 }
 
 
@@ -221,7 +221,7 @@ def test_kept_observations_have_the_numbers_they_have_with_all_of_them(task):
                 for key in KEPT[task]:
                     assert np.array_equal(obs_all[key], obs_kept[key]), key
             enabled = {name for name, o in kept.env._observables.items() if o.is_enabled()}
-            assert set(KEPT[task]) <= enabled < set(every.env._observables)
+            assert set(KEPT[task]) - {"robot0_proprio-state"} <= enabled < set(every.env._observables)
             assert np.array_equal(every.get_state(), kept.get_state())
 
 

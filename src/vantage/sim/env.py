@@ -319,8 +319,16 @@ class ViewpointEnv:
 
     @property
     def observation_keys(self) -> tuple[str, ...]:
-        """Every observation this environment can give: the camera image, then robosuite's observables."""
-        return (self.image_key, *self.env._observables)
+        """Every observation this environment can give: the camera image, robosuite's observables, then
+        robosuite's concatenation of each modality's (``robot0_proprio-state``, ``object-state``)."""
+        return (self.image_key, *self.env._observables, *self._modality_keys())
+
+    def _modality_keys(self) -> dict[str, list[str]]:
+        """robosuite's concatenated observation of each modality, and the observables it is made of."""
+        groups: dict[str, list[str]] = {}
+        for name, observable in self.env._observables.items():
+            groups.setdefault(f"{observable.modality}-state", []).append(name)
+        return groups
 
     def keep_observations(self, keys: Iterable[str]) -> None:
         """Compute only the observations named in ``keys`` (and those their sensors read) from now on.
@@ -333,13 +341,15 @@ class ViewpointEnv:
         records what it looks up, and those observables are kept too, so every kept observation has
         the numbers it has with all of them on. A key the task does not have is refused in one line.
         """
-        names = self.observation_keys[1:]
+        names = list(self.env._observables)
+        groups = self._modality_keys()
         wanted = set(keys) - {self.image_key}
-        unknown = sorted(wanted - set(names))
+        unknown = sorted(wanted - set(names) - set(groups))
         if unknown:
             raise VantageError(
                 f"observation {unknown[0]!r} is not one of {self.task.name}'s: use one of {', '.join(names)}"
             )
+        wanted = {part for key in wanted for part in groups.get(key, [key])}  # a modality: all of its own
         reads = self._sensor_reads()
         kept, frontier = set(), list(wanted)
         while frontier:
