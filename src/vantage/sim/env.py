@@ -335,11 +335,13 @@ class ViewpointEnv:
 
         robosuite computes every observable of a task at every control step (PickPlaceCan has 27,
         mostly poses of objects relative to the gripper) and updates each at every substep; a policy
-        reads a few. The others are switched off with robosuite's ``modify_observable``, which a
-        reset keeps. A sensor may read another's result from robosuite's observation cache (e.g.
-        ``robot0_joint_pos_cos`` reads ``robot0_joint_pos``): each sensor is run once on a cache that
-        records what it looks up, and those observables are kept too, so every kept observation has
-        the numbers it has with all of them on. A key the task does not have is refused in one line.
+        reads a few. The others are switched off, again after every reset (a pick-and-place reset
+        re-enables its object's). A sensor may read another's result from robosuite's observation
+        cache (e.g. ``robot0_joint_pos_cos`` reads ``robot0_joint_pos``): the sensors are run on a cache
+        that records what each looks up (:meth:`_sensor_reads`), and those observables are kept too, so
+        every kept observation has the numbers it has with all of them on. A modality's concatenation
+        (``robot0_proprio-state``) keeps all of that modality's observables. A key the task does not
+        have is refused in one line.
         """
         names = list(self.env._observables)
         groups = self._modality_keys()
@@ -356,7 +358,7 @@ class ViewpointEnv:
             name = frontier.pop()
             if name not in kept:
                 kept.add(name)
-                frontier.extend(reads[name] & set(names))
+                frontier.extend(reads[name] & reads.keys())
         self._kept_observations = kept
         self._apply_kept_observations()
 
