@@ -250,3 +250,21 @@ def test_environments_sharing_a_renderer_see_their_own_scene_and_camera():
             assert not np.array_equal(images[0], images[1])
         assert sharer._renderer is None, "the sharer built a renderer of its own"
         assert other_seed._renderer is not None, "a model with other scenery must not use the owner's renderer"
+
+
+@pytest.mark.parametrize("renderer", ["fast", "robosuite"])
+def test_closing_frees_the_simulation_without_a_full_garbage_collection(renderer, monkeypatch):
+    import gc
+
+    env = ViewpointEnv("Lift", seed=0, renderer=renderer)
+    env.reset(seed=0)
+    env.step(ZERO)
+    sim = env.sim
+    collections = []
+    monkeypatch.setattr(gc, "collect", lambda *args: collections.append(args) or 0)
+    env.close()
+    env.close()  # a second close is harmless
+    assert collections == [], "robosuite's close runs a full collection (0.3 s an environment with torch loaded)"
+    assert env.env.sim is None and env._renderer is None
+    for name in ("_render_context_offscreen", "data", "model"):
+        assert not hasattr(sim, name), f"the closed simulation still holds its {name}"

@@ -490,10 +490,22 @@ class ViewpointEnv:
         return self._observe(self.env._get_observations(force_update=True))
 
     def close(self) -> None:
+        """Free the renderer and the simulation now (idempotent).
+
+        robosuite's own ``close`` ends in a full ``gc.collect()`` (``MjSim.free``): with torch loaded that
+        is about 0.3 s per environment, 2.5 s for a worker closing 8. The simulation's render context,
+        data and model are released as robosuite releases them; Python's collector frees whatever cycle
+        is left in its own time.
+        """
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-        self.env.close()
+        self.env._destroy_viewer()
+        sim, self.env.sim = self.env.sim, None
+        if sim is not None:
+            for name in ("_render_context_offscreen", "data", "model"):
+                if hasattr(sim, name):
+                    delattr(sim, name)
 
     def __enter__(self) -> ViewpointEnv:
         return self

@@ -9,11 +9,11 @@ every part (three times a substep, for two assertions), site ids looked up by na
 allocated and filled twice, a gripper's control range restacked.
 
 :func:`install_lean_control` replaces, on one environment, the substeps *between* actions with a
-path that performs exactly robosuite's arithmetic (the same MuJoCo calls, the same NumPy
-operations in the same order, robosuite's own compiled ``opspace_matrices``, ``nullspace_torques``
-and ``orientation_error``, fed arrays of the memory layout robosuite feeds them) on ids and arrays
-resolved once per model and set of controllers: Jacobian buffers reused, consecutive joint indices
-read as slices instead of gathered, ``np.clip``'s max-then-min called without its Python wrapper.
+path that performs exactly robosuite's arithmetic: the same MuJoCo calls, then the arm's law in one
+compiled call (:mod:`vantage.sim.osc_kernel`: the same operations in the same order, robosuite's own
+compiled ``opspace_matrices``, ``nullspace_torques`` and ``orientation_error``, fed arrays of the
+memory layouts robosuite feeds them), on ids and buffers resolved once per model and set of
+controllers, and ``np.clip``'s max-then-min called without its Python wrapper.
 It computes only what changes between actions: the arms' torques (a simple gripper's command
 depends on its goal alone, so ``ctrl`` already holds it), and it writes back to the controller
 only the torques, since robosuite's own ``update()`` recomputes the state a controller caches
@@ -38,15 +38,20 @@ __all__ = ["install_lean_control", "lean_control_supported"]
 
 
 class _Robosuite(NamedTuple):
-    """The robosuite classes the lean path stands in for, and its compiled control maths."""
+    """The robosuite classes the lean path stands in for."""
 
     composite: type
     osc: type
     grip: type
     fixed_base: type
-    opspace_matrices: Callable[..., Any]
-    nullspace_torques: Callable[..., Any]
-    orientation_error: Callable[..., Any]
+
+
+@functools.cache
+def _osc_kernel() -> Callable[..., np.ndarray]:
+    """The compiled OSC arm law, imported on first use (its module imports robosuite and numba)."""
+    from vantage.sim.osc_kernel import osc_arm_torques
+
+    return osc_arm_torques
 
 
 @functools.cache
@@ -56,16 +61,12 @@ def _robosuite() -> _Robosuite:
     from robosuite.controllers.parts.arm.osc import OperationalSpaceController
     from robosuite.controllers.parts.gripper.simple_grip import SimpleGripController
     from robosuite.robots.fixed_base_robot import FixedBaseRobot
-    from robosuite.utils.control_utils import nullspace_torques, opspace_matrices, orientation_error
 
     return _Robosuite(
         CompositeController,
         OperationalSpaceController,
         SimpleGripController,
         FixedBaseRobot,
-        opspace_matrices,
-        nullspace_torques,
-        orientation_error,
     )
 
 
@@ -121,72 +122,58 @@ class _ArmPlan:
         self.part = part
         self.ref_id = model.site_name2id(part.ref_name)
         self.base_id = model.site_name2id(f"{part.naming_prefix}{part.part_name}_center")
-        self.qpos_index = as_slice(part.qpos_index)
-        self.qvel_index = as_slice(part.qvel_index)
+        self.joints = as_slice(part.qvel_index)
+        self.qpos_index = np.asarray(part.qpos_index, dtype=np.int64)
+        self.qvel_index = np.asarray(part.qvel_index, dtype=np.int64)
         self.mass = np.ndarray(shape=(model.nv, model.nv), dtype=np.float64, order="C")
-        # the memory order robosuite's gather self.mass[i, :][:, i] gives (Fortran): numba compiles
-        # opspace_matrices once per layout, and another layout's code rounds differently
+        # the arm's block in the memory order robosuite's gather self.mass[i, :][:, i] gives (Fortran):
+        # numba compiles opspace_matrices once per layout, and another layout's code rounds differently
         gathered = self.mass[part.qvel_index, :][:, part.qvel_index]
-        self.mass_order = "F" if gathered.flags.f_contiguous else "C"
+        self.mass_block = np.zeros(gathered.shape, order="F" if gathered.flags.f_contiguous else "C")
         # mj_jacSite overwrites every entry of its outputs, so one set of buffers serves every substep
         self.jacp, self.jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
         self.base_jacp, self.base_jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
-        joints = len(part.qvel_index)
-        self.J_pos, self.J_ori, self.J_full = np.zeros((3, joints)), np.zeros((3, joints)), np.zeros((6, joints))
 
-    def torques(self, raw_model: Any, raw_data: Any, origin_pos: np.ndarray, origin_ori: np.ndarray) -> np.ndarray:
+    def torques(self, raw_model: Any, raw_data: Any) -> np.ndarray:
         """The arm's torques: robosuite's ``OperationalSpaceController.update`` and ``run_controller``.
 
-        Only the torques (and the ``new_update`` flag) are written back to the controller: the state
-        ``update()`` caches (reference pose and velocity, Jacobians, joint state, mass matrix) is
-        recomputed by robosuite's own ``update()`` at the next action before anything reads it, so
-        here it lives in this plan's buffers and in views of the simulation's arrays.
+        MuJoCo fills the Jacobians and the mass matrix; :func:`vantage.sim.osc_kernel.osc_arm_torques`
+        does the rest in one compiled call. Only the torques (and the ``new_update`` flag) are written
+        back to the controller: the state ``update()`` caches (reference pose and velocity, Jacobians,
+        joint state, mass matrix) is recomputed by robosuite's own ``update()`` at the next action
+        before anything reads it.
         """
-        rs = _robosuite()
         c = self.part
-        qvel = raw_data.qvel
-        joints = self.qvel_index
-        # update(): reference site pose, velocity and Jacobians (robosuite's get_site_jac*/xvel*).
-        jacp, jacr = self.jacp, self.jacr
-        mujoco.mj_jacSite(raw_model, raw_data, jacp, jacr, self.ref_id)  # each as robosuite's separate calls give
-        ref_pos = raw_data.site_xpos[self.ref_id]
-        ref_ori_mat = raw_data.site_xmat[self.ref_id].reshape([3, 3])
-        ref_pos_vel = np.dot(jacp, qvel)
-        ref_ori_vel = np.dot(jacr, qvel)
-        J_pos, J_ori, J_full = self.J_pos, self.J_ori, self.J_full
-        J_pos[:, :] = jacp[:, joints]
-        J_ori[:, :] = jacr[:, joints]
-        J_full[:3] = J_pos  # robosuite's np.vstack([J_pos, J_ori]), into a buffer of the same layout
-        J_full[3:] = J_ori
+        mujoco.mj_jacSite(raw_model, raw_data, self.jacp, self.jacr, self.ref_id)
+        mujoco.mj_jacSite(raw_model, raw_data, self.base_jacp, self.base_jacr, self.base_id)
         mujoco.mj_fullM(raw_model, self.mass, raw_data.qM)
-        if isinstance(joints, slice):  # robosuite's gather, as a copy in the order the gather gives
-            mass_matrix = np.array(self.mass[joints, joints], order=self.mass_order)
+        joints = self.joints
+        if isinstance(joints, slice):
+            self.mass_block[...] = self.mass[joints, joints]
         else:
-            mass_matrix = self.mass[joints, :][:, joints]
-        # run_controller()
-        if c.input_ref_frame == "base":
-            desired_world_pos = origin_pos + np.dot(origin_ori, c.goal_pos)
-            desired_world_ori = np.dot(origin_ori, c.goal_ori)
-        else:
-            desired_world_pos = c.goal_pos
-            desired_world_ori = c.goal_ori
-        ori_error = rs.orientation_error(desired_world_ori, ref_ori_mat)
-        position_error = desired_world_pos - ref_pos
-        base_jacp, base_jacr = self.base_jacp, self.base_jacr
-        mujoco.mj_jacSite(raw_model, raw_data, base_jacp, base_jacr, self.base_id)
-        vel_pos_error = -(ref_pos_vel - np.dot(base_jacp, qvel))
-        desired_force = np.multiply(position_error, c.kp[0:3]) + np.multiply(vel_pos_error, c.kd[0:3])
-        vel_ori_error = -(ref_ori_vel - np.dot(base_jacr, qvel))
-        desired_torque = np.multiply(ori_error, c.kp[3:6]) + np.multiply(vel_ori_error, c.kd[3:6])
-        lambda_full, lambda_pos, lambda_ori, nullspace_matrix = rs.opspace_matrices(mass_matrix, J_full, J_pos, J_ori)
-        if c.uncoupling:
-            decoupled_wrench = np.concatenate([np.dot(lambda_pos, desired_force), np.dot(lambda_ori, desired_torque)])
-        else:
-            decoupled_wrench = np.dot(lambda_full, np.concatenate([desired_force, desired_torque]))
-        torques = np.dot(J_full.T, decoupled_wrench) + raw_data.qfrc_bias[joints]
-        # robosuite's joint_pos / joint_vel are copies: the same numbers, in arrays of the same layout
-        torques += rs.nullspace_torques(
-            mass_matrix, nullspace_matrix, c.initial_joint, raw_data.qpos[self.qpos_index], qvel[joints]
+            self.mass_block[...] = self.mass[joints, :][:, joints]
+        torques = _osc_kernel()(
+            raw_data.site_xpos,
+            raw_data.site_xmat,
+            self.ref_id,
+            self.base_id,
+            self.jacp,
+            self.jacr,
+            self.base_jacp,
+            self.base_jacr,
+            raw_data.qpos,
+            raw_data.qvel,
+            raw_data.qfrc_bias,
+            self.mass_block,
+            self.qpos_index,
+            self.qvel_index,
+            c.goal_pos,
+            c.goal_ori,
+            c.kp,
+            c.kd,
+            c.input_ref_frame == "base",
+            bool(c.uncoupling),
+            c.initial_joint,
         )
         c.torques = torques
         c.new_update = True
@@ -232,11 +219,7 @@ class _RobotPlan:
     def substep(self, raw_model: Any, raw_data: Any) -> None:
         """robosuite's ``FixedBaseRobot.control(action, policy_step=False)`` for this robot."""
         for name, arm in self.arms.items():
-            # CompositeController.update_state: the arm's base frame (robosuite stores copies in the
-            # controller; its next update_state, at the next action, replaces them)
-            origin_pos = raw_data.site_xpos[arm.base_id]
-            origin_ori = raw_data.site_xmat[arm.base_id].reshape([3, 3])
-            applied = arm.torques(raw_model, raw_data, origin_pos, origin_ori)
+            applied = arm.torques(raw_model, raw_data)
             # np.clip's arithmetic (the clip ufunc is max-then-min) without its Python wrapper
             raw_data.ctrl[self.actuators[name]] = np.minimum(np.maximum(applied, self.low[name]), self.high[name])
 
