@@ -1,25 +1,28 @@
 """The evaluation engine: rollouts per CPU-second for N environments per worker, a render profile and a control path.
 
-An arm is ``N:profile[:control]``: N environments per worker in lockstep, the cameras drawing with
-that render profile, the control substeps between actions run by robosuite's own controller
-(``robosuite``) or by the lean path (``lean``, the default; bit-identical physics). The first arm is
-the baseline, by default the old path (one environment, robosuite's full meshes, robosuite's control).
-One worker process, the same policy, views, scenes and horizon for every arm; each arm runs
+An arm is ``N:profile[:control[:workers]]``: N environments per worker in lockstep, the cameras drawing
+with that render profile, the control substeps between actions run by robosuite's own controller
+(``robosuite``) or by the lean path (``lean``, the default; bit-identical physics), in one worker
+process (the default) or several. The first arm is the baseline, by default the old path (one
+environment, robosuite's full meshes, robosuite's control). The same policy, views, scenes and
+horizon for every arm; each arm runs
 ``--repeats`` times, the arms alternating so that a busy spell of the shared machine falls on all of
-them. Reported per arm: rollouts per CPU-second of the process, all its threads counted (the best
-repeat, start-up included; CPU time, unlike wall time, does not count the spells a busy host gives
-the core to someone else), its ratio to the baseline and the ratio of the medians over the repeats,
-rollouts per second of wall time, the per-step cost split (physics, render, policy; the policy's
+them. Reported per arm: rollouts per CPU-second of the process and of its worker processes, all
+their threads counted (the best repeat, start-up included; CPU time, unlike wall time, does not count
+the spells a busy host gives the core to someone else), its ratio to the baseline and the ratio of
+the medians over the repeats, rollouts per second of wall time (what more workers buy), the per-step
+cost split (physics, render, policy; the policy's
 time per rollout-step, a batched call shared among the slots it served), and the success count with
 a two-proportion z against the baseline (the same scenes: counts may differ where batched
 inference's rounding, or a profile's slightly different pixels, changes an outcome).
 
-    .venv/bin/python benchmarks/engine.py [--policy runs/lift_bc0] [--arms 1:full:robosuite,8:faces50] [--rollouts 4]
+    .venv/bin/python benchmarks/engine.py [--policy runs/lift_bc0] [--arms 1:full:robosuite,8:faces50,8:faces50:lean:2]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 from dataclasses import dataclass
@@ -50,17 +53,31 @@ class DrawnWith(CheckpointPolicy):
         return load_policy(self.path, self.device)[0]
 
 
-Arm = tuple[int, str, str]  # environments per worker, render profile, control path
+Arm = tuple[int, str, str, int]  # environments per worker, render profile, control path, worker processes
+
+
+def cpu_seconds_so_far() -> float:
+    """CPU seconds of this process (all threads) and of its worker processes that have ended."""
+    times = os.times()
+    return time.process_time() + times.children_user + times.children_system
 
 
 def one_run(source: CheckpointPolicy, arm: Arm, rollouts: int, horizon: int | None) -> dict:
-    envs, profile, control = arm
+    envs, profile, control, workers = arm
     drawn = DrawnWith(source.path, source.device, profile=profile)
-    started, cpu_started = time.perf_counter(), time.process_time()
+    started, cpu_started = time.perf_counter(), cpu_seconds_so_far()
     result = evaluate(
-        drawn, "Lift", THROUGHPUT_VIEWS, rollouts=rollouts, horizon=horizon, envs=envs, progress=False, control=control
+        drawn,
+        "Lift",
+        THROUGHPUT_VIEWS,
+        rollouts=rollouts,
+        horizon=horizon,
+        envs=envs,
+        workers=workers,
+        progress=False,
+        control=control,
     )
-    seconds, cpu_seconds = time.perf_counter() - started, time.process_time() - cpu_started
+    seconds, cpu_seconds = time.perf_counter() - started, cpu_seconds_so_far() - cpu_started
     count = {"successes": sum(c.successes for c in result.cameras), "trials": sum(c.trials for c in result.cameras)}
     steps = sum(r["steps"] for r in result.rollouts)
     return {
@@ -82,12 +99,13 @@ def measure(source: CheckpointPolicy, arms: list[Arm], rollouts: int, horizon: i
     base = best[arms[0]]
     rows = {}
     for arm in arms:
-        n, profile, control = arm
+        n, profile, control, workers = arm
         r = best[arm]
-        rows[f"{n}:{profile}:{control}"] = {
+        rows[f"{n}:{profile}:{control}" + (f":{workers}" if workers > 1 else "")] = {
             "envs": n,
             "profile": profile,
             "control": control,
+            "workers": workers,
             "rollouts_per_cpu_s": r["rollouts_per_cpu_s"],
             "all_rollouts_per_cpu_s": [run["rollouts_per_cpu_s"] for run in runs[arm]],
             "rollouts_per_s": r["rollouts_per_s"],
@@ -107,7 +125,8 @@ def markdown(result: dict, command: str) -> str:
     for r in result["arms"].values():
         split = r["split_ms"]
         rows.append(
-            f"| {r['envs']} | `{r['profile']}` | {r.get('control', 'robosuite')} | {r['rollouts_per_cpu_s']:.3f} |"
+            f"| {r['envs']} | `{r['profile']}` | {r.get('control', 'robosuite')} | {r.get('workers', 1)} |"
+            f" {r['rollouts_per_cpu_s']:.3f} |"
             f" {r['ratio']:.2f}× | {r['median_ratio']:.2f}× | {r['rollouts_per_s']:.3f} |"
             f" {split['physics_ms']:.1f} | {split['render_ms']:.1f} | {split['policy_ms']:.1f} |"
             f" {fmt(r['count'])} | {r['z_vs_first']:+.2f} |"
@@ -119,14 +138,14 @@ def markdown(result: dict, command: str) -> str:
     return f"""## {title}
 
 π0 = `{result["policy"]}` on {len(result["views"])} views × {result["rollouts"]} rollouts (the same scenes for
-every arm), one worker process, {result["repeats"]} alternating repeats (start-up included). Rollouts per
-CPU-second of the process (all its threads, the renderer's included): the best repeat, its ratio to the
-baseline's best, and the ratio of the medians; rollouts per second of wall time of that best repeat.
+every arm), {result["repeats"]} alternating repeats (start-up included). Rollouts per CPU-second of the
+process and its worker processes (all their threads, the renderer's included): the best repeat, its ratio
+to the baseline's best, and the ratio of the medians; rollouts per second of wall time of that best repeat.
 The first row is the baseline. Per-step split (of the best repeat) in ms of wall time per rollout-step;
 the policy's batched call is shared among the slots it served.
 
-| N | profile | control | per CPU-s | vs base | medians | wall /s | physics | render | policy | successes | z |
-|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|
+| N | profile | control | workers | per CPU-s | vs base | medians | wall /s | physics | render | policy | success | z |
+|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|
 {chr(10).join(rows)}
 
 Reproduce: `{command}` (writes `benchmarks/results/{result["section"]}.json`).
@@ -135,13 +154,15 @@ Reproduce: `{command}` (writes `benchmarks/results/{result["section"]}.json`).
 
 def parse_arm(text: str) -> Arm:
     parts = text.split(":")
-    envs, profile, control = [*parts, "lean"][:3] if len(parts) in (2, 3) else ("", "", "")
-    if not envs.isdigit() or int(envs) < 1 or profile not in RENDER_PROFILES or control not in CONTROLS:
+    defaults = ["", "", "lean", "1"]  # control and workers may be left out
+    envs, profile, control, workers = [*parts, *defaults[len(parts) :]] if 2 <= len(parts) <= 4 else defaults
+    valid = envs.isdigit() and int(envs) >= 1 and workers.isdigit() and int(workers) >= 1
+    if not valid or profile not in RENDER_PROFILES or control not in CONTROLS:
         raise SystemExit(
-            f"--arms {text!r}: write N:profile[:control], N ≥ 1, profile one of {', '.join(RENDER_PROFILES)},"
-            f" control one of {', '.join(CONTROLS)}"
+            f"--arms {text!r}: write N:profile[:control[:workers]], N and workers ≥ 1, profile one of"
+            f" {', '.join(RENDER_PROFILES)}, control one of {', '.join(CONTROLS)}"
         )
-    return int(envs), profile, control
+    return int(envs), profile, control, int(workers)
 
 
 def main() -> None:
@@ -150,7 +171,7 @@ def main() -> None:
     parser.add_argument(
         "--arms",
         default="1:full:robosuite,1:full,8:faces50:robosuite,8:faces50",
-        help="N:profile[:control] arms (control lean unless given), the first is the baseline",
+        help="N:profile[:control[:workers]] arms (lean control and 1 worker unless given), the first is the baseline",
     )
     parser.add_argument("--rollouts", type=int, default=4, help="per view")
     parser.add_argument("--horizon", type=int, help="steps per rollout (default: the task's)")
