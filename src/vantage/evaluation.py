@@ -273,6 +273,7 @@ class _Evaluator:
                 image_size=settings["image_size"],
                 profile=settings["profile"],
                 control=settings["control"],
+                culling=settings["control"] == "lean",  # robosuite's: the old path, every geom drawn
             )
             for _ in range(settings["envs"])
         ]
@@ -371,9 +372,10 @@ def evaluate(
 ) -> Evaluation:
     """Success of ``source`` from each camera (static views or moving paths), ``rollouts`` each; ``envs``
     environments per worker in lockstep, the policy acting on their batch. ``control="lean"`` steps the
-    environments through the lean control path (:class:`~vantage.sim.env.ViewpointEnv`) and computes
-    only the observations the policy reads; ``"robosuite"`` keeps robosuite's own step, its controllers
-    and every observable (the baseline of speed checks). Both give identical physics and observations.
+    environments through the lean control path (:class:`~vantage.sim.env.ViewpointEnv`), computes
+    only the observations the policy reads and skips drawing meshes outside the view; ``"robosuite"``
+    keeps robosuite's own step, its controllers, every observable and every geom drawn (the old path,
+    the baseline of speed checks). Both give identical physics, observations and images.
     With a ``spool`` (:mod:`vantage.spool`; its key must cover these arguments) each lockstep group of
     rollouts is kept as it ends, and an evaluation stopped by a kill, started again, runs only the rest:
     a rollout's result depends on its scene and camera alone."""

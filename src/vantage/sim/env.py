@@ -152,6 +152,8 @@ class ViewpointEnv:
         control: ``"lean"`` runs the control substeps between actions through
             :mod:`vantage.sim.lean_control` (bit-identical physics, fewer lookups) where robosuite's
             controller allows it; ``"robosuite"`` keeps robosuite's own code (the baseline of speed checks).
+        culling: the fast renderer skips mesh geoms wholly outside the view (the same images;
+            :class:`~vantage.sim.render.FrustumCuller`); False draws every one (the old renderer, for checks).
     """
 
     def __init__(
@@ -166,6 +168,7 @@ class ViewpointEnv:
         images: bool = True,
         profile: str | None = None,
         control: ControlPath = "lean",
+        culling: bool = True,
     ) -> None:
         self.task = get_task(task) if isinstance(task, str) else task
         if profile is None:
@@ -183,6 +186,7 @@ class ViewpointEnv:
         if image_size < 1:
             raise VantageError(f"image size {image_size} is not positive: give e.g. 84")
         self.renderer_name = renderer
+        self.culling = culling
         self.images = images
         self.image_size = image_size
         self.image_key = self.task.camera + IMAGE_KEY_SUFFIX
@@ -280,7 +284,11 @@ class ViewpointEnv:
         """The renderer for the current model: the owner's if this env shares one and the scenery matches."""
         model = self.sim.model._model
         owner = self._renderer_owner
-        if owner is not None and (owner.image_size, owner.profile) == (self.image_size, self.profile):
+        if owner is not None and (owner.image_size, owner.profile, owner.culling) == (
+            self.image_size,
+            self.profile,
+            self.culling,
+        ):
             owner_model = owner.sim.model._model
             if self._shared_models != (model, owner_model):
                 self._shared_models = (model, owner_model) if same_scenery(model, owner_model) else None
@@ -290,7 +298,9 @@ class ViewpointEnv:
             if self._renderer is not None:
                 self._renderer.close()
             size = self.image_size
-            self._renderer = FastRenderer(model, self.task.camera, size, size, profile=self.profile)
+            self._renderer = FastRenderer(
+                model, self.task.camera, size, size, profile=self.profile, culling=self.culling
+            )
             self._renderer_model = model
         return self._renderer
 

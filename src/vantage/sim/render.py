@@ -71,6 +71,67 @@ def same_scenery(a: mujoco.MjModel, b: mujoco.MjModel) -> bool:
     return _visual_settings(a) == _visual_settings(b)
 
 
+class FrustumCuller:
+    """Skips the mesh geoms of a scene that lie wholly outside the camera's view: the same image, fewer triangles.
+
+    On a CPU (llvmpipe) a frame's cost is mostly its triangles, and every one is transformed and
+    clipped even when no pixel shows it: at Lift's default view about 60% of the robot's simplified
+    mesh faces (its upper links, above the image) lie outside the view. Each mesh geom is bounded by a
+    sphere around its frame's origin (the farthest of its vertices, which MuJoCo stores in the geom's
+    frame); a sphere wholly behind the camera or beyond one of the four side planes of the view
+    pyramid cannot touch a pixel, and its geom is marked as drawing nothing (``mjGEOM_NONE``) in the
+    scene just built, never in the model. Only valid where nothing outside the view shows up inside it:
+    no reflections and no shadow-casting lights (:meth:`applies`).
+    """
+
+    def __init__(self, model: mujoco.MjModel, camera_id: int, width: int, height: int) -> None:
+        radius = np.full(model.ngeom, np.inf)  # only meshes are culled: primitives are a few triangles
+        for geom in np.flatnonzero(model.geom_type == mujoco.mjtGeom.mjGEOM_MESH):
+            mesh = model.geom_dataid[geom]
+            start, count = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
+            vertices = model.mesh_vert[start : start + count]
+            radius[geom] = np.linalg.norm(vertices, axis=1).max() * (1 + 1e-6) + 1e-6 if count else np.inf
+        self.radius = radius
+        tan_v = np.tan(np.deg2rad(model.cam_fovy[camera_id]) / 2)
+        self.tan = (tan_v * width / height, tan_v)  # half-extents of the view at unit depth
+        self.secant = (np.hypot(1, self.tan[0]), np.hypot(1, self.tan[1]))
+        self._scene_meshes: tuple[int, np.ndarray, np.ndarray] | None = None  # (ngeom, scene slots, geom ids)
+
+    @staticmethod
+    def applies(model: mujoco.MjModel, scene: mujoco.MjvScene) -> bool:
+        """Whether geoms outside the view can change no pixel: no reflections, no light casting shadows."""
+        shadows = scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] and bool(np.any(model.light_castshadow))
+        return not shadows and not scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION]
+
+    def _meshes_in(self, scene: mujoco.MjvScene) -> tuple[np.ndarray, np.ndarray]:
+        """The scene's slots holding model mesh geoms, and those geoms' ids (kept while the scene's size is)."""
+        if self._scene_meshes is None or self._scene_meshes[0] != scene.ngeom:
+            slots, ids = [], []
+            for slot in range(scene.ngeom):
+                geom = scene.geoms[slot]
+                if geom.objtype == mujoco.mjtObj.mjOBJ_GEOM and geom.type == mujoco.mjtGeom.mjGEOM_MESH:
+                    slots.append(slot)
+                    ids.append(geom.objid)
+            self._scene_meshes = (scene.ngeom, np.array(slots, dtype=int), np.array(ids, dtype=int))
+        return self._scene_meshes[1], self._scene_meshes[2]
+
+    def outside(self, scene: mujoco.MjvScene, data: mujoco.MjData) -> np.ndarray:
+        """The scene slots of the mesh geoms that no pixel of the view can show."""
+        slots, ids = self._meshes_in(scene)
+        if not len(slots):
+            return slots
+        # a mono frame is drawn from the mean of the scene's two eye cameras (each sits ipd / 2 aside)
+        camera = mujoco.mjv_averageCamera(scene.camera[0], scene.camera[1])
+        forward, up = np.asarray(camera.forward, dtype=float), np.asarray(camera.up, dtype=float)
+        offset = data.geom_xpos[ids] - np.asarray(camera.pos, dtype=float)
+        depth, across, above = offset @ forward, offset @ np.cross(forward, up), offset @ up
+        radius = self.radius[ids]
+        out = depth < -radius
+        out |= (np.abs(across) - self.tan[0] * depth) > radius * self.secant[0]
+        out |= (np.abs(above) - self.tan[1] * depth) > radius * self.secant[1]
+        return slots[out]
+
+
 class FastRenderer:
     """Render one named camera of a MuJoCo model at a fixed size.
 
@@ -83,6 +144,8 @@ class FastRenderer:
         profile: the render profile (:mod:`vantage.sim.meshes`; default ``faces50``): ``full`` draws
             robosuite's meshes, ``faces50`` / ``faces25`` / ``faces10`` simplified ones (physics untouched: only the
             renderer's copy of the model changes).
+        culling: skip the mesh geoms wholly outside the view (:class:`FrustumCuller`; the same image) where
+            nothing outside the view can show inside it; False draws every geom (the old renderer, for checks).
     """
 
     def __init__(
@@ -95,6 +158,7 @@ class FastRenderer:
         visual_only: bool = True,
         fast: bool = True,
         profile: str = DEFAULT_RENDER_PROFILE,
+        culling: bool = True,
     ) -> None:
         if height < 1 or width < 1:
             raise VantageError(f"image size {width}x{height} is empty: give a positive size, e.g. 84")
@@ -123,11 +187,17 @@ class FastRenderer:
             # which a model rebuilt from a demo's saved XML does not do.
             self._option.sitegroup[:] = 0
         self.height, self.width = height, width
+        applies = culling and FrustumCuller.applies(model, self._renderer.scene)
+        self.culler = FrustumCuller(model, self.camera_id, width, height) if applies else None
 
     def render(self, data: mujoco.MjData) -> np.ndarray:
         """The upright camera image (H, W, 3) uint8 of ``data`` (its kinematics must be current; the data
         of the simulator's model, which a profile's copy matches in every size)."""
         self._renderer.update_scene(data, camera=self.camera_id, scene_option=self._option)
+        if self.culler is not None:
+            scene = self._renderer.scene
+            for slot in self.culler.outside(scene, data):
+                scene.geoms[slot].type = mujoco.mjtGeom.mjGEOM_NONE
         return self._renderer.render()
 
     def close(self) -> None:
