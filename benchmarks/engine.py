@@ -85,7 +85,8 @@ def one_run(source: CheckpointPolicy, arm: Arm, rollouts: int, horizon: int | No
         "rollouts_per_s": count["trials"] / seconds,
         "steps": steps,
         "count": count,
-        "split": result.step_seconds,
+        # the rest of a rollout-step's CPU time: start-up, resets, the evaluator's own loop
+        "split": {**result.step_seconds, "other_ms": cpu_seconds * 1000 / steps - sum(result.step_seconds.values())},
     }
 
 
@@ -129,6 +130,7 @@ def markdown(result: dict, command: str) -> str:
             f" {r['rollouts_per_cpu_s']:.3f} |"
             f" {r['ratio']:.2f}× | {r['median_ratio']:.2f}× | {r['rollouts_per_s']:.3f} |"
             f" {split['physics_ms']:.1f} | {split['render_ms']:.1f} | {split['policy_ms']:.1f} |"
+            f" {split['other_ms']:.1f} |"
             f" {fmt(r['count'])} | {r['z_vs_first']:+.2f} |"
         )
     section = result.get("section", "engine")
@@ -138,14 +140,16 @@ def markdown(result: dict, command: str) -> str:
     return f"""## {title}
 
 π0 = `{result["policy"]}` on {len(result["views"])} views × {result["rollouts"]} rollouts (the same scenes for
-every arm), {result["repeats"]} alternating repeats (start-up included). Rollouts per CPU-second of the
-process and its worker processes (all their threads, the renderer's included): the best repeat, its ratio
-to the baseline's best, and the ratio of the medians; rollouts per second of wall time of that best repeat.
-The first row is the baseline. Per-step split (of the best repeat) in ms of wall time per rollout-step;
-the policy's batched call is shared among the slots it served.
+every arm), N environments in lockstep in each of W worker processes, {result["repeats"]} alternating repeats
+(start-up included). Rollouts per CPU-second of the process and its worker processes (all their threads,
+the renderer's included): the best repeat, its ratio to the baseline's best, and the ratio of the medians;
+rollouts per second of wall time of that best repeat.
+The first row is the baseline. Per-step split (of the best repeat) in ms per rollout-step: physics, render
+and policy in wall time (the policy's batched call shared among the slots it served), other the rest of
+the CPU time (start-up, resets, the evaluator's loop).
 
-| N | profile | control | workers | per CPU-s | vs base | medians | wall /s | physics | render | policy | success | z |
-|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|
+| N | profile | control | W | per CPU-s | vs base | medians | wall/s | physics | render | policy | other | success | z |
+|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|
 {chr(10).join(rows)}
 
 Reproduce: `{command}` (writes `benchmarks/results/{result["section"]}.json`).
