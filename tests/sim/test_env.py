@@ -198,6 +198,18 @@ def test_torchvision_imports_after_rendering():
     assert result.returncode == 0 and result.stdout.strip() == "ok", result.stderr[-500:]
 
 
+def test_a_program_that_leaves_an_environment_open_exits_without_a_traceback():
+    """An environment held by a module-level name lives until the interpreter's teardown, where mujoco's
+    GL finalizers run after EGL is gone and each printed a traceback; open renderers are closed at exit."""
+    import subprocess
+    import sys
+
+    script = "from vantage.sim.env import ViewpointEnv\nenv = ViewpointEnv('Lift')\nenv.reset(seed=0)\nprint('ok')\n"
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0 and result.stdout.strip() == "ok", result.stderr[-500:]
+    assert "Traceback" not in result.stderr and "Exception ignored" not in result.stderr, result.stderr[-800:]
+
+
 KEPT = {
     "Lift": ("robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos", "robot0_joint_pos_cos"),
     # a pose relative to the gripper: its sensor reads three others, and its sibling reads what it writes

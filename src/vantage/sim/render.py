@@ -11,8 +11,10 @@ environment wrapper flips robosuite's bottom-up ``"opengl"`` images the same way
 
 from __future__ import annotations
 
+import atexit
 import functools
 import importlib.util
+import weakref
 
 import mujoco
 import numpy as np
@@ -69,6 +71,24 @@ def same_scenery(a: mujoco.MjModel, b: mujoco.MjModel) -> bool:
         if (x is None) != (y is None) or (x is not None and not np.array_equal(x, y)):
             return False
     return _visual_settings(a) == _visual_settings(b)
+
+
+#: renderers not closed yet (weakly held): closed at exit, see _close_open_renderers
+_open_renderers: weakref.WeakSet[FastRenderer] = weakref.WeakSet()
+
+
+def _close_open_renderers() -> None:
+    """Close the renderers a program left open, while EGL can still free their contexts: mujoco's own
+    finalizers run later, during the interpreter's teardown, and print a traceback for each context."""
+    for renderer in list(_open_renderers):
+        renderer.close()
+
+
+@functools.cache
+def _close_open_renderers_at_exit() -> None:
+    """Registered after the first GL context exists: exit handlers run last-registered first, and the
+    GL backend's own handler (EGL's terminate, registered when it is first loaded) must run after ours."""
+    atexit.register(_close_open_renderers)
 
 
 class FrustumCuller:
@@ -189,6 +209,8 @@ class FastRenderer:
         self.height, self.width = height, width
         applies = culling and FrustumCuller.applies(model, self._renderer.scene)
         self.culler = FrustumCuller(model, self.camera_id, width, height) if applies else None
+        _open_renderers.add(self)
+        _close_open_renderers_at_exit()
 
     def render(self, data: mujoco.MjData) -> np.ndarray:
         """The upright camera image (H, W, 3) uint8 of ``data`` (its kinematics must be current; the data
@@ -205,3 +227,4 @@ class FastRenderer:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        _open_renderers.discard(self)
