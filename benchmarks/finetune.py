@@ -237,9 +237,12 @@ CEILING_ORDER = [VIEWS[4], VIEWS[0], VIEWS[2], VIEWS[1], VIEWS[3]]
 
 
 def ceiling_run(args: argparse.Namespace) -> dict:
-    """BC ``cpu`` from scratch on each view's own 200 demos, evaluated there; merged view by view."""
+    """BC ``cpu`` from scratch on each view's own 200 demos, evaluated there; merged view by view. A view
+    already in the results file is not trained again (delete its entry to measure it anew)."""
     path = RESULTS / "finetune_ceiling.json"
     for view in CEILING_ORDER:
+        if path.exists() and view_name(view) in json.loads(path.read_text())["views"]:
+            continue
         started = time.perf_counter()
         checkpoint = train("bc", "cpu", [render(view)], WORK / "scratch" / view_name(view), seed=0, progress=False)
         row = {
