@@ -240,8 +240,9 @@ def ceiling_run(args: argparse.Namespace) -> dict:
     """BC ``cpu`` from scratch on each view's own 200 demos, evaluated there; merged view by view. A view
     already in the results file is not trained again (delete its entry to measure it anew)."""
     path = RESULTS / "finetune_ceiling.json"
+    stored = json.loads(path.read_text()) if path.exists() else {"rollouts": args.rollouts, "views": {}}
     for view in CEILING_ORDER:
-        if path.exists() and view_name(view) in json.loads(path.read_text())["views"]:
+        if view_name(view) in stored["views"]:
             continue
         started = time.perf_counter()
         checkpoint = train("bc", "cpu", [render(view)], WORK / "scratch" / view_name(view), seed=0, progress=False)
@@ -253,7 +254,6 @@ def ceiling_run(args: argparse.Namespace) -> dict:
             "wall_minutes_this_run": round((time.perf_counter() - started) / 60, 1),
             "at θ": success(checkpoint.path, [view], args.rollouts, WORK),
         }
-        stored = json.loads(path.read_text()) if path.exists() else {"rollouts": args.rollouts, "views": {}}
         stored["views"][view_name(view)] = row
         stored["machine"] = machine()
         write_json(path, stored)
