@@ -280,15 +280,16 @@ class ViewpointEnv:
             return
         self._renderer_owner = owner
 
+    @property
+    def _drawing(self) -> tuple[int, str, bool]:
+        """What a fast renderer of this environment is built with besides the model: size, profile, culling."""
+        return self.image_size, self.profile, self.culling
+
     def _fast_renderer(self) -> FastRenderer:
         """The renderer for the current model: the owner's if this env shares one and the scenery matches."""
         model = self.sim.model._model
         owner = self._renderer_owner
-        if owner is not None and (owner.image_size, owner.profile, owner.culling) == (
-            self.image_size,
-            self.profile,
-            self.culling,
-        ):
+        if owner is not None and owner._drawing == self._drawing:
             owner_model = owner.sim.model._model
             if self._shared_models != (model, owner_model):
                 self._shared_models = (model, owner_model) if same_scenery(model, owner_model) else None
