@@ -79,13 +79,25 @@ def test_recorded_landscape_of_format_2(tmp_path):
         RecordedPerViewLandscape.load(v1, rollouts=4)
 
 
-LIFT_V2 = ROOT / "benchmarks" / "landscapes" / "lift_bc_cpu_v2.json"
+LANDSCAPES = ROOT / "benchmarks" / "landscapes"
+#: every recorded landscape of format 2 in the repository (a task's, once its landscape is whole)
+RECORDED_V2 = sorted(
+    path
+    for path in LANDSCAPES.glob("*.json")
+    if not path.name.endswith(".partial.json") and json.loads(path.read_text()).get("version") == 2
+)
 
 
-def test_the_recorded_lift_landscape_is_whole_and_replays_per_view():
-    """Every mount of the Lift config, each with 4 rollouts at each of its 26 objective views; a brief replay."""
-    data = json.loads(LIFT_V2.read_text())
-    assert data["format"] == "vantage-landscape" and data["version"] == 2 and data["task"] == "Lift"
+def test_the_lift_landscape_is_among_the_recorded_ones():
+    assert LANDSCAPES / "lift_bc_cpu_v2.json" in RECORDED_V2
+
+
+@pytest.mark.parametrize("path", RECORDED_V2, ids=lambda path: path.stem)
+def test_a_recorded_landscape_is_whole_and_replays_per_view(path):
+    """Every candidate mount of its task's config, each with 4 rollouts at each of its 26 objective views;
+    a brief replay."""
+    data = json.loads(path.read_text())
+    assert data["format"] == "vantage-landscape" and data["task"] in {"Lift", "PickPlaceCan", "NutAssemblySquare"}
     mounts = {tuple(r["view"]) for r in data["views"]}
     assert len(mounts) == len(data["views"]) == 21
     objective = {tuple(v) for v in data["objective"]["views"]}
@@ -93,7 +105,7 @@ def test_the_recorded_lift_landscape_is_whole_and_replays_per_view():
         assert {tuple(c["view"]) for c in record["per_view"]} == objective and len(objective) == 26
         assert all(c["trials"] == 4 and 0 <= c["successes"] <= 4 for c in record["per_view"])
         assert record["successes"] == sum(c["successes"] for c in record["per_view"])
-    land = RecordedPerViewLandscape.load(LIFT_V2, rollouts=4)
+    land = RecordedPerViewLandscape.load(path, rollouts=4)
     out = replay(land, ["vantage-composite", "grid"], seeds=1, budget=4, q=4)
     truths = {round(land.true(v), 4) for v in land.mounts}
     for stats in out["arms"].values():  # the selection after one batch is one of the recorded mounts
