@@ -7,7 +7,9 @@ on NutAssemblySquare. For one task and family:
 1. ``--episodes`` scripted demonstrations (collection seed 0) in ``data/<task>_<episodes>/demos.hdf5``;
 2. rendered at the default view, 84 px, with the default render profile (``faces50``);
 3. π0 trained with the family's ``cpu`` preset (``--set key=value`` changes it, ``--label`` names
-   the change) in ``runs/task_pi0/<task>_<family>[-<label>]``;
+   the change) in ``runs/task_pi0/<task>_<family>[-<label>]``; with ``--continue-from FOLDER`` (a finished
+   π0 of the same task and family) and ``--set epochs=N``, that π0 is trained on to N epochs instead
+   (``vantage.continuation``: the same run as N epochs from step 0 where the π0 kept its end state);
 4. evaluated at the default view, 8 environments in lockstep.
 
 Every step is found again on a rerun (the demos and the render by file, π0 by key, the evaluation
@@ -30,6 +32,7 @@ from _report import RESULTS, ROOT, machine, update_section
 from capability import add_preset_change, label_slug, preset_change
 from finetune import fmt, success
 from vantage.cli.pairs import key_values
+from vantage.continuation import train_longer
 from vantage.data.collect import collect_demos
 from vantage.data.render import render_dataset
 from vantage.errors import VantageError
@@ -71,10 +74,23 @@ def policy_folder(task: str, family: str, label: str | None) -> Path:
 
 
 def task_pi0(
-    task: str, family: str, episodes: int, rollouts: int, overrides: dict, label: str | None, acting: dict
+    task: str,
+    family: str,
+    episodes: int,
+    rollouts: int,
+    overrides: dict,
+    label: str | None,
+    acting: dict,
+    continue_from: Path | None = None,
 ) -> dict:
     d0, data_facts = default_view_dataset(task, episodes)
-    checkpoint = train(family, "cpu", [d0], policy_folder(task, family, label), overrides=overrides, seed=0)
+    out = policy_folder(task, family, label)
+    if continue_from is not None:
+        checkpoint = train_longer(
+            continue_from, [d0], out, epochs=overrides.get("epochs"), steps=overrides.get("steps")
+        )
+    else:
+        checkpoint = train(family, "cpu", [d0], out, overrides=overrides, seed=0)
     meta = checkpoint.meta
     started = time.perf_counter()
     how = tuple(sorted(acting.items()))
@@ -93,6 +109,7 @@ def task_pi0(
         "train_minutes": round(meta["train_seconds"] / 60, 1),
         "samples_per_s": meta["samples_per_s"],
         "final_loss": meta["final_loss"],
+        "continued_from": meta.get("continued_from"),
         "data": data_facts,
         "evaluate_minutes_this_run": round((time.perf_counter() - started) / 60, 1),
         "default view": at_default,
@@ -105,6 +122,13 @@ def markdown(runs: dict[str, dict]) -> str:
     rows = []
     for r in sorted(runs.values(), key=lambda r: (r["task"], r["family"], r["label"] or "")):
         change = r["label"] or "the `cpu` preset"
+        if r.get("continued_from"):
+            went_on = r["continued_from"]
+            change += (
+                f" (trained on from the π0 of {went_on['steps']} steps"
+                + ("" if went_on["exact"] else ", reseeded")
+                + ")"
+            )
         if r.get("acting"):
             change += ", acting with " + ", ".join(f"`{k}={v}`" for k, v in r["acting"].items())
         verdict = "meets the gate" if r["passes"] else "below the gate"
@@ -139,8 +163,13 @@ def main() -> None:
     parser.add_argument(
         "--acting", action="append", default=[], metavar="KEY=VALUE", help="evaluate π0 acting so (weights unchanged)"
     )
+    parser.add_argument(
+        "--continue-from", type=Path, metavar="FOLDER", help="a finished π0 to train on to --set epochs=N"
+    )
     args = parser.parse_args()
     overrides = preset_change(args)
+    if args.continue_from and set(overrides) - {"epochs", "steps"}:
+        raise SystemExit("--continue-from: only --set epochs=N or steps=N may change (the rest is the π0's own)")
     try:  # an unknown family, key or task is a one-line error before any work
         acting = key_values(args.acting, "--acting")
         config = get_family(args.family).config("cpu", overrides)
@@ -148,13 +177,16 @@ def main() -> None:
         get_task(args.task)
     except VantageError as exc:
         raise SystemExit(f"error: {exc}") from None
-    measured = task_pi0(args.task, args.family, args.episodes, args.rollouts, overrides, args.label, acting)
+    measured = task_pi0(
+        args.task, args.family, args.episodes, args.rollouts, overrides, args.label, acting, args.continue_from
+    )
     measured["command"] = " ".join(
         [".venv/bin/python benchmarks/task_pi0.py", f"--task {args.task}", f"--family {args.family}"]
         + [f"--episodes {args.episodes}", f"--rollouts {args.rollouts}"]
         + [f"--set {pair}" for pair in args.set]
         + ([f'--label "{args.label}"'] if args.label else [])
         + [f"--acting {pair}" for pair in args.acting]
+        + ([f"--continue-from {args.continue_from}"] if args.continue_from else [])
     )
     # read again just before writing: another run may have merged its result meanwhile
     stored = json.loads(RESULT.read_text()) if RESULT.exists() else {"runs": {}}

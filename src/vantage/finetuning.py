@@ -152,7 +152,7 @@ def finetune(
         check_batches = d0_batches(policy, paths[0], split)
         before = mean_loss(policy, check_batches)
         with resumable(Path(out), key) as resume:
-            fitted = fit(
+            fitted, _ = fit(
                 policy,
                 paths,
                 settings.steps,

@@ -5,6 +5,8 @@ A checkpoint is a folder::
     policy.json    family, preset, config, obs spec, seed, datasets (name + SHA-256), base, key, loss
     weights.pt     the family's state_dict (torch.save)
     optimizer.pt   π0 only: its optimizers' state (Adam's moments), for a fine-tune that carries them on
+    end_state.pt   π0 only: the rest of where training stood at its last step (random streams, the
+                   loader's place, the losses), so a longer run can go on from it (:mod:`vantage.continuation`)
     tensorboard/   training curves (loss and its terms, learning rate, samples/s): ``tensorboard --logdir``
 
 Its ``key`` hashes (family, config, dataset digests, seed, base key), so asking for a run that
@@ -55,12 +57,28 @@ from vantage.policies.batches import batch_loader, spec_of_dataset, training_dat
 META = "policy.json"
 WEIGHTS = "weights.pt"
 OPTIMIZER = "optimizer.pt"
+END_STATE = "end_state.pt"
 TENSORBOARD = "tensorboard"
 RESUME_STATE = "resume.pt"
 #: steps between two samples/s points of the training curves
 THROUGHPUT_EVERY = 20
 #: seconds of training between two saved resume states (each after a step, wherever it falls in a pass)
 RESUME_EVERY_S = 60.0
+
+
+#: ``start(policy, loader)``: the state a run goes on from, as :func:`training_state` makes it
+StartState = Callable[[Policy, DataLoader], dict[str, Any]]
+
+
+@dataclass(frozen=True)
+class Continuation:
+    """Where a π0 run starts instead of step 0: ``start`` builds the state; ``key_part`` is None when
+    the result is the very run trained from step 0 (its key unchanged), else what sets it apart;
+    ``record`` goes into the checkpoint's metadata."""
+
+    start: StartState
+    key_part: str | None
+    record: dict[str, Any]
 
 
 @dataclass(frozen=True)
@@ -147,10 +165,17 @@ def run_key(payload: dict[str, Any]) -> str:
 
 
 def write_checkpoint(
-    out: Path, policy: Policy, meta: dict[str, Any], *, with_optimizer: bool = False, curves: Path | None = None
+    out: Path,
+    policy: Policy,
+    meta: dict[str, Any],
+    *,
+    with_optimizer: bool = False,
+    curves: Path | None = None,
+    end_state: dict[str, Any] | None = None,
 ) -> Checkpoint:
-    """Write weights (and optionally the optimizers' state and the training ``curves`` folder) and
-    metadata (with the weights' digest) under a temporary name, then rename."""
+    """Write weights (and optionally the optimizers' state, the training ``curves`` folder and the
+    run's ``end_state`` less what the weights and optimizer files hold) and metadata (with the files'
+    digests) under a temporary name, then rename."""
     meta = {**meta, "weights_sha256": weights_digest(policy)}
     make_parent(out)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
@@ -161,6 +186,9 @@ def write_checkpoint(
             if with_optimizer:
                 torch.save([o.state_dict() for o in policy.optimizers()], tmp / OPTIMIZER)
                 meta["optimizer_sha256"] = file_digest(tmp / OPTIMIZER)
+            if end_state is not None:
+                torch.save(without_files(end_state), tmp / END_STATE)
+                meta["end_state_sha256"] = file_digest(tmp / END_STATE)
             if curves is not None and curves.exists():
                 shutil.move(curves, tmp / TENSORBOARD)
             write_json(tmp / META, meta)
@@ -217,10 +245,18 @@ def checkpoint_intact(path: str | os.PathLike[str]) -> bool:
                 return False
     except Exception:  # missing, truncated or foreign: json's, torch's and pickle's errors are many
         return False
-    optimizer_digest = meta.get("optimizer_sha256")
-    return optimizer_digest is None or (
-        (path / OPTIMIZER).is_file() and file_digest(path / OPTIMIZER) == optimizer_digest
-    )
+    for name, field in ((OPTIMIZER, "optimizer_sha256"), (END_STATE, "end_state_sha256")):
+        digest = meta.get(field)
+        if digest is not None and not ((path / name).is_file() and file_digest(path / name) == digest):
+            return False
+    return True
+
+
+def without_files(state: dict[str, Any]) -> dict[str, Any]:
+    """A :func:`training_state` less what a checkpoint's weights and optimizer files hold already."""
+    rest = {k: v for k, v in state.items() if k != "policy"}
+    rest["training"] = {k: v for k, v in state["training"].items() if k != "optimizers"}
+    return rest
 
 
 def weights_digest(policy: Policy) -> str:
@@ -277,14 +313,18 @@ def fit(
     learning_rate: Callable[[int, int], float] | None = None,
     base_fraction: float | None = None,
     resume: ResumePoint,
-) -> dict[str, Any]:
-    """Train ``policy`` on the union of ``datasets`` for ``steps`` (or ``epochs``) gradient steps.
+    start: StartState | None = None,
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Train ``policy`` on the union of ``datasets`` for ``steps`` (or ``epochs``) gradient steps;
+    returns what the run did (steps, losses, time) and its state after the last step.
 
     ``learning_rate(step, total)``, when given, is written into every optimizer before each step
     (a fine-tune's schedule; π0 trains at its config's rate). ``base_fraction`` draws that share
     of every batch from the first dataset (D0) instead of sampling the union uniformly. The training
     curves go into ``resume``'s folder (:class:`CurveWriter`), the state is saved there at most every
-    ``RESUME_EVERY_S`` seconds, and a run stopped earlier goes on from its last saved step.
+    ``RESUME_EVERY_S`` seconds, and a run stopped earlier goes on from its last saved step. A run with
+    nothing saved of its own starts from ``start(policy, loader)`` when given (a shorter run's end,
+    :mod:`vantage.continuation`) instead of step 0.
     """
     cfg = policy.config
     data = policy_dataset(policy, datasets)
@@ -296,6 +336,13 @@ def fit(
     optimizers = policy.optimizers()
     step, losses, earlier_seconds, into_pass = 0, [], 0.0, 0
     saved = resume.load()
+    if saved is None and start is not None:
+        saved = start(policy, loader)
+        if saved["step"] >= total:
+            raise VantageError(
+                f"the run to go on from trained {saved['step']} steps already and this one trains {total}: "
+                "ask for more epochs or steps"
+            )
     if saved is not None:
         step, losses, earlier_seconds, into_pass = restore_training(policy, loader, saved)
         if progress:
@@ -303,6 +350,7 @@ def fit(
     started = time.perf_counter()
     bar = tqdm(total=total, initial=step, desc=label, unit="step", disable=not progress)
     curves = CurveWriter(resume.curves, cfg.batch_size, first_step=step)
+    pass_start = loader.generator.get_state()
     while step < total:
         pass_start = loader.generator.get_state()  # with into_pass, enough to draw this pass again
         batches = iter(loader)
@@ -324,7 +372,8 @@ def fit(
                 curves.flush()
                 seconds = earlier_seconds + time.perf_counter() - started
                 resume.save(training_state(policy, pass_start, into_pass, step, losses, seconds))
-        into_pass = 0
+        if step < total:  # the pass ran out; at the last step, where it stopped is the end state's
+            into_pass = 0
     bar.close()
     curves.close()
     seconds = earlier_seconds + time.perf_counter() - started
@@ -338,7 +387,7 @@ def fit(
     }
     if saved is not None:
         fitted["resumed_at_step"] = int(saved["step"])
-    return fitted
+    return fitted, training_state(policy, pass_start, into_pass, step, losses, seconds)
 
 
 def training_state(
@@ -514,8 +563,10 @@ def train(
     overrides: dict[str, Any] | None = None,
     threads: int = 1,
     progress: bool = True,
+    continuation: Continuation | None = None,
 ) -> Checkpoint:
-    """Train π0 of ``family_name`` with ``preset`` on ``datasets`` (or find it trained already)."""
+    """Train π0 of ``family_name`` with ``preset`` on ``datasets`` (or find it trained already); with
+    ``continuation``, go on from a shorter run's end instead of step 0 (:mod:`vantage.continuation`)."""
     family = get_family(family_name)
     config = family.config(preset, overrides)
     paths = [Path(p) for p in datasets]
@@ -531,6 +582,8 @@ def train(
         "base": None,
         "spec": spec.as_dict(),  # what the policy reads: a checkpoint made on other inputs is not this one
     }
+    if continuation is not None and continuation.key_part:  # not this run from step 0: another key
+        payload["continued_from"] = continuation.key_part
     key = run_key(payload)
     if found := existing_checkpoint(Path(out), key):
         return found
@@ -539,7 +592,10 @@ def train(
         policy = family.policy_class(config, spec, resolve_device(device))
         with resumable(Path(out), key) as resume:
             label = f"train {family.name}"
-            fitted = fit(policy, paths, config.steps, config.epochs, seed, progress, label, resume=resume)
+            start = continuation.start if continuation is not None else None
+            fitted, end = fit(
+                policy, paths, config.steps, config.epochs, seed, progress, label, resume=resume, start=start
+            )
             meta = {
                 "family": family.name,
                 "preset": preset,
@@ -551,5 +607,9 @@ def train(
                 "key": key,
                 **fitted,
             }
-            checkpoint = write_checkpoint(Path(out), policy, meta, with_optimizer=True, curves=resume.curves)
+            if continuation is not None:
+                meta["continued_from"] = continuation.record
+            checkpoint = write_checkpoint(
+                Path(out), policy, meta, with_optimizer=True, curves=resume.curves, end_state=end
+            )
         return checkpoint

@@ -12,7 +12,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train = subparsers.add_parser("train", help="train a base policy π0")
     train.add_argument(
         "--policy",
-        required=True,
         help=f"family: {', '.join(BUILT_IN_FAMILIES)}, or a plugin's (an installed package's entry point)",
     )
     train.add_argument("--preset", default="cpu", help="cpu (minutes on a CPU) or paper (published settings)")
@@ -23,6 +22,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--steps", type=int, help="gradient steps instead of epochs")
     train.add_argument("--device", default="auto", help="cpu, cuda or auto")
     train.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 is fastest on a shared CPU)")
+    train.add_argument(
+        "--continue-from",
+        metavar="CHECKPOINT",
+        help="a finished π0 to train on to --epochs/--steps in all (its family, preset, seed and data)",
+    )
     train.set_defaults(func=run_train)
 
     tune = subparsers.add_parser("finetune", help="fine-tune from π0 (never from a fine-tune)")
@@ -55,8 +59,26 @@ def _report(verb: str, checkpoint) -> None:
 
 
 def run_train(args: argparse.Namespace) -> int:
+    from vantage.continuation import train_longer
+    from vantage.errors import VantageError
     from vantage.training import train
 
+    if args.continue_from:
+        if args.policy or args.seed:
+            raise VantageError("--continue-from: the family and seed are its checkpoint's: drop --policy and --seed")
+        longer = train_longer(
+            args.continue_from,
+            args.dataset,
+            args.out,
+            epochs=args.epochs,
+            steps=args.steps,
+            device=args.device,
+            threads=args.threads,
+        )
+        _report("trained on", longer)
+        return 0
+    if not args.policy:
+        raise VantageError("--policy: name the family to train (or --continue-from a finished π0)")
     overrides = {k: v for k, v in (("epochs", args.epochs), ("steps", args.steps)) if v is not None}
     checkpoint = train(
         args.policy,

@@ -1,0 +1,144 @@
+"""Train a finished π0 for longer: go on from its last step instead of training again from step 0.
+
+π0 trains at its config's constant rate, and nothing in a pass depends on how many passes follow, so
+the first ``S`` steps of a longer run are the ``S`` steps of the shorter one. A π0 checkpoint keeps
+its end state (``end_state.pt``: the random streams, the loader's place in its pass, the losses)
+beside its weights and optimizer state, and a longer run started from it is the very run trained
+from step 0: the same weights, the same key.
+
+A checkpoint written before checkpoints kept their end state still holds the weights and Adam's
+moments. The loader's place is drawn again (the generator replayed through the passes it drew, no
+data loaded); the global random streams (dropout, a VAE's noise) cannot be, so they are seeded from
+the seed and the step. That run is statistically the longer run, not the same one, and has a key of
+its own (``continued_from`` in its metadata says which, and ``exact``).
+
+    vantage train --continue-from runs/pi0 --epochs 30 --dataset D0.hdf5 --out runs/pi0-30
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch.utils.data import DataLoader
+
+from vantage.errors import VantageError
+from vantage.policies.base import Policy
+from vantage.training import (
+    END_STATE,
+    OPTIMIZER,
+    WEIGHTS,
+    Checkpoint,
+    Continuation,
+    checkpoint_intact,
+    datasets_record,
+    random_streams,
+    read_checkpoint,
+    seed_everything,
+    skip_batches,
+    train,
+)
+
+
+def train_longer(
+    shorter: str | os.PathLike[str],
+    datasets: Sequence[str | os.PathLike[str]],
+    out: str | os.PathLike[str],
+    *,
+    epochs: int | None = None,
+    steps: int | None = None,
+    device: str = "cpu",
+    threads: int = 1,
+    progress: bool = True,
+) -> Checkpoint:
+    """π0 ``shorter`` trained on to ``epochs`` (or ``steps``) in all, into ``out``; every other setting is
+    ``shorter``'s own, and ``datasets`` must be the files it was trained on."""
+    base = read_checkpoint(shorter)
+    meta = base.meta
+    if meta.get("base") is not None:
+        raise VantageError(f"{shorter}: a fine-tune: only a π0 can be trained longer")
+    if not checkpoint_intact(base.path):
+        raise VantageError(f"{shorter}: its files do not match their recorded digests: retrain it")
+    if epochs is None and steps is None:
+        raise VantageError("--continue-from: say how long the longer run is (--epochs or --steps)")
+    if [r["sha256"] for r in datasets_record([Path(p) for p in datasets])] != [r["sha256"] for r in meta["datasets"]]:
+        names = ", ".join(r["name"] for r in meta["datasets"])
+        raise VantageError(f"{shorter}: trained on other data ({names}): pass the same --dataset files")
+    config = {**meta["config"], "steps": steps}
+    if epochs is not None:
+        config["epochs"] = epochs
+    exact = "end_state_sha256" in meta
+    record = {"path": str(base.path), "key": base.key, "steps": meta["steps"], "exact": exact}
+
+    def start(policy: Policy, loader: DataLoader) -> dict[str, Any]:
+        return saved_end(base) if exact else rebuilt_end(base, policy, loader)
+
+    continuation = Continuation(start=start, key_part=None if exact else base.key, record=record)
+    return train(
+        meta["family"],
+        meta["preset"],
+        datasets,
+        out,
+        seed=meta["seed"],
+        device=device,
+        overrides=config,
+        threads=threads,
+        progress=progress,
+        continuation=continuation,
+    )
+
+
+def saved_end(base: Checkpoint) -> dict[str, Any]:
+    """The training state a π0 stood in at its last step, from its three files."""
+    state = _load(base.path / END_STATE)
+    state["policy"] = _load(base.path / WEIGHTS)
+    state["training"] = {**state["training"], "optimizers": _load(base.path / OPTIMIZER)}
+    return state
+
+
+def rebuilt_end(base: Checkpoint, policy: Policy, loader: DataLoader) -> dict[str, Any]:
+    """The training state of a π0 that kept no end state: its weights and optimizers, the loader's
+    place drawn again, and random streams seeded from the seed and the step (not the run's own)."""
+    needs = set(policy.training_state()) - {"optimizers"}
+    if needs:
+        raise VantageError(
+            f"{base.path}: written before checkpoints kept their end state, and a {base.meta['family']} run "
+            f"needs its {', '.join(sorted(needs))} too to go on: train it again"
+        )
+    steps = int(base.meta["steps"])
+    pass_start, into_pass = loader_place(loader, steps)
+    seed_everything(int(base.meta["seed"]) + steps)
+    return {
+        "step": steps,
+        "losses": [],
+        "seconds": float(base.meta["train_seconds"]),
+        "policy": _load(base.path / WEIGHTS),
+        "training": {"optimizers": _load(base.path / OPTIMIZER)},
+        "loader": pass_start,
+        "into_pass": into_pass,
+        "random": random_streams(),
+    }
+
+
+def loader_place(loader: DataLoader, steps: int) -> tuple[torch.Tensor, int]:
+    """(the loader's generator as the pass holding step ``steps`` began, batches of that pass trained),
+    as a run of ``steps`` steps from the loader's first pass leaves them (:func:`vantage.training.fit`).
+    Each earlier pass is drawn and run out as training runs it out, without loading a batch."""
+    done = 0
+    while True:
+        pass_start = loader.generator.get_state()
+        per_pass = len(loader)
+        if steps - done <= per_pass:
+            return pass_start, steps - done
+        batches = iter(loader)
+        skip_batches(batches, per_pass)
+        next(batches, None)  # the pass runs out: its sampler draws what it draws at its end
+        done += per_pass
+
+
+def _load(path: Path) -> Any:
+    # robomimic state dicts hold numpy arrays, which weights_only loading refuses
+    return torch.load(path, map_location="cpu", weights_only=False)
