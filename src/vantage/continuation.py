@@ -17,6 +17,7 @@ its own (``continued_from`` in its metadata says which, and ``exact``).
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -89,6 +90,33 @@ def train_longer(
         progress=progress,
         continuation=continuation,
     )
+
+
+def shorter_run(
+    folder: Path, family: str, preset: str, config: dict[str, Any], datasets: list[dict[str, str]], seed: int
+) -> Path | None:
+    """The longest finished π0 among ``folder``'s ``pi0-*`` checkpoints that is this run stopped
+    earlier: the same family, preset, seed, data and ``config`` (its JSON dump) but for its length,
+    fewer steps than this run trains, and its end state kept, so that going on from it gives this very
+    run. None if there is none."""
+    same = {k: v for k, v in config.items() if k not in ("epochs", "steps")}
+    found: tuple[int, Path] | None = None
+    for path in sorted(folder.glob("pi0-*")):
+        try:
+            meta = read_checkpoint(path).meta
+        except VantageError:
+            continue
+        theirs = {k: v for k, v in meta["config"].items() if k not in ("epochs", "steps")}
+        if (
+            "end_state_sha256" not in meta
+            or (meta["family"], meta.get("preset"), meta["seed"], meta["datasets"]) != (family, preset, seed, datasets)
+            or theirs != same
+        ):
+            continue
+        total = config["steps"] or config["epochs"] * math.ceil(meta["samples"] / config["batch_size"])
+        if meta["steps"] < total and (found is None or meta["steps"] > found[0]) and checkpoint_intact(path):
+            found = (meta["steps"], path)
+    return found[1] if found else None
 
 
 def saved_end(base: Checkpoint) -> dict[str, Any]:

@@ -291,6 +291,29 @@ def test_a_missing_picture_is_seen_by_the_browser(local_run, tmp_path) -> None:
     assert any("ERR_FILE_NOT_FOUND" in error and missing.name in error for error in report.errors)
 
 
+def test_a_config_asking_for_more_steps_trains_its_pi0_on_from_the_shorter_one(local_run, tmp_path) -> None:
+    """A finished π0 of fewer steps in the run folder is the longer run stopped earlier: π0's job goes on
+    from it, to the weights (and key) of the longer run trained from step 0; other settings start at 0."""
+    from vantage.pipeline.jobs import BaseJob
+    from vantage.training import read_checkpoint, train
+
+    out, _ = local_run
+    run = Path(shutil.copytree(out, tmp_path / "run"))
+    (shorter,) = sorted((run / "policies").glob("pi0-*"))
+    d0 = next(run.glob("data/*/view_0_0.hdf5"))
+    more = config_from_dict({**TINY, "policy": {**TINY["policy"], "steps": 7}})
+    longer = read_checkpoint(BaseJob(more, str(run), str(d0)).run())
+    assert longer.meta["continued_from"] == {
+        "path": str(shorter), "key": read_checkpoint(shorter).key, "steps": 4, "exact": True,
+    }  # fmt: skip
+    whole = train("bc", "cpu", [d0], tmp_path / "whole", overrides={"crop": None, "steps": 7}, progress=False)
+    assert longer.meta["weights_sha256"] == whole.meta["weights_sha256"] and longer.key == whole.key
+    other = config_from_dict(
+        {**TINY, "policy": {**TINY["policy"], "steps": 7, "overrides": {"crop": None, "feature_dim": 32}}}
+    )
+    assert "continued_from" not in read_checkpoint(BaseJob(other, str(run), str(d0)).run()).meta
+
+
 def test_a_given_checkpoint_is_checked_against_its_digest(local_run, tmp_path) -> None:
     """policy.checkpoint: a whole π0 is used as it is; one whose weights were edited is refused in one line."""
     from vantage.pipeline.jobs import BaseJob

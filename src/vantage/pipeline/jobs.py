@@ -156,7 +156,9 @@ class BaseJob:
 
     def run(self) -> str:
         """Train π0 (unless found whole) or check the configured checkpoint; its folder."""
-        from vantage.training import checkpoint_intact, read_checkpoint, train
+        from vantage.continuation import shorter_run, train_longer
+        from vantage.policies import get_family
+        from vantage.training import checkpoint_intact, datasets_record, read_checkpoint, train
 
         cfg, run = self.cfg, RunDir(self.run_dir)
         if cfg.policy.checkpoint:
@@ -179,10 +181,21 @@ class BaseJob:
             **({"epochs": p.epochs} if p.epochs else {}),
             **({"steps": p.steps} if p.steps else {}),
         }
+        config = get_family(p.family).config(p.preset, overrides)
+        record = datasets_record([Path(self.d0)])
+        shorter = shorter_run(
+            run.root / "policies", p.family, p.preset, config.model_dump(mode="json"), record, cfg.seed
+        )
         with timed_work(run, "train", key):
-            train(
-                p.family, p.preset, [self.d0], out, seed=cfg.seed, device=p.device, overrides=overrides, progress=False
-            )
+            if shorter is not None:  # the same run stopped earlier (a config asking for more epochs): go on from it
+                train_longer(
+                    shorter, [self.d0], out, epochs=config.epochs, steps=config.steps, device=p.device, progress=False
+                )
+            else:
+                train(
+                    p.family, p.preset, [self.d0], out, seed=cfg.seed, device=p.device, overrides=overrides,
+                    progress=False,
+                )  # fmt: skip
         return str(out)
 
 
