@@ -13,6 +13,10 @@ the seed and the step. That run is statistically the longer run, not the same on
 its own (``continued_from`` in its metadata says which, and ``exact``).
 
     vantage train --continue-from runs/pi0 --epochs 30 --dataset D0.hdf5 --out runs/pi0-30
+
+``vantage run`` does the same on its own when a config asks for more epochs than the run folder's
+π0 has (:func:`shorter_run`): only an exact continuation is taken there, so the result is the run
+the config describes.
 """
 
 from __future__ import annotations
