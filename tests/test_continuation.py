@@ -113,6 +113,7 @@ def test_cli_trains_a_pi0_longer(lift_default, tmp_path):
     ok = vantage("train", "--continue-from", str(short), "--steps", "6", "--dataset", str(lift_default),
                  "--out", str(tmp_path / "longer"))  # fmt: skip
     assert ok.returncode == 0 and ok.stdout.startswith("trained on"), ok.stderr
+    assert "going on from step 3 of 6, the end of the shorter run it goes on from" in ok.stderr
     assert read_checkpoint(tmp_path / "longer").meta["steps"] == 6
     bad = vantage("train", "--continue-from", str(short), "--policy", "bc", "--steps", "6", "--dataset",
                   str(lift_default), "--out", str(tmp_path / "z"))  # fmt: skip

@@ -335,9 +335,9 @@ def fit(
     loader = batch_loader(data, cfg.batch_size, seed, cfg.num_workers, weights=weights)
     optimizers = policy.optimizers()
     step, losses, earlier_seconds, into_pass = 0, [], 0.0, 0
-    saved = resume.load()
+    saved, origin = resume.load(), "saved by a run that stopped"
     if saved is None and start is not None:
-        saved = start(policy, loader)
+        saved, origin = start(policy, loader), "the end of the shorter run it goes on from"
         if saved["step"] >= total:
             raise VantageError(
                 f"the run to go on from trained {saved['step']} steps already and this one trains {total}: "
@@ -346,7 +346,7 @@ def fit(
     if saved is not None:
         step, losses, earlier_seconds, into_pass = restore_training(policy, loader, saved)
         if progress:
-            print(f"{label}: going on from step {step} of {total}, saved by a run that stopped", file=sys.stderr)
+            print(f"{label}: going on from step {step} of {total}, {origin}", file=sys.stderr)
     started = time.perf_counter()
     bar = tqdm(total=total, initial=step, desc=label, unit="step", disable=not progress)
     curves = CurveWriter(resume.curves, cfg.batch_size, first_step=step)
