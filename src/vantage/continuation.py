@@ -21,7 +21,6 @@ the config describes.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -44,6 +43,7 @@ from vantage.training import (
     read_checkpoint,
     seed_everything,
     skip_batches,
+    steps_in_all,
     train,
 )
 
@@ -117,7 +117,7 @@ def shorter_run(
             or theirs != same
         ):
             continue
-        total = config["steps"] or config["epochs"] * math.ceil(meta["samples"] / config["batch_size"])
+        total = steps_in_all(config["steps"], config["epochs"], meta["samples"], config["batch_size"])
         if meta["steps"] < total and (found is None or meta["steps"] > found[0]) and checkpoint_intact(path):
             found = (meta["steps"], path)
     return found[1] if found else None

@@ -301,6 +301,11 @@ def policy_dataset(policy: Policy, datasets: Sequence[Path], split: str = "train
     )
 
 
+def steps_in_all(steps: int | None, epochs: int, samples: int, batch_size: int) -> int:
+    """Gradient steps of a run: ``steps`` when given, else ``epochs`` passes of ``samples`` in batches."""
+    return steps if steps is not None else epochs * max(1, math.ceil(samples / batch_size))
+
+
 def fit(
     policy: Policy,
     datasets: Sequence[Path],
@@ -328,7 +333,7 @@ def fit(
     """
     cfg = policy.config
     data = policy_dataset(policy, datasets)
-    total = steps if steps is not None else epochs * max(1, math.ceil(len(data) / cfg.batch_size))
+    total = steps_in_all(steps, epochs, len(data), cfg.batch_size)
     weights = None
     if base_fraction is not None and isinstance(data, ConcatDataset):
         weights = sampling_weights([len(part) for part in data.datasets], base_fraction)
