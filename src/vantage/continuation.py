@@ -97,13 +97,14 @@ def train_longer(
 
 
 def shorter_run(
-    folder: Path, family: str, preset: str, config: dict[str, Any], datasets: list[dict[str, str]], seed: int
+    folder: Path, family: str, preset: str, config: dict[str, Any], datasets: Sequence[Path], seed: int
 ) -> Path | None:
     """The longest finished π0 among ``folder``'s ``pi0-*`` checkpoints that is this run stopped
     earlier: the same family, preset, seed, data and ``config`` (its JSON dump) but for its length,
     fewer steps than this run trains, and its end state kept, so that going on from it gives this very
-    run. None if there is none."""
+    run. None if there is none. ``datasets`` are hashed only once a checkpoint matches in all else."""
     same = {k: v for k, v in config.items() if k not in ("epochs", "steps")}
+    record: list[dict[str, str]] | None = None
     found: tuple[int, Path] | None = None
     for path in sorted(folder.glob("pi0-*")):
         try:
@@ -113,12 +114,15 @@ def shorter_run(
         theirs = {k: v for k, v in meta["config"].items() if k not in ("epochs", "steps")}
         if (
             "end_state_sha256" not in meta
-            or (meta["family"], meta.get("preset"), meta["seed"], meta["datasets"]) != (family, preset, seed, datasets)
+            or (meta["family"], meta.get("preset"), meta["seed"]) != (family, preset, seed)
             or theirs != same
         ):
             continue
         total = steps_in_all(config["steps"], config["epochs"], meta["samples"], config["batch_size"])
-        if meta["steps"] < total and (found is None or meta["steps"] > found[0]) and checkpoint_intact(path):
+        if meta["steps"] >= total or (found is not None and meta["steps"] <= found[0]):
+            continue
+        record = record if record is not None else datasets_record(list(datasets))
+        if meta["datasets"] == record and checkpoint_intact(path):
             found = (meta["steps"], path)
     return found[1] if found else None
 

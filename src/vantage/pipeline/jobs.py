@@ -158,7 +158,7 @@ class BaseJob:
         """Train π0 (unless found whole) or check the configured checkpoint; its folder."""
         from vantage.continuation import shorter_run, train_longer
         from vantage.policies import get_family
-        from vantage.training import checkpoint_intact, datasets_record, read_checkpoint, train
+        from vantage.training import checkpoint_intact, read_checkpoint, train
 
         cfg, run = self.cfg, RunDir(self.run_dir)
         if cfg.policy.checkpoint:
@@ -182,9 +182,8 @@ class BaseJob:
             **({"steps": p.steps} if p.steps else {}),
         }
         config = get_family(p.family).config(p.preset, overrides)
-        record = datasets_record([Path(self.d0)])
         shorter = shorter_run(
-            run.root / "policies", p.family, p.preset, config.model_dump(mode="json"), record, cfg.seed
+            run.root / "policies", p.family, p.preset, config.model_dump(mode="json"), [Path(self.d0)], cfg.seed
         )
         with timed_work(run, "train", key):
             if shorter is not None:  # the same run stopped earlier (a config asking for more epochs): go on from it
