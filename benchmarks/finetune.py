@@ -37,7 +37,7 @@ from typing import Any
 import yaml
 
 from _report import RESULTS, ROOT, machine, reproduce_command, update_section
-from policies import lift_default_dataset
+from policies import lift_default_dataset, lift_demos
 from vantage.data.render import render_dataset
 from vantage.errors import VantageError
 from vantage.evaluation import CheckpointPolicy, evaluate
@@ -241,6 +241,7 @@ def ceiling_run(args: argparse.Namespace) -> dict:
     already in the results file is not trained again (delete its entry to measure it anew)."""
     path = RESULTS / "finetune_ceiling.json"
     stored = json.loads(path.read_text()) if path.exists() else {"rollouts": args.rollouts, "views": {}}
+    lift_demos(DATA, 200)  # each view's data is drawn from D0's demonstrations
     for view in CEILING_ORDER:
         if view_name(view) in stored["views"]:
             continue

@@ -41,10 +41,16 @@ LIBRARY = {
 }
 
 
-def lift_default_dataset(folder: Path, episodes: int) -> Path:
+def lift_demos(folder: Path, episodes: int) -> Path:
+    """``episodes`` scripted Lift demonstrations of collection seed 0 (collected if missing)."""
     demos = folder / "demos.hdf5"
     if not demos.exists():
         collect_demos("Lift", episodes, 0, demos, workers=2, progress=False)
+    return demos
+
+
+def lift_default_dataset(folder: Path, episodes: int) -> Path:
+    demos = lift_demos(folder, episodes)
     # robosuite's meshes: every result recorded on this dataset was drawn so (the default profile is faces50)
     out = folder / "view_0_0.hdf5"
     return render_dataset(demos, Viewpoint(0, 0), out, profile="full", workers=2, progress=False).path
