@@ -30,7 +30,7 @@ import torch
 from torch.utils.data import DataLoader
 
 from vantage.errors import VantageError
-from vantage.policies.base import Policy
+from vantage.policies.base import Policy, PolicyConfig
 from vantage.training import (
     END_STATE,
     OPTIMIZER,
@@ -97,13 +97,15 @@ def train_longer(
 
 
 def shorter_run(
-    folder: Path, family: str, preset: str, config: dict[str, Any], datasets: Sequence[Path], seed: int
+    folder: Path, family: str, preset: str, config: PolicyConfig, datasets: Sequence[Path], seed: int
 ) -> Path | None:
     """The longest finished π0 among ``folder``'s ``pi0-*`` checkpoints that is this run stopped
-    earlier: the same family, preset, seed, data and ``config`` (its JSON dump) but for its length,
-    fewer steps than this run trains, and its end state kept, so that going on from it gives this very
-    run. None if there is none. ``datasets`` are hashed only once a checkpoint matches in all else."""
-    same = {k: v for k, v in config.items() if k not in ("epochs", "steps")}
+    earlier: the same family, preset, seed, data and ``config`` but for its length, fewer steps than
+    this run trains, and its end state kept, so that going on from it gives this very run. None if
+    there is none. A checkpoint's config is read back through ``config``'s class (a setting it predates
+    takes its default); ``datasets`` are hashed only once a checkpoint matches in all else."""
+    length = {"epochs", "steps"}
+    same = config.model_dump(exclude=length)
     record: list[dict[str, str]] | None = None
     found: tuple[int, Path] | None = None
     for path in sorted(folder.glob("pi0-*")):
@@ -111,14 +113,13 @@ def shorter_run(
             meta = read_checkpoint(path).meta
         except VantageError:
             continue
-        theirs = {k: v for k, v in meta["config"].items() if k not in ("epochs", "steps")}
         if (
             "end_state_sha256" not in meta
             or (meta["family"], meta.get("preset"), meta["seed"]) != (family, preset, seed)
-            or theirs != same
+            or type(config).model_validate(meta["config"]).model_dump(exclude=length) != same
         ):
             continue
-        total = steps_in_all(config["steps"], config["epochs"], meta["samples"], config["batch_size"])
+        total = steps_in_all(config.steps, config.epochs, meta["samples"], config.batch_size)
         if meta["steps"] >= total or (found is not None and meta["steps"] <= found[0]):
             continue
         record = record if record is not None else datasets_record(list(datasets))

@@ -29,7 +29,7 @@ from vantage.data.hdf5 import open_dataset, read_mask
 from vantage.errors import VantageError
 from vantage.execution import torch_threads
 from vantage.policies import get_family
-from vantage.policies.base import FinetuneSettings, Policy
+from vantage.policies.base import FinetuneSettings, Policy, key_values
 from vantage.policies.batches import batch_loader
 from vantage.training import (
     OPTIMIZER,
@@ -137,7 +137,7 @@ def finetune(
         raise VantageError("no dataset given: pass --dataset D0.hdf5 --dataset Dθ.hdf5")
     settings = get_family(meta0["family"]).finetune_settings(meta0.get("preset", ""), overrides)
     record = datasets_record(paths)
-    key = run_key({"base": base_ckpt.key, "datasets": record, "seed": seed, "settings": settings.model_dump()})
+    key = run_key({"base": base_ckpt.key, "datasets": record, "seed": seed, "settings": key_values(settings)})
     if found := existing_checkpoint(Path(out), key):
         return found
     with torch_threads(threads):  # the user's --threads for this run, restored after it
@@ -162,6 +162,7 @@ def finetune(
                 f"finetune {meta0['family']}",
                 learning_rate=learning_rate_schedule(settings, peak),
                 base_fraction=settings.base_fraction,
+                precision=settings.precision,
                 resume=resume,
             )
             after = mean_loss(policy, check_batches)

@@ -51,7 +51,7 @@ from vantage.fileio import (
     write_json,
 )
 from vantage.policies import get_family
-from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig
+from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig, Precision, key_values
 from vantage.policies.batches import batch_loader, spec_of_dataset, training_dataset
 
 META = "policy.json"
@@ -317,6 +317,7 @@ def fit(
     *,
     learning_rate: Callable[[int, int], float] | None = None,
     base_fraction: float | None = None,
+    precision: Precision | None = None,
     resume: ResumePoint,
     start: StartState | None = None,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -325,7 +326,8 @@ def fit(
 
     ``learning_rate(step, total)``, when given, is written into every optimizer before each step
     (a fine-tune's schedule; π0 trains at its config's rate). ``base_fraction`` draws that share
-    of every batch from the first dataset (D0) instead of sampling the union uniformly. The training
+    of every batch from the first dataset (D0) instead of sampling the union uniformly. Each step runs in
+    ``precision`` (default: the policy config's; :func:`step_precision`). The training
     curves go into ``resume``'s folder (:class:`CurveWriter`), the state is saved there at most every
     ``RESUME_EVERY_S`` seconds, and a run stopped earlier goes on from its last saved step. A run with
     nothing saved of its own starts from ``start(policy, loader)`` when given (a shorter run's end,
@@ -365,7 +367,8 @@ def fit(
         for batch in batches:
             if learning_rate is not None:
                 set_learning_rate(optimizers, learning_rate(step, total))
-            losses.append(policy.train_step(batch))
+            with step_precision(policy.device, precision or cfg.precision):
+                losses.append(policy.train_step(batch))
             bar.update(1)
             if len(losses) % 10 == 0:
                 bar.set_postfix(loss=f"{np.mean(losses[-10:]):.4f}")
@@ -393,6 +396,14 @@ def fit(
     if saved is not None:
         fitted["resumed_at_step"] = int(saved["step"])
     return fitted, training_state(policy, pass_start, into_pass, step, losses, seconds)
+
+
+def step_precision(device: torch.device, precision: Precision) -> torch.autocast:
+    """The context a training step runs in: bf16 is torch's automatic mixed precision (matrix products
+    and convolutions in bfloat16, reductions, losses, weights and optimizer state in float32); fp32 is
+    a no-op. Entered per step: autocast caches its bfloat16 copies of the weights until it exits, and
+    they go stale at the optimizer's step. No loss scaling is needed, as bfloat16 has float32's range."""
+    return torch.autocast(device.type, dtype=torch.bfloat16, enabled=precision == "bf16")
 
 
 def training_state(
@@ -581,7 +592,7 @@ def train(
     record = datasets_record(paths)
     payload = {
         "family": family.name,
-        "config": config.model_dump(),
+        "config": key_values(config),
         "datasets": record,
         "seed": seed,
         "base": None,

@@ -7,6 +7,9 @@ import sys
 
 from vantage.policies import BUILT_IN_FAMILIES
 
+PRECISIONS = ("fp32", "bf16")
+PRECISION_OPTION_HELP = "training arithmetic: fp32, or bf16 mixed precision (fast on CPUs with AMX or AVX-512 BF16)"
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     train = subparsers.add_parser("train", help="train a base policy π0")
@@ -20,6 +23,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--epochs", type=int, help="override the preset's epochs")
     train.add_argument("--steps", type=int, help="gradient steps instead of epochs")
+    train.add_argument("--precision", choices=PRECISIONS, help=PRECISION_OPTION_HELP + " (default: the preset's)")
     train.add_argument("--device", default="auto", help="cpu, cuda or auto")
     train.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 is fastest on a shared CPU)")
     train.add_argument(
@@ -42,6 +46,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tune.add_argument("--schedule", choices=("constant", "cosine"), help="learning rate after the warm-up")
     tune.add_argument("--base-fraction", type=float, help="share of each batch drawn from D0 (the first --dataset)")
     tune.add_argument("--optimizer-state", choices=("fresh", "base"), help="fresh Adam, or π0's saved moments")
+    tune.add_argument("--precision", choices=PRECISIONS, help=PRECISION_OPTION_HELP + " (default: π0's)")
     tune.add_argument("--device", default="auto", help="cpu, cuda or auto")
     tune.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     tune.set_defaults(func=run_finetune)
@@ -64,8 +69,11 @@ def run_train(args: argparse.Namespace) -> int:
     from vantage.training import train
 
     if args.continue_from:
-        if args.policy or args.seed:
-            raise VantageError("--continue-from: the family and seed are its checkpoint's: drop --policy and --seed")
+        if args.policy or args.seed or args.precision:
+            raise VantageError(
+                "--continue-from: the family, seed and precision are its checkpoint's: "
+                "drop --policy, --seed and --precision"
+            )
         longer = train_longer(
             args.continue_from,
             args.dataset,
@@ -79,7 +87,8 @@ def run_train(args: argparse.Namespace) -> int:
         return 0
     if not args.policy:
         raise VantageError("--policy: name the family to train (or --continue-from a finished π0)")
-    overrides = {k: v for k, v in (("epochs", args.epochs), ("steps", args.steps)) if v is not None}
+    given = (("epochs", args.epochs), ("steps", args.steps), ("precision", args.precision))
+    overrides = {k: v for k, v in given if v is not None}
     checkpoint = train(
         args.policy,
         args.preset,
@@ -94,7 +103,9 @@ def run_train(args: argparse.Namespace) -> int:
     return 0
 
 
-FINETUNE_OPTIONS = ("epochs", "steps", "learning_rate", "warmup_steps", "schedule", "base_fraction", "optimizer_state")
+FINETUNE_OPTIONS = (
+    "epochs", "steps", "learning_rate", "warmup_steps", "schedule", "base_fraction", "optimizer_state", "precision"
+)  # fmt: skip
 
 
 def run_finetune(args: argparse.Namespace) -> int:

@@ -19,7 +19,7 @@ from vantage.errors import VantageError, validation_message
 from vantage.execution import ExecutionConfig
 from vantage.fileio import json_digest
 from vantage.optim.strategies import PRESETS, StrategyConfig, preset_config, strategy_class
-from vantage.policies.base import FinetuneSettings
+from vantage.policies.base import FinetuneSettings, Precision
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, RenderProfileName
 from vantage.sim.tasks import TASKS
 from vantage.viewpoints import Viewpoint, resolve_view_set
@@ -89,6 +89,7 @@ class FinetuneSection(_Locked):
     steps: int | None = Field(None, ge=1, description="gradient steps instead of epochs")
     base_fraction: float | None = Field(None, ge=0, le=1, description="share of each batch from D0")
     optimizer_state: Literal["fresh", "base"] | None = Field(None, description="fresh, or π0's Adam moments")
+    precision: Precision | None = Field(None, description="fp32 or bf16 (mixed precision; default: π0's)")
 
     def overrides(self) -> dict[str, Any]:
         """The keys set here, as overrides of the preset's fine-tune settings."""

@@ -18,6 +18,7 @@ from vantage.errors import VantageError
 from vantage.fileio import file_digest, read_sealed_json, seal, verified, write_sealed_json
 from vantage.pipeline.artifacts import Camera, RunDir, camera_spec, content_key, sorted_views, timed_work
 from vantage.pipeline.config import RunConfig
+from vantage.policies.base import key_values
 from vantage.sim.meshes import ROBOSUITE_PROFILE
 from vantage.spool import spooled
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
@@ -54,7 +55,7 @@ def base_key(cfg: RunConfig) -> str:
 def finetune_key(cfg: RunConfig, views: list[Viewpoint]) -> str:
     """Key of the fine-tune of π0 on D0 ∪ D(``views``): π0's key, the views, the fine-tune settings, the seed."""
     views = sorted_views(views)
-    settings = cfg.finetune_settings().model_dump(mode="json")
+    settings = key_values(cfg.finetune_settings())
     subset = [] if cfg.demos.per_view is None else [{"demos_per_view": cfg.demos.per_view}]  # old keys stay
     return content_key(base_key(cfg), [v.as_list() for v in views], settings, cfg.seed, *subset)
 
@@ -182,9 +183,7 @@ class BaseJob:
             **({"steps": p.steps} if p.steps else {}),
         }
         config = get_family(p.family).config(p.preset, overrides)
-        shorter = shorter_run(
-            run.root / "policies", p.family, p.preset, config.model_dump(mode="json"), [Path(self.d0)], cfg.seed
-        )
+        shorter = shorter_run(run.root / "policies", p.family, p.preset, config, [Path(self.d0)], cfg.seed)
         with timed_work(run, "train", key):
             if shorter is not None:  # the same run stopped earlier (a config asking for more epochs): go on from it
                 train_longer(

@@ -51,6 +51,7 @@ from vantage.pipeline.run_results import (
     StrategyResult,
     WorkCount,
 )
+from vantage.policies.base import key_values
 from vantage.sim.tasks import get_task
 from vantage.study import RigConfig, Study, StudyConfig, Trial
 from vantage.viewpoints import DEFAULT_VIEW, REFERENCE_PATHS, Viewpoint
@@ -190,7 +191,7 @@ def _open_study(run: RunDir, cfg: RunConfig, entry: StrategyEntry) -> Study:
     ev = cfg.evaluation
     objective = ([v.as_list() for v in ev.objective_views()], ev.rollouts, ev.seed, ev.horizon)
     searched = optimizer.model_dump(mode="json", exclude={"selection"})  # the final choice does not change a search
-    key = content_key(searched, base_key(cfg), objective, cfg.finetune.model_dump(),
+    key = content_key(searched, base_key(cfg), objective, key_values(cfg.finetune),
                       *protocols.key_parts("evaluation"))  # fmt: skip
     path = run.study(entry.name, key)
     if path.exists():

@@ -84,6 +84,25 @@ class ObsSpec:
         )
 
 
+Precision = Literal["fp32", "bf16"]
+PRECISION_HELP = (
+    "arithmetic of the training steps: fp32, or bf16 (mixed precision: weights, optimizer state and "
+    "losses stay fp32; matrix products and convolutions run in bfloat16 under torch.autocast)"
+)
+#: settings added after content keys were in use: each enters a key only when set away from its default,
+#: so everything trained or fine-tuned before it (a shipped π0 included) keeps its key
+KEYED_WHEN_SET = frozenset({"precision"})
+
+
+def key_values(model: BaseModel) -> dict[str, Any]:
+    """``model``'s values as they enter a content key (``KEYED_WHEN_SET`` left out at their default)."""
+    values = model.model_dump(mode="json")
+    for name in KEYED_WHEN_SET & values.keys():
+        if values[name] == type(model).model_fields[name].default:
+            del values[name]
+    return values
+
+
 class PolicyConfig(BaseModel):
     """Settings every family has; families subclass it. Unknown keys are errors (locked config)."""
 
@@ -96,6 +115,7 @@ class PolicyConfig(BaseModel):
     frame_stack: int = Field(1, ge=1, description="observations per sample (history)")
     seq_length: int = Field(1, ge=1, description="actions per sample (chunk / prediction horizon)")
     num_workers: int = Field(0, ge=0, description="DataLoader worker processes")
+    precision: Precision = Field("fp32", description=PRECISION_HELP)
 
 
 class FinetuneSettings(BaseModel):
@@ -121,6 +141,7 @@ class FinetuneSettings(BaseModel):
     optimizer_state: Literal["fresh", "base"] = Field(
         "fresh", description="fresh optimizer, or start from π0's saved moments (Adam's m and v)"
     )
+    precision: Precision | None = Field(None, description="the fine-tune's (default: π0's); " + PRECISION_HELP)
 
     def describe(self) -> str:
         """A short human summary, e.g. ``lr 0.001, warm-up 100, cosine, 3 epochs``."""
@@ -133,6 +154,8 @@ class FinetuneSettings(BaseModel):
             parts.append(f"D0 share {self.base_fraction:g}")
         if self.optimizer_state == "base":
             parts.append("π0's optimizer state")
+        if self.precision is not None:
+            parts.append(self.precision)
         return ", ".join(parts)
 
 
