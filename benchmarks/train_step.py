@@ -18,23 +18,47 @@ import torch
 
 from _report import ROOT, machine, publish
 from vantage.policies import get_family
+from vantage.policies.base import Precision
 from vantage.policies.batches import batch_loader, infinite_batches, spec_of_dataset, training_dataset
+from vantage.training import step_precision
 
 FORMATS = {"NCHW": torch.contiguous_format, "channels-last": torch.channels_last}
 
 
-def timed_steps(family: str, preset: str, path: str, batches: list, memory_format: torch.memory_format) -> tuple:
-    """Seconds per training step (after two warm-up steps) and the last step's loss, from seed 0."""
+def fixed_batches(family: str, preset: str, path: str, count: int) -> list:
+    """The first ``count`` training batches of ``family``'s ``preset`` on ``path`` (loader seed 0)."""
+    cfg = get_family(family).config(preset, None)
+    data = training_dataset([path], spec_of_dataset(path), frame_stack=cfg.frame_stack, seq_length=cfg.seq_length)
+    stream = infinite_batches(batch_loader(data, cfg.batch_size, 0))
+    return [next(stream) for _ in range(count)]
+
+
+def timed_steps(
+    family: str,
+    preset: str,
+    path: str,
+    batches: list,
+    memory_format: torch.memory_format | None = None,
+    precision: Precision = "fp32",
+) -> tuple:
+    """Seconds per training step (after two warm-up steps) and the last step's loss, from seed 0; the
+    steps run as training runs them (``step_precision``), the convolutions in ``memory_format`` if given."""
     fam = get_family(family)
     cfg = fam.config(preset, None)
     torch.manual_seed(0)
     policy = fam.policy_class(cfg, spec_of_dataset(path), "cpu")
-    policy.algo.nets.to(memory_format=memory_format)
+    if memory_format is not None:
+        policy.algo.nets.to(memory_format=memory_format)
+
+    def step(batch):
+        with step_precision(policy.device, precision):
+            return policy.train_step(batch)
+
     for batch in batches[:2]:
-        policy.train_step(batch)
+        step(batch)
     started = time.perf_counter()
     for batch in batches[2:]:
-        loss = policy.train_step(batch)
+        loss = step(batch)
     return (time.perf_counter() - started) / (len(batches) - 2), loss
 
 
@@ -67,12 +91,8 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     path = str(ROOT / args.dataset)
-    fam = get_family(args.family)
-    cfg = fam.config(args.preset, None)
-    spec = spec_of_dataset(path)
-    data = training_dataset([path], spec, frame_stack=cfg.frame_stack, seq_length=cfg.seq_length)
-    stream = infinite_batches(batch_loader(data, cfg.batch_size, 0))
-    batches = [next(stream) for _ in range(args.steps + 2)]
+    cfg = get_family(args.family).config(args.preset, None)
+    batches = fixed_batches(args.family, args.preset, path, args.steps + 2)
     runs: dict[str, list[tuple[float, float]]] = {name: [] for name in FORMATS}
     for _ in range(args.repeats):
         for name, memory_format in FORMATS.items():
