@@ -174,6 +174,10 @@ def test_finetune_keys_override_the_presets_settings_and_name_the_finetune() -> 
     assert "unknown key 'finetune.lr'" in _error({"finetune": {"lr": 1e-4}})
     assert "finetune.schedule" in _error({"finetune": {"schedule": "linear"}})
     assert "finetune.base_fraction" in _error({"finetune": {"base_fraction": 1.5}})
+    bf16 = config_from_dict({"finetune": {"precision": "bf16"}})
+    assert bf16.finetune_settings().precision == "bf16" and finetune_key(bf16, views) != finetune_key(plain, views)
+    assert "finetune.precision" in _error({"finetune": {"precision": "fp16"}})
+    assert "precision" in _error({"policy": {"family": "bc", "overrides": {"precision": "half"}}})
 
 
 def test_a_given_checkpoints_keys_follow_the_runs_data(tmp_path) -> None:
