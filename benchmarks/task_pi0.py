@@ -82,15 +82,16 @@ def task_pi0(
     label: str | None,
     acting: dict,
     continue_from: Path | None = None,
+    threads: int = 1,
 ) -> dict:
     d0, data_facts = default_view_dataset(task, episodes)
     out = policy_folder(task, family, label)
     if continue_from is not None:
         checkpoint = train_longer(
-            continue_from, [d0], out, epochs=overrides.get("epochs"), steps=overrides.get("steps")
+            continue_from, [d0], out, epochs=overrides.get("epochs"), steps=overrides.get("steps"), threads=threads
         )
     else:
-        checkpoint = train(family, "cpu", [d0], out, overrides=overrides, seed=0)
+        checkpoint = train(family, "cpu", [d0], out, overrides=overrides, seed=0, threads=threads)
     meta = checkpoint.meta
     started = time.perf_counter()
     how = tuple(sorted(acting.items()))
@@ -166,6 +167,7 @@ def main() -> None:
     parser.add_argument(
         "--continue-from", type=Path, metavar="FOLDER", help="a finished π0 to train on to --set epochs=N"
     )
+    parser.add_argument("--threads", type=int, default=1, help="torch threads of the training (not part of its key)")
     args = parser.parse_args()
     overrides = preset_change(args)
     if args.continue_from and set(overrides) - {"epochs", "steps"}:
@@ -178,8 +180,9 @@ def main() -> None:
     except VantageError as exc:
         raise SystemExit(f"error: {exc}") from None
     measured = task_pi0(
-        args.task, args.family, args.episodes, args.rollouts, overrides, args.label, acting, args.continue_from
-    )
+        args.task, args.family, args.episodes, args.rollouts, overrides, args.label, acting, args.continue_from,
+        args.threads,
+    )  # fmt: skip
     measured["command"] = " ".join(
         [".venv/bin/python benchmarks/task_pi0.py", f"--task {args.task}", f"--family {args.family}"]
         + [f"--episodes {args.episodes}", f"--rollouts {args.rollouts}"]
