@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import get_args
 
 from vantage.policies import BUILT_IN_FAMILIES
+from vantage.policies.base import Precision
 
-PRECISIONS = ("fp32", "bf16")
+PRECISIONS = get_args(Precision)
 PRECISION_OPTION_HELP = "training arithmetic: fp32, or bf16 mixed precision (fast on CPUs with AMX or AVX-512 BF16)"
 
 
