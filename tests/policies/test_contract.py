@@ -23,7 +23,7 @@ from vantage.finetuning import finetune
 from vantage.policies import family_names, get_family
 from vantage.policies.base import Policy
 from vantage.policies.batches import batch_loader, spec_of_dataset
-from vantage.training import load_policy, policy_dataset, train
+from vantage.training import load_policy, policy_dataset, step_precision, train
 from vantage.viewpoints import DEFAULT_VIEW
 
 #: gradient steps of the memorization check (the tiny presets fit three demos in this many)
@@ -60,6 +60,15 @@ def actions_of(policy: Policy, observations: list[dict[str, np.ndarray]], seed: 
     return [policy.act(obs) for obs in observations]
 
 
+def tensors_in(state) -> list[torch.Tensor]:
+    """Every tensor of a (nested) state dict."""
+    if isinstance(state, torch.Tensor):
+        return [state]
+    if isinstance(state, dict):
+        return [t for value in state.values() for t in tensors_in(value)]
+    return []
+
+
 @pytest.fixture(scope="module")
 def spec(lift_default):
     return spec_of_dataset(lift_default)
@@ -92,6 +101,21 @@ def test_training_lowers_the_loss_and_the_state_dict_round_trips(name, spec, lif
     for a, b in zip(actions_of(policy, observations), actions_of(twin, observations), strict=True):
         assert a.shape == (spec.action_dim,) and np.all(np.abs(a) <= 1)
         assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("name", family_names())
+def test_training_in_bf16_lowers_the_loss_and_keeps_full_precision_weights(name, spec, lift_default):
+    policy = build(name, "tiny", spec, precision="bf16")
+    batch = first_batch(policy, lift_default)
+    with step_precision(policy.device, policy.config.precision):
+        policy.train_step(batch)
+    before = policy.loss(batch)
+    for _ in range(30):
+        with step_precision(policy.device, policy.config.precision):
+            assert np.isfinite(policy.train_step(batch))
+    assert policy.loss(batch) < before
+    dtypes = {t.dtype for t in tensors_in(policy.state_dict()) if t.is_floating_point()}
+    assert torch.float32 in dtypes and dtypes <= {torch.float32, torch.float64}  # normalizer stats are float64
 
 
 @pytest.mark.parametrize("name", family_names())
