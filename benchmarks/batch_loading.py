@@ -19,13 +19,18 @@ import torch
 
 from _report import ROOT, machine, publish
 from vantage.policies import get_family
+from vantage.policies.base import Precision
 from vantage.policies.batches import batch_loader, spec_of_dataset, training_dataset
+from vantage.training import step_precision
 
 ARMS = {"whole window": True, "to the current step": False}
 
 
-def timed_loop(family: str, path: str, steps: int, future_images: bool) -> dict[str, float]:
-    """Seconds per step of loading + training (after two warm-up steps), split, and the last loss."""
+def timed_loop(
+    family: str, path: str, steps: int, future_images: bool, precision: Precision = "fp32"
+) -> dict[str, float]:
+    """Seconds per step of loading + training (after two warm-up steps), split, and the last loss; each
+    step runs as training runs it (``step_precision``)."""
     fam = get_family(family)
     cfg = fam.config("cpu", None)
     spec = spec_of_dataset(path)
@@ -34,14 +39,19 @@ def timed_loop(family: str, path: str, steps: int, future_images: bool) -> dict[
     data = training_dataset([path], spec, frame_stack=cfg.frame_stack, seq_length=cfg.seq_length,
                             future_images=future_images)  # fmt: skip
     batches = iter(batch_loader(data, cfg.batch_size, 0))
+
+    def step(batch):
+        with step_precision(policy.device, precision):
+            return policy.train_step(batch)
+
     for _ in range(2):
-        policy.train_step(next(batches))
+        step(next(batches))
     load = train = 0.0
     for _ in range(steps):
         started = time.perf_counter()
         batch = next(batches)
         loaded = time.perf_counter()
-        loss = policy.train_step(batch)
+        loss = step(batch)
         load, train = load + loaded - started, train + time.perf_counter() - loaded
     return {"load_s": load / steps, "train_s": train / steps, "step_s": (load + train) / steps, "last_loss": loss}
 

@@ -13,36 +13,16 @@ Whether bf16 learns as well is measured by training π0 with it (``capability.py
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 
 import torch
 
 from _report import ROOT, machine, publish
+from batch_loading import timed_loop
 from train_step import fixed_batches, timed_steps
 from vantage.policies import get_family
-from vantage.policies.batches import batch_loader, infinite_batches, spec_of_dataset, training_dataset
-from vantage.training import step_precision
 
 PRECISIONS = ("fp32", "bf16")
-
-
-def timed_training(family: str, path: str, precision: str, steps: int) -> float:
-    """Seconds per training step with its batch drawn from the loader inside the timing (decoding,
-    crops and collation included), as a training run spends them; from seed 0, after 2 warm-up steps."""
-    fam = get_family(family)
-    cfg = fam.config("cpu", None)
-    spec = spec_of_dataset(path)
-    data = training_dataset([path], spec, frame_stack=cfg.frame_stack, seq_length=cfg.seq_length)
-    stream = infinite_batches(batch_loader(data, cfg.batch_size, 0))
-    torch.manual_seed(0)
-    policy = fam.policy_class(cfg, spec, "cpu")
-    for i in range(steps + 2):
-        if i == 2:
-            started = time.perf_counter()
-        with step_precision(policy.device, precision):
-            policy.train_step(next(stream))
-    return (time.perf_counter() - started) / steps
 
 
 def cpu_flags() -> list[str]:
@@ -69,7 +49,7 @@ def markdown(result: dict, command: str) -> str:
 `{result["dataset"]}`, each family's `cpu` batch, {result["steps"]} timed steps after 2 warm-up steps, from
 seed 0 on the same batches; {result["repeats"]} alternating passes, best shown; one torch thread. CPU bfloat16
 features: {flags}. "With loading": the same, each batch drawn from the loader inside the timing (decoding,
-crops, collation), as a training run spends it.
+crops, collation; `batch_loading.py`'s loop), as a training run spends it.
 
 | family | precision | s / step | samples / s | vs fp32 | s / step with loading | vs fp32 | loss after the last step |
 |---|---|---:|---:|---:|---:|---:|---:|
@@ -90,14 +70,16 @@ def main() -> None:
     path = str(ROOT / args.dataset)
     families = {}
     for family in args.families.split(","):
-        batch_size = get_family(family).config("cpu", None).batch_size
+        fam = get_family(family)
+        batch_size = fam.config("cpu", None).batch_size
         batches = fixed_batches(family, "cpu", path, args.steps + 2)
         runs: dict[str, list[tuple[float, float]]] = {name: [] for name in PRECISIONS}
         loaded: dict[str, list[float]] = {name: [] for name in PRECISIONS}
         for _ in range(args.repeats):
             for name in PRECISIONS:
                 runs[name].append(timed_steps(family, "cpu", path, batches, precision=name))
-                loaded[name].append(timed_training(family, path, name, args.steps))
+                loop = timed_loop(family, path, args.steps, fam.policy_class.future_images, precision=name)
+                loaded[name].append(loop["step_s"])
         families[family] = {
             name: {"seconds_per_step": s, "samples_per_s": batch_size / s, "last_loss": loss,
                    "seconds_per_step_with_loading": min(loaded[name])}

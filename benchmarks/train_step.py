@@ -26,9 +26,12 @@ FORMATS = {"NCHW": torch.contiguous_format, "channels-last": torch.channels_last
 
 
 def fixed_batches(family: str, preset: str, path: str, count: int) -> list:
-    """The first ``count`` training batches of ``family``'s ``preset`` on ``path`` (loader seed 0)."""
-    cfg = get_family(family).config(preset, None)
-    data = training_dataset([path], spec_of_dataset(path), frame_stack=cfg.frame_stack, seq_length=cfg.seq_length)
+    """The first ``count`` training batches of ``family``'s ``preset`` on ``path`` (loader seed 0), holding
+    the frames a training run's batches hold."""
+    fam = get_family(family)
+    cfg = fam.config(preset, None)
+    data = training_dataset([path], spec_of_dataset(path), frame_stack=cfg.frame_stack, seq_length=cfg.seq_length,
+                            future_images=fam.policy_class.future_images)  # fmt: skip
     stream = infinite_batches(batch_loader(data, cfg.batch_size, 0))
     return [next(stream) for _ in range(count)]
 
