@@ -35,6 +35,20 @@ def test_kl_of_the_prior_is_zero():
     assert kl_standard_normal(torch.tensor([[1.0, 0.0]]), torch.zeros(1, 2)).item() == pytest.approx(0.5)
 
 
+def test_kl_is_computed_in_float32_from_bfloat16_inputs():
+    """A bf16 step's latent head returns bfloat16 μ and log σ²: near log σ² = 0 the KL is a small difference
+    of numbers near 1, which bfloat16 would round to noise (and below zero)."""
+    generator = torch.Generator().manual_seed(0)
+    mu = 0.01 * torch.randn(256, 32, generator=generator)
+    logvar = 0.02 * torch.randn(256, 32, generator=generator)
+    exact = kl_standard_normal(mu.double(), logvar.double())
+    from_bf16 = kl_standard_normal(mu.bfloat16(), logvar.bfloat16())
+    assert from_bf16.dtype == torch.float32
+    assert from_bf16.item() == pytest.approx(exact.item(), rel=0.05)
+    rounded = 0.5 * (mu.bfloat16().pow(2) + logvar.bfloat16().exp() - logvar.bfloat16() - 1).sum(-1).mean()
+    assert abs(rounded.item() - exact.item()) > 0.5 * exact.item()  # what the upcast prevents
+
+
 def test_save_and_reload_give_identical_actions(spec, make_batch, obs_sequence):
     policy = tiny_policy(spec)
     batch = make_batch(policy.config)

@@ -174,7 +174,12 @@ class ACTModel(nn.Module):
 
 
 def kl_standard_normal(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
-    """KL(N(μ, σ²) ‖ N(0, I)) = ½ Σ (μ² + σ² - log σ² - 1), summed over z, averaged over the batch."""
+    """KL(N(μ, σ²) ‖ N(0, I)) = ½ Σ (μ² + σ² - log σ² - 1), summed over z, averaged over the batch.
+
+    Always in float32: near log σ² = 0, σ² - log σ² - 1 ≈ (log σ²)²/2 is the difference of numbers near 1,
+    which bfloat16 (8 bits of mantissa, as a bf16 step's linear layers return it) rounds to noise, and
+    the KL goes negative (-0.009 at the end of a bf16 π0 trained before this)."""
+    mu, logvar = mu.float(), logvar.float()
     return 0.5 * (mu.pow(2) + logvar.exp() - logvar - 1).sum(-1).mean()
 
 
@@ -235,7 +240,7 @@ class ACTPolicy(Policy):
         target = self.model.actions.normalize(batch["actions"][:, : self.config.seq_length])
         pred, mu, logvar = self.model(obs, target, generator)
         assert mu is not None and logvar is not None
-        l1, kl = F.l1_loss(pred, target), kl_standard_normal(mu, logvar)
+        l1, kl = F.l1_loss(pred.float(), target), kl_standard_normal(mu, logvar)  # float32 under bf16 too
         self.loss_terms = {"l1": float(l1.detach()), "kl": float(kl.detach())}
         return l1 + self.config.kl_weight * kl
 

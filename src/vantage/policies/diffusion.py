@@ -288,7 +288,7 @@ class DiffusionPolicy(Policy):
             0, c.n_diffusion_steps_train, (actions.shape[0],), generator=generator, device=self.device
         )
         noisy = self.noise_scheduler.add_noise(actions, noise, steps)
-        return F.mse_loss(model.unet(noisy, steps, cond), noise)
+        return F.mse_loss(model.unet(noisy, steps, cond).float(), noise)  # float32 under bf16 too
 
     def train_step(self, batch: dict[str, Any]) -> float:
         batch = batch_to_device(batch, self.device)
