@@ -10,7 +10,10 @@ on NutAssemblySquare. For one task and family:
    the change) in ``runs/task_pi0/<task>_<family>[-<label>]``; with ``--continue-from FOLDER`` (a finished
    π0 of the same task and family) and ``--set epochs=N``, that π0 is trained on to N epochs instead
    (``vantage.continuation``: the same run as N epochs from step 0 where the π0 kept its end state);
-4. evaluated at the default view, 8 environments in lockstep.
+4. evaluated at the default view, 8 environments in lockstep; with ``--demo-starts N``, also from
+   the initial states of its first N training demonstrations (``success_from_demo_starts``): a π0
+   that fails its own scenes has not fitted its data (train longer or larger), one that only fails
+   new scenes does not generalise (more demonstrations).
 
 Every step is found again on a rerun (the demos and the render by file, π0 by key, the evaluation
 by file) and training goes on from its last saved pass, so a stopped command, started again, goes
@@ -36,10 +39,11 @@ from vantage.continuation import train_longer
 from vantage.data.collect import collect_demos
 from vantage.data.render import render_dataset
 from vantage.errors import VantageError
+from vantage.evaluation import success_from_demo_starts
 from vantage.fileio import write_json
 from vantage.policies import get_family
 from vantage.sim.tasks import get_task
-from vantage.training import acting_config, train
+from vantage.training import acting_config, load_policy, train
 from vantage.viewpoints import DEFAULT_VIEW
 
 WORK = ROOT / "runs" / "task_pi0"
@@ -83,6 +87,7 @@ def task_pi0(
     acting: dict,
     continue_from: Path | None = None,
     threads: int = 1,
+    demo_starts: int = 0,
 ) -> dict:
     d0, data_facts = default_view_dataset(task, episodes)
     out = policy_folder(task, family, label)
@@ -97,6 +102,11 @@ def task_pi0(
     how = tuple(sorted(acting.items()))
     at_default = success(checkpoint.path, [DEFAULT_VIEW], rollouts, WORK, task=task, envs=8, acting=how)
     rate = at_default["successes"] / at_default["trials"]
+    own_scenes = None
+    if demo_starts:
+        policy, _ = load_policy(checkpoint.path, acting=acting)
+        wins = success_from_demo_starts(policy, d0, task, DEFAULT_VIEW, limit=demo_starts)
+        own_scenes = {"successes": sum(wins), "trials": len(wins)}
     return {
         "task": task,
         "family": family,
@@ -114,6 +124,7 @@ def task_pi0(
         "data": data_facts,
         "evaluate_minutes_this_run": round((time.perf_counter() - started) / 60, 1),
         "default view": at_default,
+        "demo starts": own_scenes,
         "gate": GATES[task],
         "passes": rate >= GATES[task],
     }
@@ -133,9 +144,10 @@ def markdown(runs: dict[str, dict]) -> str:
         if r.get("acting"):
             change += ", acting with " + ", ".join(f"`{k}={v}`" for k, v in r["acting"].items())
         verdict = "meets the gate" if r["passes"] else "below the gate"
+        own = fmt(r["demo starts"]) if r.get("demo starts") else "—"
         rows.append(
             f"| {r['task']} | `{r['family']}` | {change} | {r['episodes']} ({r['samples']} samples) | {r['steps']} |"
-            f" {r['train_minutes']:.1f} | {fmt(r['default view'])} | ≥ {100 * r['gate']:.0f}%: {verdict} |"
+            f" {r['train_minutes']:.1f} | {fmt(r['default view'])} | {own} | ≥ {100 * r['gate']:.0f}%: {verdict} |"
         )
     return f"""## Policies: π0 for PickPlaceCan and NutAssemblySquare
 
@@ -143,10 +155,11 @@ Scripted demonstrations (collection seed 0) rendered at the default view (0, 0),
 profile `faces50`; π0 with the family's `cpu` preset (or the change shown), one torch thread on 2
 shared cores; evaluated at (0, 0) on evaluation seed 0 (never a demonstration's scene), horizon 400.
 Success with its 95% Wilson interval against the gate a task's π0 must meet before its Table 1 row
-is worth running.
+is worth running. "Own scenes": started from its first training demonstrations' initial states
+(`--demo-starts`, horizon twice the longest of them), the check of whether π0 fits its data at all.
 
-| task | family | preset | demos | steps | training minutes | at (0, 0) | gate |
-|---|---|---|---|---:|---:|---|---|
+| task | family | preset | demos | steps | training minutes | at (0, 0) | own scenes | gate |
+|---|---|---|---|---:|---:|---|---|---|
 {chr(10).join(rows)}
 
 Reproduce: `.venv/bin/python benchmarks/task_pi0.py --task TASK --family FAMILY [--set key=value --label "…"]
@@ -168,8 +181,13 @@ def main() -> None:
         "--continue-from", type=Path, metavar="FOLDER", help="a finished π0 to train on to --set epochs=N"
     )
     parser.add_argument("--threads", type=int, default=1, help="torch threads of the training (not part of its key)")
+    parser.add_argument(
+        "--demo-starts", type=int, default=0, metavar="N", help="also run π0 from its first N demonstrations' scenes"
+    )
     args = parser.parse_args()
     overrides = preset_change(args)
+    if args.demo_starts < 0:
+        raise SystemExit(f"error: --demo-starts {args.demo_starts}: give a count ≥ 0 of demonstrations")
     if args.continue_from and set(overrides) - {"epochs", "steps"}:
         raise SystemExit("--continue-from: only --set epochs=N or steps=N may change (the rest is the π0's own)")
     try:  # an unknown family, key or task is a one-line error before any work
@@ -181,7 +199,7 @@ def main() -> None:
         raise SystemExit(f"error: {exc}") from None
     measured = task_pi0(
         args.task, args.family, args.episodes, args.rollouts, overrides, args.label, acting, args.continue_from,
-        args.threads,
+        args.threads, args.demo_starts,
     )  # fmt: skip
     measured["command"] = " ".join(
         [".venv/bin/python benchmarks/task_pi0.py", f"--task {args.task}", f"--family {args.family}"]
@@ -190,6 +208,7 @@ def main() -> None:
         + ([f'--label "{args.label}"'] if args.label else [])
         + [f"--acting {pair}" for pair in args.acting]
         + ([f"--continue-from {args.continue_from}"] if args.continue_from else [])
+        + ([f"--demo-starts {args.demo_starts}"] if args.demo_starts else [])
     )
     # read again just before writing: another run may have merged its result meanwhile
     stored = json.loads(RESULT.read_text()) if RESULT.exists() else {"runs": {}}

@@ -137,6 +137,12 @@ def test_success_from_demo_starts_replays_each_demos_own_scene(lift_default):
     assert success_from_demo_starts(_Still(), lift_default, "Lift", Viewpoint(0, 0)) == [False] * 3
 
 
+def test_success_from_demo_starts_keeps_the_first_limit_demos(lift_default):
+    replay = _DemoReplay(lift_default)
+    assert success_from_demo_starts(replay, lift_default, "Lift", Viewpoint(0, 0), limit=2) == [True] * 2
+    assert replay.episode == 1  # the third demonstration's scene was never started
+
+
 def test_lockstep_environments_give_the_results_of_one_for_any_workers():
     """One against two workers (one environment each), and three environments in lockstep (slots refilled
     as rollouts of different lengths end) on two workers: the same successes and steps for every rollout."""

@@ -439,12 +439,20 @@ def evaluate(
 
 
 def success_from_demo_starts(
-    actor: Actor, dataset: str | os.PathLike[str], task_name: str, view: Viewpoint, *, horizon_factor: float = 2.0
+    actor: Actor,
+    dataset: str | os.PathLike[str],
+    task_name: str,
+    view: Viewpoint,
+    *,
+    horizon_factor: float = 2.0,
+    limit: int | None = None,
 ) -> list[bool]:
     """Does ``actor`` succeed from each demonstration's own initial state (``states[0]``)?
 
-    The check of a policy trained on those very demos (it should reproduce them): each episode runs
-    for ``horizon_factor`` × the longest demo's length, torch seeded with 0, from ``view``.
+    The check of a policy trained on those very demos (it should reproduce them; one that fails its
+    own scenes has not fitted its data, one that only fails new scenes does not generalise): each
+    episode runs for ``horizon_factor`` × the longest demo's length, torch seeded with 0, from
+    ``view``; ``limit`` keeps the first that many demonstrations.
     """
     import torch
 
@@ -452,7 +460,7 @@ def success_from_demo_starts(
     from vantage.sim.env import ViewpointEnv
 
     with open_dataset(dataset) as f:
-        names = demo_names(f)
+        names = demo_names(f)[:limit]
         starts = [np.asarray(f[f"data/{n}/states"][0]) for n in names]
         horizon = math.ceil(horizon_factor * max(len(f[f"data/{n}/actions"]) for n in names))
         size = next(int(v.shape[1]) for k, v in f[f"data/{names[0]}/obs"].items() if k.endswith("_image"))
