@@ -15,7 +15,7 @@ on NutAssemblySquare. For one task and family:
    that fails its own scenes has not fitted its data (train longer or larger), one that only fails
    new scenes does not generalise (more demonstrations).
 
-Every step is found again on a rerun (the demos and the render by file, π0 by key, the evaluation
+Every step is found again on a rerun (the demos and the render by file, π0 by key, the evaluations
 by file) and training goes on from its last saved pass, so a stopped command, started again, goes
 on where it stopped. Each result is merged into ``benchmarks/results/task_pi0.json`` and its
 BENCHMARKS.md table as soon as it is measured.
@@ -41,6 +41,7 @@ from vantage.data.render import render_dataset
 from vantage.errors import VantageError
 from vantage.evaluation import success_from_demo_starts
 from vantage.fileio import write_json
+from vantage.pipeline.artifacts import content_key
 from vantage.policies import get_family
 from vantage.sim.tasks import get_task
 from vantage.training import acting_config, load_policy, train
@@ -68,6 +69,19 @@ def default_view_dataset(task: str, episodes: int) -> tuple[Path, dict[str, Any]
         facts["render_minutes"] = round((time.perf_counter() - started) / 60, 1)
     facts["frames"] = rendered.frames
     return rendered.path, facts
+
+
+def success_from_own_scenes(policy: Path, d0: Path, task: str, count: int, acting: dict) -> dict[str, int]:
+    """π0 started from its first ``count`` training demonstrations' initial states; the result is a
+    file under the evaluations, found again on a rerun."""
+    key = json.loads((policy / "policy.json").read_text())["key"]
+    path = WORK / "evaluations" / f"{content_key(key, 'demo starts', count, sorted(acting.items()))}.json"
+    if not path.exists():
+        actor, _ = load_policy(policy, acting=acting)
+        wins = success_from_demo_starts(actor, d0, task, DEFAULT_VIEW, limit=count)
+        write_json(path, {"policy": key, "demo starts": count, "successes": sum(wins), "trials": len(wins)})
+    record = json.loads(path.read_text())
+    return {"successes": record["successes"], "trials": record["trials"]}
 
 
 def policy_folder(task: str, family: str, label: str | None) -> Path:
@@ -101,12 +115,9 @@ def task_pi0(
     started = time.perf_counter()
     how = tuple(sorted(acting.items()))
     at_default = success(checkpoint.path, [DEFAULT_VIEW], rollouts, WORK, task=task, envs=8, acting=how)
+    evaluate_minutes = round((time.perf_counter() - started) / 60, 1)
     rate = at_default["successes"] / at_default["trials"]
-    own_scenes = None
-    if demo_starts:
-        policy, _ = load_policy(checkpoint.path, acting=acting)
-        wins = success_from_demo_starts(policy, d0, task, DEFAULT_VIEW, limit=demo_starts)
-        own_scenes = {"successes": sum(wins), "trials": len(wins)}
+    own_scenes = success_from_own_scenes(checkpoint.path, d0, task, demo_starts, acting) if demo_starts else None
     return {
         "task": task,
         "family": family,
@@ -122,7 +133,7 @@ def task_pi0(
         "final_loss": meta["final_loss"],
         "continued_from": meta.get("continued_from"),
         "data": data_facts,
-        "evaluate_minutes_this_run": round((time.perf_counter() - started) / 60, 1),
+        "evaluate_minutes_this_run": evaluate_minutes,
         "default view": at_default,
         "demo starts": own_scenes,
         "gate": GATES[task],
