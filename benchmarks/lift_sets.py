@@ -8,13 +8,15 @@ budget (fine-tunes, views and demonstrations recorded, CPU minutes) into BENCHMA
 into benchmarks/results/lift_sets.json.
 
     .venv/bin/python benchmarks/lift_sets.py [--config configs/lift_cpu_sets.yaml] [--out runs/lift_cpu_table1]
+        [--only vr2,grid2,...]   # some strategies first; a later run without --only adds the rest by key
 """
 
 from __future__ import annotations
 
-from _report import RESULTS, machine, reproduce_command, update_section
+from _report import RESULTS, ROOT, machine, reproduce_command, update_section
 from table1 import compute_minutes, held_out, resume_run, run_parser, wall_note
 from vantage.fileio import write_json
+from vantage.pipeline.config import load_config
 from vantage.report import tables_markdown
 
 
@@ -37,6 +39,9 @@ def main() -> None:
     )
     selected = "; ".join(f"{s.name}: {[list(v) for v in s.best.views]}" for s in results.strategies if s.best)
     ev = results.evaluation
+    ran = {s.name for s in results.strategies}
+    left = [e.name for e in load_config(ROOT / args.config).entries() if e.name not in ran]
+    still = f" Still to run from the config (`--only` left them out): {', '.join(left)}." if left else ""
     per_view = f"its first {cfg.demos.per_view}" if cfg.demos.per_view else f"all {cfg.demos.episodes}"
     markdown = f"""## Lift at CPU scale: K views for one fine-tune (set strategies, VR-K, grid-K)
 
@@ -48,7 +53,7 @@ K-view fine-tune re-evaluated on {held_out(ev)}: "over Θ" = {len(ev.final_views
 {ev.final_rollouts} rollouts. Run {results.created} → {results.finished}; {wall_note(results)}.
 Work logged in the run folder, which the table run and the landscape share, summed over processes:
 {", ".join(f"{k} {v:.0f} min" for k, v in minutes.items())}; each strategy's own cost is its budget row
-below (a fine-tune two strategies share is counted in full for both).
+below (a fine-tune two strategies share is counted in full for both).{still}
 
 {tables_markdown(results)}
 

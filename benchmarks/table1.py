@@ -107,12 +107,32 @@ def run_parser(description: str, config: str, out: str | None = "runs/lift_cpu_t
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--config", default=config)
     parser.add_argument("--out", default=out, help="the run folder (default: runs/<the config's name>)")
+    parser.add_argument(
+        "--only",
+        help="run only these compare entries (comma-separated names); the others' finished work stays in the "
+        "folder, so a later run without --only adds them",
+    )
     return parser
+
+
+def only_entries(cfg: RunConfig, only: str | None) -> RunConfig:
+    """``cfg`` with only the compare entries named in ``only`` ("a,b"; all of them when None), in its order."""
+    if only is None:
+        return cfg
+    names = [name.strip() for name in only.split(",") if name.strip()]
+    if not cfg.compare:
+        raise SystemExit(f"--only: {cfg.name} has no compare list to choose from: drop --only")
+    known = [entry.name for entry in cfg.compare]
+    unknown = [name for name in names if name not in known]
+    if unknown or not names:
+        missing = ", ".join(unknown) or "(none)"
+        raise SystemExit(f"--only: no compare entry named {missing}: choose from {', '.join(known)}")
+    return cfg.model_copy(update={"compare": [entry for entry in cfg.compare if entry.name in names]})
 
 
 def resume_run(args: argparse.Namespace) -> tuple[RunConfig, RunDir, RunResults, float]:
     """Run or resume ``args.config`` in ``args.out``: its config, folder, results and this sitting's minutes."""
-    cfg = load_config(ROOT / args.config)
+    cfg = only_entries(load_config(ROOT / args.config), getattr(args, "only", None))
     if args.out is None:
         args.out = f"runs/{cfg.name}"
     run = RunDir(ROOT / args.out)

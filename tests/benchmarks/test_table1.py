@@ -6,10 +6,13 @@ import json
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from table1 import PAPER_TABLE1, measured_cell, paper_table, summary_markdown  # noqa: E402
+from table1 import PAPER_TABLE1, measured_cell, only_entries, paper_table, summary_markdown  # noqa: E402
+from vantage.pipeline.config import load_config  # noqa: E402
 
 LIFT = json.loads((ROOT / "benchmarks" / "results" / "lift_table1.json").read_text())
 
@@ -40,3 +43,15 @@ def test_the_summary_sets_each_stored_task_beside_the_papers_row_and_names_the_r
     assert measured_cell(LIFT["tables"]["table1"], "over Θ", "vantage") in lift_rows[1]
     assert "Not run yet: PickPlaceCan, NutAssemblySquare." in text
     assert "Not run yet" not in summary_markdown({task: LIFT for task in PAPER_TABLE1})
+
+
+def test_only_keeps_the_named_compare_entries_in_the_configs_order_and_refuses_an_unknown_name():
+    cfg = load_config(ROOT / "configs" / "lift_cpu_sets.yaml")
+    assert only_entries(cfg, None) is cfg
+    kept = only_entries(cfg, "grid4, vr2")
+    assert [e.name for e in kept.entries()] == ["vr2", "grid4"]
+    assert kept.study == cfg.study and kept.demos == cfg.demos  # the same jobs, so the same keys
+    with pytest.raises(SystemExit, match="no compare entry named vr3: choose from vr2, grid2"):
+        only_entries(cfg, "vr2,vr3")
+    with pytest.raises(SystemExit, match="has no compare list"):
+        only_entries(load_config(ROOT / "configs" / "quickstart.yaml"), "vr2")
