@@ -83,6 +83,10 @@ def write_pid_and_sleep(path: str) -> None:
     time.sleep(60)
 
 
+def write_pid_in_state_and_sleep(_state: object, path: str) -> None:
+    write_pid_and_sleep(path)
+
+
 def write_pid_sleep_then_mark_done(path: str) -> None:
     if not path:
         return
@@ -207,6 +211,32 @@ def test_local_interrupt_in_the_callers_loop_stops_running_jobs_on_exit(tmp_path
     assert not Path(f"{pid_file}.done").exists(), "the executor waited for the running job to finish"
     pid = int(pid_file.read_text())
     wait_for(lambda: process_gone(pid), f"worker {pid} to be killed")
+
+
+ORPHAN_PARENTS = {
+    "executor": "list(LocalExecutor(workers=2).run(write_pid_and_sleep, pids))",
+    "map_ordered": "map_ordered(write_pid_in_state_and_sleep, pids, dict, workers=2, progress=False)",
+}
+
+
+@pytest.mark.parametrize("parent", sorted(ORPHAN_PARENTS))
+def test_workers_end_when_their_parent_is_killed(parent: str, tmp_path: Path) -> None:
+    """A run killed with SIGKILL runs no clean-up: its workers must not go on with jobs nobody waits for."""
+    pid_files = [str(tmp_path / f"pid{i}") for i in range(2)]
+    script = (
+        f"import sys; sys.path.insert(0, {str(TESTS_DIR)!r})\n"
+        "from vantage.execution import LocalExecutor, map_ordered\n"
+        "from test_execution import write_pid_and_sleep, write_pid_in_state_and_sleep\n"
+        f"pids = {pid_files!r}\n{ORPHAN_PARENTS[parent]}\n"
+    )
+    runner = subprocess.Popen([sys.executable, "-c", script])
+    try:
+        wait_for(lambda: all(Path(f).exists() for f in pid_files), "both workers to start their jobs", seconds=120)
+    finally:
+        runner.kill()
+        runner.wait()
+    for pid in (int(Path(f).read_text()) for f in pid_files):
+        wait_for(lambda pid=pid: process_gone(pid), f"orphaned worker {pid} to end", seconds=30)
 
 
 # map_ordered: the worker mechanism of collection, rendering and evaluation

@@ -6,7 +6,9 @@ with ``error`` set; the other jobs go on. ``fn`` must be a module-level function
 reference, so worker processes import its module) and jobs and results must pickle.
 
 Every job process gets ``MUJOCO_GL=egl`` (unless set), ``LP_NUM_THREADS=1`` and ``OMP_NUM_THREADS=1``
-(N jobs on N cores, not N x N render threads), then the executor's ``env``.
+(N jobs on N cores, not N x N render threads), then the executor's ``env``. A local worker process
+ends itself when the process that started it is gone (:func:`exit_with_parent`), so a killed run leaves
+no orphan computing beside its rerun.
 
 Inside one job, :func:`map_ordered` is the worker mechanism of demonstration collection, re-rendering
 and evaluation: per-process state built once from a factory (a simulator, a renderer, a policy), an
@@ -21,6 +23,8 @@ import math
 import multiprocessing
 import os
 import sys
+import threading
+import time
 import traceback
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
@@ -101,7 +105,26 @@ def _job_environment(env: Mapping[str, str] | None) -> dict[str, str]:
     return environment
 
 
+def exit_with_parent(poll_seconds: float = 1.0) -> None:
+    """End this worker process once the process that started it is gone.
+
+    A parent killed by SIGKILL (or a SIGTERM, which runs no clean-up) cannot stop its workers, and an
+    orphaned worker would go on with a fine-tune or evaluation that nobody waits for, beside the rerun
+    that does the same work. Stopping mid-job loses nothing finished: artifacts are written to a
+    temporary path and renamed. A daemon thread checks ``os.getppid()`` every ``poll_seconds``.
+    """
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(poll_seconds)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="vantage-exit-with-parent", daemon=True).start()
+
+
 def _init_worker(environment: dict[str, str]) -> None:
+    exit_with_parent()
     os.environ.update(environment)
 
 
@@ -157,6 +180,7 @@ _process_state: dict[str, Any] = {}  # map_ordered's per-process state, in its s
 
 
 def _start_process(factory: Callable[[], Any]) -> None:
+    exit_with_parent()
     one_thread_per_process()
     _process_state["state"] = factory()
 
