@@ -206,3 +206,19 @@ def test_demos_per_view_keys_the_finetune_and_must_fit_the_demos() -> None:
     half = config_from_dict({"demos": {"episodes": 10, "per_view": 5}})
     assert finetune_key(whole, views) != finetune_key(half, views)
     assert "demos.per_view = 20 exceeds demos.episodes = 10" in _error({"demos": {"episodes": 10, "per_view": 20}})
+
+
+def test_a_compare_entry_with_its_own_demos_per_view_runs_with_that_subset_and_must_fit_the_demos() -> None:
+    from vantage.pipeline.jobs import finetune_key
+    from vantage.viewpoints import Viewpoint
+
+    views = [Viewpoint(30, 15), Viewpoint(-30, 0)]
+    compare = [{"name": "vr2", "strategy": "vr", "vr_views": 2},
+               {"name": "vr2_half", "strategy": "vr", "vr_views": 2, "demos_per_view": 5}]  # fmt: skip
+    cfg = config_from_dict({"demos": {"episodes": 10}, "compare": compare})
+    whole, half = (cfg.for_entry(e) for e in cfg.entries())
+    assert whole is cfg and half.demos.per_view == 5 and cfg.demos.per_view is None
+    same = config_from_dict({"demos": {"episodes": 10, "per_view": 5}})
+    assert finetune_key(half, views) == finetune_key(same, views) != finetune_key(whole, views)
+    too_many = {"demos": {"episodes": 10}, "compare": [{**compare[1], "demos_per_view": 20}]}
+    assert "compare vr2_half: demos_per_view = 20 exceeds demos.episodes = 10" in _error(too_many)

@@ -255,8 +255,37 @@ def test_a_set_study_runs_through_the_cli_and_every_fine_tune_starts_from_pi0(tm
     assert (vset.budget.finetunes, vset.budget.views, vset.budget.demos) == (4, 4, 4)
     assert (grid2.budget.finetunes, grid2.budget.views, grid2.budget.demos) == (1, 2, 2)
     assert (vcover.budget.finetunes, vcover.budget.views, vcover.budget.demos) == (3, 2, 2)
-    assert vset.budget.cpu_minutes > grid2.budget.cpu_minutes > 0
+    work = list(RunDir(out).work())
+    everything = round(sum(w["seconds"] for w in work) / 60, 1)
+    for strategy in (vset, grid2, vcover):  # its own fine-tunes and their evaluations, and renders of its views
+        policies = {Path(t.policy).name for t in strategy.trials}
+        own = sum(w["seconds"] for w in work if (w["kind"] == "finetune" and f"ft-{w['key']}" in policies)
+                  or (w["kind"] == "evaluate" and w.get("policy") in policies))  # fmt: skip
+        assert own > 0 and round(own / 60, 1) <= strategy.budget.cpu_minutes <= everything, strategy.name
     assert "<h3>Budget</h3>" in (out / "report" / "report.html").read_text()
+
+
+def test_a_column_with_its_own_demos_per_view_fine_tunes_on_that_many_at_equal_total_demos(local_run, tmp_path) -> None:
+    """VR-2 on each view's two demos beside VR-2 on its first one (``demos_per_view``), in one run: the
+    same views, two fine-tunes and two stores, and each column's budget counts its own demonstrations."""
+    out, _ = local_run
+    copy = tmp_path / "run"
+    shutil.copytree(out, copy)
+    compare = [{"name": "vr2", "strategy": "vr", "vr_views": 2},
+               {"name": "vr2_half", "strategy": "vr", "vr_views": 2, "demos_per_view": 1}]  # fmt: skip
+    both = run_pipeline(config_from_dict({**TINY, "compare": compare}), copy, resume=True, progress=False)
+    whole, half = both.strategies
+    assert whole.trials[0].views == half.trials[0].views  # the same seed suggests the same views
+    assert whole.trials[0].policy != half.trials[0].policy
+    assert len(list((copy / "studies").glob("vr2*.sqlite"))) == 2
+    datasets = {
+        name: json.loads((copy / s.trials[0].policy / "policy.json").read_text())["datasets"]
+        for name, s in (("whole", whole), ("half", half))
+    }
+    assert all(d["name"].endswith("_first1.hdf5") for d in datasets["half"][1:])
+    assert not any("_first" in d["name"] for d in datasets["whole"])
+    assert (whole.budget.views, whole.budget.demos) == (2, 4) and (half.budget.views, half.budget.demos) == (2, 2)
+    assert whole.final is not None and half.final is not None
 
 
 # ---------------------------------------------------------------- the report in a real browser (headless Chromium)

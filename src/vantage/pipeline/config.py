@@ -172,6 +172,12 @@ class StrategyEntry(_Locked):
     set_size: int | None = Field(None, ge=1, le=16, description="K of a set strategy (default: study.set_size)")
     preset: str | None = Field(None, description="this column's optimizer preset (default: study.preset)")
     optimizer: dict[str, Any] = Field(default_factory=dict)
+    demos_per_view: int | None = Field(
+        None,
+        ge=1,
+        description="this column's demos per fine-tune view (default: demos.per_view); K views × 200/K "
+        "against one view × 200 compares at equal total demonstrations",
+    )
 
     @field_validator("preset")
     @classmethod
@@ -216,6 +222,11 @@ class RunConfig(_Locked):
         per_view = self.demos.per_view
         if per_view is not None and self.demos.source is None and per_view > self.demos.episodes:
             raise ValueError(f"demos.per_view = {per_view} exceeds demos.episodes = {self.demos.episodes}")
+        for entry in self.entries():
+            n = entry.demos_per_view
+            if n is not None and self.demos.source is None and n > self.demos.episodes:
+                raise ValueError(f"compare {entry.name}: demos_per_view = {n} exceeds demos.episodes = "
+                                 f"{self.demos.episodes}")  # fmt: skip
         if self.study.q > self.study.budget:
             raise ValueError(f"study.q = {self.study.q} exceeds the budget {self.study.budget}")
         for entry in self.entries():
@@ -237,6 +248,12 @@ class RunConfig(_Locked):
         if self.compare:
             return list(self.compare)
         return [StrategyEntry(name=self.study.strategy, strategy=self.study.strategy, vr_views=self.study.vr_views)]
+
+    def for_entry(self, entry: StrategyEntry) -> RunConfig:
+        """The config ``entry``'s jobs run with: this one, with the entry's ``demos_per_view`` if it has one."""
+        if entry.demos_per_view is None:
+            return self
+        return self.model_copy(update={"demos": self.demos.model_copy(update={"per_view": entry.demos_per_view})})
 
     def strategy_config(self, entry: StrategyEntry) -> StrategyConfig:
         """The optimizer config of one strategy (what its study store holds)."""

@@ -76,7 +76,7 @@ def run_pipeline(
         workers = cfg.execution.workers if cfg.execution.executor == "local" else 1
         d0 = run_single(executor, DemosJob(cfg, str(run.root), workers=workers), "demonstrations + D0", progress)
         base = run_single(executor, BaseJob(cfg, str(run.root), d0), "π0", progress)
-        studies = {e.name: _open_study(run, cfg, e) for e in cfg.entries()}
+        studies = {e.name: _open_study(run, cfg.for_entry(e), e) for e in cfg.entries()}
         try:
             _search(executor, cfg, run, studies, base, d0, progress)
             # each strategy's final choice, made once (a posterior-mean choice fits a GP)
@@ -186,13 +186,17 @@ def run_single(executor: Executor, job: Any, label: str, progress: bool = True) 
 
 
 def _open_study(run: RunDir, cfg: RunConfig, entry: StrategyEntry) -> Study:
-    """The strategy's store; its key covers everything its observations depend on (not the round count)."""
+    """The strategy's store; its key covers everything its observations depend on (not the round count).
+
+    ``cfg`` is the entry's own (:meth:`RunConfig.for_entry`): demonstrations per view change every fine-tune.
+    """
     optimizer = cfg.strategy_config(entry)
     ev = cfg.evaluation
     objective = ([v.as_list() for v in ev.objective_views()], ev.rollouts, ev.seed, ev.horizon)
     searched = optimizer.model_dump(mode="json", exclude={"selection"})  # the final choice does not change a search
+    subset = [] if cfg.demos.per_view is None else [{"demos_per_view": cfg.demos.per_view}]  # old keys stay
     key = content_key(searched, base_key(cfg), objective, key_values(cfg.finetune),
-                      *protocols.key_parts("evaluation"))  # fmt: skip
+                      *protocols.key_parts("evaluation"), *subset)  # fmt: skip
     path = run.study(entry.name, key)
     if path.exists():
         return Study.open(path)
@@ -244,10 +248,11 @@ def _search(
         jobs: dict[str, CandidateJob] = {}
         owners: dict[str, list[tuple[str, int]]] = {}  # one fine-tune may serve two strategies' trials
         for name, groups in batch.items():
+            entry_cfg = cfg.for_entry(_by_name(cfg)[name])
             for members in groups.values():
                 views = finetune_views(members)
-                key = finetune_key(cfg, list(views))
-                jobs.setdefault(key, CandidateJob(cfg, str(run.root), base, d0, views))
+                key = finetune_key(entry_cfg, list(views))
+                jobs.setdefault(key, CandidateJob(entry_cfg, str(run.root), base, d0, views))
                 owners.setdefault(key, []).append((name, members[0].id))
         if not jobs:
             return
@@ -337,7 +342,8 @@ def _final_evaluation(
     default_rollouts = cfg.evaluation.final_default_rollout_count()
     seed = cfg.evaluation.final_scene_seed()
     policies: dict[str, str | None] = {"base": base}
-    policies.update({name: selected_policy(cfg, run, study, choices[name]) for name, study in studies.items()})
+    for name, entry in _by_name(cfg).items():
+        policies[name] = selected_policy(cfg.for_entry(entry), run, studies[name], choices[name])
     distinct = sorted({p for p in policies.values() if p is not None})
     if default_rollouts != rollouts and DEFAULT_VIEW not in cfg.evaluation.final_view_list():
         cameras = [c for c in cameras if c != DEFAULT_VIEW]  # measured only by its own job below
@@ -388,7 +394,8 @@ def _results(
         study = studies[name]
         trials = study.trials()
         groups = groups_of(trials)
-        policies = {g: run.relative(finetune_dir(run, cfg, list(finetune_views(ms)))) for g, ms in groups.items()}
+        entry_cfg = cfg.for_entry(entry)
+        policies = {g: run.relative(finetune_dir(run, entry_cfg, list(finetune_views(ms)))) for g, ms in groups.items()}
         records = res.trial_record(trials, policies)
         chosen = choices[name]
         best_id = groups[chosen[0].group][0].id if chosen else None  # a group's record has its first trial's id
@@ -403,7 +410,7 @@ def _results(
                 estimate=chosen[1] if chosen else None,
                 final=finals.get(name),
                 snapshots=study.snapshots(),
-                budget=_budget(cfg, run, groups, work, d0_demos),
+                budget=_budget(entry_cfg, run, groups, work, d0_demos),
             )
         )
     ev = cfg.evaluation
