@@ -43,12 +43,14 @@ def main() -> None:
     left = [e.name for e in load_config(ROOT / args.config).entries() if e.name not in ran]
     still = f" Still to run from the config (`--only` left them out): {', '.join(left)}." if left else ""
     per_view = f"its first {cfg.demos.per_view}" if cfg.demos.per_view else f"all {cfg.demos.episodes}"
+    own = [f"{e.name} {e.demos_per_view}" for e in cfg.entries() if e.demos_per_view]
+    per_column = f" except at equal total demonstrations (demos per view: {', '.join(own)})" if own else ""
     markdown = f"""## Lift at CPU scale: K views for one fine-tune (set strategies, VR-K, grid-K)
 
 `{reproduce_command("lift_sets.py", parser, args)}` = `vantage run {args.config} --out {args.out} --resume`:
 the Lift table's π0, demonstrations, {len(cfg.study.optimizer.get("candidates") or [])} candidate mounts and
 objective ({len(ev.views)} views × {ev.rollouts} rollouts, scene seed {ev.seed}); every view's data is
-{per_view} demonstrations (equal views, equal demonstrations per view). π0 and each strategy's final
+{per_view} demonstrations (equal views, equal demonstrations per view){per_column}. π0 and each strategy's final
 K-view fine-tune re-evaluated on {held_out(ev)}: "over Θ" = {len(ev.final_views)} views ×
 {ev.final_rollouts} rollouts. Run {results.created} → {results.finished}; {wall_note(results)}.
 Work logged in the run folder, which the table run and the landscape share, summed over processes:

@@ -5,7 +5,9 @@
 # view (200): K random mounts in one fine-tune (VR-K), K space-filling mounts (grid-K), and
 # vantage_cover (one search of 12 single-view fine-tunes, then the K that cover the objective's views
 # best together, and their fine-tune). vantage_set (a search per view of the set, 12 fine-tunes each)
-# is the expensive arm: about 12 more fine-tunes for K = 2 (each ~20 CPU-minutes here).
+# is the expensive arm: about 12 more fine-tunes for K = 2 (each ~20 CPU-minutes here); with K = 1 it
+# is that same seeded search's best single view (vset1: one view × 200, no fine-tune of its own).
+# At equal total demonstrations (the *_100 and *_50 columns): K views × 200/K demos each, against vset1.
 name: lift_cpu_sets
 task: Lift
 seed: 0
@@ -50,6 +52,11 @@ compare:
   - {name: vr4, strategy: vr, vr_views: 4}
   - {name: grid4, strategy: grid_set, vr_views: 4}
   - {name: cover4, strategy: vantage_cover, set_size: 4}
+  - {name: vset1, strategy: vantage_set, set_size: 1}
+  - {name: vr2_100, strategy: vr, vr_views: 2, demos_per_view: 100}
+  - {name: grid2_100, strategy: grid_set, vr_views: 2, demos_per_view: 100}
+  - {name: vr4_50, strategy: vr, vr_views: 4, demos_per_view: 50}
+  - {name: grid4_50, strategy: grid_set, vr_views: 4, demos_per_view: 50}
 execution:
   executor: local
   workers: 2

@@ -45,6 +45,9 @@ def test_the_lift_set_config_reuses_the_lift_tables_fine_tunes_and_gives_each_se
     assert sets.rounds_of(entries["cover4"]) == per_stage + 1  # one search, then the set's fine-tune
     assert sets.rounds_of(entries["vset2"]) == 2 * per_stage  # a search per view of the set
     assert sets.strategy_config(entries["cover4"]).set_size == 4
+    assert sets.rounds_of(entries["vset1"]) == per_stage  # vantage_cover's search, and its best single view
+    for name in ("vr2_100", "grid2_100", "vr4_50", "grid4_50"):  # K views, as many demos in all as vset1's one
+        assert entries[name].demos_per_view * entries[name].vr_views == sets.demos.episodes, name
 
 
 def test_quickstart_budget_and_views() -> None:
