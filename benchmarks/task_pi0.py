@@ -4,7 +4,8 @@ The gate before those tasks' Table 1 rows: π0 at the default view over ``--roll
 rollouts (evaluation seed 0, never a demonstration's scene) must reach 70% on PickPlaceCan and 50%
 on NutAssemblySquare. For one task and family:
 
-1. ``--episodes`` scripted demonstrations (collection seed 0) in ``data/<task>_<episodes>/demos.hdf5``;
+1. ``--episodes`` scripted demonstrations (collection seed 0) in ``data/<task><episodes>/demos.hdf5``;
+   with ``--action-noise σ``, recorded with DART's noise injection in ``data/<task><episodes>-dart<σ>/``;
 2. rendered at the default view, 84 px, with the default render profile (``faces50``);
 3. π0 trained with the family's ``cpu`` preset (``--set key=value`` changes it, ``--label`` names
    the change) in ``runs/task_pi0/<task>_<family>[-<label>]``; with ``--continue-from FOLDER`` (a finished
@@ -54,14 +55,19 @@ GATES = {"PickPlaceCan": 0.7, "NutAssemblySquare": 0.5}
 SHORT = {"PickPlaceCan": "can", "NutAssemblySquare": "square"}
 
 
-def default_view_dataset(task: str, episodes: int) -> tuple[Path, dict[str, Any]]:
+def dart_suffix(action_noise: float) -> str:
+    """The name part of a collection with DART noise σ (none without)."""
+    return f"-dart{action_noise:g}" if action_noise > 0 else ""
+
+
+def default_view_dataset(task: str, episodes: int, action_noise: float = 0.0) -> tuple[Path, dict[str, Any]]:
     """The task's demonstrations rendered at the default view (collected first if missing)."""
-    folder = ROOT / "data" / f"{SHORT[task]}{episodes}"
+    folder = ROOT / "data" / f"{SHORT[task]}{episodes}{dart_suffix(action_noise)}"
     demos = folder / "demos.hdf5"
     facts: dict[str, Any] = {}
     if not demos.exists():
         started = time.perf_counter()
-        _, attempted, kept = collect_demos(task, episodes, 0, demos, workers=1, progress=True)
+        _, attempted, kept = collect_demos(task, episodes, 0, demos, progress=True, action_noise=action_noise)
         facts.update(collect_minutes=round((time.perf_counter() - started) / 60, 1), attempted=attempted, kept=kept)
     started = time.perf_counter()
     rendered = render_dataset(demos, DEFAULT_VIEW, folder / "view_0_0.hdf5", workers=1, progress=True)
@@ -84,11 +90,11 @@ def success_from_own_scenes(policy: Path, d0: Path, task: str, count: int, actin
     return {"successes": record["successes"], "trials": record["trials"]}
 
 
-def policy_folder(task: str, family: str, label: str | None) -> Path:
+def policy_folder(task: str, family: str, label: str | None, action_noise: float = 0.0) -> Path:
     name = f"{SHORT[task]}_{family}"
     if label:
         name += f"-{label_slug(label)}"
-    return WORK / name
+    return WORK / (name + dart_suffix(action_noise))
 
 
 def task_pi0(
@@ -102,9 +108,10 @@ def task_pi0(
     continue_from: Path | None = None,
     threads: int = 1,
     demo_starts: int = 0,
+    action_noise: float = 0.0,
 ) -> dict:
-    d0, data_facts = default_view_dataset(task, episodes)
-    out = policy_folder(task, family, label)
+    d0, data_facts = default_view_dataset(task, episodes, action_noise)
+    out = policy_folder(task, family, label, action_noise)
     if continue_from is not None:
         checkpoint = train_longer(
             continue_from, [d0], out, epochs=overrides.get("epochs"), steps=overrides.get("steps"), threads=threads
@@ -126,6 +133,7 @@ def task_pi0(
         "label": label,
         "acting": acting,
         "episodes": episodes,
+        "action_noise": action_noise,
         "samples": meta["samples"],
         "steps": meta["steps"],
         "train_minutes": round(meta["train_seconds"] / 60, 1),
@@ -156,8 +164,10 @@ def markdown(runs: dict[str, dict]) -> str:
             change += ", acting with " + ", ".join(f"`{k}={v}`" for k, v in r["acting"].items())
         verdict = "meets the gate" if r["passes"] else "below the gate"
         own = fmt(r["demo starts"]) if r.get("demo starts") else "—"
+        dart = f", DART σ {r['action_noise']:g}" if r.get("action_noise") else ""
+        demos = f"{r['episodes']} ({r['samples']} samples{dart})"
         rows.append(
-            f"| {r['task']} | `{r['family']}` | {change} | {r['episodes']} ({r['samples']} samples) | {r['steps']} |"
+            f"| {r['task']} | `{r['family']}` | {change} | {demos} | {r['steps']} |"
             f" {r['train_minutes']:.1f} | {fmt(r['default view'])} | {own} | ≥ {100 * r['gate']:.0f}%: {verdict} |"
         )
     return f"""## Policies: π0 for PickPlaceCan and NutAssemblySquare
@@ -168,6 +178,8 @@ shared cores; evaluated at (0, 0) on evaluation seed 0 (never a demonstration's 
 Success with its 95% Wilson interval against the gate a task's π0 must meet before its Table 1 row
 is worth running. "Own scenes": started from its first training demonstrations' initial states
 (`--demo-starts`, horizon twice the longest of them), the check of whether π0 fits its data at all.
+"DART σ": recorded with noise N(0, σ²) on the expert's executed translation, its own action recorded
+(`--action-noise`), so the data shows its corrections from off its path.
 
 | task | family | preset | demos | steps | training minutes | at (0, 0) | own scenes | gate |
 |---|---|---|---|---:|---:|---|---|---|
@@ -195,6 +207,9 @@ def main() -> None:
     parser.add_argument(
         "--demo-starts", type=int, default=0, metavar="N", help="also run π0 from its first N demonstrations' scenes"
     )
+    parser.add_argument(
+        "--action-noise", type=float, default=0.0, metavar="SIGMA", help="record the demonstrations with DART noise σ"
+    )
     args = parser.parse_args()
     overrides = preset_change(args)
     if args.demo_starts < 0:
@@ -210,7 +225,7 @@ def main() -> None:
         raise SystemExit(f"error: {exc}") from None
     measured = task_pi0(
         args.task, args.family, args.episodes, args.rollouts, overrides, args.label, acting, args.continue_from,
-        args.threads, args.demo_starts,
+        args.threads, args.demo_starts, args.action_noise,
     )  # fmt: skip
     measured["command"] = " ".join(
         [".venv/bin/python benchmarks/task_pi0.py", f"--task {args.task}", f"--family {args.family}"]
@@ -220,10 +235,12 @@ def main() -> None:
         + [f"--acting {pair}" for pair in args.acting]
         + ([f"--continue-from {args.continue_from}"] if args.continue_from else [])
         + ([f"--demo-starts {args.demo_starts}"] if args.demo_starts else [])
+        + ([f"--action-noise {args.action_noise:g}"] if args.action_noise else [])
     )
     # read again just before writing: another run may have merged its result meanwhile
     stored = json.loads(RESULT.read_text()) if RESULT.exists() else {"runs": {}}
     name = f"{args.task}/{args.family}" + (f": {args.label}" if args.label else "") + f"/{args.episodes}"
+    name += f" action_noise={args.action_noise:g}" if args.action_noise else ""
     name += "".join(f" {k}={v}" for k, v in sorted(acting.items()))
     stored["runs"][name] = measured
     stored["machine"] = machine()

@@ -125,10 +125,25 @@ def test_only_successful_episodes_are_kept(tmp_path):
         assert [f["data"][n].attrs["vantage_seed"] for n in demo_names(f)] == [0, 2]
 
 
+def test_a_noisy_collection_is_its_own_dataset_and_says_so(tmp_path, lift_raw):
+    """DART noise (``action_noise``) gives other states than the plain collection, the same ones again
+    for the same σ, and the file records its σ."""
+    noisy = [collect_demos("Lift", 2, 0, tmp_path / f"{n}.hdf5", action_noise=0.2, progress=False)[0] for n in "ab"]
+    with h5py.File(lift_raw) as plain, h5py.File(noisy[0]) as a, h5py.File(noisy[1]) as b:
+        assert a["data"].attrs["vantage_action_noise"] == 0.2 and "vantage_action_noise" not in plain["data"].attrs
+        for name in demo_names(a):
+            assert np.array_equal(a["data"][name]["states"][()], b["data"][name]["states"][()])
+            assert a["data"][name]["states"].shape != plain["data"][name]["states"].shape or not np.allclose(
+                a["data"][name]["states"][()], plain["data"][name]["states"][()]
+            )
+
+
 def test_bad_collection_arguments(tmp_path):
     for kwargs in ({"episodes": 0, "seed": 0}, {"episodes": 2, "seed": -1}):
         with pytest.raises(VantageError):
             collect_demos("Lift", kwargs["episodes"], kwargs["seed"], tmp_path / "x.hdf5", progress=False)
+    with pytest.raises(VantageError, match=r"--action-noise 1\.5: give a σ between 0 and 1"):
+        collect_demos("Lift", 2, 0, tmp_path / "x.hdf5", action_noise=1.5, progress=False)
     with pytest.raises(VantageError, match="unknown task"):
         collect_demos("Stack", 2, 0, tmp_path / "x.hdf5", progress=False)
     assert not (tmp_path / "x.hdf5").exists()

@@ -211,6 +211,20 @@ def test_demos_per_view_keys_the_finetune_and_must_fit_the_demos() -> None:
     assert "demos.per_view = 20 exceeds demos.episodes = 10" in _error({"demos": {"episodes": 10, "per_view": 20}})
 
 
+def test_demos_action_noise_keys_the_demonstrations_and_needs_the_expert(tmp_path) -> None:
+    from vantage.pipeline.jobs import demos_key
+
+    plain, noisy = (config_from_dict({"demos": {"episodes": 10, "action_noise": s}}) for s in (0.0, 0.2))
+    assert demos_key(plain) != demos_key(noisy)
+    assert demos_key(plain) == demos_key(config_from_dict({"demos": {"episodes": 10}}))  # old keys stay
+    source = tmp_path / "d.hdf5"
+    source.write_bytes(b"")
+    assert "demos.action_noise applies to the scripted expert" in _error(
+        {"demos": {"source": str(source), "action_noise": 0.2}}
+    )
+    assert "action_noise" in _error({"demos": {"action_noise": 2}})
+
+
 def test_a_compare_entry_with_its_own_demos_per_view_runs_with_that_subset_and_must_fit_the_demos() -> None:
     from vantage.pipeline.jobs import finetune_key
     from vantage.viewpoints import Viewpoint

@@ -95,6 +95,27 @@ def test_replaying_actions_from_the_first_state_reproduces_the_states(recorded):
     assert env.is_success()
 
 
+class HoldStill:
+    """An actor that never moves: what it records must be its own zeros, whatever noise moved the arm."""
+
+    def reset(self) -> None:
+        pass
+
+    def act(self, obs) -> np.ndarray:
+        return np.zeros(7)
+
+
+def test_dart_noise_moves_the_arm_and_records_the_actors_own_actions():
+    with ViewpointEnv("Lift", seed=0, images=False) as env:
+        still = record_episode(env, HoldStill(), 0)
+        pushed = record_episode(env, HoldStill(), 0, action_noise=0.2)
+        again = record_episode(env, HoldStill(), 0, action_noise=0.2)
+    assert np.all(pushed.actions == 0.0)
+    drift = np.abs(pushed.obs["robot0_eef_pos"] - still.obs["robot0_eef_pos"]).max()
+    assert drift > 0.01, "the executed noise should have moved the hand"
+    assert np.array_equal(pushed.states, again.states)  # the noise is seeded by the episode's seed
+
+
 def test_expert_holds_still_after_success(recorded):
     env, records = recorded
     expert = make_expert(env.task.name, env)

@@ -18,6 +18,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     demos.add_argument("--seed", type=int, default=0, help="collection seed: episode i uses scene seed*100000+i")
     demos.add_argument("--out", required=True, help="HDF5 file to write")
     demos.add_argument("--workers", type=int, default=1, help="parallel processes")
+    demos.add_argument(
+        "--action-noise",
+        type=float,
+        default=0.0,
+        metavar="SIGMA",
+        help="DART noise: execute the expert's action plus N(0, σ²) on its translation, record its own (default 0)",
+    )
     demos.set_defaults(func=run_demos)
 
     render = subparsers.add_parser("render", help="re-render a dataset's images from a viewpoint")
@@ -70,7 +77,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run_demos(args: argparse.Namespace) -> int:
     from vantage.data.collect import collect_demos
 
-    path, attempted, kept = collect_demos(args.task, args.episodes, args.seed, args.out, workers=args.workers)
+    path, attempted, kept = collect_demos(
+        args.task, args.episodes, args.seed, args.out, workers=args.workers, action_noise=args.action_noise
+    )
     print(f"wrote {path}: {kept} of {attempted} episodes kept ({100 * kept / attempted:.0f}% success)")
     return 0
 

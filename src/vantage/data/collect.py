@@ -27,13 +27,14 @@ from vantage.spool import spooled
 SEED_STRIDE = 100_000
 
 
-def collection_key(task: str, seed: int) -> str:
+def collection_key(task: str, seed: int, action_noise: float = 0.0) -> str:
     """What an episode of a collection depends on besides its index: the key of its kept episodes."""
     import robosuite
 
+    noise = {"action_noise": action_noise} if action_noise > 0 else {}  # keys from before noise stay
     return json_digest(
         {"what": "demos", "task": task, "seed": seed, "stride": SEED_STRIDE, "format": FORMAT_VERSION,
-         "robosuite": robosuite.__version__},
+         "robosuite": robosuite.__version__, **noise},
         16,
     )  # fmt: skip
 
@@ -46,16 +47,17 @@ def episode_seed(seed: int, index: int) -> int:
 class _Collector:
     """One simulator and the task's expert, reused for every episode a process records."""
 
-    def __init__(self, task: str, seed: int) -> None:
+    def __init__(self, task: str, seed: int, action_noise: float = 0.0) -> None:
         from vantage.sim.env import ViewpointEnv
         from vantage.sim.experts import make_expert
 
         self.env = ViewpointEnv(task, seed=seed, images=False)
         self.expert = make_expert(task, self.env)
         self.seed = seed
+        self.action_noise = action_noise
 
     def record(self, index: int) -> Episode:
-        return record_episode(self.env, self.expert, episode_seed(self.seed, index))
+        return record_episode(self.env, self.expert, episode_seed(self.seed, index), action_noise=self.action_noise)
 
     def close(self) -> None:
         self.env.close()
@@ -69,8 +71,12 @@ def collect_demos(
     *,
     workers: int = 1,
     progress: bool = True,
+    action_noise: float = 0.0,
 ) -> tuple[Path, int, int]:
-    """Record ``episodes`` expert episodes, keep the successful ones; returns (path, attempted, kept)."""
+    """Record ``episodes`` expert episodes, keep the successful ones; returns (path, attempted, kept).
+
+    ``action_noise`` σ > 0 records them with DART's noise injection (:func:`~vantage.data.demos.record_episode`).
+    """
     task = get_task(task_name)
     if episodes < 1:
         raise VantageError(f"--episodes {episodes}: give at least 1")
@@ -78,11 +84,13 @@ def collect_demos(
         raise VantageError(f"--workers {workers}: give at least 1")
     if seed < 0:
         raise VantageError(f"--seed {seed}: give a non-negative seed")
-    with spooled(out, collection_key(task.name, seed)) as spool:
+    if not 0 <= action_noise <= 1:
+        raise VantageError(f"--action-noise {action_noise}: give a σ between 0 and 1 (actions span [-1, 1])")
+    with spooled(out, collection_key(task.name, seed, action_noise)) as spool:
         ordered = map_ordered(
             _Collector.record,
             range(episodes),
-            partial(_Collector, task.name, seed),
+            partial(_Collector, task.name, seed, action_noise),
             workers=workers,
             desc=f"demos {task.name}",
             unit="ep",
@@ -90,5 +98,5 @@ def collect_demos(
             postfix=lambda done: {"kept": sum(ep.success for ep in done)},
             spool=spool,
         )
-        path = write_demos(out, task, ordered, attempted=episodes, seed=seed)
+        path = write_demos(out, task, ordered, attempted=episodes, seed=seed, action_noise=action_noise)
     return path, episodes, sum(ep.success for ep in ordered)

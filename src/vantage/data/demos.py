@@ -47,23 +47,32 @@ def low_dim(obs: dict[str, Any]) -> dict[str, np.ndarray]:
     return {key: np.asarray(obs[_OBS_SOURCE.get(key, key)], dtype=np.float64) for key in LOW_DIM_KEYS}
 
 
-def record_episode(env: Any, policy: Any, seed: int, *, hold: int = 0) -> Episode:
+def record_episode(env: Any, policy: Any, seed: int, *, hold: int = 0, action_noise: float = 0.0) -> Episode:
     """Roll out ``policy`` (an :class:`~vantage.sim.env.Actor` acting in ``env``, e.g. a scripted
     expert) in a :class:`~vantage.sim.env.ViewpointEnv` from the scene of ``seed``.
 
     The episode ends at success (after ``hold`` more steps, so the success is stable in the
-    data) or at the task horizon.
+    data) or at the task horizon. ``action_noise`` σ > 0 injects noise as DART does (Laskey et al.,
+    2017, "DART: Noise Injection for Robust Imitation Learning"): the action executed is the
+    expert's with N(0, σ²) added to its translation components (clipped to [-1, 1]), the action
+    recorded is the expert's own. The data then holds the expert's corrections from states off its
+    own path, the states a learner's small errors lead to; the noise is seeded by ``seed``.
     """
     obs = env.reset(seed=seed)
     policy.reset()
     xml = env.sim.model.get_xml()
+    noise = np.random.default_rng([seed, 0xDA27]) if action_noise > 0 else None
     states, actions, rewards, dones, observed = [], [], [], [], []
     success, after = False, 0
     for _ in range(env.task.horizon):
         action = np.asarray(policy.act(obs), dtype=np.float64)
         states.append(env.get_state())
         observed.append(low_dim(obs))
-        obs, reward, done, _ = env.step(action)
+        executed = action
+        if noise is not None:
+            executed = action.copy()
+            executed[:3] = np.clip(action[:3] + noise.normal(0.0, action_noise, 3), -1.0, 1.0)
+        obs, reward, done, _ = env.step(executed)
         actions.append(action)
         rewards.append(reward)
         success = success or env.is_success()
@@ -115,8 +124,10 @@ def write_demos(
     attempted: int,
     seed: int,
     valid_fraction: float = 0.1,
+    action_noise: float = 0.0,
 ) -> Path:
-    """Write successful ``episodes`` as demo_0 … demo_{n-1}, atomically (temporary path, rename)."""
+    """Write successful ``episodes`` as demo_0 … demo_{n-1}, atomically (temporary path, rename);
+    ``action_noise``: the σ they were recorded with (:func:`record_episode`), kept in the file's attributes."""
     kept = [ep for ep in episodes if ep.success]
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         data = f.create_group("data")
@@ -142,5 +153,7 @@ def write_demos(
         data.attrs["vantage_seed"] = seed
         data.attrs["vantage_format"] = FORMAT_VERSION
         data.attrs["vantage_views"] = "[]"
+        if action_noise > 0:  # the recorded actions are the expert's, not the ones executed
+            data.attrs["vantage_action_noise"] = float(action_noise)
         write_masks(f, train_valid_split(names, valid_fraction, seed))
     return Path(path)

@@ -52,11 +52,20 @@ class DemosSection(_Locked):
     episodes: int = Field(50, ge=1, description="expert episodes to record (the successful ones are kept)")
     seed: int = Field(0, ge=0)
     source: str | None = Field(None, description="a robomimic-format HDF5 to import instead of generating")
+    action_noise: float = Field(
+        0.0, ge=0, le=1, description="DART noise σ on the expert's executed translation (recorded: its own action)"
+    )
     per_view: int | None = Field(
         None,
         ge=1,
         description="demos of each fine-tune view's Dθ (its first N; default all): K views × N for equal data",
     )
+
+    @model_validator(mode="after")
+    def _noise_needs_the_expert(self) -> DemosSection:
+        if self.source is not None and self.action_noise > 0:
+            raise ValueError("demos.action_noise applies to the scripted expert's recording: drop it or drop source")
+        return self
 
 
 class PolicySection(_Locked):

@@ -33,7 +33,8 @@ def demos_key(cfg: RunConfig) -> str:
     """Key of the demonstrations: the expert settings, or the imported file's SHA-256."""
     if cfg.demos.source:
         return content_key("import", file_digest(cfg.demos.source), *protocols.key_parts("demos"))
-    return content_key("expert", cfg.task, cfg.demos.episodes, cfg.demos.seed, *protocols.key_parts("demos"))
+    noise = [{"action_noise": cfg.demos.action_noise}] if cfg.demos.action_noise > 0 else []  # old keys stay
+    return content_key("expert", cfg.task, cfg.demos.episodes, cfg.demos.seed, *protocols.key_parts("demos"), *noise)
 
 
 def base_key(cfg: RunConfig) -> str:
@@ -94,9 +95,9 @@ class DemosJob:
                     import_dataset(cfg.demos.source, demos)
                     _check_task(demos, cfg.task, cfg.demos.source)
                 else:
-                    _, attempted, kept = collect_demos(
-                        cfg.task, cfg.demos.episodes, cfg.demos.seed, demos, workers=self.workers, progress=False
-                    )
+                    _, attempted, kept = collect_demos(cfg.task, cfg.demos.episodes, cfg.demos.seed, demos,
+                                                       workers=self.workers, progress=False,
+                                                       action_noise=cfg.demos.action_noise)  # fmt: skip
                     if kept == 0:
                         demos.unlink()
                         raise VantageError(f"the {cfg.task} expert kept 0 of {attempted} demos: check the task")
