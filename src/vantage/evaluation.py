@@ -452,7 +452,8 @@ def success_from_demo_starts(
     The check of a policy trained on those very demos (it should reproduce them; one that fails its
     own scenes has not fitted its data, one that only fails new scenes does not generalise): each
     episode runs for ``horizon_factor`` × the longest demo's length, torch seeded with 0, from
-    ``view``; ``limit`` keeps the first that many demonstrations.
+    ``view``; ``limit`` keeps the first that many demonstrations. A demo with its scene seed
+    (``vantage_seed``) starts exactly as it was recorded (:meth:`ViewpointEnv.reset_to`).
     """
     import torch
 
@@ -462,14 +463,15 @@ def success_from_demo_starts(
     with open_dataset(dataset) as f:
         names = demo_names(f)[:limit]
         starts = [np.asarray(f[f"data/{n}/states"][0]) for n in names]
+        seeds = [f[f"data/{n}"].attrs.get("vantage_seed") for n in names]  # a Vantage demo's scene seed
         horizon = math.ceil(horizon_factor * max(len(f[f"data/{n}/actions"]) for n in names))
         size = next(int(v.shape[1]) for k, v in f[f"data/{names[0]}/obs"].items() if k.endswith("_image"))
         profile = render_profile_of(f)
     results = []
     with ViewpointEnv(task_name, seed=0, image_size=size, profile=profile) as env:
         env.set_camera(view)
-        for state in starts:
-            obs = env.reset_to(state)
+        for state, seed in zip(starts, seeds, strict=True):
+            obs = env.reset_to(state, seed=None if seed is None else int(seed))
             torch.manual_seed(0)  # before reset: a sampling policy's episode takes its stream from here
             actor.reset()
             success = False

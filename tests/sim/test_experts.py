@@ -116,6 +116,34 @@ def test_dart_noise_moves_the_arm_and_records_the_actors_own_actions():
     assert np.array_equal(pushed.states, again.states)  # the noise is seeded by the episode's seed
 
 
+def replay_errors(env: ViewpointEnv, record: Episode, steps: int | None = None) -> list[float]:
+    """Step the recorded actions from where ``env`` is; each step's largest state error against the record."""
+    errors = []
+    for t, action in enumerate(record.actions[:steps]):
+        errors.append(float(np.abs(env.get_state() - record.states[t]).max()))
+        env.step(action)
+    return errors
+
+
+def test_an_episode_restored_with_its_seed_replays_its_recording_exactly(recorded):
+    env, records = recorded
+    record = records[SEEDS[1]]
+    env.reset(seed=SEEDS[2])
+    env.reset_to(record.states[0], seed=record.seed)
+    assert max(replay_errors(env, record)) < 1e-9
+    assert env.is_success()
+
+
+def test_an_episode_restored_over_another_scenes_reset_starts_with_its_own_controller_references(recorded):
+    """Without the seed, ``reset_to`` follows another scene's reset: the controllers must still start
+    from the restored posture (not the drawn scene's), so the first steps stay on the recording."""
+    env, records = recorded
+    record = records[SEEDS[1]]
+    env.reset(seed=SEEDS[2])
+    env.reset_to(record.states[0])
+    assert max(replay_errors(env, record, steps=10)) < 1e-5  # the other scene's references: about 0.1
+
+
 def test_expert_holds_still_after_success(recorded):
     env, records = recorded
     expert = make_expert(env.task.name, env)

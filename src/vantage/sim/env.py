@@ -489,14 +489,38 @@ class ViewpointEnv:
         self.sim.forward()
         self._apply_pose(self._pose)
 
-    def reset_to(self, state: np.ndarray) -> dict[str, Any]:
+    def _controllers_from_state(self) -> None:
+        """Give the controllers the current posture as the one they start from, as a reset does.
+
+        robosuite builds each controller at a reset from that scene's start: the operational-space
+        controller pulls its nullspace towards the start posture (which carries the scene's joint
+        noise) and sets its goal there. Over another scene's reset, a restored state would be driven
+        with that scene's references and drift off its recording within ten steps (up to 2 cm of the
+        hand on NutAssemblySquare, enough to miss the nut).
+        """
+        for robot in self.env.robots:
+            controllers = robot.composite_controller
+            controllers.update_state()
+            for arm in robot.arms:  # a gripper's controller is built before its reset posture is set, as here
+                part = controllers.part_controllers[arm]
+                part.update(force=True)
+                part.update_initial_joints(part.joint_pos)
+            controllers.reset()
+
+    def reset_to(self, state: np.ndarray, seed: int | None = None) -> dict[str, Any]:
         """Start an episode from a recorded simulator state (a demonstration's ``states[0]``).
 
-        The scene of ``state`` replaces the one :meth:`reset` drew; the returned observation is
-        of ``state``, rendered from the current camera.
+        Give the ``seed`` of the scene the state was recorded in (a Vantage demo's ``vantage_seed``)
+        and the reset draws that scene and builds the controllers as the recording did: the recorded
+        actions, stepped from here, give the recorded states exactly. Without it, the state replaces
+        another scene's and the robot's controllers are given its posture as their reference
+        (:meth:`_controllers_from_state`); the first steps then differ from the recording by about
+        1e-6, which contact can grow. The returned observation is of ``state``, from the current camera.
         """
-        self.reset()
+        self.reset(seed)
         self.set_state(state)
+        if seed is None:
+            self._controllers_from_state()
         self._robosuite_context_current()
         return self._observe(self.env._get_observations(force_update=True))
 
