@@ -81,7 +81,8 @@ def success_from_own_scenes(policy: Path, d0: Path, task: str, count: int, actin
     """π0 started from its first ``count`` training demonstrations' initial states; the result is a
     file under the evaluations, found again on a rerun."""
     key = json.loads((policy / "policy.json").read_text())["key"]
-    path = WORK / "evaluations" / f"{content_key(key, 'demo starts', count, sorted(acting.items()))}.json"
+    scenes = "recorded scene seeds"  # since reset_to(state, seed): each start is exactly the recorded one
+    path = WORK / "evaluations" / f"{content_key(key, 'demo starts', count, sorted(acting.items()), scenes)}.json"
     if not path.exists():
         actor, _ = load_policy(policy, acting=acting)
         wins = success_from_demo_starts(actor, d0, task, DEFAULT_VIEW, limit=count)
