@@ -28,30 +28,16 @@ import numpy as np
 from tqdm import tqdm
 
 from _report import ROOT, machine, reproduce_command, update_section
-from vantage import protocols
 from vantage.execution import make_executor
 from vantage.fileio import write_json
-from vantage.pipeline.artifacts import RunDir, content_key, view_name
-from vantage.pipeline.config import RunConfig, load_config
+from vantage.pipeline.artifacts import RunDir, view_name
+from vantage.pipeline.config import load_config
 from vantage.pipeline.jobs import BaseJob, CandidateJob, DemosJob, execute
+from vantage.pipeline.recorded import landscape_fingerprint
 from vantage.pipeline.run import run_single
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
 
 LANDSCAPES = ROOT / "benchmarks" / "landscapes"
-
-
-def landscape_fingerprint(cfg: RunConfig) -> str:
-    """What a view's recorded counts depend on, free of paths: the config less how work is spread
-    (execution, lockstep environments) and what the study searches, π0's weights when π0 is a given
-    checkpoint, the fine-tune settings and every artifact kind's protocol version."""
-    from vantage.training import read_checkpoint
-
-    settings = cfg.model_dump(mode="json", exclude={"name": True, "execution": True, "study": True,
-                                                    "compare": True, "evaluation": {"envs"}})  # fmt: skip
-    if cfg.policy.checkpoint:
-        settings["policy"]["checkpoint"] = read_checkpoint(cfg.policy.checkpoint).meta["weights_sha256"]
-    protocol = [part for kind in protocols.PROTOCOLS for part in protocols.key_parts(kind)]
-    return content_key(settings, cfg.finetune_settings().model_dump(mode="json"), *protocol)
 
 
 def recorded_so_far(path: Path, fingerprint: str) -> dict:
@@ -141,6 +127,7 @@ def main() -> None:
     landscape = {
         "format": "vantage-landscape",
         "version": 2,  # 2: each view's record also holds its per-view counts (1: the sums only)
+        "fingerprint": partial["fingerprint"],  # what `study.recorded` checks before it takes these counts
         "name": args.name,
         "task": cfg.task,
         "policy": {"family": cfg.policy.family, "preset": cfg.policy.preset, "demos": cfg.demos.episodes},

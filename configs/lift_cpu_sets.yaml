@@ -1,8 +1,8 @@
 # K views for one fine-tune on Lift at CPU scale (BENCHMARKS.md, "Choosing K views"): the same π0,
 # demonstrations, candidate mounts, objective and seeds as configs/lift_cpu_table1.yaml, and the same
-# run folder (--out runs/lift_cpu_table1), so every single-view fine-tune the table run or the
-# recorded landscape made is found by key. Compared at equal views (K) and equal demonstrations per
-# view (200): K random mounts in one fine-tune (VR-K), K space-filling mounts (grid-K), and
+# run folder (--out runs/lift_cpu_table1), so every single-view fine-tune the table run made is found
+# by key, and those the recorded landscape holds are read from it (study.recorded). Compared at equal
+# views (K) and equal demonstrations per view (200): K random mounts in one fine-tune (VR-K), K space-filling mounts (grid-K), and
 # vantage_cover (one search of 12 single-view fine-tunes, then the K that cover the objective's views
 # best together, and their fine-tune). vantage_set (a search per view of the set, 12 fine-tunes each)
 # is the expensive arm: about 12 more fine-tunes for K = 2 (each ~20 CPU-minutes here); with K = 1 it
@@ -38,6 +38,9 @@ evaluation:
   dynamic: true
   seed: 0
 study:
+  # the 21 mounts' single-view fine-tunes, recorded with configs/lift_cpu_table1.yaml (the same settings,
+  # so the same fingerprint): the searches read their counts instead of fine-tuning again (README)
+  recorded: benchmarks/landscapes/lift_bc_cpu_v2.json
   n_init: 4
   rounds: 2
   q: 4

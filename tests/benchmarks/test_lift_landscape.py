@@ -11,9 +11,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from lift_landscape import landscape_fingerprint, merged_work, recorded_so_far, view_record  # noqa: E402
+from lift_landscape import merged_work, recorded_so_far, view_record  # noqa: E402
 from vantage.pipeline.artifacts import RunDir  # noqa: E402
 from vantage.pipeline.config import config_from_dict, load_config  # noqa: E402
+from vantage.pipeline.recorded import landscape_fingerprint  # noqa: E402
 from vantage.viewpoints import Viewpoint  # noqa: E402
 
 
@@ -73,3 +74,17 @@ def test_a_mounts_record_keeps_its_sums_and_its_counts_per_view() -> None:
             {"view": [45.0, 0.0], "successes": 0, "trials": 4},
         ],
     }
+
+
+def test_the_shipped_landscape_answers_the_lift_configs_searches() -> None:
+    """Its fingerprint is still the Lift table's and the K-view config's (a setting that changes what a
+    fine-tune or evaluation does must change it): `study.recorded` takes its counts for them."""
+    from vantage.pipeline.recorded import RecordedAnswers
+
+    path = ROOT / "benchmarks" / "landscapes" / "lift_bc_cpu_v2.json"
+    for config in ("configs/lift_cpu_table1.yaml", "configs/lift_cpu_sets.yaml"):
+        cfg = load_config(ROOT / config)
+        answers = RecordedAnswers.load(path, cfg)
+        mounts = [Viewpoint(h, v) for h, v in cfg.study.optimizer["candidates"]]
+        assert all(answers.answer((m,)) is not None for m in mounts)
+        assert answers.answer((Viewpoint(51.43, 30),))["successes"] == 24

@@ -165,6 +165,11 @@ class SearchSection(_Locked):
     vr_views: int = Field(8, ge=1, description="views per fine-tune of a grouped strategy (vr, grid_set)")
     set_size: int = Field(2, ge=1, le=16, description="K, the views a set strategy chooses (vantage_set)")
     optimizer: dict[str, Any] = Field(default_factory=dict, description="StrategyConfig keys, e.g. acquisition")
+    recorded: str | None = Field(
+        None,
+        description="a per-view landscape file recorded under this config's settings: single-view search "
+        "fine-tunes it holds are answered from it, not run again (vantage/pipeline/recorded.py)",
+    )
 
     @property
     def budget(self) -> int:

@@ -203,7 +203,8 @@ class CandidateJob:
     """One BO evaluation: render Dθ for each view, fine-tune π0 on D0 ∪ Dθ…, evaluate the objective.
 
     Returns ``{"policy", "successes", "trials", "per_view"}`` where successes/trials are summed over
-    the objective's views × rollouts (the binomial observation the study stores).
+    the objective's views × rollouts (the binomial observation the study stores). With ``objective``
+    false it only makes the fine-tune (one whose counts were recorded before) and returns ``{"policy"}``.
     """
 
     cfg: RunConfig
@@ -211,6 +212,7 @@ class CandidateJob:
     base: str
     d0: str
     views: tuple[Viewpoint, ...]
+    objective: bool = True
 
     def run(self) -> dict[str, Any]:
         """Render each view, fine-tune (unless found whole) and evaluate the objective; the observation."""
@@ -233,6 +235,8 @@ class CandidateJob:
                     self.base, parts, out, seed=cfg.seed, overrides=cfg.finetune.overrides(),
                     device=cfg.policy.device, progress=False,
                 )  # fmt: skip
+        if not self.objective:
+            return {"policy": str(out)}
         cameras = cfg.evaluation.objective_views()
         results = EvaluationJob(
             cfg, self.run_dir, str(out), tuple(cameras), cfg.evaluation.rollouts, cfg.evaluation.seed

@@ -42,6 +42,7 @@ from vantage.pipeline.jobs import (
     finetune_dir,
     finetune_key,
 )
+from vantage.pipeline.recorded import RecordedAnswers, landscape_fingerprint
 from vantage.pipeline.run_results import (
     BaseResult,
     EvaluationSummary,
@@ -70,6 +71,7 @@ def run_pipeline(
     """
     run = RunDir(run_dir)
     preflight(cfg)
+    recorded = RecordedAnswers.load(cfg.study.recorded, cfg) if cfg.study.recorded else None
     started_at, sittings = _start(run, cfg, resume, recompute_stale)
     t0 = time.perf_counter()
     with make_executor(cfg.execution) as executor:
@@ -78,9 +80,10 @@ def run_pipeline(
         base = run_single(executor, BaseJob(cfg, str(run.root), d0), "π0", progress)
         studies = {e.name: _open_study(run, cfg.for_entry(e), e) for e in cfg.entries()}
         try:
-            _search(executor, cfg, run, studies, base, d0, progress)
+            _search(executor, cfg, run, studies, base, d0, progress, recorded)
             # each strategy's final choice, made once (a posterior-mean choice fits a GP)
             choices = {e.name: studies[e.name].selection(cfg.strategy_config(e).selection) for e in cfg.entries()}
+            _make_recorded_selections(executor, cfg, run, studies, choices, base, d0, progress)
             finals = _final_evaluation(executor, cfg, run, studies, choices, base, progress)
             results = _results(cfg, run, studies, choices, base, finals, started_at)
         finally:
@@ -238,23 +241,52 @@ def _next_batch(cfg: RunConfig, entry: StrategyEntry, study: Study) -> dict[int,
     return pending
 
 
+def _answers_for(cfg: RunConfig, recorded: RecordedAnswers | None) -> dict[str, RecordedAnswers | None]:
+    """Each strategy's recorded answers: the run's, for an entry whose own settings (its demonstrations
+    per view) still have the landscape's fingerprint; None where its fine-tunes must run."""
+    if recorded is None:
+        return {e.name: None for e in cfg.entries()}
+    wanted = landscape_fingerprint(cfg)
+    return {e.name: recorded if landscape_fingerprint(cfg.for_entry(e)) == wanted else None for e in cfg.entries()}
+
+
 def _search(
-    executor: Executor, cfg: RunConfig, run: RunDir, studies: dict[str, Study], base: str, d0: str, progress: bool
+    executor: Executor,
+    cfg: RunConfig,
+    run: RunDir,
+    studies: dict[str, Study],
+    base: str,
+    d0: str,
+    progress: bool,
+    recorded: RecordedAnswers | None = None,
 ) -> None:
-    """Rounds until every strategy has used its budget; each round's jobs of all strategies run together."""
+    """Rounds until every strategy has used its budget; each round's jobs of all strategies run together.
+
+    A fine-tune that ``recorded`` holds is told at once from its counts, without a job."""
+    answers = _answers_for(cfg, recorded)
     round_no = 0
     while True:
         batch = {name: _next_batch(cfg, entry, studies[name]) for name, entry in _by_name(cfg).items()}
         jobs: dict[str, CandidateJob] = {}
         owners: dict[str, list[tuple[str, int]]] = {}  # one fine-tune may serve two strategies' trials
+        told = 0
         for name, groups in batch.items():
             entry_cfg = cfg.for_entry(_by_name(cfg)[name])
             for members in groups.values():
                 views = finetune_views(members)
+                answer = answers[name].answer(views) if answers[name] else None
+                if answer is not None:
+                    studies[name].observe_many([_observation(studies[name], members[0].id, answer)])
+                    told += 1
+                    continue
                 key = finetune_key(entry_cfg, list(views))
                 jobs.setdefault(key, CandidateJob(entry_cfg, str(run.root), base, d0, views))
                 owners.setdefault(key, []).append((name, members[0].id))
+        if told:
+            tqdm.write(f"{told} fine-tune(s) answered from the recorded landscape {recorded.path}", file=sys.stderr)
         if not jobs:
+            if told:
+                continue  # the round was all recorded: the next one may need jobs
             return
         round_no += 1
         keys = list(jobs)
@@ -321,6 +353,39 @@ def selected_policy(cfg: RunConfig, run: RunDir, study: Study, chosen: Choice | 
     if chosen is None:
         return None
     return str(finetune_dir(run, cfg, list(finetune_views(groups_of(study.trials())[chosen[0].group]))))
+
+
+def _make_recorded_selections(
+    executor: Executor,
+    cfg: RunConfig,
+    run: RunDir,
+    studies: dict[str, Study],
+    choices: dict[str, Choice | None],
+    base: str,
+    d0: str,
+    progress: bool,
+) -> None:
+    """Make the fine-tunes the final choices need that are not on disk (their counts came from a
+    recorded landscape); each is the job the landscape recorded, less its objective evaluation."""
+    from vantage.training import checkpoint_intact
+
+    jobs: dict[str, CandidateJob] = {}
+    for name, entry in _by_name(cfg).items():
+        entry_cfg, chosen = cfg.for_entry(entry), choices[name]
+        if chosen is None:
+            continue
+        views = finetune_views(groups_of(studies[name].trials())[chosen[0].group])
+        if not checkpoint_intact(finetune_dir(run, entry_cfg, list(views))):
+            key = finetune_key(entry_cfg, list(views))
+            jobs.setdefault(key, CandidateJob(entry_cfg, str(run.root), base, d0, views, objective=False))
+    if not jobs:
+        return
+    bar = tqdm(total=len(jobs), desc="fine-tune recorded selections", unit="job", disable=not progress)
+    for outcome in executor.run(execute, list(jobs.values())):
+        if not outcome.ok:
+            raise VantageError(f"fine-tuning a selection failed: {outcome.error}")
+        bar.update(1)
+    bar.close()
 
 
 def _final_evaluation(
@@ -442,6 +507,9 @@ def _budget(
 ) -> StrategyBudget:
     """A strategy's cost: its fine-tunes, the distinct views they trained on (each a recording session on a
     rig) with their demonstrations, and the CPU minutes the work log holds for its jobs."""
+    from vantage.training import checkpoint_intact
+
+    dirs = {finetune_dir(run, cfg, list(finetune_views(ms))) for ms in groups.values()}
     finetunes = {finetune_dir(run, cfg, list(finetune_views(ms))).name: finetune_views(ms) for ms in groups.values()}
     views = {v for vs in finetunes.values() for v in vs}
     per_view = cfg.demos.per_view or d0_demos
@@ -458,6 +526,7 @@ def _budget(
         views=len(views),
         demos=None if per_view is None else per_view * len(views),
         cpu_minutes=round(sum(seconds) / 60, 1) if seconds else None,
+        recorded=sum(not checkpoint_intact(d) for d in dirs),
     )
 
 

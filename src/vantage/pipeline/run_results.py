@@ -132,6 +132,9 @@ class StrategyBudget(_Record):
     views: int = 0
     demos: int | None = None
     cpu_minutes: float | None = None
+    #: of the fine-tunes, those answered from a recorded landscape (``study.recorded``): their CPU time
+    #: was spent when it was recorded and is not in ``cpu_minutes``
+    recorded: int = 0
 
 
 class StrategyResult(_Record):

@@ -7,7 +7,7 @@ from typing import Any
 
 from vantage.pipeline.run_results import ResultTable, RunResults
 from vantage.report.notes import table_absence
-from vantage.report.tables import best_columns, format_cell
+from vantage.report.tables import best_columns, finetune_count, format_cell
 
 
 def _md(text: object) -> str:
@@ -48,8 +48,11 @@ def tables_markdown(results: RunResults | Mapping[str, Any]) -> str:
             "| strategy | fine-tunes | views recorded | demos recorded | CPU minutes |",
             "|---|---:|---:|---:|---:|",
         ]
-        out += [f"| {_md(name)} | {b.finetunes} | {b.views} | {_dash(b.demos)} | {_dash(b.cpu_minutes)} |"
+        out += [f"| {_md(name)} | {finetune_count(b)} | {b.views} | {_dash(b.demos)} | {_dash(b.cpu_minutes)} |"
                 for name, b in budgets]  # fmt: skip
+        if any(b.recorded for _, b in budgets):
+            out.append("(recorded: fine-tunes whose counts came from the recorded landscape, `study.recorded`; "
+                       "their CPU time was spent recording it and is not in the CPU minutes)")  # fmt: skip
         out.append("")
     return "\n".join(out).rstrip() + "\n"
 

@@ -22,7 +22,7 @@ from vantage.fileio import atomic_path
 from vantage.pipeline.run_results import FinalSummary, PathCount, ResultTable, RunResults, StrategyResult, TrialResult
 from vantage.report import figures
 from vantage.report.notes import BASE_LABEL, missing_parts, success_panels, table_absence, usable_snapshots
-from vantage.report.tables import best_columns, cell_mean, format_cell, format_duration, format_views
+from vantage.report.tables import best_columns, cell_mean, finetune_count, format_cell, format_duration, format_views
 
 REPORT_DIR = "report"
 REPORT_FILE = "report.html"
@@ -214,7 +214,7 @@ def _summary_section(results: RunResults) -> str:
 def _budget_section(results: RunResults) -> str:
     """What each strategy's search cost: fine-tunes, views recorded (with their demos), CPU minutes."""
     rows = [
-        [s.name, s.budget.finetunes, s.budget.views, _or_dash(s.budget.demos), _or_dash(s.budget.cpu_minutes)]
+        [s.name, finetune_count(s.budget), s.budget.views, _or_dash(s.budget.demos), _or_dash(s.budget.cpu_minutes)]
         for s in results.strategies
         if s.budget is not None
     ]

@@ -10,7 +10,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from vantage.pipeline.run_results import Cell
+from vantage.pipeline.run_results import Cell, StrategyBudget
 
 
 def _as_cell(cell: Cell | Mapping[str, Any] | None) -> Cell | None:
@@ -68,3 +68,8 @@ def format_duration(seconds: float | None) -> str:
     if seconds < 3600:
         return f"{int(seconds // 60)} min {int(seconds % 60):02d} s"
     return f"{int(seconds // 3600)} h {int(seconds % 3600 // 60):02d} min"
+
+
+def finetune_count(budget: StrategyBudget) -> str:
+    """A strategy's fine-tunes, with how many of them a recorded landscape answered."""
+    return f"{budget.finetunes} ({budget.recorded} recorded)" if budget.recorded else str(budget.finetunes)

@@ -1,0 +1,85 @@
+"""Search answers from a recorded landscape (``study.recorded``): the tiny run's own fine-tunes written
+as a landscape, then a fresh run that reads them instead of fine-tuning again."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from run_records import TINY
+from run_records import finals as _finals
+from run_records import observed as _observed
+from vantage.errors import VantageError
+from vantage.pipeline.artifacts import RunDir
+from vantage.pipeline.config import config_from_dict
+from vantage.pipeline.recorded import RecordedAnswers, landscape_fingerprint
+from vantage.pipeline.run import run_pipeline
+from vantage.pipeline.run_results import RunResults
+from vantage.study import Study
+from vantage.viewpoints import Viewpoint
+
+pytestmark = pytest.mark.slow
+
+
+def landscape_of(out: Path, results: RunResults, path: Path, fingerprint: str) -> Path:
+    """The run's single-view fine-tunes as a per-view landscape file."""
+    with Study.open(out / results.strategies[0].store, write=False) as study:
+        trials = study.trials()
+    views = [
+        {
+            "view": t.view.as_list(),
+            "successes": t.successes,
+            "trials": t.trials,
+            "per_view": [{"view": r.view.as_list(), "successes": r.successes, "trials": r.trials} for r in t.per_view],
+        }
+        for t in trials
+    ]
+    data = {"format": "vantage-landscape", "version": 2, "fingerprint": fingerprint, "task": "Lift", "views": views}
+    path.write_text(json.dumps(data))
+    return path
+
+
+def test_a_recorded_run_observes_what_the_live_run_did_without_its_search_fine_tunes(tiny_run, tmp_path) -> None:
+    """Same observations, same final tables; of the search, only the selected fine-tune is made (and
+    not evaluated on the objective again); a column with its own demos per view runs live."""
+    out, live = tiny_run
+    file = landscape_of(out, live, tmp_path / "landscape.json", landscape_fingerprint(config_from_dict(TINY)))
+    compare = [{"name": "vantage", "strategy": "vantage"},
+               {"name": "half", "strategy": "vantage", "demos_per_view": 1}]  # fmt: skip
+    cfg = config_from_dict({**TINY, "study": {**TINY["study"], "recorded": str(file)}, "compare": compare})
+    replayed = run_pipeline(cfg, tmp_path / "run", progress=False)
+    vantage, half = replayed.strategies
+    assert _observed(replayed)[:3] == _observed(live)
+    assert _finals(replayed)[:2] == _finals(live)  # π0's and the selection's final evaluations
+    finetunes = [w for w in RunDir(tmp_path / "run").work() if w["kind"] == "finetune"]
+    assert len(finetunes) == 1 + 3  # vantage's selection, then half's whole search
+    assert vantage.budget.finetunes == 3 and vantage.budget.recorded == 2
+    assert half.budget.recorded == 0 and all((tmp_path / "run" / t.policy).is_dir() for t in half.trials)
+    assert (tmp_path / "run" / vantage.best.policy).is_dir()
+
+
+def test_a_landscape_of_other_settings_is_refused_in_one_line(tiny_run, tmp_path) -> None:
+    out, live = tiny_run
+    cfg = config_from_dict(TINY)
+    file = landscape_of(out, live, tmp_path / "other.json", "0" * 16)
+    with pytest.raises(VantageError, match="recorded under other settings"):
+        RecordedAnswers.load(file, cfg)
+    file.write_text(json.dumps({"format": "vantage-landscape", "version": 1, "views": []}))
+    with pytest.raises(VantageError, match="not a per-view landscape"):
+        RecordedAnswers.load(file, cfg)
+    with pytest.raises(VantageError, match="cannot read it"):
+        RecordedAnswers.load(tmp_path / "missing.json", cfg)
+
+
+def test_only_a_recorded_single_view_is_answered(tiny_run, tmp_path) -> None:
+    out, live = tiny_run
+    cfg = config_from_dict(TINY)
+    answers = RecordedAnswers.load(landscape_of(out, live, tmp_path / "l.json", landscape_fingerprint(cfg)), cfg)
+    first = Viewpoint(*live.strategies[0].trials[0].views[0])
+    answer = answers.answer((first,))
+    assert answer is not None and answer["policy"] is None
+    assert (answer["successes"], answer["trials"]) == (live.strategies[0].trials[0].successes, 2)
+    assert answers.answer((first, first)) is None  # a set's fine-tune is not a single view's
+    assert answers.answer((Viewpoint(-89.0, 1.0),)) is None
