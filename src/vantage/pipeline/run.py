@@ -250,6 +250,31 @@ def _answers_for(cfg: RunConfig, recorded: RecordedAnswers | None) -> dict[str, 
     return {e.name: recorded if landscape_fingerprint(cfg.for_entry(e)) == wanted else None for e in cfg.entries()}
 
 
+def _live_groups(
+    cfg: RunConfig,
+    entry: StrategyEntry,
+    study: Study,
+    groups: dict[int, list[Trial]],
+    answers: RecordedAnswers | None,
+) -> tuple[list[list[Trial]], int]:
+    """The groups of ``groups`` that need a job, and how many were told from ``answers`` instead: a
+    round told whole is followed by the strategy's next round, so its first job joins this batch."""
+    told = 0
+    while answers is not None and groups:
+        live = []
+        for members in groups.values():
+            answer = answers.answer(finetune_views(members))
+            if answer is None:
+                live.append(members)
+            else:
+                study.observe_many([_observation(study, members[0].id, answer)])
+                told += 1
+        if live:
+            return live, told
+        groups = _next_batch(cfg, entry, study)
+    return list(groups.values()), told
+
+
 def _search(
     executor: Executor,
     cfg: RunConfig,
@@ -270,23 +295,18 @@ def _search(
         jobs: dict[str, CandidateJob] = {}
         owners: dict[str, list[tuple[str, int]]] = {}  # one fine-tune may serve two strategies' trials
         told = 0
-        for name, groups in batch.items():
-            entry_cfg = cfg.for_entry(_by_name(cfg)[name])
-            for members in groups.values():
+        for name, entry in _by_name(cfg).items():
+            entry_cfg = cfg.for_entry(entry)
+            live, answered = _live_groups(cfg, entry, studies[name], batch[name], answers[name])
+            told += answered
+            for members in live:
                 views = finetune_views(members)
-                answer = answers[name].answer(views) if answers[name] else None
-                if answer is not None:
-                    studies[name].observe_many([_observation(studies[name], members[0].id, answer)])
-                    told += 1
-                    continue
                 key = finetune_key(entry_cfg, list(views))
                 jobs.setdefault(key, CandidateJob(entry_cfg, str(run.root), base, d0, views))
                 owners.setdefault(key, []).append((name, members[0].id))
-        if told:
+        if told and recorded is not None:
             tqdm.write(f"{told} fine-tune(s) answered from the recorded landscape {recorded.path}", file=sys.stderr)
         if not jobs:
-            if told:
-                continue  # the round was all recorded: the next one may need jobs
             return
         round_no += 1
         keys = list(jobs)
