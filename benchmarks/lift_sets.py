@@ -13,11 +13,66 @@ into benchmarks/results/lift_sets.json.
 
 from __future__ import annotations
 
+import json
+
 from _report import RESULTS, ROOT, machine, reproduce_command, update_section
 from table1 import compute_minutes, held_out, resume_run, run_parser, wall_note
 from vantage.fileio import write_json
 from vantage.pipeline.config import load_config
 from vantage.report import tables_markdown
+from vantage.report.tables import format_cell
+
+#: the Lift table's columns that share this run's π0, fine-tune and held-out scenes: K = 1 and K = 8
+TABLE1_REFERENCES = {"vantage": 1, "vr1": 1, "vr8": 8}
+FIGURE = ROOT / "docs" / "lift_cpu" / "k_views.png"
+
+
+def over_theta(tables: dict) -> dict[str, dict]:
+    """Each column's "over Θ" cell of a results file's tables (table2 over table1 where both have it)."""
+    cells: dict[str, dict] = {}
+    for key in ("table1", "table2"):
+        table = tables.get(key)
+        if table and "over Θ" in table["rows"]:
+            row = table["cells"][table["rows"].index("over Θ")]
+            cells.update(dict(zip(table["columns"], row, strict=True)))
+    return cells
+
+
+def k_of(name: str, entries: dict) -> int | None:
+    """K of a compared column: its set size or its views per fine-tune."""
+    entry = entries.get(name)
+    if entry is None:
+        return None
+    return entry.set_size or entry.vr_views
+
+
+def k_figure(points: list[tuple[str, int, dict]], base: dict | None, path=FIGURE) -> None:
+    """Success over Θ (95% interval) against K, one marker per strategy family."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    styles = {"vr": ("o", "tab:gray"), "grid": ("s", "tab:blue"), "cover": ("D", "tab:red"),
+              "vantage": ("D", "tab:red"), "vset": ("^", "tab:orange")}  # fmt: skip
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    if base is not None:
+        ax.axhline(100 * base["mean"], color="k", lw=0.8, ls=":", label=f"π0 {100 * base['mean']:.1f}%")
+    for i, (name, k, cell) in enumerate(points):
+        family = next((f for f in styles if name.startswith(f)), "vr")
+        marker, color = styles[family]
+        x = k * (1 + 0.04 * (i % 3 - 1))  # a little apart where several share a K
+        mean, low, high = (100 * cell[key] for key in ("mean", "low", "high"))
+        ax.errorbar([x], [mean], yerr=[[mean - low], [high - mean]], fmt=marker, color=color, capsize=3)
+        ax.annotate(name, (x, mean), textcoords="offset points", xytext=(5, 3), fontsize=7)
+    ax.set_xscale("log", base=2)
+    ax.set_xlabel("K: views whose demonstrations one fine-tune adds to D0")
+    ax.set_ylabel("success over Θ, held-out scenes (%)")
+    ax.legend(loc="upper left", fontsize=7)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
 
 
 def main() -> None:
@@ -61,8 +116,35 @@ below (a fine-tune two strategies share is counted in full for both).{still}
 
 Selected views: {selected}.
 """
+    markdown += k_section(cfg, results)
     update_section("lift_sets", markdown)
     print(markdown)
+
+
+def k_section(cfg, results) -> str:
+    """The K = 1 and K = 8 columns of the Lift table beside this run's, and the figure of all of them."""
+    table1 = json.loads((RESULTS / "lift_table1.json").read_text())
+    ours, theirs = over_theta(results.tables.as_json()), over_theta(table1["tables"])
+    entries = {e.name: e for e in cfg.entries()}
+    points = [(name, k, ours[name]) for name in ours if (k := k_of(name, entries)) is not None]
+    points += [(f"{name} (table)", k, theirs[name]) for name, k in TABLE1_REFERENCES.items() if name in theirs]
+    points.sort(key=lambda p: p[1])
+    k_figure(points, ours.get("base"))
+    same_base = ours.get("base") and theirs.get("base") and ours["base"]["successes"] == theirs["base"]["successes"]
+    base_note = ("π0's final evaluation here repeats the table's exactly" if same_base
+                 else "π0's final evaluation here differs from the table's: compare within each run")  # fmt: skip
+    rows = "\n".join(f"| {name} | {k} | {format_cell(cell)} |" for name, k, cell in points)
+    return f"""
+Over Θ by K, with the Lift table's one-view and eight-view columns (`benchmarks/results/lift_table1.json`:
+the same π0, fine-tune settings and held-out scenes; "vantage (table)" is the best single view of the
+same search, VR-1 and VR-8 one fine-tune on 1 and 8 random mounts). {base_note}.
+
+| column | K | over Θ, % [95% interval] |
+|---|---:|---|
+{rows}
+
+![success over Θ against K](docs/lift_cpu/k_views.png)
+"""
 
 
 if __name__ == "__main__":
