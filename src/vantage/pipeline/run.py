@@ -368,11 +368,16 @@ def final_cameras(cfg: RunConfig) -> list[Camera]:
     return unique
 
 
+def selected_views(study: Study, chosen: Choice) -> tuple[Viewpoint, ...]:
+    """The views of the fine-tune the study's selection rule chose (``Study.selection``)."""
+    return finetune_views(groups_of(study.trials())[chosen[0].group])
+
+
 def selected_policy(cfg: RunConfig, run: RunDir, study: Study, chosen: Choice | None) -> str | None:
-    """The fine-tune of the trial the study's selection rule chose (``Study.selection``), or None."""
+    """The fine-tune of the trial the study's selection rule chose, or None."""
     if chosen is None:
         return None
-    return str(finetune_dir(run, cfg, list(finetune_views(groups_of(study.trials())[chosen[0].group]))))
+    return str(finetune_dir(run, cfg, list(selected_views(study, chosen))))
 
 
 def _make_recorded_selections(
@@ -394,7 +399,7 @@ def _make_recorded_selections(
         entry_cfg, chosen = cfg.for_entry(entry), choices[name]
         if chosen is None:
             continue
-        views = finetune_views(groups_of(studies[name].trials())[chosen[0].group])
+        views = selected_views(studies[name], chosen)
         if not checkpoint_intact(finetune_dir(run, entry_cfg, list(views))):
             key = finetune_key(entry_cfg, list(views))
             jobs.setdefault(key, CandidateJob(entry_cfg, str(run.root), base, d0, views, objective=False))
