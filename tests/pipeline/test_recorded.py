@@ -20,7 +20,7 @@ from vantage.pipeline.run_results import RunResults
 from vantage.study import Study
 from vantage.viewpoints import Viewpoint
 
-pytestmark = pytest.mark.slow
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def landscape_of(out: Path, results: RunResults, path: Path, fingerprint: str) -> Path:
@@ -41,6 +41,7 @@ def landscape_of(out: Path, results: RunResults, path: Path, fingerprint: str) -
     return path
 
 
+@pytest.mark.slow
 def test_a_recorded_run_observes_what_the_live_run_did_without_its_search_fine_tunes(tiny_run, tmp_path) -> None:
     """Same observations, same final tables; of the search, only the selected fine-tune is made (and
     not evaluated on the objective again); a column with its own demos per view runs live."""
@@ -60,6 +61,7 @@ def test_a_recorded_run_observes_what_the_live_run_did_without_its_search_fine_t
     assert (tmp_path / "run" / vantage.best.policy).is_dir()
 
 
+@pytest.mark.slow
 def test_a_landscape_of_other_settings_is_refused_in_one_line(tiny_run, tmp_path) -> None:
     out, live = tiny_run
     cfg = config_from_dict(TINY)
@@ -73,6 +75,7 @@ def test_a_landscape_of_other_settings_is_refused_in_one_line(tiny_run, tmp_path
         RecordedAnswers.load(tmp_path / "missing.json", cfg)
 
 
+@pytest.mark.slow
 def test_only_a_recorded_single_view_is_answered(tiny_run, tmp_path) -> None:
     out, live = tiny_run
     cfg = config_from_dict(TINY)
@@ -83,3 +86,22 @@ def test_only_a_recorded_single_view_is_answered(tiny_run, tmp_path) -> None:
     assert (answer["successes"], answer["trials"]) == (live.strategies[0].trials[0].successes, 2)
     assert answers.answer((first, first)) is None  # a set's fine-tune is not a single view's
     assert answers.answer((Viewpoint(-89.0, 1.0),)) is None
+
+
+def test_check_reads_the_recorded_file_and_refuses_one_of_other_settings(tmp_path, monkeypatch, capsys) -> None:
+    """`vantage run --check`: the K-view config's landscape is its own; the same landscape under a
+    config with another fine-tune length is refused in one line with exit code 2."""
+    import yaml
+
+    from vantage.cli.main import main
+
+    monkeypatch.chdir(ROOT)  # the config names its π0 and landscape from the repository's root
+    assert main(["run", "configs/lift_cpu_sets.yaml", "--check"]) == 0
+    data = yaml.safe_load((ROOT / "configs" / "lift_cpu_sets.yaml").read_text())
+    data["finetune"] = {"epochs": 4}
+    other = tmp_path / "other.yaml"
+    other.write_text(yaml.safe_dump(data))
+    capsys.readouterr()
+    assert main(["run", str(other), "--check"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "recorded under other settings" in err

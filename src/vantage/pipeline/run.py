@@ -114,6 +114,8 @@ def preflight(cfg: RunConfig) -> None:
         raise VantageError(f"demos.source {cfg.demos.source}: no such file: give a robomimic HDF5 dataset")
     if cfg.policy.checkpoint:
         check_checkpoint_fits(cfg)
+    if cfg.study.recorded:
+        RecordedAnswers.load(cfg.study.recorded, cfg)  # the file, and that its counts are this run's
 
 
 def check_checkpoint_fits(cfg: RunConfig) -> None:
