@@ -16,6 +16,8 @@ Presets: ``cpu`` (robomimic's ShallowConv encoder, small heads; minutes here) an
 from __future__ import annotations
 
 import collections
+import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
@@ -284,9 +286,19 @@ class BCPolicy(RobomimicPolicy):
 
 
 class BCRNNPolicy(RobomimicPolicy):
+    """robomimic's BC-RNN. Its recurrent layers run in float32 under bf16 too: oneDNN has no bfloat16
+    LSTM on CPUs without AVX-512 BF16 ("could not create a primitive descriptor"), and one arithmetic
+    for them on every CPU keeps a bf16 run the same run wherever it trains."""
+
     family = "bc_rnn"
     algo_name = "bc"
     config_class = BCRNNConfig
+
+    def __init__(self, config: RobomimicConfig, spec: ObsSpec, device: str = "cpu") -> None:
+        super().__init__(config, spec, device)
+        for module in self.algo.nets.modules():
+            if isinstance(module, torch.nn.RNNBase):
+                module.forward = _in_float32(module.forward, self.device.type)
 
     def _actions(self, obs: dict[str, torch.Tensor], episodes: list[_Episode]) -> torch.Tensor:
         """One recurrent step for the given slots, each with its own hidden state, which (as robomimic's
@@ -303,6 +315,24 @@ class BCRNNPolicy(RobomimicPolicy):
         for i, episode in enumerate(episodes):
             episode.rnn_state = tuple(part[:, i : i + 1] for part in _as_tuple(state))
         return actions
+
+
+def _in_float32(forward: Callable[..., Any], device_type: str) -> Callable[..., Any]:
+    """``forward`` outside autocast, its bfloat16 tensor arguments (nested in tuples) made float32."""
+
+    def as_float(value: Any) -> Any:
+        if isinstance(value, torch.Tensor) and value.dtype == torch.bfloat16:
+            return value.float()
+        if isinstance(value, tuple):
+            return tuple(as_float(v) for v in value)
+        return value
+
+    @functools.wraps(forward)
+    def run(*args: Any, **kwargs: Any) -> Any:
+        with torch.autocast(device_type, enabled=False):
+            return forward(*as_float(args), **{k: as_float(v) for k, v in kwargs.items()})
+
+    return run
 
 
 def _as_tuple(state: torch.Tensor | tuple[torch.Tensor, ...]) -> tuple[torch.Tensor, ...]:
