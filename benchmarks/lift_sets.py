@@ -66,6 +66,9 @@ def k_figure(points: list[tuple[str, int, dict]], base: dict | None, path=FIGURE
         ax.errorbar([x], [mean], yerr=[[mean - low], [high - mean]], fmt=marker, color=color, capsize=3)
         ax.annotate(name, (x, mean), textcoords="offset points", xytext=(5, 3), fontsize=7)
     ax.set_xscale("log", base=2)
+    ks = sorted({k for _, k, _ in points})
+    ax.set_xticks(ks, [str(k) for k in ks])
+    ax.set_ylim(0, 100)
     ax.set_xlabel("K: views whose demonstrations one fine-tune adds to D0")
     ax.set_ylabel("success over Θ, held-out scenes (%)")
     ax.legend(loc="upper left", fontsize=7)
@@ -136,8 +139,8 @@ def k_section(cfg, results) -> str:
     rows = "\n".join(f"| {name} | {k} | {format_cell(cell)} |" for name, k, cell in points)
     return f"""
 Over Θ by K, with the Lift table's one-view and eight-view columns (`benchmarks/results/lift_table1.json`:
-the same π0, fine-tune settings and held-out scenes; "vantage (table)" is the best single view of the
-same search, VR-1 and VR-8 one fine-tune on 1 and 8 random mounts). {base_note}.
+the same π0, fine-tune settings and held-out scenes; "vantage (table)" is that table's Vantage selection,
+one view, and VR-1 and VR-8 one fine-tune on 1 and 8 random mounts). {base_note}.
 
 | column | K | over Θ, % [95% interval] |
 |---|---:|---|
