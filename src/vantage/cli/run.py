@@ -56,7 +56,7 @@ def run_run(args: argparse.Namespace) -> int:
     from vantage.pipeline.run import preflight, run_pipeline
 
     if args.check:
-        preflight(cfg)  # the files the config names (demos.source, policy.checkpoint); a run does it itself
+        preflight(cfg)  # the files the config names (demos.source, policy.checkpoint, study.recorded)
         return 0
 
     results = run_pipeline(cfg, out, resume=args.resume, recompute_stale=args.recompute_stale)

@@ -3,7 +3,9 @@
 Data flows one way: demos → D0 → π0 → for each strategy, rounds of {θ → Dθ → π_θ → success over
 the objective's views} told to that strategy's study store → best observed π_θ per strategy →
 final evaluation (default view, final views, moving paths) of π0 and of each selection → results
-and report. The q jobs of a round (of every strategy at once) go to the executor together.
+and report. The q jobs of a round (of every strategy at once) go to the executor together; a
+single-view fine-tune that a recorded landscape holds (``study.recorded``, :mod:`.recorded`) is told
+from its counts instead, and made only if it becomes a final choice.
 
 Durability: the study stores hold every suggestion and observation (SQLite, one transaction per
 change) and every job's artifact is found by its key, so ``--resume`` after ``kill -9`` re-runs
@@ -70,8 +72,7 @@ def run_pipeline(
     made again; nothing stale enters the results.
     """
     run = RunDir(run_dir)
-    preflight(cfg)
-    recorded = RecordedAnswers.load(cfg.study.recorded, cfg) if cfg.study.recorded else None
+    recorded = preflight(cfg)
     started_at, sittings = _start(run, cfg, resume, recompute_stale)
     t0 = time.perf_counter()
     with make_executor(cfg.execution) as executor:
@@ -108,14 +109,14 @@ def _now() -> str:
     return datetime.now(UTC).isoformat(timespec="seconds")
 
 
-def preflight(cfg: RunConfig) -> None:
-    """Checks that need the file system, before any work starts."""
+def preflight(cfg: RunConfig) -> RecordedAnswers | None:
+    """Checks that need the file system, before any work starts; the recorded answers, if any."""
     if cfg.demos.source and not Path(cfg.demos.source).is_file():
         raise VantageError(f"demos.source {cfg.demos.source}: no such file: give a robomimic HDF5 dataset")
     if cfg.policy.checkpoint:
         check_checkpoint_fits(cfg)
-    if cfg.study.recorded:
-        RecordedAnswers.load(cfg.study.recorded, cfg)  # the file, and that its counts are this run's
+    # the file, and that its counts are this run's
+    return RecordedAnswers.load(cfg.study.recorded, cfg) if cfg.study.recorded else None
 
 
 def check_checkpoint_fits(cfg: RunConfig) -> None:
