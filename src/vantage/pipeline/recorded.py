@@ -33,7 +33,7 @@ LATER_SETTINGS: dict[tuple[str, ...], Any] = {
     ("evaluation", "final_default_rollouts"): None,
     ("finetune", "precision"): None,
 }
-LATER_FINETUNE_SETTINGS: dict[str, Any] = {"precision": None}
+LATER_FINETUNE_SETTINGS: dict[tuple[str, ...], Any] = {("precision",): None}
 
 
 def _without_later_defaults(settings: dict[str, Any], later: dict[tuple[str, ...], Any]) -> dict[str, Any]:
@@ -56,8 +56,7 @@ def landscape_fingerprint(cfg: RunConfig) -> str:
                                                     "compare": True, "evaluation": {"envs"}})  # fmt: skip
     if cfg.policy.checkpoint:
         settings["policy"]["checkpoint"] = read_checkpoint(cfg.policy.checkpoint).meta["weights_sha256"]
-    finetune = cfg.finetune_settings().model_dump(mode="json")
-    finetune = _without_later_defaults(finetune, {(k,): v for k, v in LATER_FINETUNE_SETTINGS.items()})
+    finetune = _without_later_defaults(cfg.finetune_settings().model_dump(mode="json"), LATER_FINETUNE_SETTINGS)
     protocol = [part for kind in protocols.PROTOCOLS for part in protocols.key_parts(kind)]
     return content_key(_without_later_defaults(settings, LATER_SETTINGS), finetune, *protocol)
 
@@ -109,5 +108,4 @@ class RecordedAnswers:
             "successes": record["successes"],
             "trials": record["trials"],
             "per_view": per_view,
-            "recorded": self.path,
         }

@@ -535,10 +535,8 @@ def _budget(
 ) -> StrategyBudget:
     """A strategy's cost: its fine-tunes, the distinct views they trained on (each a recording session on a
     rig) with their demonstrations, and the CPU minutes the work log holds for its jobs."""
-    from vantage.training import checkpoint_intact
-
-    dirs = {finetune_dir(run, cfg, list(finetune_views(ms))) for ms in groups.values()}
-    finetunes = {finetune_dir(run, cfg, list(finetune_views(ms))).name: finetune_views(ms) for ms in groups.values()}
+    dirs = {finetune_dir(run, cfg, list(finetune_views(ms))): finetune_views(ms) for ms in groups.values()}
+    finetunes = {folder.name: views for folder, views in dirs.items()}
     views = {v for vs in finetunes.values() for v in vs}
     per_view = cfg.demos.per_view or d0_demos
     renders = {run.render("", v, cfg.demos.per_view).name for v in views}
@@ -554,7 +552,7 @@ def _budget(
         views=len(views),
         demos=None if per_view is None else per_view * len(views),
         cpu_minutes=round(sum(seconds) / 60, 1) if seconds else None,
-        recorded=sum(not checkpoint_intact(d) for d in dirs),
+        recorded=sum(not folder.exists() for folder in dirs),  # a fine-tune is renamed into place whole
     )
 
 
