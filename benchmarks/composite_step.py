@@ -1,6 +1,6 @@
 """One composite BO step (fit + q-UCB batch) for q = 4 on 40 fine-tunes × 67 objective views, on one core.
 
-The issue's target: the composite model's fit and acquisition for q = 4 with 40 trials × 67 views in
+The target: the composite model's fit and acquisition for q = 4 with 40 trials × 67 views in
 at most 5 s on one core. The per-view counts come from the ``medium`` synthetic landscape of
 ``per_view_landscapes.py`` at the paper's 67 objective views (``grid67``), 4 rollouts per view. The
 scalar model's step on the same 40 fine-tunes (their summed counts) runs side by side as the baseline.

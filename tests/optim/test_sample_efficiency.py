@@ -1,4 +1,4 @@
-"""Done-when check of issue 6: vantage on a smooth 2-D success landscape with binomial noise."""
+"""Sample efficiency: vantage against random and grid search on a smooth 2-D success landscape with binomial noise."""
 
 import math
 
