@@ -82,7 +82,9 @@ def main() -> None:
     policies = selected_policies(run_dir)
     seed = cfg.evaluation.final_scene_seed()
     distinct = sorted(set(policies.values()))
-    jobs = [EvaluationJob(cfg, str(run_dir), p, (DEFAULT_VIEW,), args.rollouts, seed) for p in distinct]
+    jobs = [
+        EvaluationJob(cfg, str(run_dir), p, (DEFAULT_VIEW,), args.rollouts, seed, work_kind="measure") for p in distinct
+    ]
     records: dict[str, dict] = {}
     with make_executor(cfg.execution) as executor:
         for outcome in executor.run(execute, jobs):

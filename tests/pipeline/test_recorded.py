@@ -105,3 +105,50 @@ def test_check_reads_the_recorded_file_and_refuses_one_of_other_settings(tmp_pat
     assert main(["run", str(other), "--check"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "recorded under other settings" in err
+
+
+def test_a_budget_counts_the_work_of_the_fine_tunes_made_here_only(tmp_path) -> None:
+    """Of two single-view fine-tunes, one made here and one answered from the landscape: the minutes are
+    the made one's render, training and run evaluations; the recorded view's render (made for another
+    column) and a later measurement of the made policy (``measure``) are not its cost."""
+    from vantage.pipeline.jobs import finetune_dir
+    from vantage.pipeline.run import _budget
+    from vantage.study.records import Trial
+
+    cfg, run = config_from_dict(TINY), RunDir(tmp_path)
+    made, recorded = Viewpoint(45.0, 15.0), Viewpoint(-45.0, 15.0)
+    groups = {g: [Trial(g, v, "vantage", 1, g, "done", 1, 2)] for g, v in ((1, made), (2, recorded))}
+    policy = finetune_dir(run, cfg, [made])
+    policy.mkdir(parents=True)  # the recorded one has no folder: its counts came from the file
+    for kind, key, seconds, extra in [
+        ("render", f"d0/{run.render('', made).name}", 60, {}),
+        ("render", f"d0/{run.render('', recorded).name}", 600, {}),
+        ("finetune", policy.name.removeprefix("ft-"), 120, {}),
+        ("evaluate", "e1", 30, {"policy": policy.name}),
+        ("measure", "e2", 600, {"policy": policy.name}),
+        ("evaluate", "e3", 600, {"policy": "ft-someone-else"}),
+    ]:
+        run.log_work(kind, key, seconds, **extra)
+    budget = _budget(cfg, run, groups, run.work(), d0_demos=2)
+    assert (budget.finetunes, budget.recorded, budget.views, budget.demos) == (2, 1, 2, 4)
+    assert budget.cpu_minutes == round((60 + 120 + 30) / 60, 1)
+
+
+@pytest.mark.slow
+def test_a_measurement_after_the_run_is_logged_apart_from_the_runs_evaluations(tiny_run, tmp_path) -> None:
+    """A later measurement with the run's keyed evaluation (``work_kind="measure"``, as
+    ``benchmarks/default_view.py`` runs it) is logged as ``measure``, which no budget counts, and is
+    found again by key."""
+    import shutil
+
+    from vantage.pipeline.jobs import EvaluationJob, execute
+    from vantage.viewpoints import DEFAULT_VIEW
+
+    out = tmp_path / "run"
+    shutil.copytree(tiny_run[0], out)
+    policy = str(out / tiny_run[1].strategies[0].best.policy)
+    job = EvaluationJob(config_from_dict(TINY), str(out), policy, (DEFAULT_VIEW,), 3, 7, work_kind="measure")
+    first = execute(job)
+    lines = RunDir(out).work()
+    assert lines[-1]["kind"] == "measure" and lines[-1]["policy"] == Path(policy).name
+    assert execute(job) == first and len(RunDir(out).work()) == len(lines)

@@ -251,7 +251,11 @@ class CandidateJob:
 
 @dataclass(frozen=True)
 class EvaluationJob:
-    """Success of one policy from each of ``cameras``, scenes seeded by ``seed``; one result file per camera."""
+    """Success of one policy from each of ``cameras``, scenes seeded by ``seed``; one result file per camera.
+
+    ``work_kind`` is the kind its work-log line gets: ``evaluate`` for the run's own jobs (a strategy's
+    budget counts them), another (``measure``) for a later measurement that reuses the run's keyed files
+    without being part of any strategy's cost."""
 
     cfg: RunConfig
     run_dir: str
@@ -259,6 +263,7 @@ class EvaluationJob:
     cameras: tuple[Camera, ...]
     rollouts: int
     seed: int
+    work_kind: str = "evaluate"
 
     def run(self) -> list[dict[str, Any]]:
         """Each camera's record, evaluating only the cameras without a whole one."""
@@ -278,7 +283,7 @@ class EvaluationJob:
             # by all its cameras) whose key is the cameras still to do and the lockstep count that groups
             # their rollouts
             spool_at = run.evaluation(content_key([p.stem for p in paths]))
-            with timed_work(run, "evaluate", work, cameras=len(todo), policy=Path(self.policy).name), \
+            with timed_work(run, self.work_kind, work, cameras=len(todo), policy=Path(self.policy).name), \
                     spooled(spool_at, content_key(work, cfg.evaluation.envs)) as spool:  # fmt: skip
                 ev = evaluate(
                     CheckpointPolicy(self.policy, cfg.policy.device), cfg.task, missing,

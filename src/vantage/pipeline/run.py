@@ -534,17 +534,20 @@ def _budget(
     cfg: RunConfig, run: RunDir, groups: dict[int, list[Trial]], work: list[dict[str, Any]], d0_demos: int | None
 ) -> StrategyBudget:
     """A strategy's cost: its fine-tunes, the distinct views they trained on (each a recording session on a
-    rig) with their demonstrations, and the CPU minutes the work log holds for its jobs."""
+    rig) with their demonstrations, and the CPU minutes the work log holds for the jobs of the fine-tunes
+    made here: their renders, training and evaluations. A recorded fine-tune (its counts read from
+    ``study.recorded``, no folder here) adds no minutes, even where another column rendered its view."""
     dirs = {finetune_dir(run, cfg, list(finetune_views(ms))): finetune_views(ms) for ms in groups.values()}
     finetunes = {folder.name: views for folder, views in dirs.items()}
+    made = {folder.name for folder in dirs if folder.exists()}  # a fine-tune is renamed into place whole
     views = {v for vs in finetunes.values() for v in vs}
     per_view = cfg.demos.per_view or d0_demos
-    renders = {run.render("", v, cfg.demos.per_view).name for v in views}
+    renders = {run.render("", v, cfg.demos.per_view).name for name in made for v in finetunes[name]}
     seconds = [
         line["seconds"]
         for line in work
-        if (line["kind"] == "finetune" and f"ft-{line['key']}" in finetunes)
-        or (line["kind"] == "evaluate" and line.get("policy") in finetunes)
+        if (line["kind"] == "finetune" and f"ft-{line['key']}" in made)
+        or (line["kind"] == "evaluate" and line.get("policy") in made)
         or (line["kind"] == "render" and line["key"].rsplit("/", 1)[-1] in renders)
     ]
     return StrategyBudget(
@@ -552,7 +555,7 @@ def _budget(
         views=len(views),
         demos=None if per_view is None else per_view * len(views),
         cpu_minutes=round(sum(seconds) / 60, 1) if seconds else None,
-        recorded=sum(not folder.exists() for folder in dirs),  # a fine-tune is renamed into place whole
+        recorded=len(dirs) - len(made),
     )
 
 

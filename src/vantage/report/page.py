@@ -221,8 +221,9 @@ def _budget_section(results: RunResults) -> str:
     if not rows:
         return ""
     hint = ('<p class="hint">Views recorded: the distinct camera poses whose demonstrations the fine-tunes used '
-            "(on a rig, a recording session each). CPU minutes: its fine-tunes, their evaluations and its "
-            "views' renders, from the work log (a job two strategies share counts for both).</p>")  # fmt: skip
+            "(on a rig, a recording session each). CPU minutes: the fine-tunes made in this run, their "
+            "evaluations and their views' renders, from the work log (a job two strategies share counts for "
+            "both; a fine-tune answered from a recorded landscape counts none).</p>")  # fmt: skip
     header = ["strategy", "fine-tunes", "views recorded", "demos recorded", "CPU minutes"]
     return "<h3>Budget</h3>\n" + hint + _table(header, rows, cls="budget")
 
