@@ -110,12 +110,12 @@ def _now() -> str:
 
 
 def preflight(cfg: RunConfig) -> RecordedAnswers | None:
-    """Checks that need the file system, before any work starts; the recorded answers, if any."""
+    """Checks that need the file system, before any work starts; returns the recorded answers, if any
+    (their file read, and checked to hold this run's counts)."""
     if cfg.demos.source and not Path(cfg.demos.source).is_file():
         raise VantageError(f"demos.source {cfg.demos.source}: no such file: give a robomimic HDF5 dataset")
     if cfg.policy.checkpoint:
         check_checkpoint_fits(cfg)
-    # the file, and that its counts are this run's
     return RecordedAnswers.load(cfg.study.recorded, cfg) if cfg.study.recorded else None
 
 
@@ -538,16 +538,16 @@ def _budget(
     made here: their renders, training and evaluations. A recorded fine-tune (its counts read from
     ``study.recorded``, no folder here) adds no minutes, even where another column rendered its view."""
     dirs = {finetune_dir(run, cfg, list(finetune_views(ms))): finetune_views(ms) for ms in groups.values()}
-    finetunes = {folder.name: views for folder, views in dirs.items()}
-    made = {folder.name for folder in dirs if folder.exists()}  # a fine-tune is renamed into place whole
-    views = {v for vs in finetunes.values() for v in vs}
+    made = {folder: vs for folder, vs in dirs.items() if folder.exists()}  # renamed into place whole
+    made_names = {folder.name for folder in made}
+    views = {v for vs in dirs.values() for v in vs}
     per_view = cfg.demos.per_view or d0_demos
-    renders = {run.render("", v, cfg.demos.per_view).name for name in made for v in finetunes[name]}
+    renders = {run.render("", v, cfg.demos.per_view).name for vs in made.values() for v in vs}
     seconds = [
         line["seconds"]
         for line in work
-        if (line["kind"] == "finetune" and f"ft-{line['key']}" in made)
-        or (line["kind"] == "evaluate" and line.get("policy") in made)
+        if (line["kind"] == "finetune" and f"ft-{line['key']}" in made_names)
+        or (line["kind"] == "evaluate" and line.get("policy") in made_names)
         or (line["kind"] == "render" and line["key"].rsplit("/", 1)[-1] in renders)
     ]
     return StrategyBudget(
