@@ -8,7 +8,7 @@ on NutAssemblySquare. For one task and family:
    with ``--action-noise σ``, recorded with DART's noise injection in ``data/<task><episodes>-dart<σ>/``;
 2. rendered at the default view, 84 px, with the default render profile (``faces50``);
 3. π0 trained with the family's ``cpu`` preset (``--set key=value`` changes it, ``--label`` names
-   the change) in ``runs/task_pi0/<task>_<family>[-<label>]``; with ``--continue-from FOLDER`` (a finished
+   the change) in ``runs/task_pi0/<task>[<episodes>]_<family>[-<label>]``; with ``--continue-from FOLDER`` (a finished
    π0 of the same task and family) and ``--set epochs=N``, that π0 is trained on to N epochs instead
    (``vantage.continuation``: the same run as N epochs from step 0 where the π0 kept its end state);
 4. evaluated at the default view, 8 environments in lockstep; with ``--demo-starts N``, also from
@@ -91,8 +91,9 @@ def success_from_own_scenes(policy: Path, d0: Path, task: str, count: int, actin
     return {"successes": record["successes"], "trials": record["trials"]}
 
 
-def policy_folder(task: str, family: str, label: str | None, action_noise: float = 0.0) -> Path:
-    name = f"{SHORT[task]}_{family}"
+def policy_folder(task: str, family: str, label: str | None, action_noise: float = 0.0, episodes: int = 200) -> Path:
+    """π0's folder: ``<task>[<episodes>]_<family>[-<label>][-dart<σ>]``, the count named unless it is 200."""
+    name = f"{SHORT[task]}{'' if episodes == 200 else episodes}_{family}"
     if label:
         name += f"-{label_slug(label)}"
     return WORK / (name + dart_suffix(action_noise))
@@ -112,7 +113,7 @@ def task_pi0(
     action_noise: float = 0.0,
 ) -> dict:
     d0, data_facts = default_view_dataset(task, episodes, action_noise)
-    out = policy_folder(task, family, label, action_noise)
+    out = policy_folder(task, family, label, action_noise, episodes)
     if continue_from is not None:
         checkpoint = train_longer(
             continue_from, [d0], out, epochs=overrides.get("epochs"), steps=overrides.get("steps"), threads=threads

@@ -1,0 +1,23 @@
+"""The task-π0 benchmark's folders: one π0 per task, family, demonstration count, change and noise."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from task_pi0 import policy_folder  # noqa: E402
+
+
+def test_each_demonstration_count_trains_in_its_own_folder() -> None:
+    """A 400-demo π0 must not resume (or overwrite) the 200-demo one's training."""
+    folders = {policy_folder("PickPlaceCan", "act", None, 0.0, n).name for n in (200, 400)}
+    assert folders == {"can_act", "can400_act"}
+
+
+def test_label_and_noise_name_the_folder_too() -> None:
+    folder = policy_folder("NutAssemblySquare", "act", "30 epochs", 0.2, 400)
+    assert folder.name.startswith("square400_act-") and folder.name.endswith("-dart0.2")
+    assert folder != policy_folder("NutAssemblySquare", "act", "30 epochs", 0.0, 400)
