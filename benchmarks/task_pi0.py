@@ -53,6 +53,8 @@ RESULT = RESULTS / "task_pi0.json"
 #: success at the default view each task's π0 must reach before its Table 1 row is worth running
 GATES = {"PickPlaceCan": 0.7, "NutAssemblySquare": 0.5}
 SHORT = {"PickPlaceCan": "can", "NutAssemblySquare": "square"}
+#: demonstrations per task unless ``--episodes`` says otherwise (the count a π0's folder leaves unnamed)
+EPISODES = 200
 
 
 def dart_suffix(action_noise: float) -> str:
@@ -91,9 +93,11 @@ def success_from_own_scenes(policy: Path, d0: Path, task: str, count: int, actin
     return {"successes": record["successes"], "trials": record["trials"]}
 
 
-def policy_folder(task: str, family: str, label: str | None, action_noise: float = 0.0, episodes: int = 200) -> Path:
-    """π0's folder: ``<task>[<episodes>]_<family>[-<label>][-dart<σ>]``, the count named unless it is 200."""
-    name = f"{SHORT[task]}{'' if episodes == 200 else episodes}_{family}"
+def policy_folder(
+    task: str, family: str, label: str | None, action_noise: float = 0.0, episodes: int = EPISODES
+) -> Path:
+    """π0's folder: ``<task>[<episodes>]_<family>[-<label>][-dart<σ>]``, the count named unless it is the default."""
+    name = f"{SHORT[task]}{'' if episodes == EPISODES else episodes}_{family}"
     if label:
         name += f"-{label_slug(label)}"
     return WORK / (name + dart_suffix(action_noise))
@@ -196,7 +200,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", required=True, choices=sorted(GATES))
     parser.add_argument("--family", default="act")
-    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--episodes", type=int, default=EPISODES)
     parser.add_argument("--rollouts", type=int, default=50)
     add_preset_change(parser)
     parser.add_argument(
