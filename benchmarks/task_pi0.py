@@ -45,7 +45,7 @@ from vantage.fileio import write_json
 from vantage.pipeline.artifacts import content_key
 from vantage.policies import get_family
 from vantage.sim.tasks import get_task
-from vantage.training import acting_config, load_policy, train
+from vantage.training import acting_config, load_policy, read_checkpoint, train
 from vantage.viewpoints import DEFAULT_VIEW
 
 WORK = ROOT / "runs" / "task_pi0"
@@ -227,6 +227,8 @@ def main() -> None:
         config = get_family(args.family).config("cpu", overrides)
         acting_config({"family": args.family, "config": config.model_dump()}, acting)
         get_task(args.task)
+        if args.continue_from:
+            read_checkpoint(args.continue_from)
     except VantageError as exc:
         raise SystemExit(f"error: {exc}") from None
     measured = task_pi0(

@@ -5,9 +5,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+import task_pi0  # noqa: E402
 from task_pi0 import policy_folder  # noqa: E402
 
 
@@ -21,3 +24,16 @@ def test_label_and_noise_name_the_folder_too() -> None:
     folder = policy_folder("NutAssemblySquare", "act", "30 epochs", 0.2, 400)
     assert folder.name.startswith("square400_act-") and folder.name.endswith("-dart0.2")
     assert folder != policy_folder("NutAssemblySquare", "act", "30 epochs", 0.0, 400)
+
+
+def test_a_missing_continue_from_folder_is_a_one_line_error(tmp_path: Path, monkeypatch, capsys) -> None:
+    """A mistyped --continue-from stops before any collection or training, with the folder named."""
+    missing = tmp_path / "square_act-dart0.2-25_epochs"
+    argv = ["task_pi0.py", "--task", "NutAssemblySquare", "--continue-from", str(missing), "--set", "epochs=30",
+            "--label", "30 epochs"]  # fmt: skip
+    monkeypatch.setattr(sys, "argv", argv)
+    monkeypatch.setattr(task_pi0, "task_pi0", lambda *a, **k: pytest.fail("work started"))
+    with pytest.raises(SystemExit) as stopped:
+        task_pi0.main()
+    message = str(stopped.value.code)
+    assert message.startswith("error: ") and str(missing) in message and "\n" not in message
