@@ -60,9 +60,9 @@ def test_run_check_reads_the_files_the_config_names(tmp_path, monkeypatch, capsy
 
 
 def test_the_shipped_pickplacecan_pi0_is_whole_and_can_be_trained_on_exactly():
-    """PickPlaceCan's ACT π0 (8 epochs) ships with its end state, so training it on is the longer run itself."""
-    ckpt = read_checkpoint(ROOT / "checkpoints/can400_act_cpu_8epochs")
+    """PickPlaceCan's ACT π0 (16 epochs) ships with its end state, so training it on is the longer run itself."""
+    ckpt = read_checkpoint(ROOT / "checkpoints/can400_act_cpu_16epochs")
     assert checkpoint_intact(ckpt.path) and ckpt.meta["base"] is None
-    assert (ckpt.meta["family"], ckpt.meta["preset"], ckpt.meta["config"]["epochs"]) == ("act", "cpu", 8)
+    assert (ckpt.meta["family"], ckpt.meta["preset"], ckpt.meta["config"]["epochs"]) == ("act", "cpu", 16)
     assert (ckpt.meta["spec"]["image_size"], ckpt.meta["spec"]["render_profile"]) == (84, "faces50")
     assert (ckpt.path / "end_state.pt").exists() and ckpt.meta["end_state_sha256"]
