@@ -59,10 +59,13 @@ def test_run_check_reads_the_files_the_config_names(tmp_path, monkeypatch, capsy
     assert "policy.checkpoint checkpoints/lift_bc_cpu_faces50: no such folder" in err and "\n" not in err
 
 
-def test_the_shipped_pickplacecan_pi0_is_whole_and_can_be_trained_on_exactly():
-    """PickPlaceCan's ACT π0 (16 epochs) ships with its end state, so training it on is the longer run itself."""
-    ckpt = read_checkpoint(ROOT / "checkpoints/can400_act_cpu_16epochs")
+@pytest.mark.parametrize(
+    ("folder", "epochs"), [("can400_act_cpu_16epochs", 16), ("square200_dart0.2_act_cpu_25epochs", 25)]
+)
+def test_the_shipped_task_pi0s_are_whole_and_can_be_trained_on_exactly(folder: str, epochs: int):
+    """PickPlaceCan's and NutAssemblySquare's ACT π0s ship with their end state: training one on is the longer run."""
+    ckpt = read_checkpoint(ROOT / "checkpoints" / folder)
     assert checkpoint_intact(ckpt.path) and ckpt.meta["base"] is None
-    assert (ckpt.meta["family"], ckpt.meta["preset"], ckpt.meta["config"]["epochs"]) == ("act", "cpu", 16)
+    assert (ckpt.meta["family"], ckpt.meta["preset"], ckpt.meta["config"]["epochs"]) == ("act", "cpu", epochs)
     assert (ckpt.meta["spec"]["image_size"], ckpt.meta["spec"]["render_profile"]) == (84, "faces50")
     assert (ckpt.path / "end_state.pt").exists() and ckpt.meta["end_state_sha256"]
