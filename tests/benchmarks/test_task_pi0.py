@@ -11,22 +11,21 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import task_pi0  # noqa: E402
-from task_pi0 import policy_folder  # noqa: E402
 
 
 def test_each_demonstration_count_trains_in_its_own_folder() -> None:
     """A 400-demo π0 must not resume (or overwrite) the 200-demo one's training."""
-    folders = {policy_folder("PickPlaceCan", "act", None, 0.0, n).name for n in (200, 400)}
+    folders = {task_pi0.policy_folder("PickPlaceCan", "act", None, 0.0, n).name for n in (200, 400)}
     assert folders == {"can_act", "can400_act"}
 
 
 def test_label_and_noise_name_the_folder_too() -> None:
-    folder = policy_folder("NutAssemblySquare", "act", "30 epochs", 0.2, 400)
+    folder = task_pi0.policy_folder("NutAssemblySquare", "act", "30 epochs", 0.2, 400)
     assert folder.name.startswith("square400_act-") and folder.name.endswith("-dart0.2")
-    assert folder != policy_folder("NutAssemblySquare", "act", "30 epochs", 0.0, 400)
+    assert folder != task_pi0.policy_folder("NutAssemblySquare", "act", "30 epochs", 0.0, 400)
 
 
-def test_a_missing_continue_from_folder_is_a_one_line_error(tmp_path: Path, monkeypatch, capsys) -> None:
+def test_a_missing_continue_from_folder_is_a_one_line_error(tmp_path: Path, monkeypatch) -> None:
     """A mistyped --continue-from stops before any collection or training, with the folder named."""
     missing = tmp_path / "square_act-dart0.2-25_epochs"
     argv = ["task_pi0.py", "--task", "NutAssemblySquare", "--continue-from", str(missing), "--set", "epochs=30",
