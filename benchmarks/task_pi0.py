@@ -11,7 +11,10 @@ on NutAssemblySquare. For one task and family:
    the change) in ``runs/task_pi0/<task>[<episodes>]_<family>[-<label>]``; with ``--continue-from FOLDER`` (a finished
    π0 of the same task and family) and ``--set epochs=N``, that π0 is trained on to N epochs instead
    (``vantage.continuation``: the same run as N epochs from step 0 where the π0 kept its end state);
-4. evaluated at the default view, 8 environments in lockstep; with ``--demo-starts N``, also from
+4. evaluated at the default view, 8 environments in lockstep, on evaluation seed 0 (the gate's) and
+   on each further scene seed of ``--eval-seeds`` (for example ``0,1``: success swings between nearby
+   ends of training, so a gate decision near its line should rest on more than one set of scenes);
+   with ``--demo-starts N``, also from
    the initial states of its first N training demonstrations (``success_from_demo_starts``): a π0
    that fails its own scenes has not fitted its data (train longer or larger), one that only fails
    new scenes does not generalise (more demonstrations).
@@ -115,6 +118,7 @@ def task_pi0(
     threads: int = 1,
     demo_starts: int = 0,
     action_noise: float = 0.0,
+    eval_seeds: tuple[int, ...] = (0,),
 ) -> dict:
     d0, data_facts = default_view_dataset(task, episodes, action_noise)
     out = policy_folder(task, family, label, action_noise, episodes)
@@ -127,8 +131,12 @@ def task_pi0(
     meta = checkpoint.meta
     started = time.perf_counter()
     how = tuple(sorted(acting.items()))
-    at_default = success(checkpoint.path, [DEFAULT_VIEW], rollouts, WORK, task=task, envs=8, acting=how)
+    by_seed = {
+        seed: success(checkpoint.path, [DEFAULT_VIEW], rollouts, WORK, seed=seed, task=task, envs=8, acting=how)
+        for seed in eval_seeds
+    }
     evaluate_minutes = round((time.perf_counter() - started) / 60, 1)
+    at_default = by_seed[0]
     rate = at_default["successes"] / at_default["trials"]
     own_scenes = success_from_own_scenes(checkpoint.path, d0, task, demo_starts, acting) if demo_starts else None
     return {
@@ -149,10 +157,32 @@ def task_pi0(
         "data": data_facts,
         "evaluate_minutes_this_run": evaluate_minutes,
         "default view": at_default,
+        "default view by seed": {str(seed): count for seed, count in by_seed.items()},
         "demo starts": own_scenes,
         "gate": GATES[task],
         "passes": rate >= GATES[task],
     }
+
+
+def other_seeds(by_seed: dict[str, dict[str, int]]) -> str:
+    """The table cell of the evaluations on scene seeds other than 0, and of all seeds pooled."""
+    others = {seed: count for seed, count in by_seed.items() if seed != "0"}
+    if not others:
+        return "—"
+    pooled = {k: sum(count[k] for count in by_seed.values()) for k in ("successes", "trials")}
+    cells = [f"seed {seed}: {fmt(count)}" for seed, count in sorted(others.items(), key=lambda kv: int(kv[0]))]
+    return "; ".join([*cells, f"all: {fmt(pooled)}"])
+
+
+def eval_seeds_from(text: str) -> tuple[int, ...]:
+    """``--eval-seeds``: comma-separated scene seeds ≥ 0, seed 0 (the gate's) among them, each once."""
+    try:
+        seeds = tuple(int(part) for part in text.split(","))
+    except ValueError:
+        raise SystemExit(f"error: --eval-seeds {text}: give comma-separated integers, for example 0,1") from None
+    if 0 not in seeds or min(seeds) < 0 or len(set(seeds)) != len(seeds):
+        raise SystemExit(f"error: --eval-seeds {text}: give distinct seeds ≥ 0 that include 0 (the gate's), e.g. 0,1")
+    return (0, *(seed for seed in seeds if seed != 0))
 
 
 def markdown(runs: dict[str, dict]) -> str:
@@ -170,11 +200,13 @@ def markdown(runs: dict[str, dict]) -> str:
             change += ", acting with " + ", ".join(f"`{k}={v}`" for k, v in r["acting"].items())
         verdict = "meets the gate" if r["passes"] else "below the gate"
         own = fmt(r["demo starts"]) if r.get("demo starts") else "—"
+        others = other_seeds(r.get("default view by seed", {}))
         dart = f", DART σ {r['action_noise']:g}" if r.get("action_noise") else ""
         demos = f"{r['episodes']} ({r['samples']} samples{dart})"
         rows.append(
             f"| {r['task']} | `{r['family']}` | {change} | {demos} | {r['steps']} |"
-            f" {r['train_minutes']:.1f} | {fmt(r['default view'])} | {own} | ≥ {100 * r['gate']:.0f}%: {verdict} |"
+            f" {r['train_minutes']:.1f} | {fmt(r['default view'])} | {others} | {own} |"
+            f" ≥ {100 * r['gate']:.0f}%: {verdict} |"
         )
     return f"""## Policies: π0 for PickPlaceCan and NutAssemblySquare
 
@@ -185,10 +217,12 @@ Success with its 95% Wilson interval against the gate a task's π0 must meet bef
 is worth running. "Own scenes": started from its first training demonstrations' initial states
 (`--demo-starts`, horizon twice the longest of them), the check of whether π0 fits its data at all.
 "DART σ": recorded with noise N(0, σ²) on the expert's executed translation, its own action recorded
-(`--action-noise`), so the data shows its corrections from off its path.
+(`--action-noise`), so the data shows its corrections from off its path. "Other scene seeds": the
+same evaluation on further evaluation seeds (`--eval-seeds`), and all seeds pooled; the gate is
+judged on seed 0.
 
-| task | family | preset | demos | steps | training minutes | at (0, 0) | own scenes | gate |
-|---|---|---|---|---:|---:|---|---|---|
+| task | family | preset | demos | steps | training minutes | at (0, 0) | other scene seeds | own scenes | gate |
+|---|---|---|---|---:|---:|---|---|---|---|
 {chr(10).join(rows)}
 
 Reproduce: `.venv/bin/python benchmarks/task_pi0.py --task TASK --family FAMILY [--set key=value --label "…"]
@@ -216,7 +250,11 @@ def main() -> None:
     parser.add_argument(
         "--action-noise", type=float, default=0.0, metavar="SIGMA", help="record the demonstrations with DART noise σ"
     )
+    parser.add_argument(
+        "--eval-seeds", default="0", metavar="SEEDS", help="scene seeds of the default-view evaluation (0 first)"
+    )
     args = parser.parse_args()
+    eval_seeds = eval_seeds_from(args.eval_seeds)
     overrides = preset_change(args)
     if args.demo_starts < 0:
         raise SystemExit(f"error: --demo-starts {args.demo_starts}: give a count ≥ 0 of demonstrations")
@@ -233,7 +271,7 @@ def main() -> None:
         raise SystemExit(f"error: {exc}") from None
     measured = task_pi0(
         args.task, args.family, args.episodes, args.rollouts, overrides, args.label, acting, args.continue_from,
-        args.threads, args.demo_starts, args.action_noise,
+        args.threads, args.demo_starts, args.action_noise, eval_seeds,
     )  # fmt: skip
     measured["command"] = " ".join(
         [".venv/bin/python benchmarks/task_pi0.py", f"--task {args.task}", f"--family {args.family}"]
@@ -244,6 +282,7 @@ def main() -> None:
         + ([f"--continue-from {args.continue_from}"] if args.continue_from else [])
         + ([f"--demo-starts {args.demo_starts}"] if args.demo_starts else [])
         + ([f"--action-noise {args.action_noise:g}"] if args.action_noise else [])
+        + ([f"--eval-seeds {','.join(map(str, eval_seeds))}"] if len(eval_seeds) > 1 else [])
     )
     # read again just before writing: another run may have merged its result meanwhile
     stored = json.loads(RESULT.read_text()) if RESULT.exists() else {"runs": {}}

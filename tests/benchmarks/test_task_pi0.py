@@ -36,3 +36,25 @@ def test_a_missing_continue_from_folder_is_a_one_line_error(tmp_path: Path, monk
         task_pi0.main()
     message = str(stopped.value.code)
     assert message.startswith("error: ") and str(missing) in message and "\n" not in message
+
+
+def test_eval_seeds_put_the_gate_seed_first() -> None:
+    """Seed 0 is the gate's, so it leads whatever order the seeds are given in."""
+    assert task_pi0.eval_seeds_from("1,0,2") == (0, 1, 2)
+    assert task_pi0.eval_seeds_from("0") == (0,)
+
+
+@pytest.mark.parametrize("text", ["1", "0,0", "0,-1", "0,one"])
+def test_eval_seeds_without_the_gate_seed_or_malformed_are_one_line_errors(text: str) -> None:
+    with pytest.raises(SystemExit) as stopped:
+        task_pi0.eval_seeds_from(text)
+    message = str(stopped.value.code)
+    assert message.startswith(f"error: --eval-seeds {text}: ") and "\n" not in message
+
+
+def test_other_seeds_cell_pools_every_seed() -> None:
+    """The cell shows each further seed and the pool of all of them, seed 0 included."""
+    cell = task_pi0.other_seeds({"0": {"successes": 32, "trials": 50}, "1": {"successes": 36, "trials": 50}})
+    assert cell.startswith("seed 1: 36/50 = 72%") and "all: 68/100 = 68%" in cell
+    assert task_pi0.other_seeds({"0": {"successes": 32, "trials": 50}}) == "—"
+    assert task_pi0.other_seeds({}) == "—"
