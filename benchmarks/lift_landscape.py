@@ -80,6 +80,13 @@ def view_record(view: Viewpoint, observation: dict) -> dict:
             "per_view": per_view}  # fmt: skip
 
 
+def pi0_origin(cfg) -> str:
+    """Where the landscape's π0 came from: the config's checkpoint, or trained by the run on D0."""
+    if cfg.policy.checkpoint:
+        return f"`{cfg.policy.checkpoint}`"
+    return f"`{cfg.policy.family}` `{cfg.policy.preset}` trained on D0, {cfg.demos.episodes} demos"
+
+
 def landscape_table(records: list[dict]) -> str:
     """The landscape as a markdown grid: rows v, columns h, cells successes/trials."""
     hs = sorted({r["view"][0] for r in records})
@@ -145,12 +152,12 @@ def main() -> None:
     cost = ", ".join(f"{k} {v:g} min" for k, v in per.items())
     update_section(
         f"landscape_{args.name}",
-        f"""## A recorded Lift landscape (`benchmarks/landscapes/{args.name}.json`)
+        f"""## A recorded {cfg.task} landscape (`benchmarks/landscapes/{args.name}.json`)
 
-`{landscape["command"]}`: π0 of the Lift table run above, fine-tuned on D0 ∪ Dθ
+`{landscape["command"]}`: π0 of the {cfg.task} table run ({pi0_origin(cfg)}), fine-tuned on D0 ∪ Dθ
 ({cfg.finetune_settings().describe()}) at each of the config's {len(records)} candidate mounts and evaluated over
 the objective's {len(ev.objective_views())} views × {ev.rollouts} rollouts (successes / trials below). Each
-candidate is the run's own job, so the fine-tunes the Lift run made were reused by key and the rest filled in.
+candidate is the run's own job, so the fine-tunes the table run made were reused by key and the rest filled in.
 Median work per candidate on one core: {cost}, so about {sum(per.values()) * len(records):.0f} CPU-minutes
 for the whole landscape (two candidates at a time on this 2-core machine); this last sitting took
 {landscape["last_sitting_wall_s"] / 60:.1f} min wall.

@@ -11,7 +11,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from lift_landscape import merged_work, recorded_so_far, view_record  # noqa: E402
+from lift_landscape import merged_work, pi0_origin, recorded_so_far, view_record  # noqa: E402
 from vantage.pipeline.artifacts import RunDir  # noqa: E402
 from vantage.pipeline.config import config_from_dict, load_config  # noqa: E402
 from vantage.pipeline.recorded import landscape_fingerprint  # noqa: E402
@@ -88,3 +88,11 @@ def test_the_shipped_landscape_answers_the_lift_configs_searches() -> None:
         mounts = [Viewpoint(h, v) for h, v in cfg.study.optimizer["candidates"]]
         assert all(answers.answer((m,)) is not None for m in mounts)
         assert answers.answer((Viewpoint(51.43, 30),))["successes"] == 24
+
+
+def test_the_section_names_the_pi0_a_landscape_started_from() -> None:
+    """Another task's landscape says which checkpoint it fine-tuned, or that its run trained π0."""
+    shipped = load_config(ROOT / "configs/lift_cpu_table1.yaml")
+    assert shipped.policy.checkpoint and shipped.policy.checkpoint in pi0_origin(shipped)
+    trained = config_from_dict({"task": "PickPlaceCan", "demos": {"episodes": 7}, "policy": {"family": "act"}})
+    assert pi0_origin(trained) == "`act` `cpu` trained on D0, 7 demos"
