@@ -15,6 +15,7 @@ settings the counts depend on (the fingerprint below) are the same; the partial 
 the landscape is whole.
 
     .venv/bin/python benchmarks/lift_landscape.py [--config configs/lift_cpu_table1.yaml] [--out runs/lift_cpu_table1]
+        [--name lift_bc_cpu] [--workers N]
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from _report import ROOT, machine, reproduce_command, update_section
 from vantage.execution import make_executor
 from vantage.fileio import write_json
 from vantage.pipeline.artifacts import RunDir, view_name
-from vantage.pipeline.config import load_config
+from vantage.pipeline.config import RunConfig, load_config
 from vantage.pipeline.jobs import BaseJob, CandidateJob, DemosJob, execute
 from vantage.pipeline.recorded import landscape_fingerprint
 from vantage.pipeline.run import run_single
@@ -80,7 +81,17 @@ def view_record(view: Viewpoint, observation: dict) -> dict:
             "per_view": per_view}  # fmt: skip
 
 
-def pi0_origin(cfg) -> str:
+def with_workers(cfg: RunConfig, workers: int | None) -> RunConfig:
+    """``cfg`` measuring ``workers`` candidates at once: how work is spread, so no count and not the
+    landscape's fingerprint changes (a core can be left to other work)."""
+    if workers is None:
+        return cfg
+    if workers < 1:
+        raise SystemExit(f"error: --workers {workers}: give 1 or more")
+    return cfg.model_copy(update={"execution": cfg.execution.model_copy(update={"workers": workers})})
+
+
+def pi0_origin(cfg: RunConfig) -> str:
     """Where the landscape's π0 came from: the config's checkpoint, or trained by the run on D0."""
     if cfg.policy.checkpoint:
         return f"`{cfg.policy.checkpoint}`"
@@ -102,8 +113,11 @@ def main() -> None:
     parser.add_argument("--config", default="configs/lift_cpu_table1.yaml")
     parser.add_argument("--out", default="runs/lift_cpu_table1", help="the run folder of `vantage run`")
     parser.add_argument("--name", default="lift_bc_cpu")
+    parser.add_argument(
+        "--workers", type=int, help="candidates measured at once (default: the config's execution.workers)"
+    )
     args = parser.parse_args()
-    cfg = load_config(ROOT / args.config)
+    cfg = with_workers(load_config(ROOT / args.config), args.workers)
     candidates = cfg.study.optimizer.get("candidates")
     if not candidates:
         raise SystemExit(f"{args.config}: study.optimizer.candidates is empty: the landscape needs a finite view set")

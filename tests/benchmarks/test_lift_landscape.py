@@ -11,7 +11,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from lift_landscape import merged_work, pi0_origin, recorded_so_far, view_record  # noqa: E402
+from lift_landscape import merged_work, pi0_origin, recorded_so_far, view_record, with_workers  # noqa: E402
 from vantage.pipeline.artifacts import RunDir  # noqa: E402
 from vantage.pipeline.config import config_from_dict, load_config  # noqa: E402
 from vantage.pipeline.recorded import landscape_fingerprint  # noqa: E402
@@ -96,3 +96,14 @@ def test_the_section_names_the_pi0_a_landscape_started_from() -> None:
     assert shipped.policy.checkpoint and shipped.policy.checkpoint in pi0_origin(shipped)
     trained = config_from_dict({"task": "PickPlaceCan", "demos": {"episodes": 7}, "policy": {"family": "act"}})
     assert pi0_origin(trained) == "`act` `cpu` trained on D0, 7 demos"
+
+
+def test_workers_spread_the_work_without_changing_the_fingerprint() -> None:
+    """A sitting that leaves a core to other work records into the same partial landscape."""
+    cfg = load_config(ROOT / "configs/lift_cpu_table1.yaml")
+    one = with_workers(cfg, 1)
+    assert one.execution.workers == 1 and cfg.execution.workers != 1
+    assert landscape_fingerprint(one) == landscape_fingerprint(cfg)
+    assert with_workers(cfg, None) is cfg
+    with pytest.raises(SystemExit, match="--workers 0: give 1 or more"):
+        with_workers(cfg, 0)
