@@ -1,5 +1,5 @@
 # The paper's Table 1 (base, grid, standard, vantage) and Table 2 (VR with 1 and 8 views) for PickPlaceCan
-# at CPU scale, 200 scripted demos, with the same budget and protocol as configs/lift_cpu_table1.yaml
+# at CPU scale, 400 scripted demos, with the same budget and protocol as configs/lift_cpu_table1.yaml
 # (4 initial views + 2 rounds of 4 over the same 21 camera mounts, the same 26 objective views).
 # The paper uses Diffusion Policy here; on this machine ACT is the family that learnt Lift best (BENCHMARKS.md,
 # "Policies: every family on Lift"), and benchmarks/task_pi0.py measures whether its π0 meets this
@@ -10,13 +10,18 @@ seed: 0
 image_size: 84
 render_profile: faces50  # the fast profile: D0, every Dθ and every evaluation frame are drawn with it
 demos:
-  episodes: 200
+  episodes: 400
   seed: 0
+  per_view: 200   # each fine-tune view's Dθ: the first 200 demos re-rendered there (VR-8: 8 × 200)
 policy:
   family: act
   preset: cpu
-# every fine-tune: the family cpu preset's fine-tune settings
-finetune: {}
+  # π0 as benchmarks/task_pi0.py trained it on these 400 demos (checkpoints/README.md: how, and what it
+  # scores); delete the line to train it again here (about 4.5 hours on one core)
+  checkpoint: checkpoints/can400_act_cpu_16epochs
+# every fine-tune: the ACT cpu preset's fine-tune settings with 1 epoch of D0 ∪ Dθ (about 3.4k steps),
+# the length benchmarks/task_finetune.py measured against 3 on this π0 (BENCHMARKS.md)
+finetune: {epochs: 1}
 evaluation:
   # a documented 26-view subset of grid67: h ∈ {±90, ±45, 0} on the v = -30, 0, 15, 30 rows,
   # h ∈ {±90, ±30, 0} on the v = -15 row, and the overhead view (0, -45); 4 rollouts each, kept per view
