@@ -19,8 +19,8 @@ policy:
   # π0 as benchmarks/task_pi0.py trained it on these 400 demos (checkpoints/README.md: how, and what it
   # scores); delete the line to train it again here (about 4.5 hours on one core)
   checkpoint: checkpoints/can400_act_cpu_16epochs
-# every fine-tune: the ACT cpu preset's fine-tune settings with 1 epoch of D0 ∪ Dθ (about 3.4k steps),
-# the length benchmarks/task_finetune.py measured against 3 on this π0 (BENCHMARKS.md)
+# every fine-tune: the ACT cpu preset's fine-tune settings with 1 epoch of D0 ∪ Dθ (3,461 steps): on this
+# π0, benchmarks/task_finetune.py measured 1, 2 and 3 epochs alike at a far mount (BENCHMARKS.md)
 finetune: {epochs: 1}
 evaluation:
   # a documented 26-view subset of grid67: h ∈ {±90, ±45, 0} on the v = -30, 0, 15, 30 rows,
