@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import re
@@ -35,6 +36,17 @@ def reproduce_command(script: str, parser: argparse.ArgumentParser, args: argpar
             flag = f"--{key.replace('_', '-')}"
             options.append(flag if value is True else f"{flag} {value}")
     return " ".join([f".venv/bin/python benchmarks/{script}", *options])
+
+
+def merge_result(path: Path, group: str, name: str, record: dict[str, Any]) -> dict[str, Any]:
+    """Put ``record`` as ``name`` in ``group`` of the results file at ``path`` with this machine's facts,
+    and return the whole file. It is read again just before the write, so a result another run merged
+    while this one measured is kept."""
+    stored = json.loads(path.read_text()) if path.exists() else {}
+    stored.setdefault(group, {})[name] = record
+    stored["machine"] = machine()
+    write_json(path, stored)
+    return stored
 
 
 def update_section(name: str, markdown: str) -> None:

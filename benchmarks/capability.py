@@ -21,13 +21,12 @@ import re
 import time
 from typing import Any
 
-from _report import RESULTS, machine, update_section
+from _report import RESULTS, merge_result, update_section
 from finetune import DATA, OTHER_PI0S, fmt, pi0_of, subset26, success
 from finetune import WORK as EVALUATED  # evaluations are keyed by the policy: BC's π0 is evaluated there
 from policies import lift_default_dataset
 from vantage.cli.pairs import key_values
 from vantage.errors import VantageError
-from vantage.fileio import write_json
 from vantage.policies import BUILT_IN_FAMILIES, get_family
 from vantage.training import train
 from vantage.viewpoints import DEFAULT_VIEW
@@ -166,16 +165,10 @@ def main() -> None:
             + [f"--set {pair}" for pair in args.set]
             + ([f'--label "{args.label}"'] if args.label else [])
         )
-        # read again just before writing: another run may have merged its family meanwhile
-        stored = json.loads(path.read_text()) if path.exists() else {"families": {}}
-        if args.label:
-            stored.setdefault("probes", {})[f"{name}: {args.label}"] = measured
-        else:
-            stored["families"][name] = measured
-        stored["machine"] = machine()
-        write_json(path, stored)
+        group, key = ("probes", f"{name}: {args.label}") if args.label else ("families", name)
+        stored = merge_result(path, group, key, measured)
         command = ".venv/bin/python benchmarks/capability.py"  # every family, the cpu presets
-        update_section("capability", markdown(stored["families"], stored.get("probes", {}), command))
+        update_section("capability", markdown(stored.get("families", {}), stored.get("probes", {}), command))
         print(json.dumps(measured), flush=True)
 
 

@@ -28,15 +28,15 @@ import time
 from pathlib import Path
 from typing import Any
 
-from _report import RESULTS, ROOT, machine, update_section
+from _report import RESULTS, ROOT, merge_result, update_section
 from finetune import fmt, success
 from vantage.data.render import render_dataset
 from vantage.errors import VantageError
-from vantage.fileio import write_json
+from vantage.fileio import file_digest
 from vantage.finetuning import finetune
 from vantage.pipeline.artifacts import content_key, view_name
 from vantage.sim.tasks import get_task
-from vantage.training import datasets_record, read_checkpoint
+from vantage.training import read_checkpoint
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
 
 WORK = ROOT / "runs" / "task_finetune"
@@ -52,7 +52,7 @@ def trained_on(pi0: Path) -> Path:
     if len(files) != 1:
         raise VantageError(f"{pi0}: trained on {len(files)} files: give a π0 trained on its D0 alone")
     for candidate in sorted((ROOT / "data").glob(f"*/{files[0]['name']}")):
-        if datasets_record([candidate])[0]["sha256"] == files[0]["sha256"]:
+        if file_digest(candidate) == files[0]["sha256"]:
             return candidate
     raise VantageError(f"{pi0}: its D0 ({files[0]['name']}) is not under data/: run its task_pi0.py command first")
 
@@ -137,11 +137,9 @@ def main() -> None:
     args = parser.parse_args()
     epochs = positive_ints(args.epochs, "--epochs")
     try:
-        view = Viewpoint(*(float(part) for part in args.view.split(",")))
+        view = Viewpoint.parse(args.view)
     except VantageError as exc:
         raise SystemExit(f"error: --view {args.view}: {exc}") from None
-    except (TypeError, ValueError):
-        raise SystemExit(f"error: --view {args.view}: give azimuth,elevation in degrees, e.g. -51.43,0") from None
     if args.per_view < 1 or args.rollouts < 1:
         raise SystemExit("error: --per-view and --rollouts must be ≥ 1")
     try:
@@ -152,11 +150,7 @@ def main() -> None:
     for length in [None, *epochs]:
         measured = arm(args.pi0, args.task, d0, view, args.per_view, length, args.rollouts)
         measured.update(task=args.task, pi0=str(args.pi0))
-        # read again just before writing: another run may have merged its result meanwhile
-        stored = json.loads(RESULT.read_text()) if RESULT.exists() else {"arms": {}}
-        stored["arms"][arm_name(args.pi0, view, args.per_view, length)] = measured
-        stored["machine"] = machine()
-        write_json(RESULT, stored)
+        stored = merge_result(RESULT, "arms", arm_name(args.pi0, view, args.per_view, length), measured)
         update_section("task_finetune", markdown(stored))
         print(json.dumps(measured), flush=True)
 

@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from _report import RESULTS, ROOT, machine, update_section
+from _report import RESULTS, ROOT, merge_result, update_section
 from capability import add_preset_change, label_slug, preset_change
 from finetune import fmt, success
 from vantage.cli.pairs import key_values
@@ -284,14 +284,10 @@ def main() -> None:
         + ([f"--action-noise {args.action_noise:g}"] if args.action_noise else [])
         + ([f"--eval-seeds {','.join(map(str, eval_seeds))}"] if len(eval_seeds) > 1 else [])
     )
-    # read again just before writing: another run may have merged its result meanwhile
-    stored = json.loads(RESULT.read_text()) if RESULT.exists() else {"runs": {}}
     name = f"{args.task}/{args.family}" + (f": {args.label}" if args.label else "") + f"/{args.episodes}"
     name += f" action_noise={args.action_noise:g}" if args.action_noise else ""
     name += "".join(f" {k}={v}" for k, v in sorted(acting.items()))
-    stored["runs"][name] = measured
-    stored["machine"] = machine()
-    write_json(RESULT, stored)
+    stored = merge_result(RESULT, "runs", name, measured)
     update_section("task_pi0", markdown(stored["runs"]))
     print(json.dumps(measured), flush=True)
 

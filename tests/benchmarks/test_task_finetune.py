@@ -55,7 +55,7 @@ def test_a_fine_tune_is_refused_as_pi0(monkeypatch) -> None:
         (["--epochs", "1,0"], "every count must be ≥ 1"),
         (["--epochs", "one"], "give comma-separated counts"),
         (["--view", "200,0"], "outside Θ"),
-        (["--view", "10"], "give azimuth,elevation"),
+        (["--view", "10"], "write it as h,v"),
     ],
 )
 def test_bad_arguments_are_one_line_errors_before_any_work(argv: list[str], problem: str, monkeypatch) -> None:
