@@ -10,14 +10,16 @@ whether that holds on the task a table is about to be recorded for, before its c
 * for each of ``--epochs`` (default ``1,3``), π0 fine-tuned with the family's ``cpu`` fine-tune preset
   and that many epochs on D0 ∪ Dθ, where Dθ is the first ``--per-view`` demonstrations re-rendered
   at θ (``faces50``, 84 px: what a Table 1 config's ``demos.per_view`` renders), evaluated at θ and
-  at the default view with the same scenes (evaluation seed 0).
+  at the default view with the same scenes (evaluation seed 0);
+* with ``--base-fraction F``, every fine-tune draws that share of each batch from D0 instead of the
+  share by size (400 D0 demos beside 200 of Dθ: 2/3), the lever of how much of a step sees θ.
 
 Every step is found again on a rerun (the render by file, each fine-tune by key, each evaluation by
 file), so a stopped command, started again, goes on where it stopped; each arm is merged into
 ``benchmarks/results/task_finetune.json`` and its BENCHMARKS.md table as soon as it is measured.
 
     .venv/bin/python benchmarks/task_finetune.py --pi0 checkpoints/can400_act_cpu_16epochs [--view -51.43,0]
-        [--per-view 200] [--epochs 1,3] [--rollouts 30]
+        [--per-view 200] [--epochs 1,3] [--base-fraction 0.25] [--rollouts 30]
 """
 
 from __future__ import annotations
@@ -63,15 +65,25 @@ def view_data(d0: Path, view: Viewpoint, per_view: int) -> Path:
     return render_dataset(d0.parent / "demos.hdf5", view, out, workers=1, progress=False, demos=per_view).path
 
 
-def arm(pi0: Path, task: str, d0: Path, view: Viewpoint, per_view: int, epochs: int | None, rollouts: int) -> dict:
+def finetune_overrides(epochs: int, base_fraction: float | None) -> dict[str, Any]:
+    """The arm's changes to the family's ``cpu`` fine-tune preset."""
+    return {"epochs": epochs} | ({} if base_fraction is None else {"base_fraction": base_fraction})
+
+
+def arm(pi0: Path, task: str, d0: Path, view: Viewpoint, per_view: int, epochs: int | None, rollouts: int,
+        base_fraction: float | None = None) -> dict:  # fmt: skip
     """π0 itself (``epochs`` None) or its fine-tune of ``epochs`` on D0 ∪ Dθ, evaluated at θ and (0, 0)."""
     result: dict[str, Any] = {"view": view.as_list(), "per_view": per_view, "epochs": epochs}
     policy = pi0
     if epochs is not None:
-        folder = WORK / "ft" / content_key(read_checkpoint(pi0).key, view.as_list(), per_view, epochs)
+        overrides = finetune_overrides(epochs, base_fraction)
+        # the key of an arm at the share by size is the one it had before the share could be set
+        extra = [] if base_fraction is None else [base_fraction]
+        folder = WORK / "ft" / content_key(read_checkpoint(pi0).key, view.as_list(), per_view, epochs, *extra)
         started = time.perf_counter()
-        tuned = finetune(pi0, [d0, view_data(d0, view, per_view)], folder, seed=0,
-                         overrides={"epochs": epochs}, progress=False)  # fmt: skip
+        tuned = finetune(pi0, [d0, view_data(d0, view, per_view)], folder, seed=0, overrides=overrides,
+                         progress=False)  # fmt: skip
+        result["base_fraction"] = base_fraction
         policy = tuned.path
         meta = tuned.meta
         result.update(steps=meta["steps"], d0_loss_ratio=round(meta["d0_loss"]["ratio"], 3))
@@ -82,37 +94,46 @@ def arm(pi0: Path, task: str, d0: Path, view: Viewpoint, per_view: int, epochs: 
     return result
 
 
-def arm_name(pi0: Path, view: Viewpoint, per_view: int, epochs: int | None) -> str:
+def arm_name(pi0: Path, view: Viewpoint, per_view: int, epochs: int | None, base_fraction: float | None = None) -> str:
     what = "π0" if epochs is None else f"D0 ∪ Dθ, {epochs} epochs"
-    return f"{read_checkpoint(pi0).key} {view.as_list()} first {per_view}: {what}"
+    share = "" if epochs is None or base_fraction is None else f", D0 share {base_fraction:g}"
+    return f"{read_checkpoint(pi0).key} {view.as_list()} first {per_view}: {what}{share}"
+
+
+def arm_order(r: dict) -> tuple:
+    """Table order: by π0, view, length, then D0's share (by size first)."""
+    return r["pi0"], r["view"], r["epochs"] or 0, -1 if r.get("base_fraction") is None else r["base_fraction"]
 
 
 def markdown(stored: dict) -> str:
     rows = []
-    for r in sorted(stored["arms"].values(), key=lambda r: (r["pi0"], r["view"], r["epochs"] or 0)):
+    for r in sorted(stored["arms"].values(), key=arm_order):
         what = "π0" if r["epochs"] is None else f"{r['epochs']}"
+        fraction = r.get("base_fraction")
+        share = "—" if r["epochs"] is None else "by size" if fraction is None else f"{fraction:g}"
         steps = r.get("steps", "—")
         minutes = r.get("finetune_seconds_recorded")
         minutes = "—" if minutes is None else f"{minutes / 60:.1f}"
         ratio = r.get("d0_loss_ratio", "—")
         rows.append(
-            f"| {r['task']} | `{r['pi0']}` | {tuple(r['view'])} | {r['per_view']} | {what} | {steps} | {minutes} |"
-            f" {ratio} | {fmt(r['at θ'])} | {fmt(r['at (0, 0)'])} |"
+            f"| {r['task']} | `{r['pi0']}` | {tuple(r['view'])} | {r['per_view']} | {what} | {share} | {steps} |"
+            f" {minutes} | {ratio} | {fmt(r['at θ'])} | {fmt(r['at (0, 0)'])} |"
         )
     return f"""## Fine-tuning: how long on a task π0? Epochs of D0 ∪ Dθ at one far view
 
 π0 of `benchmarks/task_pi0.py` (its D0: the default view, 84 px, `faces50`); each fine-tune uses the
 family's `cpu` fine-tune preset with the epochs shown, on D0 ∪ Dθ where Dθ is the first "Dθ demos"
-demonstrations re-rendered at θ; one torch thread. Evaluated at θ and at (0, 0) on evaluation seed 0,
-the same scenes for every row; success with its 95% Wilson interval. "D0 loss ratio": the fine-tune's
-loss on D0's held-out demos over π0's (the forgetting check).
+demonstrations re-rendered at θ; one torch thread. "D0 share": the share of each batch drawn from D0
+(by size: D0's samples over D0 ∪ Dθ's). Evaluated at θ and at (0, 0) on evaluation seed 0, the same
+scenes for every row; success with its 95% Wilson interval. "D0 loss ratio": the fine-tune's loss on
+D0's held-out demos over π0's (the forgetting check).
 
-| task | π0 | θ | Dθ demos | fine-tune epochs | steps | fine-tune minutes | D0 loss ratio | at θ | at (0, 0) |
-|---|---|---|---:|---|---:|---:|---:|---|---|
+| task | π0 | θ | Dθ demos | epochs | D0 share | steps | fine-tune minutes | D0 loss ratio | at θ | at (0, 0) |
+|---|---|---|---:|---|---|---:|---:|---:|---|---|
 {chr(10).join(rows)}
 
 Reproduce: `.venv/bin/python benchmarks/task_finetune.py --pi0 PI0 --task TASK [--view H,V] [--per-view N]
-[--epochs 1,3] [--rollouts 30]` (merges into `benchmarks/results/task_finetune.json`).
+[--epochs 1,3] [--base-fraction F] [--rollouts 30]` (merges into `benchmarks/results/task_finetune.json`).
 """
 
 
@@ -133,9 +154,12 @@ def main() -> None:
     parser.add_argument("--view", default="-51.43,0", metavar="H,V", help="θ: azimuth, elevation in degrees")
     parser.add_argument("--per-view", type=int, default=200, metavar="N", help="demonstrations in Dθ")
     parser.add_argument("--epochs", default="1,3", metavar="E,…", help="fine-tune lengths to compare")
+    parser.add_argument("--base-fraction", type=float, metavar="F", help="D0's share of each batch (default: by size)")
     parser.add_argument("--rollouts", type=int, default=30)
     args = parser.parse_args()
     epochs = positive_ints(args.epochs, "--epochs")
+    if args.base_fraction is not None and not 0 <= args.base_fraction < 1:
+        raise SystemExit(f"error: --base-fraction {args.base_fraction}: give D0's share of a batch, 0 ≤ F < 1")
     try:
         view = Viewpoint.parse(args.view)
     except VantageError as exc:
@@ -148,9 +172,10 @@ def main() -> None:
     except VantageError as exc:
         raise SystemExit(f"error: {exc}") from None
     for length in [None, *epochs]:
-        measured = arm(args.pi0, args.task, d0, view, args.per_view, length, args.rollouts)
+        measured = arm(args.pi0, args.task, d0, view, args.per_view, length, args.rollouts, args.base_fraction)
         measured.update(task=args.task, pi0=str(args.pi0))
-        stored = merge_result(RESULT, "arms", arm_name(args.pi0, view, args.per_view, length), measured)
+        name = arm_name(args.pi0, view, args.per_view, length, args.base_fraction)
+        stored = merge_result(RESULT, "arms", name, measured)
         update_section("task_finetune", markdown(stored))
         print(json.dumps(measured), flush=True)
 
