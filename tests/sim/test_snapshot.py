@@ -32,3 +32,16 @@ def test_contact_sheet_places_each_tile():
     blues = np.argwhere((sheet[..., 2] == 255) & (sheet[..., 0] == 0))
     assert len(reds) >= 120 * 120 and len(blues) >= 120 * 120  # upscaled to readable tiles
     assert reds[:, 1].max() < blues[:, 1].min()  # h = 0 left of h = 90
+
+
+def test_a_long_title_fits_a_narrow_sheet():
+    """The title's ink stays inside the sheet; before, a 3-tile-wide sheet cut its end off."""
+    views = [Viewpoint(h, 0) for h in (-45, 0, 45)]
+    tiles = [np.full((10, 10, 3), 128, np.uint8)] * 3
+    title = "PickPlaceCan: 9 viewpoints (h, v in degrees), scene seed 0, 168x168 px"  # what was cut off
+    sheet = np.asarray(contact_sheet(tiles, views, title))
+    band = sheet[:28]  # the title's band, above the tiles
+    ink_columns = np.flatnonzero((band < 100).all(axis=2).any(axis=0))
+    assert ink_columns.size and ink_columns.max() < sheet.shape[1] - 2
+    wide = np.asarray(contact_sheet(tiles, views, "t"))
+    assert (wide[:28] < 100).all(axis=2).any()  # a short title is still drawn

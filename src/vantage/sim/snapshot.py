@@ -53,6 +53,15 @@ def _font(size: int) -> ImageFont.ImageFont:
         return ImageFont.load_default()
 
 
+def title_font(draw: ImageDraw.ImageDraw, title: str, width: int, largest: int = 18) -> ImageFont.ImageFont:
+    """The largest font, down to 8 px, in which ``title`` fits ``width`` pixels (a sheet of few tiles is narrow)."""
+    for size in range(largest, 8, -1):
+        font = _font(size)
+        if draw.textlength(title, font=font) <= width:
+            return font
+    return _font(8)
+
+
 def contact_sheet(images: Sequence[np.ndarray], views: Sequence[Viewpoint], title: str) -> Image.Image:
     """Compose labelled tiles into one picture."""
     rows, cols, cells = sheet_layout(views)
@@ -63,7 +72,7 @@ def contact_sheet(images: Sequence[np.ndarray], views: Sequence[Viewpoint], titl
         "RGB", (cols * (tile_w + pad) + pad, title_h + rows * (tile_h + label_h + pad) + pad), _BACKGROUND
     )
     draw = ImageDraw.Draw(sheet)
-    draw.text((pad, 6), title, fill=_INK, font=_font(18))
+    draw.text((pad, 6), title, fill=_INK, font=title_font(draw, title, sheet.width - 2 * pad))
     label_font = _font(13)
     for image, view, (row, col) in zip(images, views, cells, strict=True):
         x = pad + col * (tile_w + pad)
