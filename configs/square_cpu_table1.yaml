@@ -12,11 +12,19 @@ render_profile: faces50  # the fast profile: D0, every Dθ and every evaluation 
 demos:
   episodes: 200
   seed: 0
+  # recorded with DART noise on the expert's translation (192 of 200 kept): the data π0 was trained on,
+  # whose recoveries lifted it from 1/50 to 5/50 at 15 epochs (BENCHMARKS.md)
+  action_noise: 0.2
 policy:
   family: act
   preset: cpu
-# every fine-tune: the family cpu preset's fine-tune settings
-finetune: {}
+  # π0 as benchmarks/task_pi0.py trained it on these demos, 25 epochs (checkpoints/README.md: how, and
+  # what it scores: 11/50 at the default view, below this task's 50% gate); delete the line to train
+  # it again here with the preset's 15 epochs
+  checkpoint: checkpoints/square200_dart0.2_act_cpu_25epochs
+# every fine-tune: the ACT cpu preset's fine-tune settings with 1 epoch of D0 ∪ Dθ, as PickPlaceCan's
+# config (there 1, 2 and 3 epochs measured alike at a far mount; BENCHMARKS.md), at a third of the cost
+finetune: {epochs: 1}
 evaluation:
   # a documented 26-view subset of grid67: h ∈ {±90, ±45, 0} on the v = -30, 0, 15, 30 rows,
   # h ∈ {±90, ±30, 0} on the v = -15 row, and the overhead view (0, -45); 4 rollouts each, kept per view
