@@ -43,5 +43,5 @@ def test_a_long_title_fits_a_narrow_sheet():
     band = sheet[:28]  # the title's band, above the tiles
     ink_columns = np.flatnonzero((band < 100).all(axis=2).any(axis=0))
     assert ink_columns.size and ink_columns.max() < sheet.shape[1] - 2
-    wide = np.asarray(contact_sheet(tiles, views, "t"))
-    assert (wide[:28] < 100).all(axis=2).any()  # a short title is still drawn
+    short = np.asarray(contact_sheet(tiles, views, "t"))
+    assert (short[:28] < 100).all(axis=2).any()  # a short title is still drawn
