@@ -107,6 +107,24 @@ def test_check_reads_the_recorded_file_and_refuses_one_of_other_settings(tmp_pat
     assert err.count("\n") == 0 and "recorded under other settings" in err
 
 
+#: the shipped configs whose searches read a recorded landscape
+RECORDING_CONFIGS = sorted(p for p in (ROOT / "configs").rglob("*.yaml") if "\n  recorded: " in p.read_text())
+
+
+def test_the_can_table_reads_its_recorded_landscape() -> None:
+    assert ROOT / "configs" / "can_cpu_table1.yaml" in RECORDING_CONFIGS
+
+
+@pytest.mark.parametrize("path", RECORDING_CONFIGS, ids=lambda p: p.stem)
+def test_a_shipped_configs_recorded_landscape_has_its_fingerprint(path: Path, monkeypatch) -> None:
+    """`vantage run --check` reads the landscape a shipped config names and finds it recorded under the
+    config's own settings (a changed setting would make every count a wrong answer)."""
+    from vantage.cli.main import main
+
+    monkeypatch.chdir(ROOT)  # configs name their π0 and landscape from the repository's root
+    assert main(["run", str(path.relative_to(ROOT)), "--check"]) == 0
+
+
 def test_a_budget_counts_the_work_of_the_fine_tunes_made_here_only(tmp_path) -> None:
     """Of two single-view fine-tunes, one made here and one answered from the landscape: the minutes are
     the made one's render, training and run evaluations; the recorded view's render (made for another
