@@ -171,7 +171,7 @@ def main() -> None:
 `{landscape["command"]}`: π0 of the {cfg.task} table run ({pi0_origin(cfg)}), fine-tuned on D0 ∪ Dθ
 ({cfg.finetune_settings().describe()}) at each of the config's {len(records)} candidate mounts and evaluated over
 the objective's {len(ev.objective_views())} views × {ev.rollouts} rollouts (successes / trials below). Each
-candidate is the run's own job, so the fine-tunes the table run made were reused by key and the rest filled in.
+candidate is the run's own job, so the fine-tunes the run folder already held were reused by key and the rest filled in.
 Median work per candidate on one core: {cost}, so about {sum(per.values()) * len(records):.0f} CPU-minutes
 for the whole landscape (two candidates at a time on this 2-core machine); this last sitting took
 {landscape["last_sitting_wall_s"] / 60:.1f} min wall.

@@ -13,7 +13,7 @@ from run_records import finals as _finals
 from run_records import observed as _observed
 from vantage.errors import VantageError
 from vantage.pipeline.artifacts import RunDir
-from vantage.pipeline.config import config_from_dict
+from vantage.pipeline.config import config_from_dict, load_config
 from vantage.pipeline.recorded import RecordedAnswers, landscape_fingerprint
 from vantage.pipeline.run import run_pipeline
 from vantage.pipeline.run_results import RunResults
@@ -108,7 +108,7 @@ def test_check_reads_the_recorded_file_and_refuses_one_of_other_settings(tmp_pat
 
 
 #: the shipped configs whose searches read a recorded landscape
-RECORDING_CONFIGS = sorted(p for p in (ROOT / "configs").rglob("*.yaml") if "\n  recorded: " in p.read_text())
+RECORDING_CONFIGS = sorted(p for p in (ROOT / "configs").rglob("*.yaml") if load_config(p).study.recorded)
 
 
 def test_the_can_table_reads_its_recorded_landscape() -> None:

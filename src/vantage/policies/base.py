@@ -149,7 +149,7 @@ class FinetuneSettings(BaseModel):
         if self.warmup_steps:
             parts.append(f"warm-up {self.warmup_steps}")
         parts.append(self.schedule)
-        parts.append(f"{self.steps} steps" if self.steps else f"{self.epochs} epochs")
+        parts.append(f"{self.steps} steps" if self.steps else f"{self.epochs} epoch" + "s" * (self.epochs != 1))
         if self.base_fraction is not None:
             parts.append(f"D0 share {self.base_fraction:g}")
         if self.optimizer_state == "base":
