@@ -19,10 +19,12 @@ from run_records import observed as _observed
 from toy_strategy import diagonal_view
 from vantage import protocols
 from vantage.errors import VantageError
-from vantage.pipeline.artifacts import RunDir
+from vantage.pipeline.artifacts import RunDir, view_name
 from vantage.pipeline.config import config_from_dict
-from vantage.pipeline.run import run_pipeline
+from vantage.pipeline.jobs import CandidateJob
+from vantage.pipeline.run import renders_ahead, run_pipeline
 from vantage.pipeline.run_results import RunResults, load_results
+from vantage.viewpoints import Viewpoint
 
 pytestmark = pytest.mark.slow
 
@@ -286,6 +288,27 @@ def test_a_column_with_its_own_demos_per_view_fine_tunes_on_that_many_at_equal_t
     assert not any("_first" in d["name"] for d in datasets["whole"])
     assert (whole.budget.views, whole.budget.demos) == (2, 4) and (half.budget.views, half.budget.demos) == (2, 2)
     assert whole.final is not None and half.final is not None
+    # the round's two VR fine-tunes rendered their views as render jobs first: each (view, demos) once
+    renders = collections.Counter(key.split("/")[-1] for kind, key in _done_work(copy) if kind == "render")
+    views = [view_name(Viewpoint(*v)) for v in whole.trials[0].views]
+    assert all(renders[f"{name}.hdf5"] == 1 and renders[f"{name}_first1.hdf5"] == 1 for name in views), renders
+    assert max(_done_work(copy).values()) == 1
+
+
+def test_only_a_batch_with_a_fine_tune_on_several_views_renders_ahead(tmp_path) -> None:
+    """Single-view fine-tunes render their own view side by side; one on K views would render them in
+    turn, so the batch's every view (per demonstrations count) becomes a render job of its own."""
+    cfg = config_from_dict(TINY)
+    half = config_from_dict({**TINY, "demos": {**TINY["demos"], "per_view": 1}})
+    a, b, c = Viewpoint(0, 0), Viewpoint(30, 0), Viewpoint(45, 15)
+
+    def job(config, *views):
+        return CandidateJob(config, str(tmp_path), "pi0", "d0", views)
+
+    assert renders_ahead([job(cfg, a), job(cfg, b), job(half, c)]) == []
+    renders = renders_ahead([job(cfg, a), job(cfg, b), job(cfg, a, c), job(half, a, b)])
+    assert [(r.view, r.cfg.demos.per_view) for r in renders] == [(a, None), (b, None), (c, None), (a, 1), (b, 1)]
+    assert all(r.run_dir == str(tmp_path) for r in renders)
 
 
 # ---------------------------------------------------------------- the report in a real browser (headless Chromium)

@@ -149,6 +149,24 @@ def render_view(
 
 
 @dataclass(frozen=True)
+class RenderJob:
+    """Dθ of one view for the run's demos (the config's ``demos.per_view`` of them), found by its render key
+    when done already; returns its path. A fine-tune on several views renders them one after another
+    inside its one job, so a round holding such a fine-tune renders its views as jobs of their own first."""
+
+    cfg: RunConfig
+    run_dir: str
+    view: Viewpoint
+
+    def run(self) -> str:
+        """Render the view (unless found whole); the file's path."""
+        cfg, run = self.cfg, RunDir(self.run_dir)
+        key = demos_key(cfg)
+        return str(render_view(run, key, run.demos(key), self.view, cfg.image_size, cfg.render_profile,
+                               first=cfg.demos.per_view))  # fmt: skip
+
+
+@dataclass(frozen=True)
 class BaseJob:
     """π0: trained on D0 (or a checkpoint given in the config, checked); returns its folder."""
 

@@ -38,6 +38,7 @@ from vantage.pipeline.jobs import (
     CandidateJob,
     DemosJob,
     EvaluationJob,
+    RenderJob,
     base_key,
     demos_key,
     execute,
@@ -312,6 +313,7 @@ def _search(
         if not jobs:
             return
         round_no += 1
+        render_ahead(executor, list(jobs.values()), f"round {round_no}: render Dθ", progress)
         keys = list(jobs)
         bar = tqdm(total=len(keys), desc=f"round {round_no}: fine-tune + evaluate", unit="job", disable=not progress)
         errors = []
@@ -329,6 +331,34 @@ def _search(
         bar.close()
         if len(errors) == len(keys):
             raise VantageError(f"every job of round {round_no} failed; the first: {errors[0]}")
+
+
+def renders_ahead(jobs: Sequence[CandidateJob]) -> list[RenderJob]:
+    """The renders to run as jobs of their own before ``jobs``: every view of the batch (once per view and
+    number of demonstrations) when one of its fine-tunes adds several views (VR-K, a set strategy's
+    S ∪ {θ}), which would otherwise render them one after another while the other workers wait; none
+    when each fine-tune adds one view (each job renders its own, the jobs side by side)."""
+    if all(len(job.views) < 2 for job in jobs):
+        return []
+    renders: dict[tuple[Viewpoint, int | None], RenderJob] = {}
+    for job in jobs:
+        for view in job.views:
+            renders.setdefault((view, job.cfg.demos.per_view), RenderJob(job.cfg, job.run_dir, view))
+    return list(renders.values())
+
+
+def render_ahead(executor: Executor, jobs: Sequence[CandidateJob], label: str, progress: bool = True) -> None:
+    """Run :func:`renders_ahead` of ``jobs`` side by side. A render that fails is only warned of here:
+    the fine-tune that needs it renders it again and fails with the cause."""
+    renders = renders_ahead(jobs)
+    if not renders:
+        return
+    bar = tqdm(total=len(renders), desc=label, unit="view", disable=not progress)
+    for outcome in executor.run(execute, renders):
+        if not outcome.ok:
+            tqdm.write(f"warning: rendering {renders[outcome.index].view} failed: {outcome.error}", file=sys.stderr)
+        bar.update(1)
+    bar.close()
 
 
 def _observation(study: Study, trial_id: int, result: dict[str, Any]) -> dict[str, Any]:
