@@ -101,6 +101,17 @@ def reused_note(minutes: dict[str, float]) -> str:
     return f" {' and '.join(missing).capitalize()} were found by key, made earlier by the same job (see Policies)."
 
 
+def recorded_note(cfg: RunConfig) -> str:
+    """Say where a run's single-view fine-tunes came from when it reads a recorded landscape."""
+    if not cfg.study.recorded:
+        return ""
+    return (
+        f" The searches' single-view fine-tunes were told from the recorded landscape `{cfg.study.recorded}`"
+        " (`study.recorded`), whose jobs ran in this same folder and are in that sum; only the fine-tunes on"
+        " several views (VR-8) and the final choices were made for the table."
+    )
+
+
 def run_parser(description: str, config: str, out: str | None = "runs/lift_cpu_table1") -> argparse.ArgumentParser:
     """The command line of a benchmark that runs (or resumes) one config in a run folder (``out``;
     None: ``runs/<config name>``)."""
@@ -169,7 +180,7 @@ Objective (what the search maximizes): {len(ev.views)} views of grid67 (listed i
 Cells: success % (mean over cameras) [95% Wilson interval]; the default-view cell is {default_rollouts}
 rollouts{", so its interval is wide" if default_rollouts < 10 else ""}.
 Run {results.created} → {results.finished}; {wall_note(results)}. Work done in this run folder,
-summed over worker processes: {work}.{reused_note(minutes)}
+summed over worker processes: {work}.{reused_note(minutes)}{recorded_note(cfg)}
 
 {tables_markdown(results)}
 

@@ -11,7 +11,14 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from table1 import PAPER_TABLE1, measured_cell, only_entries, paper_table, summary_markdown  # noqa: E402
+from table1 import (  # noqa: E402
+    PAPER_TABLE1,
+    measured_cell,
+    only_entries,
+    paper_table,
+    recorded_note,
+    summary_markdown,
+)
 from vantage.pipeline.config import load_config  # noqa: E402
 
 LIFT = json.loads((ROOT / "benchmarks" / "results" / "lift_table1.json").read_text())
@@ -55,3 +62,11 @@ def test_only_keeps_the_named_compare_entries_in_the_configs_order_and_refuses_a
         only_entries(cfg, "vr2,vr3")
     with pytest.raises(SystemExit, match="has no compare list"):
         only_entries(load_config(ROOT / "configs" / "quickstart.yaml"), "vr2")
+
+
+def test_a_table_reading_a_recorded_landscape_says_so_and_one_that_does_not_says_nothing():
+    can = load_config(ROOT / "configs" / "can_cpu_table1.yaml")
+    lift = load_config(ROOT / "configs" / "lift_cpu_table1.yaml")
+    assert recorded_note(lift) == ""
+    note = recorded_note(can)
+    assert f"`{can.study.recorded}`" in note and "in that sum" in note
