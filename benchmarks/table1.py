@@ -93,12 +93,20 @@ def wall_note(results: RunResults) -> str:
     return text + (f", plus {killed} interrupted one(s) of unknown length" if killed else "")
 
 
-def reused_note(minutes: dict[str, float]) -> str:
-    """Say which inputs the run found by key instead of making (so their cost is not in the sum)."""
-    missing = [name for kind, name in (("demos", "the demonstrations"), ("train", "π0")) if kind not in minutes]
-    if not missing:
-        return ""
-    return f" {' and '.join(missing).capitalize()} were found by key, made earlier by the same job (see Policies)."
+def reused_note(cfg: RunConfig, minutes: dict[str, float]) -> str:
+    """Say which inputs the run did not make in its folder (so their cost is not in the sum): π0 given as a
+    checkpoint, or the demonstrations or π0 found by key, made earlier by the same job."""
+    note, found = "", []
+    if "demos" not in minutes:
+        found.append("The demonstrations")
+    if cfg.policy.checkpoint:
+        note = f" π0 is the config's checkpoint `{cfg.policy.checkpoint}`, trained outside this folder."
+    elif "train" not in minutes:
+        found.append("π0")
+    if found:
+        verb = "was" if len(found) == 1 else "were"
+        note += f" {' and '.join(found)} {verb} found by key, made earlier by the same job (see Policies)."
+    return note
 
 
 def recorded_note(cfg: RunConfig) -> str:
@@ -107,8 +115,8 @@ def recorded_note(cfg: RunConfig) -> str:
         return ""
     return (
         f" The searches' single-view fine-tunes were told from the recorded landscape `{cfg.study.recorded}`"
-        " (`study.recorded`), whose jobs ran in this same folder and are in that sum; only the fine-tunes on"
-        " several views (VR-8) and the final choices were made for the table."
+        " (`study.recorded`); those of its jobs that ran in this folder are in that sum. Only the fine-tunes"
+        " on several views (VR-8) and final choices not found here were made for the table."
     )
 
 
@@ -180,7 +188,7 @@ Objective (what the search maximizes): {len(ev.views)} views of grid67 (listed i
 Cells: success % (mean over cameras) [95% Wilson interval]; the default-view cell is {default_rollouts}
 rollouts{", so its interval is wide" if default_rollouts < 10 else ""}.
 Run {results.created} → {results.finished}; {wall_note(results)}. Work done in this run folder,
-summed over worker processes: {work}.{reused_note(minutes)}{recorded_note(cfg)}
+summed over worker processes: {work}.{reused_note(cfg, minutes)}{recorded_note(cfg)}
 
 {tables_markdown(results)}
 

@@ -17,6 +17,7 @@ from table1 import (  # noqa: E402
     only_entries,
     paper_table,
     recorded_note,
+    reused_note,
     summary_markdown,
 )
 from vantage.pipeline.config import load_config  # noqa: E402
@@ -70,3 +71,16 @@ def test_a_table_reading_a_recorded_landscape_says_so_and_one_that_does_not_says
     assert recorded_note(lift) == ""
     note = recorded_note(can)
     assert f"`{can.study.recorded}`" in note and "in that sum" in note
+
+
+def test_the_reused_note_names_a_given_checkpoint_and_what_was_found_by_key():
+    can = load_config(ROOT / "configs" / "can_cpu_table1.yaml")
+    lift = load_config(ROOT / "configs" / "lift_cpu_table1.yaml").model_copy(
+        update={"policy": can.policy.model_copy(update={"checkpoint": None})}
+    )
+    assert reused_note(lift, {"demos": 1.0, "train": 2.0}) == ""
+    assert reused_note(lift, {"demos": 1.0}) == " π0 was found by key, made earlier by the same job (see Policies)."
+    both = reused_note(lift, {"render": 1.0})
+    assert both.startswith(" The demonstrations and π0 were found by key")
+    given = reused_note(can, {"demos": 1.0})
+    assert given == f" π0 is the config's checkpoint `{can.policy.checkpoint}`, trained outside this folder."
