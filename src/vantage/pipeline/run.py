@@ -3,7 +3,8 @@
 Data flows one way: demos → D0 → π0 → for each strategy, rounds of {θ → Dθ → π_θ → success over
 the objective's views} told to that strategy's study store → best observed π_θ per strategy →
 final evaluation (default view, final views, moving paths) of π0 and of each selection → results
-and report. The q jobs of a round (of every strategy at once) go to the executor together; a
+and report. The q jobs of a round (of every strategy at once) go to the executor together (after the
+round's views are rendered as jobs of their own, when one of its fine-tunes adds several); a
 single-view fine-tune that a recorded landscape holds (``study.recorded``, :mod:`.recorded`) is told
 from its counts instead, and made only if it becomes a final choice.
 
