@@ -289,10 +289,11 @@ def test_a_column_with_its_own_demos_per_view_fine_tunes_on_that_many_at_equal_t
     assert (whole.budget.views, whole.budget.demos) == (2, 4) and (half.budget.views, half.budget.demos) == (2, 2)
     assert whole.final is not None and half.final is not None
     # the round's two VR fine-tunes rendered their views as render jobs first: each (view, demos) once
-    renders = collections.Counter(key.split("/")[-1] for kind, key in _done_work(copy) if kind == "render")
+    work = _done_work(copy)
+    renders = collections.Counter(key.split("/")[-1] for kind, key in work if kind == "render")
     views = [view_name(Viewpoint(*v)) for v in whole.trials[0].views]
     assert all(renders[f"{name}.hdf5"] == 1 and renders[f"{name}_first1.hdf5"] == 1 for name in views), renders
-    assert max(_done_work(copy).values()) == 1
+    assert max(work.values()) == 1
 
 
 def test_only_a_batch_with_a_fine_tune_on_several_views_renders_ahead(tmp_path) -> None:

@@ -238,11 +238,7 @@ class CandidateJob:
         from vantage.training import checkpoint_intact
 
         cfg, run = self.cfg, RunDir(self.run_dir)
-        key = demos_key(cfg)
-        demos = run.demos(key)
-        parts = [Path(self.d0)] + [render_view(run, key, demos, v, cfg.image_size, cfg.render_profile,
-                                               first=cfg.demos.per_view)
-                                  for v in sorted_views(self.views)]  # fmt: skip
+        parts = [Path(self.d0)] + [Path(RenderJob(cfg, self.run_dir, v).run()) for v in sorted_views(self.views)]
         ft_key = finetune_key(cfg, list(self.views))
         out = run.policy("ft", ft_key)  # = finetune_dir(run, cfg, views); the key also names the logged work
         if not checkpoint_intact(out):
