@@ -88,15 +88,14 @@ def test_only_a_recorded_single_view_is_answered(tiny_run, tmp_path) -> None:
     assert answers.answer((Viewpoint(-89.0, 1.0),)) is None
 
 
-def test_check_reads_the_recorded_file_and_refuses_one_of_other_settings(tmp_path, monkeypatch, capsys) -> None:
-    """`vantage run --check`: the K-view config's landscape is its own; the same landscape under a
-    config with another fine-tune length is refused in one line with exit code 2."""
+def test_check_refuses_a_landscape_recorded_under_other_settings(tmp_path, monkeypatch, capsys) -> None:
+    """`vantage run --check`: the K-view config's landscape under a config with another fine-tune length
+    is refused in one line with exit code 2 (the config itself passes: the parametrized test below)."""
     import yaml
 
     from vantage.cli.main import main
 
     monkeypatch.chdir(ROOT)  # the config names its π0 and landscape from the repository's root
-    assert main(["run", "configs/lift_cpu_sets.yaml", "--check"]) == 0
     data = yaml.safe_load((ROOT / "configs" / "lift_cpu_sets.yaml").read_text())
     data["finetune"] = {"epochs": 4}
     other = tmp_path / "other.yaml"
@@ -111,8 +110,8 @@ def test_check_reads_the_recorded_file_and_refuses_one_of_other_settings(tmp_pat
 RECORDING_CONFIGS = sorted(p for p in (ROOT / "configs").rglob("*.yaml") if load_config(p).study.recorded)
 
 
-def test_the_can_table_reads_its_recorded_landscape() -> None:
-    assert ROOT / "configs" / "can_cpu_table1.yaml" in RECORDING_CONFIGS
+def test_the_can_table_and_the_k_view_config_read_their_recorded_landscapes() -> None:
+    assert {ROOT / "configs" / "can_cpu_table1.yaml", ROOT / "configs" / "lift_cpu_sets.yaml"} <= set(RECORDING_CONFIGS)
 
 
 @pytest.mark.parametrize("path", RECORDING_CONFIGS, ids=lambda p: p.stem)
