@@ -110,8 +110,9 @@ def test_check_refuses_a_landscape_recorded_under_other_settings(tmp_path, monke
 RECORDING_CONFIGS = sorted(p for p in (ROOT / "configs").rglob("*.yaml") if load_config(p).study.recorded)
 
 
-def test_the_can_table_and_the_k_view_config_read_their_recorded_landscapes() -> None:
-    assert {ROOT / "configs" / "can_cpu_table1.yaml", ROOT / "configs" / "lift_cpu_sets.yaml"} <= set(RECORDING_CONFIGS)
+def test_the_task_tables_and_the_k_view_config_read_their_recorded_landscapes() -> None:
+    configs = {ROOT / "configs" / f"{name}.yaml" for name in ("can_cpu_table1", "square_cpu_table1", "lift_cpu_sets")}
+    assert configs <= set(RECORDING_CONFIGS)
 
 
 @pytest.mark.parametrize("path", RECORDING_CONFIGS, ids=lambda p: p.stem)
