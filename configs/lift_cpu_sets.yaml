@@ -37,6 +37,9 @@ evaluation:
   final_seed: 1
   dynamic: true
   seed: 0
+  # this table and its recorded landscape were measured with rollout i starting from the same scene
+  # at every view (the protocol before per-view scenes); the default, per_view, re-measures them
+  scenes: shared
 study:
   # the 21 mounts' single-view fine-tunes, recorded with configs/lift_cpu_table1.yaml (the same settings,
   # so the same fingerprint): the searches read their counts instead of fine-tuning again (README)

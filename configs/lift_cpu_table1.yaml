@@ -32,6 +32,9 @@ evaluation:
   final_seed: 1
   dynamic: true
   seed: 0
+  # this table and its recorded landscape were measured with rollout i starting from the same scene
+  # at every view (the protocol before per-view scenes); the default, per_view, re-measures them
+  scenes: shared
 study:
   n_init: 4
   rounds: 2

@@ -46,7 +46,7 @@ def test_the_expert_reaches_its_known_success():
     assert result.cameras[0].successes == 3 and result.mean == 1.0 and result.stderr == 0.0
 
 
-def test_first_frame_comes_from_the_target_view_and_scenes_do_not_depend_on_it():
+def test_first_frame_comes_from_the_target_view_and_each_view_has_scenes_of_its_own():
     from vantage.sim.env import ViewpointEnv
 
     log: list = []
@@ -54,12 +54,33 @@ def test_first_frame_comes_from_the_target_view_and_scenes_do_not_depend_on_it()
     assert len(log) == 4  # jobs run rollout-major: (view 0, r0), (view 1, r0), (view 0, r1), (view 1, r1)
     # a source that names no render profile is shown robosuite's full meshes, as a file without a record is
     with ViewpointEnv("Lift", seed=0, camera=VIEWS[1], profile="full") as env:
-        expected = env.reset(seed=scene_seed(0, 0))[env.image_key]
+        expected = env.reset(seed=scene_seed(0, 0, VIEWS[1]))[env.image_key]
     assert np.array_equal(log[1]["frames"][0], expected)
-    assert not np.array_equal(log[0]["frames"][0], log[1]["frames"][0])
-    # common random numbers: rollout i starts from the same scene at every view
-    assert np.array_equal(log[0]["object"], log[1]["object"])
+    # per-view scenes: two views of one rollout index start from different scenes, as do two rollouts
+    assert not np.array_equal(log[0]["object"], log[1]["object"])
     assert not np.array_equal(log[0]["object"], log[2]["object"])
+    # common random numbers: another policy at the same (view, rollout) starts from the same scene,
+    # whichever other views it is evaluated with (a camera is named by its view, not its place in the list)
+    other: list = []
+    evaluate(Recorder(other), "Lift", [VIEWS[1], Viewpoint(-30, 0)], rollouts=2, horizon=2, progress=False)
+    assert np.array_equal(other[0]["object"], log[1]["object"]) and np.array_equal(other[2]["object"], log[3]["object"])
+
+
+def test_shared_scenes_repeat_rollout_i_at_every_view():
+    log: list = []
+    evaluate(Recorder(log), "Lift", VIEWS, rollouts=2, horizon=1, progress=False, scenes="shared")
+    assert np.array_equal(log[0]["object"], log[1]["object"])  # the protocol before per-view scenes
+    assert not np.array_equal(log[0]["object"], log[2]["object"])
+    assert scene_seed(3, 5, scenes="shared") == scene_seed(3, 5, VIEWS[1], scenes="shared") == 1_000_300_005
+    with pytest.raises(VantageError, match="use per_view or shared"):
+        evaluate(Recorder([]), "Lift", VIEWS, rollouts=1, horizon=1, progress=False, scenes="mixed")
+
+
+def test_per_view_scene_seeds_are_distinct_and_never_a_demonstrations():
+    seeds = {scene_seed(s, i, Viewpoint(h, v)) for s in range(3) for i in range(10) for h in (-90, 0, 45) for v in (0, 15)}
+    seeds |= {scene_seed(0, i, path) for i in range(10) for path in REFERENCE_PATHS}
+    assert len(seeds) == 3 * 10 * 3 * 2 + 10 * len(REFERENCE_PATHS)
+    assert min(seeds) >= 1_000_000_000 and max(seeds) < 2**31
 
 
 def test_a_moving_camera_moves_every_step():

@@ -4,10 +4,13 @@ Protocol (fair between policies, reproducible):
 
 * the first observation of every rollout is rendered from the target camera;
 * policy and environment are built once per worker process, not once per rollout;
-* the initial scene of rollout *i* depends only on (seed, *i*): scene seed
-  ``EVAL_SEED_BASE + seed·100000 + i`` (never a demonstration's seed), the same for every view
-  and every policy — common random numbers, so two policies meet the same initial states;
-  placement noise of rollout *i* at view *j* depends only on (seed, *i*, *j*);
+* the initial scene of rollout *i* from camera *c* depends on (seed, *c*, *i*) and nothing else
+  (:func:`scene_seed`): the same for every policy — common random numbers, so two policies meet the
+  same initial states — but a scene of its own at every camera, so K views × n rollouts are K·n
+  independent draws and not n scenes seen K times (``scenes="shared"`` keeps one scene per rollout
+  index at every camera, the protocol before version 2, for a study of the views of one scene);
+  a camera is named by its view (or its path), never by its place in a list, so a camera's outcomes
+  do not depend on which other cameras were evaluated with it; placement noise follows the scene;
 * torch is seeded with the scene seed before each rollout, so stochastic policies repeat;
 * a rollout stops at success or at the task horizon.
 
@@ -18,12 +21,14 @@ chunks of ``ROLLOUTS_PER_SLOT × envs`` in a fixed order and a chunk always runs
 rollouts share a batch depends on ``envs`` only: results are identical for any number of workers at
 a given ``envs`` (and agree with ``envs = 1`` up to the floating-point rounding of batched inference).
 
-The mean over a view set weighs views equally; its standard error is the binomial one, √(Σ_j p_j(1−p_j)/n_j) / K.
+The mean over a view set weighs views equally; its standard error and interval are those of the scene
+design (:mod:`vantage.intervals`).
 """
 
 from __future__ import annotations
 
 import collections
+import hashlib
 import math
 import os
 import time
@@ -37,6 +42,7 @@ import numpy as np
 
 from vantage.errors import VantageError
 from vantage.execution import map_ordered
+from vantage.intervals import Interval, SceneDesign, check_design, over_views
 from vantage.sim.meshes import ROBOSUITE_PROFILE
 from vantage.sim.tasks import get_task
 from vantage.viewpoints import H_RANGE, V_RANGE, CameraPath, Viewpoint
@@ -181,14 +187,26 @@ class Evaluation:
         return float(np.mean([c.rate for c in self.cameras]))
 
     @property
+    def scenes(self) -> SceneDesign:
+        return self.settings.get("scenes", "shared")  # an evaluation recorded before designs had shared scenes
+
+    def interval(self) -> Interval:
+        """The mean with the standard error and 95% interval of its scene design (:mod:`vantage.intervals`)."""
+        outcomes: dict[int, dict[int, float]] = {}
+        for record in self.rollouts:
+            outcomes.setdefault(record["camera"], {})[int(record["rollout"])] = float(bool(record["success"]))
+        return over_views(outcomes, self.scenes)
+
+    @property
     def stderr(self) -> float:
-        variances = [c.rate * (1 - c.rate) / c.trials for c in self.cameras]
-        return float(math.sqrt(sum(variances)) / len(self.cameras))
+        return self.interval().stderr
 
     def as_dict(self) -> dict[str, Any]:
+        interval = self.interval()
         return {
             "mean": self.mean,
-            "stderr": self.stderr,
+            "stderr": interval.stderr,
+            "interval": interval.as_dict(),
             "cameras": [c.as_dict() for c in self.cameras],
             "settings": self.settings,
             "step_seconds": self.step_seconds,
@@ -196,9 +214,27 @@ class Evaluation:
         }
 
 
-def scene_seed(seed: int, rollout: int) -> int:
-    """The initial scene of rollout ``rollout``: the same for every view and policy."""
-    return EVAL_SEED_BASE + seed * 100_000 + rollout
+def camera_identity(camera: Camera) -> str:
+    """What names a camera in its scenes' seeds: the view, or the path's start, step and name."""
+    if isinstance(camera, Viewpoint):
+        return f"view {camera.h:.6f},{camera.v:.6f}"
+    return f"path {camera.dv:.6f},{camera.dh:.6f} from {camera.start.h:.6f},{camera.start.v:.6f} {camera.name}"
+
+
+def scene_seed(seed: int, rollout: int, camera: Camera | None = None, scenes: SceneDesign = "per_view") -> int:
+    """The initial scene of rollout ``rollout`` from ``camera``, the same for every policy.
+
+    Per-view scenes: ``EVAL_SEED_BASE`` + a 30-bit digest of (seed, camera, rollout), so every camera of
+    an evaluation gets scenes of its own. Shared scenes: ``EVAL_SEED_BASE + seed·100000 + rollout`` at
+    every camera (the protocol before version 2). Both lie at or above ``EVAL_SEED_BASE``, never a
+    demonstration's seed.
+    """
+    if check_design(scenes) == "shared":
+        return EVAL_SEED_BASE + seed * 100_000 + rollout
+    if camera is None:
+        raise VantageError("per-view scenes need the camera: give scene_seed its camera")
+    digest = hashlib.sha256(f"{seed}|{camera_identity(camera)}|{rollout}".encode()).digest()
+    return EVAL_SEED_BASE + int.from_bytes(digest[:8], "big") % (1 << 30)
 
 
 #: a worker takes this many rollouts per environment slot at a time: enough that the last, longest
@@ -290,12 +326,14 @@ class _Evaluator:
         import torch
 
         camera = self.cameras[job.camera_index]
+        scenes = self.settings["scenes"]
+        seed = scene_seed(self.settings["seed"], job.rollout, camera, scenes)
         executed = None
         if isinstance(camera, Viewpoint) and self.noise is not None:
-            rng = np.random.default_rng([self.settings["seed"], job.rollout, job.camera_index])
-            camera = self.noise.perturb(camera, rng)
+            # shared scenes keep the noise draws they had before designs (by the camera's place in the list)
+            stream = [self.settings["seed"], job.rollout, job.camera_index] if scenes == "shared" else [seed, 1]
+            camera = self.noise.perturb(camera, np.random.default_rng(stream))
             executed = camera.as_list()
-        seed = scene_seed(self.settings["seed"], job.rollout)
         torch.manual_seed(seed)  # before the episode starts: a sampling policy's slot takes its stream from here
         env = self.envs[slot]
         env.set_camera(camera)
@@ -369,6 +407,7 @@ def evaluate(
     label: str = "evaluate",
     control: ControlPath = "lean",
     spool: Spool | None = None,
+    scenes: SceneDesign = "per_view",
 ) -> Evaluation:
     """Success of ``source`` from each camera (static views or moving paths), ``rollouts`` each; ``envs``
     environments per worker in lockstep, the policy acting on their batch. ``control="lean"`` steps the
@@ -378,7 +417,8 @@ def evaluate(
     the baseline of speed checks). Both give identical physics, observations and images.
     With a ``spool`` (:mod:`vantage.spool`; its key must cover these arguments) each lockstep group of
     rollouts is kept as it ends, and an evaluation stopped by a kill, started again, runs only the rest:
-    a rollout's result depends on its scene and camera alone."""
+    a rollout's result depends on its scene and camera alone. ``scenes``: a scene of its own per
+    (camera, rollout) (``per_view``), or one per rollout index at every camera (``shared``)."""
     task = get_task(task_name)
     if rollouts < 1:
         raise VantageError(f"--rollouts {rollouts}: give at least 1")
@@ -388,6 +428,10 @@ def evaluate(
         raise VantageError(f"--envs {envs}: give at least 1 environment per worker")
     if not cameras:
         raise VantageError("no views to evaluate: give a view set, e.g. --views grid67")
+    try:
+        check_design(scenes)
+    except ValueError as exc:
+        raise VantageError(str(exc)) from None
     settings = {
         "task": task.name,
         "policy": source.describe(),
@@ -402,6 +446,7 @@ def evaluate(
         "video_dir": str(video_dir) if video_dir else None,
         "video_rollouts": video_rollouts,
         "control": control,
+        "scenes": scenes,
     }
     jobs = [Rollout(c, i) for i in range(rollouts) for c in range(len(cameras))]
     done = map_ordered(

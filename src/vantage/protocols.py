@@ -20,8 +20,13 @@ PROTOCOLS: dict[str, tuple[int, str]] = {
     "demos": (1, "the scripted experts and the recorded demonstrations"),
     "render": (1, "re-rendering demonstrations from a view (images, their profile and format)"),
     "policy": (1, "training π0 and fine-tuning it (losses, schedules, checkpoints)"),
-    "evaluation": (1, "the evaluation protocol (scenes, first frame, success, horizon)"),
+    "evaluation": (2, "the evaluation protocol (scenes per camera and rollout since 2, first frame, horizon)"),
 }
+
+#: the evaluation version whose scenes ``evaluation.scenes: shared`` reproduces (one scene per rollout
+#: index at every camera): shared-scene evaluations keep that version's keys, so those made before
+#: per-view scenes are found again. A later change to evaluation besides its scenes bumps both.
+SHARED_SCENES_EVALUATION = 1
 
 
 def version(kind: str) -> int:
@@ -47,3 +52,9 @@ def stale(recorded: Mapping[str, int] | None) -> dict[str, tuple[int, int]]:
     """
     recorded = recorded or {}
     return {kind: (int(recorded.get(kind, 1)), v) for kind, v in current().items() if int(recorded.get(kind, 1)) != v}
+
+
+def evaluation_key_parts(scenes: str) -> list[str]:
+    """What an evaluation's key adds for its protocol under scene design ``scenes`` (per_view or shared)."""
+    v = version("evaluation") if scenes == "per_view" else SHARED_SCENES_EVALUATION
+    return [] if v == 1 else [f"evaluation protocol {v}"]

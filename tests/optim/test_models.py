@@ -33,6 +33,24 @@ def test_binomial_noise_trusts_observations_with_more_trials():
     assert sd[1] < 0.5 * sd[0]
 
 
+def test_shared_scenes_give_the_gp_the_noise_of_their_scenes_not_their_rollouts():
+    """26 views × 4 shared scenes: an observation of 104 rollouts is 4 draws, and the GP's fixed noise
+    is that of 4 (fit_surrogate passes them), not of 104."""
+    from vantage.optim.observations import Observation, ViewResult
+    from vantage.optim.strategies import fit_surrogate
+    from vantage.viewpoints import Viewpoint
+
+    views = [Viewpoint(h, 0) for h in range(-90, 91, 30)]
+    observations = [
+        Observation(v, 13 * k % 50 + 10, 104, tuple(ViewResult(Viewpoint(h, 0), 2, 4) for h in range(26)))
+        for k, v in enumerate(views)
+    ]
+    per_view = fit_surrogate(observations, "scalar", GPConfig())
+    shared = fit_surrogate(observations, "scalar", GPConfig(scenes="shared"))
+    noise = {name: m.likelihood.noise.detach().flatten() for name, m in (("per_view", per_view), ("shared", shared))}
+    assert torch.allclose(noise["shared"], 26 * noise["per_view"], rtol=1e-6)  # Standardize scales both alike
+
+
 def test_learned_noise_option_fits_one_noise_level():
     X, s, n = _data()
     model = fit_gp(X, s, n, GPConfig(noise="learned"))

@@ -17,6 +17,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ev.add_argument("--workers", type=int, default=1, help="parallel processes (results do not depend on it)")
     ev.add_argument("--envs", type=int, default=1, help="environments per process in lockstep, one batched policy call")
     ev.add_argument("--seed", type=int, default=0, help="evaluation seed: fixes every initial scene")
+    ev.add_argument(
+        "--scenes",
+        default="per_view",
+        choices=("per_view", "shared"),
+        help="per_view: a scene of its own per view and rollout (independent rollouts); shared: rollout i starts "
+        "from the same scene at every view (the views of a few scenes; its interval is clustered by scene)",
+    )
     ev.add_argument("--dynamic", action="store_true", help="also the six moving-camera reference paths")
     ev.add_argument("--path", action="append", default=[], help="custom moving camera dv,dh[@h,v]; repeatable")
     ev.add_argument("--noise-deg", type=float, default=0.0, help="placement noise on (h, v), degrees")
@@ -62,16 +69,23 @@ def run_evaluate(args: argparse.Namespace) -> int:
         "envs": args.envs,
         "horizon": args.horizon,
         "image_size": args.size,
+        "scenes": args.scenes,
     }
     static = evaluate(source, args.task, views, noise=noise, video_dir=args.video, label="views", **common)
     report = {"views": static.as_dict()}
-    print(f"success over {len(views)} views: {static.mean:.3f} ± {static.stderr:.3f} (binomial s.e.)")
+    print(f"success over {len(views)} views: {_with_interval(static)}")
     paths = ([*REFERENCE_PATHS] if args.dynamic else []) + [parse_path(p) for p in args.path]
     if paths:
         moving = evaluate(source, args.task, paths, label="paths", **common)
         report["dynamic"] = moving.as_dict()
-        print(f"success under {len(paths)} moving cameras: {moving.mean:.3f} ± {moving.stderr:.3f}")
+        print(f"success under {len(paths)} moving cameras: {_with_interval(moving)}")
     if args.json:
         write_json(args.json, report)
         print(f"wrote {args.json}")
     return 0
+
+
+def _with_interval(evaluation) -> str:
+    """``0.312 [0.230, 0.409] (s.e. 0.045, wilson, 104 draws)``: the mean with its design's interval."""
+    iv = evaluation.interval()
+    return f"{iv.mean:.3f} [{iv.low:.3f}, {iv.high:.3f}] (s.e. {iv.stderr:.3f}, {iv.method}, {iv.clusters} draws)"

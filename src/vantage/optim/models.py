@@ -4,8 +4,10 @@ Each observation is a success rate y = s/n from n binary trials, so its sampling
 binomial, Var[y] = p(1 − p)/n. With ``noise="binomial"`` that variance is passed as
 ``train_Yvar`` (a fixed, heteroskedastic noise; BoTorch standardizes it together with Y), with
 p estimated by the Jeffreys posterior mean p̃ = (s + ½)/(n + 1) so that 0/n and n/n do not get
-zero noise, and floored at ``yvar_floor``. ``noise="learned"`` fits one homoskedastic noise
-level instead (what the reference code does). ``noise_deg > 0`` swaps the kernel for the
+zero noise, and floored at ``yvar_floor``. Under shared evaluation scenes (``scenes="shared"``) the n
+trials of an objective are not n independent draws: they are K views of n/K scenes, so the variance
+passed is p̃(1 − p̃)/(n/K), its bound over scene means (:mod:`vantage.intervals`). ``noise="learned"``
+fits one homoskedastic noise level instead (what the reference code does). ``noise_deg > 0`` swaps the kernel for the
 input-noise SE kernel of Theorem 3 (:class:`~vantage.optim.kernels.InputNoiseRBFKernel`).
 
 References: Rasmussen & Williams (2006), *Gaussian Processes for Machine Learning*, ch. 2, 5;
@@ -44,6 +46,9 @@ class GPConfig(BaseModel):
 
     noise: Literal["binomial", "learned"] = "binomial"
     yvar_floor: float = Field(1e-4, gt=0, description="lower bound on each observation's variance (rate units)")
+    scenes: Literal["per_view", "shared"] = Field(
+        "per_view", description="how the objective's scenes were drawn: sets how many independent draws it holds"
+    )
     noise_deg: float = Field(0.0, ge=0, le=45, description="camera placement noise σ_x in degrees (Theorem 3)")
     fit_iterations: int = Field(
         80, ge=5, le=10_000, description="composite model: most L-BFGS-B iterations of its hyperparameter fit"
@@ -73,8 +78,12 @@ def make_covar_module(config: GPConfig, dim: int = 2) -> ScaleKernel:
     return ScaleKernel(base, outputscale_prior=GammaPrior(2.0, 0.15))
 
 
-def fit_gp(X: Tensor, successes: Tensor, trials: Tensor, config: GPConfig, seed: int = 0) -> SingleTaskGP:
+def fit_gp(
+    X: Tensor, successes: Tensor, trials: Tensor, config: GPConfig, seed: int = 0, draws: Tensor | None = None
+) -> SingleTaskGP:
     """Fit a GP to success rates s/n observed at normalized views X (n × 2) by maximizing the marginal likelihood.
+
+    ``draws``: the independent draws behind each rate (default: its trials), which set its binomial noise.
 
     The fit (L-BFGS-B on the MAP objective, BoTorch's ``fit_gpytorch_mll``) is deterministic
     given the data; ``seed`` seeds the random restarts BoTorch uses if the first fit fails.
@@ -83,7 +92,12 @@ def fit_gp(X: Tensor, successes: Tensor, trials: Tensor, config: GPConfig, seed:
     s = torch.as_tensor(successes, dtype=DTYPE).reshape(-1, 1)
     n = torch.as_tensor(trials, dtype=DTYPE).reshape(-1, 1)
     Y = s / n
-    Yvar = binomial_yvar(s, n, config.yvar_floor) if config.noise == "binomial" else None
+    if config.noise == "binomial":
+        d = n if draws is None else torch.as_tensor(draws, dtype=DTYPE).reshape(-1, 1)
+        p = (s + 0.5) / (n + 1.0)
+        Yvar = torch.clamp(p * (1.0 - p) / d, min=config.yvar_floor)  # = binomial_yvar(s, n) when d = n
+    else:
+        Yvar = None
     model = SingleTaskGP(
         X,
         Y,

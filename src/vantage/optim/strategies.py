@@ -38,6 +38,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from vantage.errors import VantageError
 from vantage.execution import torch_threads
+from vantage.intervals import independent_draws
 from vantage.optim.acquisition import AcquisitionConfig, optimize_qucb
 from vantage.optim.composite import cell_features, composite_domain, fit_composite, per_view_matrix
 from vantage.optim.coverage import CoverageRule, greedy_cover, per_view_rates
@@ -699,7 +700,11 @@ def fit_surrogate(observations: Sequence[Observation], model: SurrogateName, gp:
         return fit_composite(X, views_to_unit([Viewpoint(h, v) for h, v in views]), s, n, gp, seed=seed)
     s = torch.tensor([o.successes for o in observations], dtype=torch.double)
     n = torch.tensor([o.trials for o in observations], dtype=torch.double)
-    return fit_gp(X, s, n, gp, seed=seed)
+    draws = None
+    if gp.scenes == "shared":  # K views of trials/K scenes: the scenes are the draws (vantage.intervals)
+        draws = torch.tensor([independent_draws(o.trials, len(o.per_view) or 1, "shared") for o in observations],
+                             dtype=torch.double)  # fmt: skip
+    return fit_gp(X, s, n, gp, seed=seed, draws=draws)
 
 
 def make_strategy(config: StrategyConfig) -> Strategy:

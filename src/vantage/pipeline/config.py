@@ -18,6 +18,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationErr
 from vantage.errors import VantageError, validation_message
 from vantage.execution import ExecutionConfig
 from vantage.fileio import json_digest
+from vantage.intervals import SceneDesign
 from vantage.optim.strategies import PRESETS, StrategyConfig, preset_config, strategy_class
 from vantage.policies.base import FinetuneSettings, Precision
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, RenderProfileName
@@ -119,6 +120,11 @@ class EvaluationSection(_Locked):
     horizon: int | None = Field(None, ge=1, description="steps per rollout (default: the task's)")
     envs: int = Field(1, ge=1, description="environments an evaluation job steps in lockstep (batched policy)")
     seed: int = Field(0, ge=0, description="fixes every initial scene: the same for every strategy")
+    scenes: SceneDesign = Field(
+        "per_view",
+        description="per_view: a scene of its own per (view, rollout); shared: rollout i starts from the same "
+        "scene at every view (a study of one scene's views; its rollouts are far fewer independent draws)",
+    )
     final_seed: int | None = Field(
         None, ge=0, description="scenes of the final evaluation (default: seed; another gives held-out scenes)"
     )
@@ -275,6 +281,8 @@ class RunConfig(_Locked):
         overrides: dict[str, Any] = {**study.optimizer, **entry.optimizer}
         overrides.update(strategy=entry.strategy, q=study.q, n_init=study.n_init, seed=study.seed)
         cls = strategy_class(entry.strategy)
+        if self.evaluation.scenes == "shared":  # the GP's noise: the objective holds rollouts-per-view draws
+            overrides["gp"] = {**overrides.get("gp", {}), "scenes": "shared"}
         if cls.needs_budget:
             overrides["budget"] = study.budget
         if cls.grouped:

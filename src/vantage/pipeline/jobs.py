@@ -69,7 +69,7 @@ def finetune_dir(run: RunDir, cfg: RunConfig, views: list[Viewpoint]) -> Path:
 def evaluation_key(cfg: RunConfig, policy_key: str, camera: Camera, rollouts: int, seed: int) -> str:
     """The key of ``rollouts`` evaluation rollouts of a policy from one camera, scenes seeded by ``seed``."""
     return content_key(policy_key, camera_spec(camera), rollouts, seed, cfg.evaluation.horizon, cfg.image_size,
-                       *protocols.key_parts("evaluation"))  # fmt: skip
+                       *protocols.evaluation_key_parts(cfg.evaluation.scenes))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -303,6 +303,7 @@ class EvaluationJob:
                     CheckpointPolicy(self.policy, cfg.policy.device), cfg.task, missing,
                     rollouts=self.rollouts, seed=self.seed, horizon=cfg.evaluation.horizon,
                     image_size=cfg.image_size, workers=1, envs=cfg.evaluation.envs, progress=False, spool=spool,
+                    scenes=cfg.evaluation.scenes,
                 )  # fmt: skip
                 for j, i in enumerate(todo):
                     record = ev.cameras[j].as_dict()

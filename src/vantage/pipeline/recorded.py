@@ -32,6 +32,7 @@ LATER_SETTINGS: dict[tuple[str, ...], Any] = {
     ("demos", "action_noise"): 0.0,
     ("evaluation", "final_default_rollouts"): None,
     ("finetune", "precision"): None,
+    ("evaluation", "scenes"): "shared",  # every landscape before per-view scenes was recorded on shared ones
 }
 LATER_FINETUNE_SETTINGS: dict[tuple[str, ...], Any] = {("precision",): None}
 
@@ -57,7 +58,8 @@ def landscape_fingerprint(cfg: RunConfig) -> str:
     if cfg.policy.checkpoint:
         settings["policy"]["checkpoint"] = read_checkpoint(cfg.policy.checkpoint).meta["weights_sha256"]
     finetune = _without_later_defaults(cfg.finetune_settings().model_dump(mode="json"), LATER_FINETUNE_SETTINGS)
-    protocol = [part for kind in protocols.PROTOCOLS for part in protocols.key_parts(kind)]
+    protocol = [part for kind in protocols.PROTOCOLS if kind != "evaluation" for part in protocols.key_parts(kind)]
+    protocol += protocols.evaluation_key_parts(cfg.evaluation.scenes)
     return content_key(_without_later_defaults(settings, LATER_SETTINGS), finetune, *protocol)
 
 

@@ -1,63 +1,94 @@
 """The numbers of a run's results: table cells with their intervals, final summaries, Tables 1 and 2.
 
-A table cell is the mean over cameras of each camera's success rate, p̂ = (1/K) Σ_k s_k/n_k, with
-its 95% Wilson score interval for n = Σ_k n_k trials (Wilson, 1927; Brown, Cai & DasGupta, 2001).
-With equal rollouts per camera, p̂ is the pooled rate, and the pooled binomial variance p(1−p)/n
-bounds the variance of the mean over these cameras, Σ_k p_k(1−p_k)/(K² n_k), from above, so the
-interval is conservative. Unlike the normal-approximation half-width it does not collapse to zero
-at 0% or 100%: 2/2 successes give [34%, 100%], not "100 ± 0".
+A table cell is the mean over cameras of each camera's success rate, p̂ = (1/K) Σ_k s_k/n_k, with the
+95% interval that fits how its rollouts' scenes were drawn (:mod:`vantage.intervals`): Wilson's on the
+pooled count under per-view scenes (independent rollouts), Student's t over the scene means under
+shared ones. Each selection's final evaluation also carries its paired difference against π0, row by
+row, on the same cameras, rollouts and scenes.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
+from vantage.intervals import SceneDesign, outcomes_of, over_views, paired_difference, wilson_interval
 from vantage.optim.strategies import known_strategy, table_strategies
-from vantage.pipeline.run_results import Cell, FinalSummary, ResultTable, StrategyResult, Tables, TrialResult
+from vantage.pipeline.run_results import (
+    Cell,
+    Difference,
+    FinalSummary,
+    PairedDifferences,
+    ResultTable,
+    StrategyResult,
+    Tables,
+    TrialResult,
+)
 
 TABLE_ROWS = ("default view", "over Θ", "dynamic")
 
 
-#: The two-sided 95% normal quantile.
-Z95 = 1.959963984540054
+def cell(records: Sequence[dict[str, Any]], scenes: SceneDesign = "per_view") -> Cell | None:
+    """Mean success over cameras with the 95% interval of ``scenes``; None without records.
 
-
-def wilson_interval(rate: float, trials: int, z: float = Z95) -> tuple[float, float]:
-    """The Wilson score interval of a binomial rate observed over ``trials``.
-
-    (p̂ + z²/2n ± z·√(p̂(1−p̂)/n + z²/4n²)) / (1 + z²/n).
+    Shared scenes need each record's per-rollout outcomes (``rollouts``); records without them (counts
+    told by hand, a recorded landscape) get the Wilson interval, named as such.
     """
-    if trials < 1:
-        raise ValueError(f"trials must be at least 1, got {trials}")
-    z2n = z * z / trials
-    centre = (rate + z2n / 2) / (1 + z2n)
-    half = z * math.sqrt(rate * (1 - rate) / trials + z2n / (4 * trials)) / (1 + z2n)
-    low = 0.0 if rate <= 0 else max(0.0, centre - half)  # exact at the edges (no rounding residue)
-    high = 1.0 if rate >= 1 else min(1.0, centre + half)
-    return low, high
-
-
-def cell(records: Sequence[dict[str, Any]]) -> Cell | None:
-    """Mean success over cameras, with its 95% Wilson interval (``low``, ``high``); None without records."""
     if not records:
         return None
     rates = [r["successes"] / r["trials"] for r in records]
     trials = int(sum(r["trials"] for r in records))
+    successes = int(sum(r["successes"] for r in records))
     mean = float(sum(rates) / len(rates))
+    if scenes == "shared" and all(r.get("rollouts") for r in records):
+        iv = over_views(outcomes_of(_labelled(records)), "shared")
+        return Cell(successes=successes, trials=trials, mean=mean, low=iv.low, high=iv.high, stderr=iv.stderr,
+                    method=iv.method)  # fmt: skip
     low, high = wilson_interval(mean, trials)
-    return Cell(successes=int(sum(r["successes"] for r in records)), trials=trials, mean=mean, low=low, high=high)
+    stderr = (sum(p * (1 - p) / r["trials"] for p, r in zip(rates, records, strict=True)) ** 0.5) / len(rates)
+    return Cell(successes=successes, trials=trials, mean=mean, low=low, high=high, stderr=stderr, method="wilson")
+
+
+def _labelled(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Records with a distinct camera label each (a record's ``camera``, else its position)."""
+    return [{**r, "camera": r.get("camera", i)} for i, r in enumerate(records)]
+
+
+def difference(
+    records: Sequence[dict[str, Any]], reference: Sequence[dict[str, Any]], scenes: SceneDesign
+) -> Difference | None:
+    """The paired difference of two policies' records on the same cameras (None without per-rollout outcomes)."""
+    if not records or not reference or not all(r.get("rollouts") for r in [*records, *reference]):
+        return None
+    iv = paired_difference(outcomes_of(_labelled(records)), outcomes_of(_labelled(reference)), scenes)
+    return Difference(mean=iv.mean, low=iv.low, high=iv.high, stderr=iv.stderr, clusters=iv.clusters,
+                      method=iv.method)  # fmt: skip
+
+
+FinalRecords = tuple[dict[str, Any], Sequence[dict[str, Any]], Sequence[dict[str, Any]]]  # default, views, paths
 
 
 def final_summary(
-    default: dict[str, Any], views: Sequence[dict[str, Any]], paths: Sequence[dict[str, Any]]
+    default: dict[str, Any],
+    views: Sequence[dict[str, Any]],
+    paths: Sequence[dict[str, Any]],
+    scenes: SceneDesign = "per_view",
+    base: FinalRecords | None = None,
 ) -> FinalSummary:
-    """A policy's final evaluation from per-camera evaluation records (default view, final views, moving paths)."""
+    """A policy's final evaluation from per-camera evaluation records (default view, final views, moving
+    paths), with its paired differences against π0's records ``base`` when given."""
+    vs_base = None
+    if base is not None:
+        vs_base = PairedDifferences(
+            default=difference([default], [base[0]], scenes),
+            views=difference(views, base[1], scenes),
+            dynamic=difference(paths, base[2], scenes),
+        )
     return FinalSummary(
-        default=cell([default]),
-        views=cell(views),
-        dynamic=cell(paths),
+        default=cell([default], scenes),
+        views=cell(views, scenes),
+        dynamic=cell(paths, scenes),
+        vs_base=vs_base,
         per_view=[{"view": r["view"], "successes": r["successes"], "trials": r["trials"]} for r in views],
         per_path=[{"path": r["camera"], "successes": r["successes"], "trials": r["trials"]} for r in paths],
     )

@@ -489,16 +489,21 @@ def _final_evaluation(
             records[job.policy][(str(camera_spec(camera)), job.rollouts)] = record
         bar.update(1)
     bar.close()
+
+    def final_records(policy: str) -> res.FinalRecords:
+        by_camera = records[policy]
+        views = [by_camera[(str(camera_spec(v)), rollouts)] for v in cfg.evaluation.final_view_list()]
+        paths = [by_camera[(str(camera_spec(p)), rollouts)] for p in cameras if not isinstance(p, Viewpoint)]
+        return by_camera[(str(camera_spec(DEFAULT_VIEW)), default_rollouts)], views, paths
+
+    scenes = cfg.evaluation.scenes
     finals: dict[str, FinalSummary | None] = {}
     for name, policy in policies.items():
         if policy is None:
             finals[name] = None
             continue
-        by_camera = records[policy]
-        views = [by_camera[(str(camera_spec(v)), rollouts)] for v in cfg.evaluation.final_view_list()]
-        paths = [by_camera[(str(camera_spec(p)), rollouts)] for p in cameras if not isinstance(p, Viewpoint)]
-        default = by_camera[(str(camera_spec(DEFAULT_VIEW)), default_rollouts)]
-        finals[name] = res.final_summary(default, views, paths)
+        against = None if name == "base" else final_records(base)
+        finals[name] = res.final_summary(*final_records(policy), scenes=scenes, base=against)
     return finals
 
 
@@ -553,6 +558,7 @@ def _results(
             paths=[p.label() for p in REFERENCE_PATHS] if ev.dynamic else [],
             seed=ev.seed,
             final_seed=ev.final_scene_seed(),
+            scenes=ev.scenes,
         ),
         base=BaseResult(policy=run.relative(base), final=finals.get("base")),
         strategies=strategies,

@@ -43,9 +43,11 @@ def _finite(value: float | None) -> float | None:
 
 
 class Cell(_Record):
-    """A table cell: mean success over cameras with its 95% Wilson interval (``low``, ``high``).
+    """A table cell: mean success over cameras with the 95% interval of its scene design (``low``,
+    ``high``; ``method`` says which, :mod:`vantage.intervals`).
 
-    Results written before the Wilson interval carry a normal half-width ``ci95`` instead.
+    Results written before the Wilson interval carry a normal half-width ``ci95`` instead; results
+    written before scene designs have no ``method`` (their interval is Wilson's, their scenes shared).
     """
 
     successes: int | None = None
@@ -54,6 +56,8 @@ class Cell(_Record):
     low: float | None = None
     high: float | None = None
     ci95: float | None = None
+    stderr: float | None = None
+    method: str | None = None
 
     def rate(self) -> float | None:
         """The mean (else successes/trials) as a finite rate; None when neither is there."""
@@ -85,6 +89,29 @@ class PathCount(_Record):
     trials: int = 0
 
 
+class Difference(_Record):
+    """A paired difference of success (this policy − the reference) with its 95% interval."""
+
+    mean: float | None = None
+    low: float | None = None
+    high: float | None = None
+    stderr: float | None = None
+    clusters: int | None = None
+    method: str | None = None
+
+    def excludes_zero(self) -> bool:
+        """Whether the interval lies wholly above or below 0."""
+        return self.low is not None and self.high is not None and (self.low > 0 or self.high < 0)
+
+
+class PairedDifferences(_Record):
+    """A policy's final evaluation minus π0's, row by row, on the same cameras, rollouts and scenes."""
+
+    default: Difference | None = None
+    views: Difference | None = None
+    dynamic: Difference | None = None
+
+
 class FinalSummary(_Record):
     """One policy's final evaluation: the default view, the final views (Θ) and the moving paths."""
 
@@ -93,6 +120,8 @@ class FinalSummary(_Record):
     dynamic: Cell | None = None
     per_view: list[ViewCount] = []
     per_path: list[PathCount] = []
+    #: paired differences against π0 on the same cameras and scenes (None for π0 itself)
+    vs_base: PairedDifferences | None = None
 
 
 class TrialResult(_Record):
@@ -179,6 +208,8 @@ class EvaluationSummary(_Record):
     paths: list[str] = []
     seed: int | None = None
     final_seed: int | None = None
+    #: per_view or shared (results written before scene designs: shared, recorded as None)
+    scenes: str | None = None
 
 
 class ResultTable(_Record):

@@ -19,10 +19,28 @@ from typing import Any, NamedTuple
 import yaml
 
 from vantage.fileio import atomic_path
-from vantage.pipeline.run_results import FinalSummary, PathCount, ResultTable, RunResults, StrategyResult, TrialResult
+from vantage.pipeline.run_results import (
+    Difference,
+    FinalSummary,
+    PathCount,
+    ResultTable,
+    RunResults,
+    StrategyResult,
+    TrialResult,
+)
 from vantage.report import figures
 from vantage.report.notes import BASE_LABEL, missing_parts, success_panels, table_absence, usable_snapshots
-from vantage.report.tables import best_columns, cell_mean, finetune_count, format_cell, format_duration, format_views
+from vantage.report.tables import (
+    best_columns,
+    cell_mean,
+    finetune_count,
+    format_cell,
+    format_difference,
+    format_duration,
+    format_views,
+    interval_wording,
+    scene_wording,
+)
 
 REPORT_DIR = "report"
 REPORT_FILE = "report.html"
@@ -157,7 +175,8 @@ def _result_table(table: ResultTable) -> str:
 def _tables_section(results: RunResults) -> str:
     parts = [
         "<h2>Tables</h2>",
-        '<p class="hint">Success rate in %, mean over cameras [95% Wilson interval]; bold: best of the row.</p>',
+        f'<p class="hint">Success rate in %, mean over cameras [95% interval: {_e(interval_wording(results))}]; '
+        "bold: best of the row.</p>",
     ]
     for key, label in (("table1", "Table 1"), ("table2", "Table 2")):
         table = results.tables.get(key)
@@ -165,7 +184,29 @@ def _tables_section(results: RunResults) -> str:
             parts.append(f'<h3>{label}</h3><p class="missing">{_e(table_absence(results, key))}</p>')
             continue
         parts.append(f"<h3>{label}: {_e(table.title)}</h3>{_result_table(table)}")
-    return "\n".join(parts)
+    return "\n".join(parts) + _differences_section(results)
+
+
+def _difference_cell(diff: Difference | None) -> object:
+    text = _e(format_difference(diff))
+    return _Html(f"<strong>{text}</strong>" if diff is not None and diff.excludes_zero() else text)
+
+
+def _differences_section(results: RunResults) -> str:
+    """Each selection minus π0, row by row, on the same cameras and scenes, with its paired interval."""
+    rows = []
+    for strat in results.strategies:
+        vs = strat.final.vs_base if strat.final else None
+        if vs is None:
+            continue
+        cells = [_difference_cell(d) for d in (vs.default, vs.views, vs.dynamic)]
+        rows.append([strat.name, *cells])
+    if not rows:
+        return ""
+    header = ["policy − π0", "default (points)", "Θ final views (points)", "dynamic (points)"]
+    hint = ('<p class="hint">Paired on the same cameras, rollouts and scenes; [95% interval]; '
+            "<b>bold</b>: the interval excludes 0.</p>")  # fmt: skip
+    return "\n<h3>Paired differences against π0</h3>\n" + hint + _table(header, rows, cls="differences")
 
 
 def _final_cells(final: FinalSummary | None) -> list[str]:
@@ -288,6 +329,7 @@ def _evaluation_section(results: RunResults) -> str:
     default = ev.final_default_rollouts or ev.final_rollouts
     at_default = f", the default view × {_e(default)}" if default not in (None, ev.final_rollouts) else ""
     items = [
+        f"scenes: {_e(scene_wording(ev.scenes))}",
         f"search objective: mean success over {len(views)} views × {_e(rollouts)} rollouts",
         f"final evaluation: {len(final_views)} views × {_e(final_rollouts)} rollouts{at_default}",
         f"moving-camera paths: {_e(', '.join(ev.paths) or 'none')}",

@@ -1,7 +1,7 @@
 """Numbers as people read them: table cells with their interval, views, durations.
 
-A table cell is the mean success over cameras with its 95% Wilson interval (see
-:mod:`vantage.pipeline.results`); it prints in percent with one decimal, "25.0 [15.2, 38.2]".
+A table cell is the mean success over cameras with the 95% interval of its scene design (see
+:mod:`vantage.intervals`); it prints in percent with one decimal, "25.0 [15.2, 38.2]".
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from vantage.pipeline.run_results import Cell, StrategyBudget
+from vantage.pipeline.run_results import Cell, Difference, RunResults, StrategyBudget
 
 
 def _as_cell(cell: Cell | Mapping[str, Any] | None) -> Cell | None:
@@ -73,3 +73,27 @@ def format_duration(seconds: float | None) -> str:
 def finetune_count(budget: StrategyBudget) -> str:
     """A strategy's fine-tunes, with how many of them a recorded landscape answered."""
     return f"{budget.finetunes} ({budget.recorded} recorded)" if budget.recorded else str(budget.finetunes)
+
+
+def format_difference(diff: Difference | None) -> str:
+    """A paired difference in points with its 95% interval: "+12.5 [+3.1, +21.9]"; "—" when missing."""
+    if diff is None or diff.mean is None or diff.low is None or diff.high is None:
+        return "—"
+    return f"{100 * diff.mean:+.1f} [{100 * diff.low:+.1f}, {100 * diff.high:+.1f}]"
+
+
+def scene_wording(scenes: str | None) -> str:
+    """How a run's initial scenes were drawn, in words (results before scene designs: shared)."""
+    if scenes == "per_view":
+        return "a scene of its own per view and rollout (independent rollouts), the same for every policy"
+    return ("shared: rollout i starts from the same scene at every view, the same for every policy "
+            "(its rollouts are as many independent draws as rollouts per view)")  # fmt: skip
+
+
+def interval_wording(results: RunResults) -> str:
+    """Which interval the run's cells carry."""
+    if results.evaluation.scenes == "per_view":
+        return "Wilson, independent rollouts"
+    if results.evaluation.scenes == "shared":
+        return "Student's t over scene means, shared scenes"
+    return "Wilson; scenes shared across views (recorded before per-view scenes)"
