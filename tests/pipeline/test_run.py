@@ -126,16 +126,36 @@ def test_artifacts_of_an_older_protocol_are_refused_then_recomputed(local_run, t
     out, results = local_run
     copy = tmp_path / "run"
     shutil.copytree(out, copy)
-    monkeypatch.setitem(protocols.PROTOCOLS, "evaluation", (2, "a changed evaluation protocol"))
+    monkeypatch.setitem(protocols.PROTOCOLS, "evaluation", (3, "a changed evaluation protocol"))
     cfg = config_from_dict({**TINY, "execution": {"executor": "local", "workers": 1}})  # in-process: sees the patch
-    with pytest.raises(VantageError, match=r"evaluation \(made with protocol 1, now 2\).*--recompute-stale"):
+    with pytest.raises(VantageError, match=r"evaluation \(made with protocol 2, now 3\).*--recompute-stale"):
         run_pipeline(cfg, copy, resume=True, progress=False)
     before = _done_work(copy)
     again = run_pipeline(cfg, copy, resume=True, recompute_stale=True, progress=False)
     redone = collections.Counter(kind for kind, _ in _done_work(copy) - before)
     assert redone["evaluate"] > 0 and redone["finetune"] == redone["train"] == redone["demos"] == 0
     assert _observed(again) == _observed(results)  # the same policies and scenes: the same counts again
-    assert json.loads((copy / "run.json").read_text())["protocols"]["evaluation"] == 2
+    assert json.loads((copy / "run.json").read_text())["protocols"]["evaluation"] == 3
+
+
+def test_a_run_from_before_per_view_scenes_has_its_evaluations_recomputed(tmp_path: Path) -> None:
+    """A folder made under evaluation protocol 1 (shared scenes, their keys unchanged since) is refused on
+    resume; with --recompute-stale its evaluations are made again with per-view scenes, nothing else."""
+    shared = {**TINY, "evaluation": {**TINY["evaluation"], "scenes": "shared"}}
+    out = tmp_path / "old"
+    old = run_pipeline(config_from_dict(shared), out, progress=False)
+    assert old.evaluation.scenes == "shared" and old.base.final.views.method == "scene-clustered t"
+    state = json.loads((out / "run.json").read_text())
+    (out / "run.json").write_text(json.dumps({**state, "protocols": {**state["protocols"], "evaluation": 1}}))
+    with pytest.raises(VantageError, match=r"evaluation \(made with protocol 1, now 2\)"):
+        run_pipeline(config_from_dict(TINY), out, resume=True, progress=False)
+    before = _done_work(out)
+    again = run_pipeline(config_from_dict(TINY), out, resume=True, recompute_stale=True, progress=False)
+    redone = collections.Counter(kind for kind, _ in _done_work(out) - before)
+    assert redone["evaluate"] > 0 and redone["train"] == redone["demos"] == 0
+    assert again.evaluation.scenes == "per_view" and again.base.final.views.method == "wilson"
+    strategy = again.strategies[0]
+    assert strategy.final.vs_base is not None and strategy.final.vs_base.views.clusters == 2  # 2 views × 1 rollout
 
 
 def test_an_edited_evaluation_is_recomputed_not_used(local_run, tmp_path: Path) -> None:
