@@ -12,6 +12,7 @@ from training_stops import pass_loader, steps_per_pass
 from vantage.continuation import loader_place, train_longer
 from vantage.errors import VantageError
 from vantage.finetuning import finetune
+from vantage.safe_files import load_state
 from vantage.training import END_STATE, read_checkpoint, train
 
 #: ACT draws from the global random streams at every step (dropout, the VAE's noise): a continuation
@@ -47,7 +48,7 @@ def test_a_longer_run_from_a_saved_end_is_the_run_trained_from_step_0(lift_defau
 def test_the_loaders_place_is_drawn_again_as_training_left_it(lift_default, tmp_path, per_pass):
     for steps in (3, per_pass, per_pass + 3, 2 * per_pass):
         short = act(lift_default, tmp_path / f"short{steps}", steps)
-        saved = torch.load(short.path / END_STATE, weights_only=False)
+        saved = load_state(short.path / END_STATE)
         pass_start, into_pass = loader_place(pass_loader("act", "tiny", lift_default, ACT_TINY), steps)
         assert into_pass == saved["into_pass"] and torch.equal(pass_start, saved["loader"]), steps
 

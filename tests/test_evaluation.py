@@ -77,7 +77,8 @@ def test_shared_scenes_repeat_rollout_i_at_every_view():
 
 
 def test_per_view_scene_seeds_are_distinct_and_never_a_demonstrations():
-    seeds = {scene_seed(s, i, Viewpoint(h, v)) for s in range(3) for i in range(10) for h in (-90, 0, 45) for v in (0, 15)}
+    views = [Viewpoint(h, v) for h in (-90, 0, 45) for v in (0, 15)]
+    seeds = {scene_seed(s, i, view) for s in range(3) for i in range(10) for view in views}
     seeds |= {scene_seed(0, i, path) for i in range(10) for path in REFERENCE_PATHS}
     assert len(seeds) == 3 * 10 * 3 * 2 + 10 * len(REFERENCE_PATHS)
     assert min(seeds) >= 1_000_000_000 and max(seeds) < 2**31

@@ -12,6 +12,7 @@ from vantage.errors import VantageError
 from vantage.evaluation import CheckpointPolicy
 from vantage.finetuning import finetune
 from vantage.policies.robomimic_algos import BCPolicy
+from vantage.safe_files import load_state
 from vantage.training import OPTIMIZER, TENSORBOARD, load_policy, read_checkpoint, train, weights_digest
 
 TINY = {"batch_size": 8, "feature_dim": 16, "keypoints": 8, "actor_layers": (32, 32), "steps": 4, "crop": None}
@@ -67,10 +68,9 @@ def test_a_checkpoint_of_other_policy_inputs_is_not_reused(pi0, lift_default, mo
 
 
 def test_pi0_checkpoint_carries_its_optimizer_state(pi0):
-    import torch
 
     policy, _ = load_policy(pi0.path)
-    states = torch.load(pi0.path / OPTIMIZER, weights_only=False)
+    states = load_state(pi0.path / OPTIMIZER)  # plain data: the restricted unpickler reads it
     assert len(states) == len(policy.optimizers()) == 1
     moments = next(iter(states[0]["state"].values()))
     assert moments["exp_avg"].abs().sum() > 0 and int(moments["step"]) == 4  # Adam's m after π0's 4 steps
@@ -256,9 +256,7 @@ def test_an_interrupted_finetune_goes_on_to_the_same_weights(pi0, lift_default, 
 
 
 def torch_load(path):
-    import torch
-
-    return torch.load(path, weights_only=False)
+    return load_state(path)  # a resume state is plain data: the restricted unpickler reads it
 
 
 def test_a_killed_cli_training_goes_on_where_it_stopped(lift_default, tmp_path):

@@ -31,6 +31,7 @@ from torch.utils.data import DataLoader
 
 from vantage.errors import VantageError
 from vantage.policies.base import Policy, PolicyConfig
+from vantage.safe_files import load_state, load_weights
 from vantage.training import (
     END_STATE,
     OPTIMIZER,
@@ -177,5 +178,5 @@ def loader_place(loader: DataLoader, steps: int) -> tuple[torch.Tensor, int]:
 
 
 def _load(path: Path) -> Any:
-    # robomimic state dicts hold numpy arrays, which weights_only loading refuses
-    return torch.load(path, map_location="cpu", weights_only=False)
+    """A checkpoint file as plain data: the weights from safetensors, the rest through the restricted unpickler."""
+    return load_weights(path) if path.name == WEIGHTS else load_state(path)

@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
 from vantage.data.hdf5 import open_dataset, read_mask
 from vantage.errors import VantageError
@@ -31,6 +30,7 @@ from vantage.execution import torch_threads
 from vantage.policies import get_family
 from vantage.policies.base import FinetuneSettings, Policy, key_values
 from vantage.policies.batches import batch_loader
+from vantage.safe_files import load_state
 from vantage.training import (
     OPTIMIZER,
     WEIGHTS,
@@ -100,7 +100,7 @@ def _load_base_optimizer_state(policy: Policy, base: Path) -> None:
             f"{base}: π0 has no {OPTIMIZER} (trained before optimizer state was saved): "
             "set the fine-tune's optimizer_state to fresh, or retrain π0"
         )
-    states = torch.load(path, map_location=policy.device, weights_only=False)
+    states = load_state(path, policy.device)
     optimizers = policy.optimizers()
     if len(states) != len(optimizers):
         raise VantageError(f"{path}: {len(states)} optimizer states for {len(optimizers)} optimizers: retrain π0")

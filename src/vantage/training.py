@@ -2,12 +2,16 @@
 
 A checkpoint is a folder::
 
-    policy.json    family, preset, config, obs spec, seed, datasets (name + SHA-256), base, key, loss
-    weights.pt     the family's state_dict (torch.save)
-    optimizer.pt   π0 only: its optimizers' state (Adam's moments), for a fine-tune that carries them on
-    end_state.pt   π0 only: the rest of where training stood at its last step (random streams, the
-                   loader's place, the losses), so a longer run can go on from it (:mod:`vantage.continuation`)
-    tensorboard/   training curves (loss and its terms, learning rate, samples/s): ``tensorboard --logdir``
+    policy.json        family, preset, config, obs spec, seed, datasets (name + SHA-256), base, key, loss
+    model.safetensors  the family's state_dict (safetensors, :mod:`vantage.safe_files`)
+    optimizer.pt       π0 only: its optimizers' state (Adam's moments), for a fine-tune that carries them on
+    end_state.pt       π0 only: the rest of where training stood at its last step (random streams, the
+                       loader's place, the losses), so a longer run can go on from it (:mod:`vantage.continuation`)
+    tensorboard/       training curves (loss and its terms, learning rate, samples/s): ``tensorboard --logdir``
+
+Nothing in it is unpickled: the weights are safetensors, the optimizer and end states tensors in plain
+containers read with ``torch.load(weights_only=True)``. A folder in the layout before that (``weights.pt``,
+a pickle) is refused in one line naming the one-time conversion, ``vantage checkpoint convert --trust``.
 
 Its ``key`` hashes (family, config, dataset digests, seed, base key), so asking for a run that
 exists already returns it instead of training again. The folder is written under a temporary
@@ -42,7 +46,6 @@ from vantage import protocols
 from vantage.errors import VantageError, validation_message
 from vantage.execution import torch_threads
 from vantage.fileio import (
-    atomic_path,
     disk_refusals_named,
     file_digest,
     json_digest,
@@ -53,9 +56,12 @@ from vantage.fileio import (
 from vantage.policies import get_family
 from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig, Precision, key_values
 from vantage.policies.batches import batch_loader, spec_of_dataset, training_dataset
+from vantage.safe_files import MODEL, load_state, load_weights, save_state, save_weights
 
 META = "policy.json"
-WEIGHTS = "weights.pt"
+WEIGHTS = MODEL  # model.safetensors
+#: the weights of the layout before safetensors: a pickle, never loaded but by `vantage checkpoint convert --trust`
+LEGACY_WEIGHTS = "weights.pt"
 OPTIMIZER = "optimizer.pt"
 END_STATE = "end_state.pt"
 TENSORBOARD = "tensorboard"
@@ -111,6 +117,11 @@ def resolve_device(device: str) -> str:
 def read_checkpoint(path: str | os.PathLike[str]) -> Checkpoint:
     path = Path(path)
     meta_path = path / META
+    if meta_path.is_file() and not (path / WEIGHTS).is_file() and (path / LEGACY_WEIGHTS).is_file():
+        raise VantageError(
+            f"{path}: a checkpoint in the old layout ({LEGACY_WEIGHTS}, a pickle that could run code when loaded): "
+            f"if you trust where it came from, convert it once with `vantage checkpoint convert {path} --trust`"
+        )
     if not meta_path.is_file() or not (path / WEIGHTS).is_file():
         raise VantageError(f"{path}: not a Vantage policy checkpoint (no {META} and {WEIGHTS}): train one first")
     try:
@@ -131,8 +142,7 @@ def load_policy(
     meta = checkpoint.meta
     family, config = acting_config(meta, acting)
     policy = family.policy_class(config, ObsSpec.from_dict(meta["spec"]), resolve_device(device))
-    # robomimic state dicts hold numpy arrays, which weights_only loading refuses
-    state = torch.load(checkpoint.path / WEIGHTS, map_location=policy.device, weights_only=False)
+    state = load_weights(checkpoint.path / WEIGHTS, policy.device)
     try:
         policy.load_state_dict(state)
     except (RuntimeError, KeyError) as exc:
@@ -181,13 +191,13 @@ def write_checkpoint(
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
         with disk_refusals_named(out):
-            torch.save(policy.state_dict(), tmp / WEIGHTS)
+            save_weights(policy.state_dict(), tmp / WEIGHTS)
             meta["weights_file_sha256"] = file_digest(tmp / WEIGHTS)
             if with_optimizer:
-                torch.save([o.state_dict() for o in policy.optimizers()], tmp / OPTIMIZER)
+                save_state([o.state_dict() for o in policy.optimizers()], tmp / OPTIMIZER)
                 meta["optimizer_sha256"] = file_digest(tmp / OPTIMIZER)
             if end_state is not None:
-                torch.save(without_files(end_state), tmp / END_STATE)
+                save_state(without_files(end_state), tmp / END_STATE)
                 meta["end_state_sha256"] = file_digest(tmp / END_STATE)
             if curves is not None and curves.exists():
                 shutil.move(curves, tmp / TENSORBOARD)
@@ -239,11 +249,9 @@ def checkpoint_intact(path: str | os.PathLike[str]) -> bool:
         if "weights_file_sha256" in meta:
             if file_digest(path / WEIGHTS) != meta["weights_file_sha256"]:
                 return False
-        else:  # written before file digests: the digest of the tensors it loads to
-            state = torch.load(path / WEIGHTS, map_location="cpu", weights_only=False)
-            if state_digest(state) != meta.get("weights_sha256"):
-                return False
-    except Exception:  # missing, truncated or foreign: json's, torch's and pickle's errors are many
+        elif state_digest(load_weights(path / WEIGHTS)) != meta.get("weights_sha256"):
+            return False  # written before file digests: the digest of the tensors it loads to
+    except Exception:  # missing, truncated or foreign: json's and safetensors' errors are many
         return False
     for name, field in ((OPTIMIZER, "optimizer_sha256"), (END_STATE, "end_state_sha256")):
         digest = meta.get(field)
@@ -265,7 +273,7 @@ def weights_digest(policy: Policy) -> str:
 
 
 def state_digest(state: Any) -> str:
-    """SHA-256 (24 hex digits) over a state dict's keys and tensors, as saved in ``weights.pt``."""
+    """SHA-256 (24 hex digits) over a state dict's keys and tensors (the same for both layouts of its file)."""
     digest = hashlib.sha256()
 
     def visit(value: Any) -> None:
@@ -530,16 +538,15 @@ class ResumePoint:
         the curves a stopped attempt left are cleared, since the run starts again from step 0."""
         saved = None
         if self.state_path.is_file():
-            with contextlib.suppress(Exception):  # truncated or foreign: torch's and pickle's errors are many
-                saved = torch.load(self.state_path, map_location="cpu", weights_only=False)
+            with contextlib.suppress(Exception):  # truncated, foreign or not plain data: many errors, all "start over"
+                saved = load_state(self.state_path)
         if isinstance(saved, dict) and saved.get("key") == self.key:
             return saved
         shutil.rmtree(self.curves, ignore_errors=True)
         return None
 
     def save(self, state: dict[str, Any]) -> None:
-        with atomic_path(self.state_path) as tmp:
-            torch.save({**state, "key": self.key}, tmp)
+        save_state({**state, "key": self.key}, self.state_path)
         self._last = time.perf_counter()
 
 

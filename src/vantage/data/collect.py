@@ -86,7 +86,7 @@ def collect_demos(
         raise VantageError(f"--seed {seed}: give a non-negative seed")
     if not 0 <= action_noise <= 1:
         raise VantageError(f"--action-noise {action_noise}: give a σ between 0 and 1 (actions span [-1, 1])")
-    with spooled(out, collection_key(task.name, seed, action_noise)) as spool:
+    with spooled(out, collection_key(task.name, seed, action_noise), types=(Episode,)) as spool:
         ordered = map_ordered(
             _Collector.record,
             range(episodes),
