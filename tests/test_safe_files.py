@@ -166,6 +166,16 @@ def test_an_old_layout_checkpoint_converts_once_when_trusted_and_acts_the_same(p
     assert main(["checkpoint", "convert", str(folder), "--trust"]) == 2  # nothing left to convert
 
 
+def test_even_a_trusted_conversion_never_runs_a_payload(pi0, tmp_path, capsys):
+    folder = _copy(pi0, tmp_path)
+    (folder / WEIGHTS).unlink()
+    marker = tmp_path / "ran"
+    torch.save({"w": torch.zeros(2), "x": Payload(marker)}, folder / LEGACY_WEIGHTS)
+    assert main(["checkpoint", "convert", str(folder), "--trust"]) == 2
+    assert "beyond tensors and numpy arrays" in capsys.readouterr().err and not marker.exists()
+    assert (folder / LEGACY_WEIGHTS).is_file() and not (folder / WEIGHTS).exists()  # left as it was
+
+
 def test_a_spool_keeps_plain_data_and_drops_what_is_not(tmp_path, capsys):
     spool = Spool(tmp_path, types=(RolloutResult,))
     results = [RolloutResult(0, 3, True, 41, None, {"render": 0.5}), RolloutResult(1, 3, False, 200, [1.0, 2.0])]

@@ -13,9 +13,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "convert", help="weights.pt (a pickle) → model.safetensors, optimizer and end state as plain data"
     )
     convert.add_argument("path", help="the checkpoint folder, converted in place")
-    convert.add_argument(
-        "--trust", action="store_true", help="required: converting loads the old pickles, which can run any code"
-    )
+    convert.add_argument("--trust", action="store_true", help="required: you vouch for the old pickled files' origin")
     convert.set_defaults(func=run_convert)
 
 
