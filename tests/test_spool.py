@@ -25,7 +25,7 @@ def test_an_unreadable_entry_is_dropped_and_computed_again(tmp_path: Path) -> No
     spool = Spool(tmp_path)
     spool.put(0, "whole")
     spool.put(1, "cut short")
-    entry = sorted(tmp_path.glob("*.pkl.z"))[1]
+    entry = sorted(tmp_path.glob("*.npz"))[1]
     entry.write_bytes(entry.read_bytes()[:5])
     assert spool.load(2) == {0: "whole"} and len(spool) == 1
 

@@ -12,8 +12,8 @@ from vantage.errors import VantageError
 from vantage.evaluation import CheckpointPolicy
 from vantage.finetuning import finetune
 from vantage.policies.robomimic_algos import BCPolicy
-from vantage.safe_files import load_state
-from vantage.training import OPTIMIZER, TENSORBOARD, load_policy, read_checkpoint, train, weights_digest
+from vantage.safe_files import load_state, save_state
+from vantage.training import OPTIMIZER, TENSORBOARD, WEIGHTS, load_policy, read_checkpoint, train, weights_digest
 
 TINY = {"batch_size": 8, "feature_dim": 16, "keypoints": 8, "actor_layers": (32, 32), "steps": 4, "crop": None}
 
@@ -45,10 +45,10 @@ def test_reloaded_policy_acts_identically(pi0, lift_default):
 
 
 def test_a_repeated_run_is_found_not_recomputed(pi0, lift_default):
-    before = (pi0.path / "weights.pt").stat().st_mtime_ns
+    before = (pi0.path / WEIGHTS).stat().st_mtime_ns
     again = train("bc", "cpu", [lift_default], pi0.path, overrides=TINY, progress=False)
     assert again.reused and again.key == pi0.key
-    assert (pi0.path / "weights.pt").stat().st_mtime_ns == before
+    assert (pi0.path / WEIGHTS).stat().st_mtime_ns == before
     with pytest.raises(VantageError, match="holds another run"):
         train("bc", "cpu", [lift_default], pi0.path, overrides={**TINY, "steps": 5}, seed=1, progress=False)
 
@@ -165,7 +165,6 @@ def test_a_resumed_run_keeps_one_curve_and_its_total_time(lift_default, tmp_path
 def test_a_state_saved_at_a_pass_end_in_the_first_layout_still_resumes(lift_default, tmp_path, monkeypatch):
     """States saved before a save could fall inside a pass held the loader's generator after the pass
     and the random streams at the top level; such a state goes on to the unbroken run's weights."""
-    import torch
 
     import vantage.training as training
 
@@ -185,7 +184,7 @@ def test_a_state_saved_at_a_pass_end_in_the_first_layout_still_resumes(lift_defa
     assert next(batches, None) is None  # the pass runs out: its sampler has drawn all it draws
     first_layout = {k: v for k, v in saved.items() if k not in ("into_pass", "random")}
     first_layout.update(saved["random"], loader=loader.generator.get_state())
-    torch.save(first_layout, path)
+    save_state(first_layout, path)  # the first layout of the state, in the plain-data file
     resumed = train("bc", "cpu", [lift_default], tmp_path / "pi0", overrides=overrides, progress=False)
     whole = train("bc", "cpu", [lift_default], tmp_path / "whole", overrides=overrides, progress=False)
     assert resumed.meta["resumed_at_step"] == per_pass

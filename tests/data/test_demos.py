@@ -77,11 +77,11 @@ def test_a_killed_collection_goes_on_where_it_stopped(tmp_path, lift_raw):
     proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     spool = tmp_path / ".demos.hdf5.partial"
     deadline = time.monotonic() + 300
-    while not list(spool.glob("*.pkl.z")) and proc.poll() is None and time.monotonic() < deadline:
+    while not list(spool.glob("*.npz")) and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.01)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    kept = len(list(spool.glob("*.pkl.z")))
+    kept = len(list(spool.glob("*.npz")))
     assert 0 < kept < 3 and not out.exists(), "killed before its first episode, or after the end"
     again = subprocess.run(command, capture_output=True, text=True)
     assert again.returncode == 0, again.stderr

@@ -70,13 +70,13 @@ def test_a_damaged_checkpoint_is_trained_again(lift_default, tmp_path, damage) -
     out = tmp_path / "pi0"
     first = train("bc", "cpu", [lift_default], out, overrides=TINY, progress=False)
     assert checkpoint_intact(out)
-    whole = (out / "weights.pt").read_bytes()
-    damage(out / "weights.pt")
+    whole = (out / "model.safetensors").read_bytes()
+    damage(out / "model.safetensors")
     assert not checkpoint_intact(out)
     again = train("bc", "cpu", [lift_default], out, overrides=TINY, progress=False)
     assert not again.reused and again.key == first.key and checkpoint_intact(out)
     assert again.meta["weights_sha256"] == first.meta["weights_sha256"]  # seeded: the same weights again
-    assert (out / "weights.pt").stat().st_size == len(whole)
+    assert (out / "model.safetensors").stat().st_size == len(whole)
     damage(out / "optimizer.pt")
     assert not checkpoint_intact(out)
 
@@ -89,13 +89,21 @@ def test_a_checkpoint_from_before_file_digests_is_checked_by_its_tensors(lift_de
         del meta[key]
     (out / "policy.json").write_text(json.dumps(meta))
     assert checkpoint_intact(out)
-    truncate(out / "weights.pt", keep=0.9)
+    truncate(out / "model.safetensors", keep=0.9)
     assert not checkpoint_intact(out)
 
 
 def test_protocol_versions_change_keys_only_past_version_1(monkeypatch) -> None:
-    assert protocols.key_parts("evaluation") == [] and protocols.stale(None) == {}
-    monkeypatch.setitem(protocols.PROTOCOLS, "evaluation", (2, "a changed protocol"))
-    assert protocols.key_parts("evaluation") == ["evaluation protocol 2"]
-    assert protocols.stale({"demos": 1}) == {"evaluation": (1, 2)}
+    assert protocols.key_parts("policy") == [] and protocols.stale({"evaluation": 2}) == {}
+    monkeypatch.setitem(protocols.PROTOCOLS, "policy", (2, "a changed protocol"))
+    assert protocols.key_parts("policy") == ["policy protocol 2"]
+    assert protocols.stale({"evaluation": 2}) == {"policy": (1, 2)}
     assert protocols.stale(protocols.current()) == {}
+
+
+def test_per_view_scenes_are_evaluation_protocol_2_and_shared_ones_keep_version_1s_keys(monkeypatch) -> None:
+    assert protocols.evaluation_key_parts("per_view") == ["evaluation protocol 2"]
+    assert protocols.evaluation_key_parts("shared") == []  # evaluations made before per-view scenes are found
+    assert protocols.stale(None) == {"evaluation": (1, 2)}  # a run folder from before: refused on resume
+    monkeypatch.setitem(protocols.PROTOCOLS, "evaluation", (3, "a later change"))
+    assert protocols.evaluation_key_parts("per_view") == ["evaluation protocol 3"]

@@ -396,7 +396,7 @@ def test_a_given_checkpoint_is_checked_against_its_digest(local_run, tmp_path) -
     shutil.copytree(next((out / "policies").glob("pi0-*")), pi0)
     cfg = config_from_dict({**TINY, "policy": {"checkpoint": str(pi0)}})
     assert BaseJob(cfg, str(tmp_path / "run"), "unused-d0.hdf5").run() == str(pi0)
-    weights = pi0 / "weights.pt"
+    weights = pi0 / "model.safetensors"
     data = bytearray(weights.read_bytes())
     data[len(data) // 2] ^= 0xFF  # one byte of the tensors, edited
     weights.write_bytes(bytes(data))

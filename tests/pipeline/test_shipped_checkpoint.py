@@ -38,7 +38,7 @@ def test_an_edited_copy_of_the_shipped_pi0_is_refused(tmp_path):
     shutil.copytree(cfg.policy.checkpoint, copy)
     cfg = cfg.model_copy(update={"policy": cfg.policy.model_copy(update={"checkpoint": str(copy)})})
     assert BaseJob(cfg, str(tmp_path / "run"), "unused-d0.hdf5").run() == str(copy)
-    weights = copy / "weights.pt"
+    weights = copy / "model.safetensors"
     data = bytearray(weights.read_bytes())
     data[-100] ^= 0x01  # one bit of the last tensor
     weights.write_bytes(bytes(data))
