@@ -14,20 +14,22 @@ VIEWS = [Viewpoint(0, 0), Viewpoint(45, 15)]
 
 @dataclass
 class Recorder:
-    """A do-nothing policy that records what the evaluator shows it (in-process runs only)."""
+    """A policy that records what the evaluator shows it (in-process runs only); it does nothing, or
+    always takes ``action`` (another policy, for the scenes' pairing)."""
 
     log: list
+    action: float = 0.0
 
     def build(self, env):
-        return _RecordingActor(env, self.log)
+        return _RecordingActor(env, self.log, self.action)
 
     def describe(self) -> str:
-        return "recorder"
+        return f"recorder {self.action}"
 
 
 class _RecordingActor:
-    def __init__(self, env, log):
-        self.env, self.log = env, log
+    def __init__(self, env, log, action=0.0):
+        self.env, self.log, self.action = env, log, action
 
     def reset(self):
         self.log.append({"frames": [], "poses": [], "object": None})
@@ -38,7 +40,7 @@ class _RecordingActor:
             episode["object"] = np.array(obs["object-state"])
         episode["frames"].append(obs[self.env.image_key].copy())
         episode["poses"].append(self.env.camera_pose)
-        return np.zeros(7)
+        return np.full(7, self.action)
 
 
 def test_the_expert_reaches_its_known_success():
@@ -62,7 +64,7 @@ def test_first_frame_comes_from_the_target_view_and_each_view_has_scenes_of_its_
     # common random numbers: another policy at the same (view, rollout) starts from the same scene,
     # whichever other views it is evaluated with (a camera is named by its view, not its place in the list)
     other: list = []
-    evaluate(Recorder(other), "Lift", [VIEWS[1], Viewpoint(-30, 0)], rollouts=2, horizon=2, progress=False)
+    evaluate(Recorder(other, 0.5), "Lift", [VIEWS[1], Viewpoint(-30, 0)], rollouts=2, horizon=2, progress=False)
     assert np.array_equal(other[0]["object"], log[1]["object"]) and np.array_equal(other[2]["object"], log[3]["object"])
 
 

@@ -47,6 +47,21 @@ class UnsafeFile(VantageError):
 # ------------------------------------------------------------------------------------------ weights
 
 
+def _array_bytes(value: np.ndarray) -> Any:
+    """A numeric numpy array's bytes as a uint8 tensor (any dtype, exactly; one byte for an empty array)."""
+    import torch
+
+    if value.dtype == object:
+        raise ValueError("an object array is not plain data")
+    return torch.frombuffer(bytearray(np.ascontiguousarray(value).tobytes()) or bytearray(1), dtype=torch.uint8)
+
+
+def _array_from(raw: Any, dtype: str, shape: list[int]) -> np.ndarray:
+    """The array :func:`_array_bytes` stored."""
+    count = int(np.prod(shape, dtype=np.int64))
+    return np.frombuffer(raw.numpy().tobytes(), dtype=np.dtype(dtype), count=count).reshape(shape).copy()
+
+
 def _flatten(value: Any, path: str, tensors: dict[str, Any]) -> Any:
     """The layout node of ``value``; its tensors (and numpy arrays, as bytes) go to ``tensors``."""
     import torch
@@ -56,11 +71,8 @@ def _flatten(value: Any, path: str, tensors: dict[str, Any]) -> Any:
         tensors[key] = value.detach().cpu().contiguous().clone()  # clone: safetensors refuses shared storage
         return {"t": key}
     if isinstance(value, np.ndarray):
-        if value.dtype == object:
-            raise ValueError(f"{path}: an object array is not plain data")
         key = path or "array"
-        tensors[key] = torch.frombuffer(bytearray(np.ascontiguousarray(value).tobytes()) or bytearray(1),
-                                        dtype=torch.uint8)  # fmt: skip
+        tensors[key] = _array_bytes(value)
         return {"n": key, "dtype": value.dtype.str, "shape": list(value.shape)}
     if isinstance(value, dict):
         items = []
@@ -83,9 +95,7 @@ def _unflatten(node: Any, tensors: Any) -> Any:
     if "t" in node:
         return tensors.get_tensor(node["t"])
     if "n" in node:
-        raw = tensors.get_tensor(node["n"]).numpy().tobytes()
-        count = int(np.prod(node["shape"], dtype=np.int64))
-        return np.frombuffer(raw, dtype=np.dtype(node["dtype"]), count=count).reshape(node["shape"]).copy()
+        return _array_from(tensors.get_tensor(node["n"]), node["dtype"], node["shape"])
     if "d" in node:
         return {k: _unflatten(v, tensors) for k, v in node["d"]}
     if "l" in node:
@@ -123,55 +133,49 @@ def load_weights(path: str | os.PathLike[str], device: str = "cpu") -> Any:
     return _to_device(state, device)
 
 
+_DESCEND = object()  # a leaf function's answer for a container: map its items instead
+
+
+def _walk(value: Any, leaf: Any) -> Any:
+    """``value`` with ``leaf`` applied top-down: its answer replaces a node, unless it is ``_DESCEND``,
+    for which a dict, list or tuple is rebuilt from its items walked in turn."""
+    out = leaf(value)
+    if out is not _DESCEND:
+        return out
+    if isinstance(value, dict):
+        return {k: _walk(v, leaf) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_walk(v, leaf) for v in value]
+    return tuple(_walk(v, leaf) for v in value)
+
+
+def _is_container(value: Any) -> bool:
+    return isinstance(value, dict | list | tuple)
+
+
 def _to_device(value: Any, device: str) -> Any:
     import torch
 
-    if isinstance(value, torch.Tensor):
-        return value.to(device)
-    if isinstance(value, dict):
-        return {k: _to_device(v, device) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_to_device(v, device) for v in value]
-    if isinstance(value, tuple):
-        return tuple(_to_device(v, device) for v in value)
-    return value
+    return _walk(value, lambda v: v.to(device) if isinstance(v, torch.Tensor) else _DESCEND if _is_container(v) else v)
 
 
 # ------------------------------------------------------------------------ optimizer, training state
 
 
-def _tag_arrays(value: Any) -> Any:
-    """``value`` with its numpy arrays as tagged byte tensors (what the restricted unpickler can build)."""
-    import torch
+def _tag_array(value: Any) -> Any:
+    """A numpy array as a tagged byte tensor (what the restricted unpickler can build); other leaves as they are."""
 
     if isinstance(value, np.ndarray):
-        if value.dtype == object:
-            raise ValueError("an object array is not plain data")
-        raw = torch.frombuffer(bytearray(np.ascontiguousarray(value).tobytes()) or bytearray(1), dtype=torch.uint8)
-        return {_NDARRAY: raw, "dtype": value.dtype.str, "shape": list(value.shape)}
+        return {_NDARRAY: _array_bytes(value), "dtype": value.dtype.str, "shape": list(value.shape)}
     if isinstance(value, np.generic):
         return value.item()
-    if isinstance(value, dict):
-        return {k: _tag_arrays(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_tag_arrays(v) for v in value]
-    if isinstance(value, tuple):
-        return tuple(_tag_arrays(v) for v in value)
-    return value
+    return _DESCEND if _is_container(value) else value
 
 
-def _untag_arrays(value: Any) -> Any:
-    if isinstance(value, dict):
-        if _NDARRAY in value:
-            count = int(np.prod(value["shape"], dtype=np.int64))
-            raw = value[_NDARRAY].numpy().tobytes()
-            return np.frombuffer(raw, dtype=np.dtype(value["dtype"]), count=count).reshape(value["shape"]).copy()
-        return {k: _untag_arrays(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_untag_arrays(v) for v in value]
-    if isinstance(value, tuple):
-        return tuple(_untag_arrays(v) for v in value)
-    return value
+def _untag_array(value: Any) -> Any:
+    if isinstance(value, dict) and _NDARRAY in value:
+        return _array_from(value[_NDARRAY], value["dtype"], value["shape"])
+    return _DESCEND if _is_container(value) else value
 
 
 def save_state(value: Any, path: str | os.PathLike[str]) -> Path:
@@ -180,7 +184,7 @@ def save_state(value: Any, path: str | os.PathLike[str]) -> Path:
 
     path = Path(path)
     with atomic_path(path) as tmp:
-        torch.save(_tag_arrays(value), tmp)
+        torch.save(_walk(value, _tag_array), tmp)
     return path
 
 
@@ -201,7 +205,7 @@ def state_from_bytes(data: bytes, where: str, device: str = "cpu") -> Any:
         ) from None
     except (RuntimeError, EOFError, ValueError) as exc:
         raise UnsafeFile(f"{where}: unreadable ({str(exc).splitlines()[0][:80]}): restore it") from None
-    return _untag_arrays(value)
+    return _walk(value, _untag_array)
 
 
 def load_state(path: str | os.PathLike[str], device: str = "cpu") -> Any:
