@@ -10,7 +10,7 @@ TORCH  := torch==2.14.1 torchvision==0.29.1
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: setup test test-all lint demo bench clean-venv
+.PHONY: setup test test-all lint docs demo bench clean-venv
 
 setup: $(VENV)/.vantage-installed
 
@@ -31,12 +31,16 @@ lint: setup
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
 
+# the documentation site (mkdocs.yml, docs/): every link and page checked, warnings are errors
+docs: setup
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+
 # two pytest workers, each test file on one of them (module fixtures are made once); `test-all` adds the
 # tests marked long (the policies' memorization checks, minutes each)
-test: lint
+test: lint docs
 	$(BIN)/python -m pytest -n 2 --dist loadfile
 
-test-all: lint
+test-all: lint docs
 	$(BIN)/python -m pytest -n 2 --dist loadfile --long
 
 DEMO := out/quickstart
