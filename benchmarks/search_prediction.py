@@ -4,8 +4,8 @@ For 8 of the 21 mounts of the recorded Lift landscape (`benchmarks/landscapes/li
 ranks 0, 3, 6, 9, 11, 14, 17 and 20 of its recorded counts, so the mounts span its range), π0 is
 fine-tuned on D0 ∪ Dθ with `configs/lift_cpu_table1.yaml`'s settings (the job a search runs) and
 evaluated over the objective's 26 views × 4 rollouts on the search's scenes (seed 0) and on held-out
-ones (seed 1), under each scene design. The shared-scene score on seed 0 is the landscape's recorded
-count (the same fine-tune and scenes; the first mount measured checks it). Per design, the Spearman
+ones (seed 1), under each scene design; the shared-scene score on seed 0 is also the landscape's recorded
+count (the same fine-tune and scenes), which each mount's record compares. Per design, the Spearman
 rank correlation of search and held-out scores over the mounts says how well a search that ranks
 mounts by its own score ranks them for new scenes. Each mount's record is merged into the results
 file as it ends, so a later sitting (or a fresh clone with the committed file) measures only the rest.
@@ -60,25 +60,19 @@ def _score(records: list[dict]) -> dict:
     }  # fmt: skip
 
 
-def measure_mount(cfg: RunConfig, run_dir: str, base: str, d0: str, record: dict, check: bool) -> dict:
+def measure_mount(cfg: RunConfig, run_dir: str, base: str, d0: str, record: dict) -> dict:
     """Fine-tune at the mount, then every (design, seed) evaluation the comparison needs."""
     view = Viewpoint(*record["view"])
     started = time.perf_counter()
     policy = CandidateJob(cfg, run_dir, base, d0, (view,), objective=False).run()["policy"]
     cameras = tuple(cfg.evaluation.objective_views())
     rollouts = cfg.evaluation.rollouts
-    wanted = [("per_view", SEARCH_SEED), ("per_view", HELD_OUT_SEED), ("shared", HELD_OUT_SEED)]
-    if check:
-        wanted.append(("shared", SEARCH_SEED))
     scores: dict[str, dict] = {}
-    for scenes, seed in wanted:
-        job = EvaluationJob(with_scenes(cfg, scenes), run_dir, policy, cameras, rollouts, seed, work_kind="measure")
-        scores[f"{scenes}/seed{seed}"] = _score(job.run())
-    recorded = {"successes": record["successes"], "trials": record["trials"], "per_view": record["per_view"]}
-    if check:
-        scores["shared/seed0"]["matches_landscape"] = scores["shared/seed0"]["successes"] == record["successes"]
-    else:
-        scores["shared/seed0"] = {**recorded, "from_landscape": True}
+    for scenes in ("per_view", "shared"):
+        for seed in (SEARCH_SEED, HELD_OUT_SEED):
+            job = EvaluationJob(with_scenes(cfg, scenes), run_dir, policy, cameras, rollouts, seed, work_kind="measure")
+            scores[f"{scenes}/seed{seed}"] = _score(job.run())
+    scores["shared/seed0"]["landscape_successes"] = record["successes"]
     return {"view": record["view"], "scores": scores, "wall_s": round(time.perf_counter() - started, 1)}
 
 
@@ -94,7 +88,7 @@ def measure(args: argparse.Namespace) -> None:
         key = f"{record['view'][0]:g},{record['view'][1]:g}"
         if i % count != index or key in _stored().get("mounts", {}):
             continue
-        result = measure_mount(cfg, run_dir, base, d0, record, check=i == 0)
+        result = measure_mount(cfg, run_dir, base, d0, record)
         with locked(RESULT):
             stored = _stored()
             stored.setdefault("mounts", {})[key] = result
@@ -131,15 +125,9 @@ def summary() -> str:
     stored["spearman"] = correlations
     if RESULT.exists():
         write_json(RESULT, stored)
-    check = next(
-        (m["scores"]["shared/seed0"] for m in mounts if "matches_landscape" in m["scores"]["shared/seed0"]), None
-    )
-    check_line = (
-        f"The first mount's shared-scene search score was measured again: "
-        f"{'it matches' if check['matches_landscape'] else 'it differs from'} the landscape's count."
-        if check
-        else ""
-    )
+    same = sum(m["scores"]["shared/seed0"]["successes"] == m["scores"]["shared/seed0"]["landscape_successes"]
+               for m in mounts)  # fmt: skip
+    check_line = f"The shared-scene search counts equal the landscape's recorded ones at {same} of {len(mounts)}."
     corr = ", ".join(f"{d} scenes {r:+.2f}" for d, r in correlations.items()) or "not yet (fewer than 3 mounts)"
     return "\n".join(
         [
