@@ -449,6 +449,8 @@ def evaluate(
         "scenes": scenes,
     }
     jobs = [Rollout(c, i) for i in range(rollouts) for c in range(len(cameras))]
+    if spool is not None:  # its entries are lists of rollout results, kept and read back as plain data
+        spool = spool.holding(RolloutResult)
     done = map_ordered(
         _Evaluator.run,
         rollout_chunks(jobs, envs),

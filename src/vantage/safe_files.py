@@ -33,7 +33,6 @@ from typing import Any
 import numpy as np
 
 from vantage.errors import VantageError
-from vantage.fileio import atomic_path
 
 MODEL = "model.safetensors"
 _LAYOUT = "vantage_layout"
@@ -108,15 +107,14 @@ def _unflatten(node: Any, tensors: Any) -> Any:
 
 
 def save_weights(state: Any, path: str | os.PathLike[str]) -> Path:
-    """A state dict as safetensors, with its nesting in the header; written whole or not at all."""
+    """A state dict as safetensors, with its nesting in the header (the caller makes the write atomic:
+    a checkpoint is written in a temporary folder, renamed when whole)."""
     from safetensors.torch import save_file
 
     tensors: dict[str, Any] = {}
     layout = _flatten(state, "", tensors)
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        save_file(tensors, str(tmp), metadata={_LAYOUT: json.dumps(layout)})
-    return path
+    save_file(tensors, str(path), metadata={_LAYOUT: json.dumps(layout)})
+    return Path(path)
 
 
 def load_weights(path: str | os.PathLike[str], device: str = "cpu") -> Any:
@@ -179,13 +177,12 @@ def _untag_array(value: Any) -> Any:
 
 
 def save_state(value: Any, path: str | os.PathLike[str]) -> Path:
-    """Tensors, numbers, strings, numpy arrays and their containers, for :func:`load_state`; atomic."""
+    """Tensors, numbers, strings, numpy arrays and their containers, for :func:`load_state` (the caller
+    makes the write atomic, as for :func:`save_weights`)."""
     import torch
 
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        torch.save(_walk(value, _tag_array), tmp)
-    return path
+    torch.save(_walk(value, _tag_array), path)
+    return Path(path)
 
 
 def state_from_bytes(data: bytes, where: str, device: str = "cpu") -> Any:

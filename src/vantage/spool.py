@@ -39,6 +39,10 @@ class Spool:
         self.folder = folder
         self.types = tuple(types)
 
+    def holding(self, *types: type) -> Spool:
+        """This spool, its results holding ``types`` too (what the map that fills it knows it returns)."""
+        return Spool(self.folder, (*self.types, *(t for t in types if t not in self.types)))
+
     def _path(self, index: int) -> Path:
         return self.folder / f"{index:06d}{_SUFFIX}"
 

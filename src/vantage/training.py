@@ -46,6 +46,7 @@ from vantage import protocols
 from vantage.errors import VantageError, validation_message
 from vantage.execution import torch_threads
 from vantage.fileio import (
+    atomic_path,
     disk_refusals_named,
     file_digest,
     json_digest,
@@ -546,7 +547,8 @@ class ResumePoint:
         return None
 
     def save(self, state: dict[str, Any]) -> None:
-        save_state({**state, "key": self.key}, self.state_path)
+        with atomic_path(self.state_path) as tmp:
+            save_state({**state, "key": self.key}, tmp)
         self._last = time.perf_counter()
 
 

@@ -281,7 +281,7 @@ class EvaluationJob:
 
     def run(self) -> list[dict[str, Any]]:
         """Each camera's record, evaluating only the cameras without a whole one."""
-        from vantage.evaluation import CheckpointPolicy, RolloutResult, evaluate
+        from vantage.evaluation import CheckpointPolicy, evaluate
         from vantage.training import read_checkpoint
 
         cfg, run = self.cfg, RunDir(self.run_dir)
@@ -299,7 +299,7 @@ class EvaluationJob:
             spool_at = run.evaluation(content_key([p.stem for p in paths]))
             spool_key = content_key(work, cfg.evaluation.envs)
             with timed_work(run, self.work_kind, work, cameras=len(todo), policy=Path(self.policy).name), \
-                    spooled(spool_at, spool_key, types=(RolloutResult,)) as spool:  # fmt: skip
+                    spooled(spool_at, spool_key) as spool:  # fmt: skip
                 ev = evaluate(
                     CheckpointPolicy(self.policy, cfg.policy.device), cfg.task, missing,
                     rollouts=self.rollouts, seed=self.seed, horizon=cfg.evaluation.horizon,
