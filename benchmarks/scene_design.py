@@ -26,7 +26,7 @@ from pathlib import Path
 from _report import RESULTS, locked, machine, update_section
 from vantage.evaluation import CheckpointPolicy, evaluate
 from vantage.fileio import write_json
-from vantage.intervals import SCENE_DESIGNS
+from vantage.intervals import SCENE_DESIGNS, over_views, wilson_interval
 from vantage.pipeline.config import load_config
 
 RESULT = RESULTS / "scene_design.json"
@@ -83,13 +83,23 @@ def measure(args: argparse.Namespace) -> None:
         print(f"{key}: {record['successes']}/{record['trials']} in {record['wall_s']:.0f} s", flush=True)
 
 
+def _interval(unit: dict) -> dict:
+    """The unit's interval as the current code computes it from its kept outcomes."""
+    outcomes: dict[int, dict[int, float]] = {}
+    for camera, rollout, success in unit["outcomes"]:
+        outcomes.setdefault(camera, {})[rollout] = float(success)
+    return over_views(outcomes, unit["design"]).as_dict()
+
+
 def spread(units: list[dict]) -> dict:
     """The seeds' means against what each seed's interval reports."""
+    units = [{**u, "interval": _interval(u)} for u in units]
     means = [u["mean"] for u in units]
     centre = statistics.fmean(means)
     halves = [(u["interval"]["high"] - u["interval"]["low"]) / 2 for u in units]
     stderrs = [u["interval"]["stderr"] for u in units]
     half = statistics.fmean(halves)
+    wilson = [(hi - lo) / 2 for lo, hi in (wilson_interval(u["mean"], u["trials"]) for u in units)]
     sd = statistics.stdev(means) if len(means) > 1 else math.nan
     return {
         "seeds": len(units),
@@ -102,6 +112,9 @@ def spread(units: list[dict]) -> dict:
         "within_average_interval": sum(abs(m - centre) <= half for m in means),
         "intervals_covering_mean_of_means": sum(u["interval"]["low"] <= centre <= u["interval"]["high"] for u in units),
         "method": units[0]["interval"]["method"],
+        # what the protocol before scene designs reported for the same rollouts: Wilson on the pooled count
+        "wilson_mean_half_width": statistics.fmean(wilson),
+        "within_wilson": sum(abs(m - centre) <= statistics.fmean(wilson) for m in means),
     }
 
 
@@ -121,7 +134,7 @@ def summary() -> str:
             f"| {name} | {design} | {s['seeds']} | {100 * s['mean_of_means']:.1f} | {100 * s['sd_across_seeds']:.1f} "
             f"| {100 * s['mean_reported_stderr']:.1f} | {s['sd_over_stderr']:.2f} | ±{100 * s['mean_half_width']:.1f} "
             f"| {s['within_average_interval']}/{s['seeds']} | {s['intervals_covering_mean_of_means']}/{s['seeds']} "
-            f"| {s['method']} |"
+            f"| {s['method']} | ±{100 * s['wilson_mean_half_width']:.1f}, {s['within_wilson']}/{s['seeds']} |"
         )
     stored["summary"] = summaries
     write_json(RESULT, stored)
@@ -136,11 +149,13 @@ def summary() -> str:
             "Each design reports its own interval (`vantage.intervals`): Wilson on the pooled count for",
             "per-view scenes, Student's t over the scene means (floored at the binomial s.e.) for shared ones.",
             "Percentages; *within*: seeds whose mean lies within the mean of means ± the average reported",
-            "half-width; *covering*: seeds whose interval holds the mean of means.",
+            "half-width; *covering*: seeds whose interval holds the mean of means. The last column is what",
+            "the protocol before scene designs reported for the same rollouts (Wilson on the 104 pooled, as if",
+            "independent).",
             "",
             "| π0 | scenes | seeds | mean of means | s.d. over seeds | mean reported s.e. | s.d. / s.e. "
-            "| mean half-width | within | covering | interval |",
-            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+            "| mean half-width | within | covering | interval | Wilson as before: half-width, within |",
+            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|",
             *rows,
             "",
             "Reproduce: the commands at the top of `benchmarks/scene_design.py` (results in "

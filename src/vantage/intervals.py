@@ -6,9 +6,11 @@ can be from the policy's true mean depends on which initial scenes the rollouts 
 (:func:`vantage.evaluation.scene_seed`):
 
 * **per-view scenes** (the default): every (camera, rollout) starts from a scene of its own, so the
-  K·n outcomes are independent draws. Var μ̂ = Σ_j p_j(1 − p_j)/n_j / K² (the binomial one); the 95%
-  interval is Wilson's on the pooled count (Wilson, 1927; Brown, Cai & DasGupta, 2001), which bounds
-  that variance from above with equal rollouts per camera and does not collapse at 0% or 100%.
+  K·n outcomes are independent draws. Var μ̂ = Σ_j p_j(1 − p_j)/n_j / K², which with equal rollouts per
+  camera is at most p̄(1 − p̄)/(K·n), the pooled binomial variance: the standard error reported is
+  that bound (the plug-in of the per-camera sum, with n_j = 4, is biased low: a camera at 0/4 or 4/4
+  adds nothing), and the 95% interval is Wilson's on the pooled count (Wilson, 1927; Brown, Cai &
+  DasGupta, 2001), which does not collapse at 0% or 100%.
 * **shared scenes** (``scenes: shared``): rollout i starts from the same scene at every camera, so the
   K outcomes of one scene are correlated and μ̂ = (1/n) Σ_i m_i is a mean of n scene means
   m_i = (1/K) Σ_j y_ij. The draws are the scenes: Var μ̂ = Var(m)/n, estimated by the sample variance
@@ -98,10 +100,11 @@ def _per_camera_means(outcomes: Outcomes) -> list[float]:
 
 
 def binomial_stderr(outcomes: Outcomes) -> float:
-    """√(Σ_j p_j(1−p_j)/n_j) / K: the standard error of the mean over cameras of independent rollouts."""
-    rates = _per_camera_means(outcomes)
-    sizes = [len(rows) for rows in outcomes.values()]
-    return math.sqrt(sum(p * (1 - p) / n for p, n in zip(rates, sizes, strict=True))) / len(rates)
+    """√(p̄(1−p̄)/N) over the N pooled rollouts: with equal rollouts per camera, a bound on the standard
+    error of the mean over cameras of independent rollouts, √(Σ_j p_j(1−p_j)/n_j) / K."""
+    mean = sum(_per_camera_means(outcomes)) / len(outcomes)
+    trials = sum(len(rows) for rows in outcomes.values())
+    return math.sqrt(max(0.0, mean * (1 - mean)) / trials)
 
 
 def _clusters(outcomes: Outcomes, scenes: SceneDesign) -> list[float]:

@@ -45,7 +45,7 @@ def cell(records: Sequence[dict[str, Any]], scenes: SceneDesign = "per_view") ->
         return Cell(successes=successes, trials=trials, mean=mean, low=iv.low, high=iv.high, stderr=iv.stderr,
                     method=iv.method)  # fmt: skip
     low, high = wilson_interval(mean, trials)
-    stderr = (sum(p * (1 - p) / r["trials"] for p, r in zip(rates, records, strict=True)) ** 0.5) / len(rates)
+    stderr = (mean * (1 - mean) / trials) ** 0.5  # the pooled binomial one (vantage.intervals)
     return Cell(successes=successes, trials=trials, mean=mean, low=low, high=high, stderr=stderr, method="wilson")
 
 
