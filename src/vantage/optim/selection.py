@@ -19,7 +19,7 @@ from vantage.execution import torch_threads
 from vantage.optim.models import GPConfig, posterior_mean_std
 from vantage.optim.observations import Observation
 from vantage.optim.space import views_to_unit
-from vantage.optim.strategies import SelectionRule, SurrogateName, fit_surrogate
+from vantage.optim.surrogate import SelectionRule, SurrogateName, fit_surrogate
 
 
 @dataclass(frozen=True)

@@ -38,11 +38,10 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from vantage.errors import VantageError
 from vantage.execution import torch_threads
-from vantage.intervals import independent_draws
 from vantage.optim.acquisition import AcquisitionConfig, optimize_qucb
-from vantage.optim.composite import cell_features, composite_domain, fit_composite, per_view_matrix
+from vantage.optim.composite import cell_features, composite_domain
 from vantage.optim.coverage import CoverageRule, greedy_cover, per_view_rates
-from vantage.optim.models import GPConfig, fit_gp, posterior_snapshot
+from vantage.optim.models import GPConfig, posterior_snapshot
 from vantage.optim.observations import Observation, ViewResult
 from vantage.optim.space import (
     DEGREE_SCALE,
@@ -57,10 +56,9 @@ from vantage.optim.space import (
     views_to_unit,
 )
 from vantage.optim.stopping import StoppingConfig
+from vantage.optim.surrogate import SelectionRule, SurrogateName, fit_surrogate
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
 
-SurrogateName = Literal["scalar", "composite"]
-SelectionRule = Literal["best_observed", "posterior_mean", "posterior_lcb"]
 _REGISTRY: dict[str, type[Strategy]] = {}
 S = TypeVar("S", bound="type[Strategy]")
 
@@ -576,7 +574,7 @@ class VantageSetStrategy(Strategy):
         return [results[i].view for i in order]
 
     def _choose(self, results: Sequence[Observation]) -> int:
-        from vantage.optim.selection import choose  # selection builds on this module
+        from vantage.optim.selection import choose
 
         pick = choose(results, self.config.selection, self.config.gp, self.config.model, seed=self.config.seed,
                       threads=self.config.torch_threads)  # fmt: skip
@@ -677,34 +675,6 @@ class VantageCoverStrategy(VantageSetStrategy):
     def exhausted(self) -> bool:
         assert self.config.stage_budget is not None
         return self.n_suggested >= self.config.stage_budget + (self.config.set_size > 1)
-
-
-def fit_surrogate(observations: Sequence[Observation], model: SurrogateName, gp: GPConfig, seed: int = 0):
-    """The GP of the success landscape on ``observations``: scalar (one rate each) or composite (per view).
-
-    The composite model needs every observation told per view, at the same objective views.
-    """
-    X = views_to_unit([o.view for o in observations])
-    if model == "composite":
-        missing = [o.view for o in observations if not o.per_view]
-        if missing:
-            raise VantageError(
-                f"the composite model needs per-view results, and view {missing[0]} has none: "
-                "observe with --from a file of per_view lists, or use --model scalar"
-            )
-        try:
-            views, s, n = per_view_matrix([[(r.view.as_list(), r.successes, r.trials) for r in o.per_view]
-                                           for o in observations])  # fmt: skip
-        except ValueError as exc:
-            raise VantageError(str(exc)) from None
-        return fit_composite(X, views_to_unit([Viewpoint(h, v) for h, v in views]), s, n, gp, seed=seed)
-    s = torch.tensor([o.successes for o in observations], dtype=torch.double)
-    n = torch.tensor([o.trials for o in observations], dtype=torch.double)
-    draws = None
-    if gp.scenes == "shared":  # K views of trials/K scenes: the scenes are the draws (vantage.intervals)
-        draws = torch.tensor([independent_draws(o.trials, len(o.per_view) or 1, "shared") for o in observations],
-                             dtype=torch.double)  # fmt: skip
-    return fit_gp(X, s, n, gp, seed=seed, draws=draws)
 
 
 def make_strategy(config: StrategyConfig) -> Strategy:

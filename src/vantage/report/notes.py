@@ -6,9 +6,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+import vantage.report.figures as figures
 from vantage.optim.strategies import known_strategy, strategy_class, table_strategies
 from vantage.pipeline.run_results import RunResults, StrategyResult, ViewCount
-from vantage.report import figures
 from vantage.report.tables import format_views
 
 BASE_LABEL = "base π0"

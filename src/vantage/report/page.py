@@ -18,6 +18,7 @@ from typing import Any, NamedTuple
 
 import yaml
 
+import vantage.report.figures as figures
 from vantage.fileio import atomic_path
 from vantage.pipeline.run_results import (
     Difference,
@@ -28,7 +29,6 @@ from vantage.pipeline.run_results import (
     StrategyResult,
     TrialResult,
 )
-from vantage.report import figures
 from vantage.report.notes import BASE_LABEL, missing_parts, success_panels, table_absence, usable_snapshots
 from vantage.report.tables import (
     best_columns,
