@@ -218,7 +218,7 @@ def test_rollout_chunks_depend_on_the_environments_only():
     chunks = rollout_chunks(jobs, 2)
     assert [len(c) for c in chunks] == [2 * ROLLOUTS_PER_SLOT] * 2 + [21 - 4 * ROLLOUTS_PER_SLOT]
     assert [job for chunk in chunks for job in chunk] == jobs  # in order, none lost
-    with pytest.raises(VantageError, match="--envs 0"):
+    with pytest.raises(VantageError, match="envs = 0: give at least 1"):
         evaluate(ExpertPolicy("Lift"), "Lift", VIEWS, rollouts=1, envs=0, progress=False)
 
 

@@ -377,7 +377,7 @@ def test_map_ordered_limits_threads_in_process_and_restores_them() -> None:
         seen = map_ordered(threads_seen, [0, 1], partial(Offset, 0), progress=False)
         assert seen == [1, 1] and torch.get_num_threads() == 2
     assert map_ordered(threads_seen, [0, 1], partial(Offset, 0), workers=2, progress=False) == [1, 1]
-    with pytest.raises(Exception, match="--workers 0"):
+    with pytest.raises(Exception, match="workers = 0: give at least 1"):
         map_ordered(threads_seen, [0], partial(Offset, 0), workers=0, progress=False)
 
 

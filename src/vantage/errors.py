@@ -9,6 +9,20 @@ class VantageError(Exception):
     """
 
 
+class SettingError(VantageError):
+    """A bad value of one named setting. The library describes the setting (``rollouts = 0: give at least
+    1``); the caller's front end names it its own way: the CLI as its flag (``--rollouts 0: …``), a config
+    loader as its key."""
+
+    def __init__(self, setting: str, value: object, fix: str) -> None:
+        self.setting, self.value, self.fix = setting, value, fix
+        super().__init__(f"{setting} = {value}: {fix}")
+
+    def as_flag(self) -> str:
+        """The message as the CLI says it: the setting as its flag, ``--noise-deg -1: …``."""
+        return f"--{self.setting.replace('_', '-')} {self.value}: {self.fix}"
+
+
 def validation_message(exc: Exception) -> str:
     """A pydantic ``ValidationError`` as one line naming the key and the fix (its first problem).
 

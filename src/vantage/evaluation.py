@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 import numpy as np
 
-from vantage.errors import VantageError
+from vantage.errors import SettingError, VantageError
 from vantage.execution import map_ordered
 from vantage.intervals import Interval, SceneDesign, check_design, over_views
 from vantage.sim.meshes import ROBOSUITE_PROFILE
@@ -123,7 +123,7 @@ class PlacementNoise:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.scale_deg) and self.scale_deg >= 0):
-            raise VantageError(f"--noise-deg {self.scale_deg}: give a non-negative number of degrees")
+            raise SettingError("noise_deg", self.scale_deg, "give a non-negative number of degrees")
         if self.kind not in ("gaussian", "uniform"):
             raise VantageError(f"unknown noise {self.kind!r}: use gaussian or uniform")
 
@@ -421,13 +421,13 @@ def evaluate(
     (camera, rollout) (``per_view``), or one per rollout index at every camera (``shared``)."""
     task = get_task(task_name)
     if rollouts < 1:
-        raise VantageError(f"--rollouts {rollouts}: give at least 1")
+        raise SettingError("rollouts", rollouts, "give at least 1")
     if workers < 1:
-        raise VantageError(f"--workers {workers}: give at least 1")
+        raise SettingError("workers", workers, "give at least 1")
     if envs < 1:
-        raise VantageError(f"--envs {envs}: give at least 1 environment per worker")
+        raise SettingError("envs", envs, "give at least 1 environment per worker")
     if not cameras:
-        raise VantageError("no views to evaluate: give a view set, e.g. --views grid67")
+        raise VantageError("no views to evaluate: give a view set, e.g. grid67")
     try:
         check_design(scenes)
     except ValueError as exc:

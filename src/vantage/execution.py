@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING, Any, Generic, Literal, Self, TypeVar
 from pydantic import BaseModel, ConfigDict, Field
 from tqdm import tqdm
 
-from vantage.errors import VantageError
+from vantage.errors import SettingError, VantageError
 
 if TYPE_CHECKING:
     from ray import ObjectRef
@@ -155,7 +155,7 @@ def torch_threads(n: int | None) -> Iterator[None]:
         yield
         return
     if n < 1:
-        raise VantageError(f"--threads {n}: give at least 1")
+        raise SettingError("threads", n, "give at least 1")
     import torch
 
     previous = torch.get_num_threads()
@@ -218,7 +218,7 @@ def map_ordered(
     there are taken instead of computed: a map stopped by a kill, started again, does only the rest.
     """
     if workers < 1:
-        raise VantageError(f"--workers {workers}: give at least 1")
+        raise SettingError("workers", workers, "give at least 1")
     done: dict[int, R] = {}
     kept = spool.load(len(items)) if spool is not None else {}
     if kept and progress:

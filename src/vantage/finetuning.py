@@ -134,7 +134,7 @@ def finetune(
         )
     paths = [Path(p) for p in datasets]
     if not paths:
-        raise VantageError("no dataset given: pass --dataset D0.hdf5 --dataset Dθ.hdf5")
+        raise VantageError("no dataset given: give D0, then each Dθ")
     settings = get_family(meta0["family"]).finetune_settings(meta0.get("preset", ""), overrides)
     record = datasets_record(paths)
     key = run_key({"base": base_ckpt.key, "datasets": record, "seed": seed, "settings": key_values(settings)})

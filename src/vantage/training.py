@@ -596,7 +596,7 @@ def train(
     config = family.config(preset, overrides)
     paths = [Path(p) for p in datasets]
     if not paths:
-        raise VantageError("no dataset given: pass --dataset D0.hdf5")
+        raise VantageError("no dataset given: give π0's training data, D0")
     spec = spec_of_dataset(paths[0])
     record = datasets_record(paths)
     payload = {

@@ -142,7 +142,7 @@ def test_bad_collection_arguments(tmp_path):
     for kwargs in ({"episodes": 0, "seed": 0}, {"episodes": 2, "seed": -1}):
         with pytest.raises(VantageError):
             collect_demos("Lift", kwargs["episodes"], kwargs["seed"], tmp_path / "x.hdf5", progress=False)
-    with pytest.raises(VantageError, match=r"--action-noise 1\.5: give a σ between 0 and 1"):
+    with pytest.raises(VantageError, match=r"action_noise = 1\.5: give a σ between 0 and 1"):
         collect_demos("Lift", 2, 0, tmp_path / "x.hdf5", action_noise=1.5, progress=False)
     with pytest.raises(VantageError, match="unknown task"):
         collect_demos("Stack", 2, 0, tmp_path / "x.hdf5", progress=False)

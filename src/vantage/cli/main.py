@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 from vantage import __version__
 from vantage.cli import checkpoint, data, evaluate, run, study, train, views
-from vantage.errors import VantageError
+from vantage.errors import SettingError, VantageError
 
 COMMAND_MODULES = [views, data, train, evaluate, study, run, checkpoint]
 
@@ -62,6 +62,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
     try:
         return int(args.func(args) or 0)
+    except SettingError as exc:  # a flag's value here; `vantage run`'s settings come from its config's keys
+        print(f"vantage: error: {exc if args.command == 'run' else exc.as_flag()}", file=sys.stderr)
+        return 2
     except VantageError as exc:
         print(f"vantage: error: {exc}", file=sys.stderr)
         return 2

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from vantage.data.demos import Episode, record_episode, write_demos
 from vantage.data.hdf5 import FORMAT_VERSION
-from vantage.errors import VantageError
+from vantage.errors import SettingError
 from vantage.execution import map_ordered
 from vantage.fileio import json_digest
 from vantage.sim.tasks import get_task
@@ -79,13 +79,13 @@ def collect_demos(
     """
     task = get_task(task_name)
     if episodes < 1:
-        raise VantageError(f"--episodes {episodes}: give at least 1")
+        raise SettingError("episodes", episodes, "give at least 1")
     if workers < 1:
-        raise VantageError(f"--workers {workers}: give at least 1")
+        raise SettingError("workers", workers, "give at least 1")
     if seed < 0:
-        raise VantageError(f"--seed {seed}: give a non-negative seed")
+        raise SettingError("seed", seed, "give a non-negative seed")
     if not 0 <= action_noise <= 1:
-        raise VantageError(f"--action-noise {action_noise}: give a σ between 0 and 1 (actions span [-1, 1])")
+        raise SettingError("action_noise", action_noise, "give a σ between 0 and 1 (actions span [-1, 1])")
     with spooled(out, collection_key(task.name, seed, action_noise), types=(Episode,)) as spool:
         ordered = map_ordered(
             _Collector.record,

@@ -30,7 +30,7 @@ from vantage.data.hdf5 import (
     write_images,
     write_masks,
 )
-from vantage.errors import VantageError
+from vantage.errors import SettingError, VantageError
 from vantage.execution import map_ordered
 from vantage.fileio import atomic_path, file_digest, json_digest, seal, verified
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, ROBOSUITE_PROFILE, check_profile
@@ -183,7 +183,7 @@ def render_dataset(
     if size < 8:
         raise VantageError(f"image size {size} is too small: give at least 8, e.g. 84")
     if workers < 1:
-        raise VantageError(f"--workers {workers}: give at least 1")
+        raise SettingError("workers", workers, "give at least 1")
     if demos is not None and demos < 1:
         raise VantageError(f"demos = {demos}: keep at least one demo")
     with open_dataset(source) as f:

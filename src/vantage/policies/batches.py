@@ -91,7 +91,7 @@ def training_dataset(
     dataset_class = ImagesToTheCurrentStep if trimmed else SequenceDataset
     extra = {"image_key": spec.image_key} if trimmed else {}
     if not paths:
-        raise VantageError("no dataset given: pass at least one --dataset")
+        raise VantageError("no dataset given: give at least one dataset")
     parts = []
     for path in map(Path, paths):
         check_compatible(path, spec)
