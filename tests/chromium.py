@@ -22,11 +22,17 @@ BINARIES = ("chromium", "chromium-browser", "google-chrome")
 
 _PAGE_FACTS = """JSON.stringify({
   images: Array.from(document.images).map(i => ({src: i.getAttribute('src'), complete: i.complete,
-                                                 width: i.naturalWidth, height: i.naturalHeight})),
+                                                 width: i.naturalWidth, height: i.naturalHeight,
+                                                 bottom: i.getBoundingClientRect().bottom + window.scrollY})),
   tables: document.querySelectorAll('table').length,
   rows: document.querySelectorAll('table tr').length,
   title: document.title,
+  headline: (e => e ? {text: e.innerText, bottom: e.getBoundingClientRect().bottom + window.scrollY,
+                       top: e.getBoundingClientRect().top + window.scrollY} : null)(
+    document.getElementById('headline')),
 })"""
+#: the window a page is laid out in (CSS pixels): a laptop screen
+VIEWPORT = {"width": 1280, "height": 1000, "deviceScaleFactor": 1, "mobile": False}
 
 
 def find_chromium() -> str | None:
@@ -43,6 +49,8 @@ class PageReport:
     rows: int
     title: str
     errors: list[str] = field(default_factory=list)
+    #: the page's element ``#headline``: its text and where it starts and ends (CSS pixels from the top)
+    headline: dict[str, Any] | None = None
 
     @property
     def broken_images(self) -> list[str]:
@@ -135,6 +143,7 @@ def load_page(page: Path, binary: str, timeout: float = 60) -> PageReport:
             session = pipe.call("Target.attachToTarget", {"targetId": target, "flatten": True})["sessionId"]
             for domain in ("Page", "Runtime", "Log"):
                 pipe.call(f"{domain}.enable", session=session)
+            pipe.call("Emulation.setDeviceMetricsOverride", VIEWPORT, session=session)
             pipe.events.clear()
             pipe.call("Page.navigate", {"url": page.resolve().as_uri()}, session=session)
             pipe.wait_for("Page.loadEventFired", session, timeout=timeout)
@@ -146,7 +155,8 @@ def load_page(page: Path, binary: str, timeout: float = 60) -> PageReport:
                     pipe.events.append(pipe.receive(time.monotonic() + 1))
                 except (TimeoutError, ConnectionError):
                     break
-            report = PageReport(seen["images"], seen["tables"], seen["rows"], seen["title"], _errors(pipe.events))
+            report = PageReport(seen["images"], seen["tables"], seen["rows"], seen["title"], _errors(pipe.events),
+                                seen["headline"])  # fmt: skip
             with contextlib.suppress(TimeoutError, ConnectionError, RuntimeError):
                 pipe.call("Browser.close", timeout=5)
             return report

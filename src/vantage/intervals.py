@@ -53,10 +53,12 @@ class Interval:
     high: float
     clusters: int
     method: str
+    #: for a difference: the two-sided p-value of "no difference" (Student's t on clusters − 1 d.f.)
+    p_value: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return {"mean": self.mean, "stderr": self.stderr, "low": self.low, "high": self.high,
-                "clusters": self.clusters, "method": self.method}  # fmt: skip
+                "clusters": self.clusters, "method": self.method, "p_value": self.p_value}  # fmt: skip
 
 
 def check_design(scenes: str) -> SceneDesign:
@@ -173,7 +175,19 @@ def paired_difference(a: Outcomes, b: Outcomes, scenes: SceneDesign) -> Interval
     clusters = _clusters(diff, scenes)
     _, stderr, half = _t_interval(clusters)
     method = "paired t over scenes" if scenes == "shared" else "paired t over rollouts"
-    return Interval(mean, stderr, max(-1.0, mean - half), min(1.0, mean + half), len(clusters), method)
+    return Interval(mean, stderr, max(-1.0, mean - half), min(1.0, mean + half), len(clusters), method,
+                    _two_sided_p(mean, stderr, len(clusters) - 1))  # fmt: skip
+
+
+def _two_sided_p(mean: float, stderr: float, df: int) -> float:
+    """P(|T| ≥ |mean / stderr|) for Student's t with ``df`` degrees of freedom (1 without evidence)."""
+    if df < 1 or not math.isfinite(stderr):
+        return 1.0
+    if stderr == 0:
+        return 1.0 if mean == 0 else 0.0
+    from scipy.stats import t
+
+    return float(2 * t.sf(abs(mean / stderr), df))
 
 
 def outcomes_of(records: Iterable[Mapping[str, Any]]) -> dict[Any, dict[int, float]]:

@@ -53,6 +53,18 @@ def final(
     }
 
 
+def with_difference(mine: dict[str, Any], base: dict[str, Any]) -> dict[str, Any]:
+    """``mine`` (a FINAL) with its paired difference over Θ from ``base``'s, as ``vantage run`` writes it
+    (a normal-approximation interval here: the numbers are made up, their shape is not)."""
+    a, b = mine["views"], base["views"]
+    mean = a["mean"] - b["mean"]
+    stderr = math.sqrt(a["mean"] * (1 - a["mean"]) / a["trials"] + b["mean"] * (1 - b["mean"]) / b["trials"])
+    p = math.erfc(abs(mean) / stderr / math.sqrt(2)) if stderr else 0.0
+    views = {"mean": mean, "low": mean - 1.96 * stderr, "high": mean + 1.96 * stderr, "stderr": stderr,
+             "clusters": a["trials"], "method": "paired t over rollouts", "p_value": p}  # fmt: skip
+    return {**mine, "vs_base": {"views": views}}
+
+
 def base_success(h: float, v: float) -> float:
     """π0: good only near the default view."""
     return max(0.0, 1.0 - math.hypot(h / 50, v / 30))
@@ -103,13 +115,14 @@ def make_results(final_views: Sequence[View] = SMALL_VIEWS, name: str = "lift-bc
         trial(2, 1, [(80, 40), (-20, -40)], 4),
         trial(3, 2, [(50, 0), (-30, 30)], 9),
     ]
+    base = final(final_views, base_success)
     strategies = [
         {
             "name": "grid",
             "strategy": "grid",
             "trials": grid_trials,
             "best": grid_trials[1],
-            "final": final(final_views, lambda h, v: 0.7 * tuned_success(h, v)),
+            "final": with_difference(final(final_views, lambda h, v: 0.7 * tuned_success(h, v)), base),
             "snapshots": [],
         },
         {
@@ -117,7 +130,7 @@ def make_results(final_views: Sequence[View] = SMALL_VIEWS, name: str = "lift-bc
             "strategy": "vantage",
             "trials": vantage_trials,
             "best": vantage_trials[4],
-            "final": final(final_views, tuned_success),
+            "final": with_difference(final(final_views, tuned_success), base),
             "snapshots": [snapshot(2, 2), snapshot(3, 4), snapshot(4, 5)],
         },
         {"name": "vr2", "strategy": "vr", "trials": vr_trials, "best": vr_trials[2], "final": None, "snapshots": []},
@@ -152,8 +165,11 @@ def make_results(final_views: Sequence[View] = SMALL_VIEWS, name: str = "lift-bc
             "final_views": [list(v) for v in final_views],
             "final_rollouts": 10,
             "paths": ["path0", "path1", "path2"],
+            "seed": 0,
+            "final_seed": 1,
+            "scenes": "per_view",
         },
-        "base": {"label": "base", "policy": "runs/x/base.pt", "final": final(final_views, base_success)},
+        "base": {"label": "base", "policy": "runs/x/base.pt", "final": base},
         "strategies": strategies,
         "tables": {"table1": table1, "table2": table2},
     }

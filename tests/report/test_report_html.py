@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import html
 import json
 import re
 from pathlib import Path
@@ -273,3 +274,29 @@ def test_load_results_rejects_other_files(tmp_path: Path, payload: str, match: s
     with pytest.raises(VantageError, match=match) as info:
         load_results(tmp_path)
     assert str(info.value).startswith(str(path)) and "\n" not in str(info.value)
+
+
+def test_the_report_leads_with_the_answer(full_report) -> None:
+    """One sentence first: the best selection over Θ against π0 with both intervals and the paired
+    difference; then the success maps; what the run lacks comes last."""
+    _, page = full_report
+    answer = html.unescape(re.search(r'<section id="headline"><p class="answer">(.*?)</p>', page).group(1))
+    assert answer.startswith("Over Θ (8 views × 10 rollouts on held-out scenes, a scene per view and rollout)")
+    assert re.search(r"vantage reached [\d.]+% \[[\d.]+, [\d.]+\] against π0's [\d.]+% \[[\d.]+, [\d.]+\]", answer)
+    assert re.search(r"[+-][\d.]+ points \[[+-][\d.]+, [+-][\d.]+\] paired, a difference this run establishes", answer)
+    head = page.index('id="headline"')
+    assert head < page.index('src="success_map.png"') < page.index("<h2>Summary") < page.index('class="notes"')
+
+
+def test_the_headline_and_its_maps_fit_the_first_screen_in_a_browser(full_report) -> None:
+    from chromium import find_chromium, load_page
+
+    binary = find_chromium()
+    if binary is None:
+        pytest.skip("no Chromium on this machine (scripts/install_system_packages.sh installs it)")
+    report, _ = full_report
+    seen = load_page(report, binary)
+    assert seen.errors == [] and seen.broken_images == []
+    assert seen.headline is not None and "vantage reached" in seen.headline["text"]
+    maps = [i for i in seen.images if i["src"] == "success_map.png"]
+    assert seen.headline["bottom"] <= 1000 and maps and maps[0]["bottom"] <= 1000, (seen.headline, maps)

@@ -62,7 +62,7 @@ def difference(
         return None
     iv = paired_difference(outcomes_of(_labelled(records)), outcomes_of(_labelled(reference)), scenes)
     return Difference(mean=iv.mean, low=iv.low, high=iv.high, stderr=iv.stderr, clusters=iv.clusters,
-                      method=iv.method)  # fmt: skip
+                      method=iv.method, p_value=iv.p_value)  # fmt: skip
 
 
 FinalRecords = tuple[dict[str, Any], Sequence[dict[str, Any]], Sequence[dict[str, Any]]]  # default, views, paths

@@ -98,6 +98,7 @@ class Difference(_Record):
     stderr: float | None = None
     clusters: int | None = None
     method: str | None = None
+    p_value: float | None = None
 
     def excludes_zero(self) -> bool:
         """Whether the interval lies wholly above or below 0."""

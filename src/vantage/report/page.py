@@ -29,6 +29,7 @@ from vantage.pipeline.run_results import (
     StrategyResult,
     TrialResult,
 )
+from vantage.report.headline import headline, repeat_commands
 from vantage.report.notes import BASE_LABEL, missing_parts, success_panels, table_absence, usable_snapshots
 from vantage.report.tables import (
     best_columns,
@@ -190,6 +191,21 @@ def _tables_section(results: RunResults) -> str:
 def _difference_cell(diff: Difference | None) -> object:
     text = _e(format_difference(diff))
     return _Html(f"<strong>{text}</strong>" if diff is not None and diff.excludes_zero() else text)
+
+
+def _headline_section(results: RunResults, figs: Sequence[FigureEntry]) -> str:
+    """The answer first: the best selection against π0 over Θ in one sentence, the success maps of π0 and
+    the selections beside each other, and the commands that repeat the study."""
+    found = headline(results)
+    if found is None:
+        return ""
+    maps = next((f for f in figs if f.file == SUCCESS_MAP), None)
+    picture = f'<img src="{_e(maps.file)}" alt="{_e(maps.heading)}" class="headline-map">' if maps else ""
+    commands = "\n".join(repeat_commands(results))
+    return (
+        f'<section id="headline"><p class="answer">{_e(found.sentence)}</p>{picture}'
+        f"<details><summary>Repeat it on your task or rig</summary><pre>{_e(commands)}</pre></details></section>"
+    )
 
 
 def _differences_section(results: RunResults) -> str:
@@ -384,14 +400,15 @@ def render_html(results: RunResults | Mapping[str, Any], figs: Sequence[FigureEn
     results = RunResults.of(results)
     sections = [
         _header(results),
-        _notes(missing_parts(results)),
+        _headline_section(results, figs),
         _summary_section(results),
-        _budget_section(results),
         _tables_section(results),
-        _figures_section(figs),
+        _budget_section(results),
+        _figures_section([f for f in figs if not (f.file == SUCCESS_MAP and headline(results))]),  # shown above
         _trials_section(results),
         _evaluation_section(results),
         _config_section(results),
+        _notes(missing_parts(results)),  # what the run does not contain: at the end, after what it does
     ]
     body = "\n".join(s for s in sections if s)
     title = _e(f"Vantage report: {_name(results)}")
