@@ -84,10 +84,14 @@ def measure(args: argparse.Namespace) -> None:
         d0 = DemosJob(cfg, run_dir).run()
         base = BaseJob(cfg, run_dir, d0).run()
     mounts = chosen_mounts()
+    measured = 0
     for i, record in enumerate(mounts):
         key = f"{record['view'][0]:g},{record['view'][1]:g}"
         if i % count != index or key in _stored().get("mounts", {}):
             continue
+        if args.mounts is not None and measured >= args.mounts:
+            break
+        measured += 1
         result = measure_mount(cfg, run_dir, base, d0, record)
         with locked(RESULT):
             stored = _stored()
@@ -152,6 +156,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/search_prediction", help="the run folder")
     parser.add_argument("--shard", default="0/1", help="i/k: this process measures every k-th mount from the i-th")
+    parser.add_argument("--mounts", type=int, help="measure at most this many mounts in this process, then stop")
     parser.add_argument("--summary", action="store_true", help="write the table into BENCHMARKS.md")
     args = parser.parse_args()
     if args.summary:
