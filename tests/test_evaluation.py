@@ -298,3 +298,20 @@ def test_the_lean_path_computes_only_what_the_policy_reads_and_it_acts_the_same(
     assert {"cube_pos", "robot0_joint_pos"} <= enabled["robosuite"]
     for lean, stock in zip(actions["lean"], actions["robosuite"], strict=True):
         np.testing.assert_array_equal(np.stack(lean), np.stack(stock))
+
+
+def test_an_evaluation_leaves_no_environment_behind():
+    """Each evaluation's environments are collected when it ends (robosuite's hold reference cycles that
+    Python's collector may keep for long: a process evaluating again and again grew by about 1 GB per
+    8 environments of every evaluation)."""
+    import gc
+
+    from vantage.sim.env import ViewpointEnv
+
+    def alive() -> int:
+        return sum(isinstance(o, ViewpointEnv) for o in gc.get_objects())
+
+    before = alive()
+    for _ in range(2):
+        evaluate(ExpertPolicy("Lift"), "Lift", VIEWS, rollouts=1, horizon=2, envs=3, progress=False)
+    assert alive() <= before

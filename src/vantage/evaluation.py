@@ -381,8 +381,17 @@ class _Evaluator:
         return results
 
     def close(self) -> None:
+        """Close the environments and collect what they leave: robosuite's environments hold reference
+        cycles around their simulations, which Python's collector, counting Python objects rather than
+        memory, may leave for a long time, so a process evaluating again and again (a search, a
+        measurement) would keep about 1 GB per 8 environments of every evaluation it ran."""
+        import gc
+
         for env in self.envs:
             env.close()
+        self.envs.clear()
+        self.actors = None
+        gc.collect()
 
 
 def _label(camera: Camera) -> str:
