@@ -8,9 +8,9 @@ also from a fresh clone with the committed file). ``--summary`` writes the table
 the spread of the eight means against the standard error and 95% interval each design reports.
 
     MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python benchmarks/scene_design.py \\
-        --policy bc=checkpoints/lift_bc_cpu_faces50 --shard 0/2 &
+        --policy bc=checkpoints/lift_bc_cpu_faces50 &
     MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python benchmarks/scene_design.py \\
-        --policy bc=checkpoints/lift_bc_cpu_faces50 --shard 1/2 &
+        --policy act=checkpoints/lift_act_cpu_faces50 &
     .venv/bin/python benchmarks/scene_design.py --summary
 """
 
