@@ -10,9 +10,13 @@ rank correlation of search and held-out scores over the mounts says how well a s
 mounts by its own score ranks them for new scenes. Each mount's record is merged into the results
 file as it ends, so a later sitting (or a fresh clone with the committed file) measures only the rest.
 
-    MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python benchmarks/search_prediction.py --shard 0/2 &
-    MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python benchmarks/search_prediction.py --shard 1/2 &
+    for i in 1 2 3 4; do MUJOCO_GL=egl OMP_NUM_THREADS=1 \\
+        .venv/bin/python benchmarks/search_prediction.py --shard 0/2 --mounts 1; done &
+    for i in 1 2 3 4; do MUJOCO_GL=egl OMP_NUM_THREADS=1 \\
+        .venv/bin/python benchmarks/search_prediction.py --shard 1/2 --mounts 1; done &
     .venv/bin/python benchmarks/search_prediction.py --summary
+
+Each mount takes about 25–35 minutes of one core here (render, fine-tune, four evaluations of 104).
 """
 
 from __future__ import annotations
