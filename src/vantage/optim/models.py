@@ -34,6 +34,7 @@ from gpytorch.priors import GammaPrior, LogNormalPrior
 from pydantic import BaseModel, ConfigDict, Field
 from torch import Tensor
 
+from vantage.intervals import SceneDesign
 from vantage.optim.kernels import InputNoiseRBFKernel, noise_deg_to_unit
 
 DTYPE = torch.double
@@ -46,7 +47,7 @@ class GPConfig(BaseModel):
 
     noise: Literal["binomial", "learned"] = "binomial"
     yvar_floor: float = Field(1e-4, gt=0, description="lower bound on each observation's variance (rate units)")
-    scenes: Literal["per_view", "shared"] = Field(
+    scenes: SceneDesign = Field(
         "per_view", description="how the objective's scenes were drawn: sets how many independent draws it holds"
     )
     noise_deg: float = Field(0.0, ge=0, le=45, description="camera placement noise σ_x in degrees (Theorem 3)")
@@ -58,10 +59,11 @@ class GPConfig(BaseModel):
     )
 
 
-def binomial_yvar(successes: Tensor, trials: Tensor, floor: float) -> Tensor:
-    """Var[s/n] = p̃(1 − p̃)/n with p̃ = (s + ½)/(n + 1), floored at ``floor``."""
+def binomial_yvar(successes: Tensor, trials: Tensor, floor: float, draws: Tensor | None = None) -> Tensor:
+    """Var[s/n] = p̃(1 − p̃)/d with p̃ = (s + ½)/(n + 1), floored at ``floor``; ``d`` the independent draws
+    behind the rate (default: its trials n)."""
     p = (successes + 0.5) / (trials + 1.0)
-    return torch.clamp(p * (1.0 - p) / trials, min=floor)
+    return torch.clamp(p * (1.0 - p) / (trials if draws is None else draws), min=floor)
 
 
 def make_covar_module(config: GPConfig, dim: int = 2) -> ScaleKernel:
@@ -92,12 +94,8 @@ def fit_gp(
     s = torch.as_tensor(successes, dtype=DTYPE).reshape(-1, 1)
     n = torch.as_tensor(trials, dtype=DTYPE).reshape(-1, 1)
     Y = s / n
-    if config.noise == "binomial":
-        d = n if draws is None else torch.as_tensor(draws, dtype=DTYPE).reshape(-1, 1)
-        p = (s + 0.5) / (n + 1.0)
-        Yvar = torch.clamp(p * (1.0 - p) / d, min=config.yvar_floor)  # = binomial_yvar(s, n) when d = n
-    else:
-        Yvar = None
+    d = None if draws is None else torch.as_tensor(draws, dtype=DTYPE).reshape(-1, 1)
+    Yvar = binomial_yvar(s, n, config.yvar_floor, d) if config.noise == "binomial" else None
     model = SingleTaskGP(
         X,
         Y,
