@@ -27,7 +27,8 @@ from vantage.optim.acquisition import optimize_qucb
 from vantage.optim.composite import composite_domain
 from vantage.optim.observations import Observation, ViewResult
 from vantage.optim.space import views_to_unit
-from vantage.optim.strategies import StrategyConfig, fit_surrogate
+from vantage.optim.strategies import StrategyConfig
+from vantage.optim.surrogate import fit_surrogate
 from vantage.viewpoints import Viewpoint, resolve_view_set
 
 

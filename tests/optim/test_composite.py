@@ -9,7 +9,8 @@ from vantage.errors import VantageError
 from vantage.optim.composite import cell_features, composite_domain, fit_composite, per_view_matrix
 from vantage.optim.models import GPConfig, posterior_mean_std, posterior_snapshot
 from vantage.optim.observations import Observation, ViewResult
-from vantage.optim.strategies import StrategyConfig, fit_surrogate, make_strategy
+from vantage.optim.strategies import StrategyConfig, make_strategy
+from vantage.optim.surrogate import fit_surrogate
 from vantage.viewpoints import Viewpoint
 
 

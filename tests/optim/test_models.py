@@ -37,7 +37,7 @@ def test_shared_scenes_give_the_gp_the_noise_of_their_scenes_not_their_rollouts(
     """26 views × 4 shared scenes: an observation of 104 rollouts is 4 draws, and the GP's fixed noise
     is that of 4 (fit_surrogate passes them), not of 104."""
     from vantage.optim.observations import Observation, ViewResult
-    from vantage.optim.strategies import fit_surrogate
+    from vantage.optim.surrogate import fit_surrogate
     from vantage.viewpoints import Viewpoint
 
     views = [Viewpoint(h, 0) for h in range(-90, 91, 30)]

@@ -37,6 +37,25 @@ def test_builtin_strategies_carry_their_facts() -> None:
     assert table_strategies("table2") == ("vr", "grid_set", "vantage_set", "vantage_cover", "vantage")
 
 
+def test_each_strategy_says_how_a_run_drives_it() -> None:
+    """Rounds a run asks of it and the budget keys it takes: behaviour of the class, read by the run config."""
+    rounds = {name: strategy_class(name).rounds_in_run(rounds=2, set_size=3) for name in strategy_names()}
+    assert rounds["vantage"] == rounds["random"] == rounds["grid"] == 3 and rounds["vr"] == rounds["default"] == 1
+    assert rounds["vantage_set"] == 9 and rounds["vantage_cover"] == 4  # 3 stages × 3; one search + the set
+    assert strategy_class("grid").settings_from_study(12, 8, 3) == {"budget": 12}
+    assert strategy_class("vr").settings_from_study(12, 8, 3) == {"vr_views": 8}
+    assert strategy_class("vantage_cover").settings_from_study(12, 8, 3) == {"set_size": 3, "stage_budget": 12}
+    assert strategy_class("vantage").settings_from_study(12, 8, 3) == {}
+    run = config_from_dict(
+        {
+            "study": {"n_init": 2, "rounds": 1, "q": 2, "set_size": 2},
+            "compare": [{"name": "s", "strategy": "vantage_set"}, {"name": "v", "strategy": "vr"}],
+        }
+    )
+    assert [run.rounds_of(e) for e in run.entries()] == [4, 1]
+    assert run.strategy_config(run.entries()[0]).stage_budget == 4
+
+
 def test_unknown_strategy_is_one_line_naming_the_choices() -> None:
     with pytest.raises(VantageError, match=r"unknown strategy 'bayes': choose one of vantage, random"):
         strategy_class("bayes")

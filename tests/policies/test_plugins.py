@@ -1,4 +1,5 @@
-"""Policy families from other packages (entry-point group ``vantage.policies``): a plugin installed with
+"""Policy families and strategies from other packages (entry-point groups ``vantage.policies`` and
+``vantage.strategies``): a plugin installed with
 pip into a temporary folder appears in `vantage train`, in run configs and in the contract test; a
 broken plugin is reported in one line and the built-in families go on working."""
 
@@ -100,3 +101,27 @@ def test_the_contract_test_takes_the_plugin_without_being_edited(site):
     result = run(contract, site, cwd=TESTS.parent)
     assert result.returncode == 0, result.stdout[-2000:]
     assert f"{len(cases)} passed" in result.stdout, result.stdout[-2000:]
+
+
+def test_an_installed_strategy_plugin_is_known_to_configs_and_studies(site, tmp_path):
+    """A strategy registered through ``vantage.strategies`` is a name like any other; a broken one is a line."""
+    listed = run(["-c", "from vantage.optim.strategies import strategy_names; print(','.join(strategy_names()))"],
+                 site)  # fmt: skip
+    assert listed.returncode == 0 and listed.stdout.strip().endswith(",vantage_cover,toy_sweep"), listed.stderr
+    warnings = [line for line in listed.stderr.splitlines() if "strategy plugin" in line]
+    assert len(warnings) == 1 and "'broken_search'" in warnings[0] and "built-in strategies still work" in warnings[0]
+    config = tmp_path / "run.yaml"
+    config.write_text("name: plugin\nstudy: {strategy: toy_sweep}\n")
+    assert vantage("run", str(config), "--check", site=site).returncode == 0
+    without = vantage("run", str(config), "--check", site=None)
+    assert without.returncode == 2 and "unknown strategy 'toy_sweep'" in without.stderr
+    store = str(tmp_path / "S.db")
+    created = vantage("study", "create", "--store", store, "--task", "Lift", "--strategy", "toy_sweep", "--q", "3",
+                      site=site)  # fmt: skip
+    assert created.returncode == 0, created.stderr
+    suggested = vantage("study", "suggest", "--store", store, "--json", site=site)
+    assert suggested.returncode == 0, suggested.stderr
+    assert [tuple(r["view"]) for r in json.loads(suggested.stdout)] == [(-80.0, 0.0), (-40.0, 0.0), (0.0, 0.0)]
+    asked = vantage("study", "create", "--store", str(tmp_path / "B.db"), "--task", "Lift", "--strategy",
+                    "broken_search", site=site)  # fmt: skip
+    assert asked.returncode == 2 and "package vantage-broken-policy failed to load" in asked.stderr.splitlines()[-1]

@@ -283,27 +283,16 @@ class RunConfig(_Locked):
         cls = strategy_class(entry.strategy)
         if self.evaluation.scenes == "shared":  # the GP's noise: the objective holds rollouts-per-view draws
             overrides["gp"] = {**overrides.get("gp", {}), "scenes": "shared"}
-        if cls.needs_budget:
-            overrides["budget"] = study.budget
-        if cls.grouped:
-            overrides["vr_views"] = entry.vr_views or study.vr_views
-        if cls.builds_set:  # every stage gets the budget a one-view strategy gets in all
-            overrides.update(set_size=entry.set_size or study.set_size, stage_budget=study.budget)
+        overrides.update(cls.settings_from_study(study.budget, entry.vr_views or study.vr_views,
+                                                 entry.set_size or study.set_size))  # fmt: skip
         try:
             return preset_config(entry.preset or study.preset, **overrides)
         except ValidationError as exc:
             raise VantageError(f"strategy {entry.name}: {validation_message(exc)}") from None
 
     def rounds_of(self, entry: StrategyEntry) -> int:
-        """Suggestion rounds a strategy gets: a single-round one (vr, default) asks once, a set strategy
-        runs the rounds once per stage (vantage_set: a stage per view of the set), and one that
-        fine-tunes its chosen set at the end (vantage_cover) one round more."""
-        cls = strategy_class(entry.strategy)
-        if cls.single_round:
-            return 1
-        per_view = cls.builds_set and cls.set_stages == "per_view"
-        stages = (entry.set_size or self.study.set_size) if per_view else 1
-        return stages * (1 + self.study.rounds) + int(cls.final_round)
+        """Suggestion rounds a strategy gets (:meth:`~vantage.optim.strategies.Strategy.rounds_in_run`)."""
+        return strategy_class(entry.strategy).rounds_in_run(self.study.rounds, entry.set_size or self.study.set_size)
 
     def batch_size(self, entry: StrategyEntry, round_index: int) -> int:
         """Views asked in round ``round_index`` of ``entry`` (the first of each stage: the initial design)."""
