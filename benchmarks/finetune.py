@@ -42,12 +42,12 @@ from vantage.data.render import render_dataset
 from vantage.errors import VantageError
 from vantage.evaluation import CheckpointPolicy, evaluate
 from vantage.fileio import write_json
-from vantage.finetuning import d0_batches, finetune, mean_loss
 from vantage.pipeline.artifacts import content_key, view_name
 from vantage.pipeline.results import wilson_interval
 from vantage.policies import get_family
 from vantage.policies.base import FinetuneSettings
 from vantage.training import load_policy, train
+from vantage.training.finetune import d0_batches, finetune, mean_loss
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint, resolve_view_set
 
 WORK = ROOT / "runs" / "finetune_bench"

@@ -35,10 +35,10 @@ from finetune import fmt, success
 from vantage.data.render import render_dataset
 from vantage.errors import VantageError
 from vantage.fileio import file_digest
-from vantage.finetuning import finetune
 from vantage.pipeline.artifacts import content_key, view_name
 from vantage.sim.tasks import get_task
 from vantage.training import read_checkpoint
+from vantage.training.finetune import finetune
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
 
 WORK = ROOT / "runs" / "task_finetune"

@@ -10,7 +10,7 @@ on NutAssemblySquare. For one task and family:
 3. π0 trained with the family's ``cpu`` preset (``--set key=value`` changes it, ``--label`` names
    the change) in ``runs/task_pi0/<task>[<episodes>]_<family>[-<label>]``; with ``--continue-from FOLDER`` (a finished
    π0 of the same task and family) and ``--set epochs=N``, that π0 is trained on to N epochs instead
-   (``vantage.continuation``: the same run as N epochs from step 0 where the π0 kept its end state);
+   (``vantage.training.continuation``: the same run as N epochs from step 0 where the π0 kept its end state);
 4. evaluated at the default view, 8 environments in lockstep, on evaluation seed 0 (the gate's) and
    on each further scene seed of ``--eval-seeds`` (for example ``0,1``: success swings between nearby
    ends of training, so a gate decision near its line should rest on more than one set of scenes);
@@ -39,7 +39,6 @@ from _report import RESULTS, ROOT, merge_result, update_section
 from capability import add_preset_change, label_slug, preset_change
 from finetune import fmt, success
 from vantage.cli.pairs import key_values
-from vantage.continuation import train_longer
 from vantage.data.collect import collect_demos
 from vantage.data.render import render_dataset
 from vantage.errors import VantageError
@@ -49,6 +48,7 @@ from vantage.pipeline.artifacts import content_key
 from vantage.policies import get_family
 from vantage.sim.tasks import get_task
 from vantage.training import acting_config, load_policy, read_checkpoint, train
+from vantage.training.continuation import train_longer
 from vantage.viewpoints import DEFAULT_VIEW
 
 WORK = ROOT / "runs" / "task_pi0"

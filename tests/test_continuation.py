@@ -9,11 +9,11 @@ import pytest
 import torch
 
 from training_stops import pass_loader, steps_per_pass
-from vantage.continuation import loader_place, train_longer
 from vantage.errors import VantageError
-from vantage.finetuning import finetune
 from vantage.safe_files import load_state
 from vantage.training import END_STATE, read_checkpoint, train
+from vantage.training.continuation import loader_place, train_longer
+from vantage.training.finetune import finetune
 
 #: ACT draws from the global random streams at every step (dropout, the VAE's noise): a continuation
 #: that lost them would not end with the unbroken run's weights

@@ -9,11 +9,11 @@ import torch
 from torch.utils.data import ConcatDataset, TensorDataset
 
 from vantage.errors import VantageError
-from vantage.finetuning import finetune, forgetting_warning, learning_rate_schedule
 from vantage.policies import get_family
 from vantage.policies.base import FinetuneSettings
 from vantage.policies.batches import batch_loader
 from vantage.training import OPTIMIZER, load_policy, sampling_weights, train, weights_digest
+from vantage.training.finetune import finetune, forgetting_warning, learning_rate_schedule
 
 TINY = {"batch_size": 8, "feature_dim": 16, "keypoints": 8, "actor_layers": (32, 32), "steps": 4, "crop": None}
 
@@ -155,7 +155,7 @@ def test_forgetting_check_uses_d0s_held_out_demos_when_it_has_them(pi0, lift_def
     import h5py
 
     from vantage.data.hdf5 import write_masks
-    from vantage.finetuning import d0_loss, held_out_split
+    from vantage.training.finetune import d0_loss, held_out_split
 
     assert held_out_split(lift_default) == "train"  # 3 demos: no valid split
     split = tmp_path / "d0_split.hdf5"

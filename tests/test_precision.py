@@ -9,11 +9,11 @@ from pathlib import Path
 import pytest
 import torch
 
-from vantage.finetuning import finetune
 from vantage.policies import get_family
 from vantage.policies.base import key_values
 from vantage.policies.robomimic_algos import BCPolicy
 from vantage.training import load_policy, run_key, train, weights_digest
+from vantage.training.finetune import finetune
 
 ROOT = Path(__file__).resolve().parents[1]
 BF16 = {"precision": "bf16"}

@@ -10,10 +10,10 @@ import pytest
 from training_stops import Interrupted, crash_after, pass_loader, steps_per_pass
 from vantage.errors import VantageError
 from vantage.evaluation import CheckpointPolicy
-from vantage.finetuning import finetune
 from vantage.policies.robomimic_algos import BCPolicy
 from vantage.safe_files import load_state, save_state
 from vantage.training import OPTIMIZER, TENSORBOARD, WEIGHTS, load_policy, read_checkpoint, train, weights_digest
+from vantage.training.finetune import finetune
 
 TINY = {"batch_size": 8, "feature_dim": 16, "keypoints": 8, "actor_layers": (32, 32), "steps": 4, "crop": None}
 
@@ -58,7 +58,7 @@ def test_a_checkpoint_of_other_policy_inputs_is_not_reused(pi0, lift_default, mo
     the spec changed, say): the checkpoint's key covers its inputs, so it is refused, not fine-tuned on."""
     import dataclasses
 
-    import vantage.training as training
+    import vantage.training.pretrain as training
 
     derived = training.spec_of_dataset(lift_default)
     other = dataclasses.replace(derived, low_dim=(*derived.low_dim, ("object", 10)))
@@ -142,7 +142,7 @@ def test_cli_train_and_finetune(lift_default, lift_view, tmp_path):
 
 
 def test_a_resumed_run_keeps_one_curve_and_its_total_time(lift_default, tmp_path, monkeypatch):
-    import vantage.training as training
+    import vantage.training.resume as training
 
     monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)
     per_pass = steps_per_pass("bc", "cpu", lift_default, TINY)
@@ -166,7 +166,7 @@ def test_a_state_saved_at_a_pass_end_in_the_first_layout_still_resumes(lift_defa
     """States saved before a save could fall inside a pass held the loader's generator after the pass
     and the random streams at the top level; such a state goes on to the unbroken run's weights."""
 
-    import vantage.training as training
+    import vantage.training.resume as training
 
     monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)
     per_pass = steps_per_pass("bc", "cpu", lift_default, TINY)
@@ -194,7 +194,7 @@ def test_a_state_saved_at_a_pass_end_in_the_first_layout_still_resumes(lift_defa
 def test_a_run_with_loader_workers_goes_on_mid_pass_to_the_same_weights(lift_default, tmp_path, monkeypatch):
     """With DataLoader worker processes the skipped batches are loaded and dropped (their indices are
     handed out ahead); the resumed run still ends with the unbroken run's weights."""
-    import vantage.training as training
+    import vantage.training.resume as training
 
     monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)
     per_pass = steps_per_pass("bc", "cpu", lift_default, TINY)
@@ -210,7 +210,7 @@ def test_a_run_with_loader_workers_goes_on_mid_pass_to_the_same_weights(lift_def
 
 
 def test_a_partial_run_of_other_inputs_is_cleared_not_resumed(lift_default, tmp_path, monkeypatch):
-    import vantage.training as training
+    import vantage.training.resume as training
 
     monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)
     crash_after(monkeypatch, BCPolicy, steps_per_pass("bc", "cpu", lift_default, TINY) + 3)
@@ -223,7 +223,7 @@ def test_a_partial_run_of_other_inputs_is_cleared_not_resumed(lift_default, tmp_
 
 
 def test_a_truncated_resume_state_starts_the_run_again(lift_default, tmp_path, monkeypatch):
-    import vantage.training as training
+    import vantage.training.resume as training
 
     monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)
     overrides = {**TINY, "steps": 30}
@@ -240,7 +240,7 @@ def test_a_truncated_resume_state_starts_the_run_again(lift_default, tmp_path, m
 
 
 def test_an_interrupted_finetune_goes_on_to_the_same_weights(pi0, lift_default, lift_view, tmp_path, monkeypatch):
-    import vantage.training as training
+    import vantage.training.resume as training
 
     monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)
     overrides = {"steps": 60, "warmup_steps": 10}  # warm-up and cosine: the schedule must pick up at its step
@@ -264,10 +264,12 @@ def test_a_killed_cli_training_goes_on_where_it_stopped(lift_default, tmp_path):
     import signal
     import time
 
-    import vantage.training as training
+    import vantage.training.resume as training
 
     out = tmp_path / "pi0"
-    script = "import sys, vantage.training as t, vantage.cli.main as cli; t.RESUME_EVERY_S = 0; sys.exit(cli.main())"
+    script = (
+        "import sys, vantage.training.resume as t, vantage.cli.main as cli; t.RESUME_EVERY_S = 0; sys.exit(cli.main())"
+    )
     command = [sys.executable, "-c", script, "train", "--policy", "bc", "--preset", "tiny", "--dataset",
                str(lift_default), "--out", str(out), "--steps", "300"]  # fmt: skip
     proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)

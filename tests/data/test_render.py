@@ -140,8 +140,8 @@ def test_datasets_of_two_profiles_are_never_mixed(lift_default, lift_light, tmp_
     a policy trained on faces25 images is evaluated with faces25 frames."""
     from vantage.data.merge import merge_datasets
     from vantage.evaluation import CheckpointPolicy, evaluate
-    from vantage.finetuning import finetune
     from vantage.training import train
+    from vantage.training.finetune import finetune
 
     with pytest.raises(VantageError, match="render profile 'faces25', not 'faces50'"):
         merge_datasets([lift_default, lift_light], tmp_path / "merged.hdf5")

@@ -129,8 +129,8 @@ def test_a_budget_counts_the_work_of_the_fine_tunes_made_here_only(tmp_path) -> 
     """Of two single-view fine-tunes, one made here and one answered from the landscape: the minutes are
     the made one's render, training and run evaluations; the recorded view's render (made for another
     column) and a later measurement of the made policy (``measure``) are not its cost."""
+    from vantage.pipeline.assembly import strategy_budget
     from vantage.pipeline.jobs import finetune_dir
-    from vantage.pipeline.run import _budget
     from vantage.study.records import Trial
 
     cfg, run = config_from_dict(TINY), RunDir(tmp_path)
@@ -147,7 +147,7 @@ def test_a_budget_counts_the_work_of_the_fine_tunes_made_here_only(tmp_path) -> 
         ("evaluate", "e3", 600, {"policy": "ft-someone-else"}),
     ]:
         run.log_work(kind, key, seconds, **extra)
-    budget = _budget(cfg, run, groups, run.work(), d0_demos=2)
+    budget = strategy_budget(cfg, run, groups, run.work(), d0_demos=2)
     assert (budget.finetunes, budget.recorded, budget.views, budget.demos) == (2, 1, 2, 4)
     assert budget.cpu_minutes == round((60 + 120 + 30) / 60, 1)
 

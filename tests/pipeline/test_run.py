@@ -22,7 +22,8 @@ from vantage.errors import VantageError
 from vantage.pipeline.artifacts import RunDir, view_name
 from vantage.pipeline.config import config_from_dict
 from vantage.pipeline.jobs import CandidateJob
-from vantage.pipeline.run import renders_ahead, run_pipeline
+from vantage.pipeline.rounds import renders_ahead
+from vantage.pipeline.run import run_pipeline
 from vantage.pipeline.run_results import RunResults, load_results
 from vantage.viewpoints import Viewpoint
 

@@ -19,11 +19,11 @@ import torch
 
 from training_stops import Interrupted, crash_after, steps_per_pass
 from vantage.evaluation import CheckpointPolicy, evaluate, success_from_demo_starts
-from vantage.finetuning import finetune
 from vantage.policies import family_names, get_family
 from vantage.policies.base import Policy
 from vantage.policies.batches import batch_loader, spec_of_dataset
 from vantage.training import load_policy, policy_dataset, step_precision, train
+from vantage.training.finetune import finetune
 from vantage.viewpoints import DEFAULT_VIEW
 
 #: gradient steps of the memorization check (the tiny presets fit three demos in this many)
@@ -232,7 +232,7 @@ def test_an_interrupted_training_run_goes_on_to_the_same_weights(name, lift_defa
     """Stopped half-way through its second pass, the same run started again ends with the weights of a
     run that never stopped: the resume state holds every optimizer, schedule and random stream, and where
     the run stood in its pass over the data."""
-    import vantage.training as training
+    import vantage.training.resume as training
 
     monkeypatch.setattr(training, "RESUME_EVERY_S", 0.0)  # save after every step
     per_pass = steps_per_pass(name, "tiny", lift_default)

@@ -66,9 +66,9 @@ def _report(verb: str, checkpoint) -> None:
 
 
 def run_train(args: argparse.Namespace) -> int:
-    from vantage.continuation import train_longer
     from vantage.errors import VantageError
     from vantage.training import train
+    from vantage.training.continuation import train_longer
 
     if args.continue_from:
         if args.policy or args.seed or args.precision:
@@ -111,7 +111,7 @@ FINETUNE_OPTIONS = (
 
 
 def run_finetune(args: argparse.Namespace) -> int:
-    from vantage.finetuning import finetune, forgetting_warning
+    from vantage.training.finetune import finetune, forgetting_warning
 
     overrides = {k: getattr(args, k) for k in FINETUNE_OPTIONS if getattr(args, k) is not None}
     checkpoint = finetune(

@@ -31,9 +31,15 @@ class Choice:
     rule: SelectionRule
 
 
+def observed_order(rates: Sequence[float], trials: Sequence[int]) -> list[int]:
+    """Indices from the best observed rate to the worst: the one tie-break of every "best observed"
+    (a higher rate first; on a tie, more trials, then the earlier one)."""
+    return sorted(range(len(rates)), key=lambda i: (-rates[i], -trials[i], i))
+
+
 def best_observed(rates: Sequence[float], trials: Sequence[int]) -> int:
-    """Index of the highest rate (ties: more trials, then the earlier one)."""
-    return max(range(len(rates)), key=lambda i: (rates[i], trials[i], -i))
+    """Index of the highest rate (ties: more trials, then the earlier one; :func:`observed_order`)."""
+    return observed_order(rates, trials)[0]
 
 
 def choose(

@@ -176,9 +176,9 @@ class BaseJob:
 
     def run(self) -> str:
         """Train π0 (unless found whole) or check the configured checkpoint; its folder."""
-        from vantage.continuation import shorter_run, train_longer
         from vantage.policies import get_family
         from vantage.training import checkpoint_intact, read_checkpoint, train
+        from vantage.training.continuation import shorter_run, train_longer
 
         cfg, run = self.cfg, RunDir(self.run_dir)
         if cfg.policy.checkpoint:
@@ -234,8 +234,8 @@ class CandidateJob:
 
     def run(self) -> dict[str, Any]:
         """Render each view, fine-tune (unless found whole) and evaluate the objective; the observation."""
-        from vantage.finetuning import finetune
         from vantage.training import checkpoint_intact
+        from vantage.training.finetune import finetune
 
         cfg, run = self.cfg, RunDir(self.run_dir)
         parts = [Path(self.d0)] + [Path(RenderJob(cfg, self.run_dir, v).run()) for v in sorted_views(self.views)]

@@ -2,7 +2,7 @@
 
 ``RunResults`` holds a run: its evaluation protocol, π0's final evaluation (``base``), one
 ``StrategyResult`` per compared strategy (its trials, its best trial, the final evaluation of the
-selection, GP snapshots for the figures), Tables 1 and 2 and the work done. ``pipeline/run.py``
+selection, GP snapshots for the figures), Tables 1 and 2 and the work done. ``pipeline/assembly.py``
 builds it, ``pipeline/results.py`` computes its cells and tables, ``report/`` and the benchmarks read
 it. Every model keeps keys it does not know (``extra="allow"``) and gives every field a default, so
 results written by older versions, or by a run still in progress, load and report what they hold.

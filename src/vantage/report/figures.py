@@ -31,6 +31,7 @@ from matplotlib.ticker import MaxNLocator
 from matplotlib.tri import Triangulation
 
 from vantage.fileio import atomic_path
+from vantage.optim.selection import best_observed
 from vantage.optim.strategies import known_strategy
 from vantage.pipeline.run_results import StrategyResult, TrialResult, ViewCount
 from vantage.viewpoints import H_RANGE, V_RANGE
@@ -72,7 +73,7 @@ def best_trial(trials: Sequence[TrialResult]) -> TrialResult | None:
     done = [(i, t) for i, t in enumerate(trials) if t.done_rate() is not None]
     if not done:
         return None
-    return max(done, key=lambda it: (it[1].done_rate(), it[1].trials or 0, -it[0]))[1]
+    return done[best_observed([t.done_rate() for _, t in done], [t.trials or 0 for _, t in done])][1]
 
 
 def per_view_rates(per_view: Iterable[ViewCount]) -> tuple[np.ndarray, np.ndarray]:

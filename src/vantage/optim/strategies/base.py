@@ -19,6 +19,7 @@ import torch
 from vantage.errors import VantageError
 from vantage.execution import torch_threads
 from vantage.optim.observations import Observation, ViewResult
+from vantage.optim.selection import best_observed
 from vantage.optim.space import (
     DEGREE_SCALE,
     dense_domain,
@@ -170,7 +171,8 @@ class Strategy(ABC):
         """The observation with the highest success rate (ties: more trials, then earlier)."""
         if not self.observations:
             return None
-        return max(self.observations, key=lambda o: (o.rate, o.trials, -self.observations.index(o)))
+        obs = self.observations
+        return obs[best_observed([o.rate for o in obs], [o.trials for o in obs])]
 
     def final_pool(self, observations: Sequence[Observation]) -> list[int]:
         """Which of ``observations`` the final choice may take (their indices): all of them here."""

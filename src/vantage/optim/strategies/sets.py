@@ -13,6 +13,7 @@ from vantage.execution import torch_threads
 from vantage.optim.composite import cell_features
 from vantage.optim.coverage import greedy_cover, per_view_rates
 from vantage.optim.observations import Observation
+from vantage.optim.selection import choose, observed_order
 from vantage.optim.space import derived_seed, views_to_unit
 from vantage.optim.strategies.base import Strategy
 from vantage.optim.strategies.registry import register_strategy
@@ -98,12 +99,10 @@ class VantageSetStrategy(Strategy):
         """The views of the stage whose fine-tunes trained on ``context``, best observed rate first
         (ties: more trials, then earlier), less those in ``exclude``."""
         results = [o for o in self._results_with(context) if o.view not in set(exclude)]
-        order = sorted(range(len(results)), key=lambda i: (-results[i].rate, -results[i].trials, i))
+        order = observed_order([o.rate for o in results], [o.trials for o in results])
         return [results[i].view for i in order]
 
     def _choose(self, results: Sequence[Observation]) -> int:
-        from vantage.optim.selection import choose
-
         pick = choose(results, self.config.selection, self.config.gp, self.config.model, seed=self.config.seed,
                       threads=self.config.torch_threads)  # fmt: skip
         assert pick is not None

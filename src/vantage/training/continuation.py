@@ -32,21 +32,18 @@ from torch.utils.data import DataLoader
 from vantage.errors import VantageError
 from vantage.policies.base import Policy, PolicyConfig
 from vantage.safe_files import load_state, load_weights
-from vantage.training import (
+from vantage.training.checkpoints import (
     END_STATE,
     OPTIMIZER,
     WEIGHTS,
     Checkpoint,
-    Continuation,
     checkpoint_intact,
     datasets_record,
-    random_streams,
     read_checkpoint,
-    seed_everything,
-    skip_batches,
-    steps_in_all,
-    train,
 )
+from vantage.training.loop import seed_everything, steps_in_all
+from vantage.training.pretrain import Continuation, train
+from vantage.training.resume import random_streams, skip_batches
 
 
 def train_longer(

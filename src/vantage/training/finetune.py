@@ -31,22 +31,20 @@ from vantage.policies import get_family
 from vantage.policies.base import FinetuneSettings, Policy, key_values
 from vantage.policies.batches import batch_loader
 from vantage.safe_files import load_state
-from vantage.training import (
+from vantage.training.checkpoints import (
     OPTIMIZER,
     WEIGHTS,
     Checkpoint,
     datasets_record,
     existing_checkpoint,
-    fit,
     load_policy,
-    policy_dataset,
     resolve_device,
-    resumable,
     run_key,
-    seed_everything,
     weights_digest,
     write_checkpoint,
 )
+from vantage.training.loop import fit, policy_dataset, seed_everything
+from vantage.training.resume import resumable
 
 # a fine-tune whose held-out D0 loss ends above this multiple of π0's is reported as forgetting
 # (measured: forgetting fine-tunes 1.07 and 1.12, the others 0.90 or lower)
