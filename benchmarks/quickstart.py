@@ -1,19 +1,20 @@
-"""The quickstart end to end: wall time and peak memory of ``vantage run configs/quickstart.yaml``.
+"""The quickstart end to end: `make demo` on a fresh clone, its wall time, peak memory and answer.
 
-Runs the command in a fresh run folder as a subprocess (what ``make demo`` does) and samples the
-resident memory of its whole process tree (the run, its worker processes and their children)
-every half second; peak = the largest sum seen. Targets: ≤ 15 minutes on 2 CPU cores, ≤ 8 GB.
-Afterwards (not timed) π0 and every fine-tune are evaluated at the default view with
-``--default-rollouts`` rollouts each, the same scenes for all: does a fine-tune keep what π0 knew?
+Clones the repository's committed HEAD into a temporary folder and runs ``make demo`` there (the set-up
+included: a new virtual environment from the local package cache, then ``vantage run
+configs/quickstart.yaml``), sampling the resident memory of the whole process tree every half second
+(peak = the largest sum seen). ``--in-place`` runs only ``vantage run`` in a fresh run folder of this
+checkout instead. Targets: ≤ 15 minutes on 2 CPU cores for the fresh clone, ≤ 8 GB, and a plan whose
+success over Θ differs from π0's with p < 0.01 on held-out scenes (the paired test the report leads with).
 
-    .venv/bin/python benchmarks/quickstart.py [--config configs/quickstart.yaml] [--keep DIR] [--default-rollouts 20]
+    .venv/bin/python benchmarks/quickstart.py [--in-place] [--keep DIR]
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import json
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -23,14 +24,14 @@ from pathlib import Path
 import psutil
 
 from _report import RESULTS, ROOT, machine, reproduce_command, update_section
-from vantage.evaluation import CheckpointPolicy, evaluate
 from vantage.fileio import write_json
-from vantage.pipeline.results import wilson_interval
-from vantage.pipeline.run_results import load_results
-from vantage.viewpoints import DEFAULT_VIEW
+from vantage.pipeline.run_results import RunResults, load_results
+from vantage.report.headline import headline
 
 WALL_TARGET_MIN = 15.0
 MEMORY_TARGET_GB = 8.0
+P_TARGET = 0.01
+CONFIG = "configs/quickstart.yaml"
 
 
 def tree_rss(proc: psutil.Process) -> int:
@@ -42,103 +43,131 @@ def tree_rss(proc: psutil.Process) -> int:
     return total
 
 
-def measure(config: Path, out: Path) -> dict[str, object]:
-    command = [sys.executable, "-m", "vantage.cli.main", "run", str(config), "--out", str(out)]
+def watched(command: list[str], cwd: Path) -> tuple[float, int]:
+    """Run ``command`` in ``cwd``; (wall seconds, peak process-tree RSS in bytes). Fails with its output's tail."""
     started = time.perf_counter()
-    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    watched = psutil.Process(proc.pid)
-    peak = 0
+    proc = subprocess.Popen(command, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    tree, peak = psutil.Process(proc.pid), 0
     while proc.poll() is None:
-        peak = max(peak, tree_rss(watched))
+        peak = max(peak, tree_rss(tree))
         time.sleep(0.5)
-    wall = time.perf_counter() - started
     output = proc.stdout.read() if proc.stdout else ""
     if proc.returncode != 0:
-        raise SystemExit(f"vantage run failed ({proc.returncode}):\n{output[-3000:]}")
-    results = load_results(out)
-    return {"wall_s": round(wall, 1), "peak_rss_gb": round(peak / 1e9, 2), "results": results}
+        raise SystemExit(f"{' '.join(command)} failed ({proc.returncode}):\n{output[-3000:]}")
+    return time.perf_counter() - started, peak
 
 
-def default_view_success(policies: list[Path], rollouts: int) -> list[dict[str, int]]:
-    """Successes at (0, 0) of each policy over ``rollouts`` seeded rollouts (scene seed 0 for all)."""
-    out = []
-    for policy in policies:
-        result = evaluate(CheckpointPolicy(str(policy)), "Lift", [DEFAULT_VIEW], rollouts=rollouts, workers=2,
-                          progress=False)  # fmt: skip
-        out.append({"successes": result.cameras[0].successes, "trials": result.cameras[0].trials})
+def fresh_clone_demo(where: Path) -> tuple[float, int, Path]:
+    """``git clone`` of HEAD, then ``make demo`` in it: (wall seconds of both, peak RSS, its run folder)."""
+    clone = where / "vantage"
+    started = time.perf_counter()
+    subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
+    _, peak = watched(["make", "demo"], clone)
+    return time.perf_counter() - started, peak, clone / "out" / "quickstart"
+
+
+def in_place_run(out: Path) -> tuple[float, int, Path]:
+    """``vantage run`` of the quickstart config in the fresh run folder ``out`` of this checkout."""
+    wall, peak = watched([sys.executable, "-m", "vantage.cli.main", "run", CONFIG, "--out", str(out)], ROOT)
+    return wall, peak, out
+
+
+CELL_FIELDS = ("successes", "trials", "mean", "low", "high")
+
+
+def _cell(cell) -> dict | None:
+    return None if cell is None else {k: getattr(cell, k) for k in CELL_FIELDS}
+
+
+def columns(results: RunResults) -> list[dict]:
+    """π0 and each column: its views, over Θ / moving camera / default view, and its paired difference
+    from π0 over Θ."""
+    out = [{"name": "base", "views": [[0.0, 0.0]], "final": results.base.final}]
+    out += [{"name": s.name, "views": [list(v) for v in s.best.views] if s.best else None, "final": s.final}
+            for s in results.strategies]  # fmt: skip
+    for column in out:
+        final = column.pop("final")
+        for row in ("views", "dynamic", "default"):
+            column["over_theta" if row == "views" else row] = _cell(getattr(final, row) if final else None)
+        diff = final.vs_base.views if final is not None and final.vs_base is not None else None
+        column["vs_base_over_theta"] = diff.model_dump() if diff is not None else None
     return out
 
 
-def _count(c: dict[str, int]) -> str:
-    low, high = wilson_interval(c["successes"] / c["trials"], c["trials"])
-    return f"{c['successes']}/{c['trials']} [{100 * low:.0f}, {100 * high:.0f}]"
+def _percent(cell: dict | None) -> str:
+    if cell is None:
+        return "–"
+    low, high = 100 * cell["low"], 100 * cell["high"]
+    return f"{cell['successes']}/{cell['trials']} = {100 * cell['mean']:.1f}% [{low:.1f}, {high:.1f}]"
 
 
-def quickstart_section(record: dict, default_rollouts: int) -> str:
-    """BENCHMARKS.md's section from the measured record (``--section-only`` rewrites it from the file)."""
-    work = ", ".join(f"{k} {v['count']}× {v['seconds'] / 60:.1f} min" for k, v in record["work"].items())
+def quickstart_section(record: dict) -> str:
+    """BENCHMARKS.md's section from the measured record."""
     wall_min = record["wall_s"] / 60
+    what = "fresh clone, `make demo` (set-up included)" if record["fresh_clone"] else "`vantage run` in place"
     ok_wall = "meets" if wall_min <= WALL_TARGET_MIN else "misses"
     ok_mem = "meets" if record["peak_rss_gb"] <= MEMORY_TARGET_GB else "misses"
-    selected = f"{record['selected_over_views'] or 0:.1%} at {record['selected_view']}"
-    cells = [
-        f"{wall_min:.1f} min ({ok_wall} ≤ {WALL_TARGET_MIN:g} min)",
-        f"{record['peak_rss_gb']:.2f} GB ({ok_mem} ≤ {MEMORY_TARGET_GB:g} GB)",
-        str(record["fine_tunes"]),
-        f"{record['base_over_views']:.1%}",
-        selected,
-    ]
-    at_default = record["default_view"]
+    p = record["headline_p_value"]
+    ok_p = "meets" if p is not None and p < P_TARGET else "misses"
+    rows = "\n".join(
+        f"| {c['name']} | {c['views']} | {_percent(c['over_theta'])} | {_percent(c['dynamic'])} | "
+        f"{_percent(c['default'])} | "
+        + (
+            f"{100 * c['vs_base_over_theta']['mean']:+.1f} [{100 * c['vs_base_over_theta']['low']:+.1f}, "
+            f"{100 * c['vs_base_over_theta']['high']:+.1f}], p = {c['vs_base_over_theta']['p_value']:.2g}"
+            if c["vs_base_over_theta"]
+            else "–"
+        )
+        + " |"
+        for c in record["columns"]
+    )
     return f"""## Quickstart end to end (`make demo`)
 
-`{record["command"]}` runs `vantage run {record["config"]}` in a fresh folder
-({record["machine"]["cpu_count"]} shared CPU cores, no GPU) and samples the memory of its whole process tree.
+`{record["command"]}`: {what}, {record["machine"]["cpu_count"]} shared CPU cores, no GPU; the memory of
+the whole process tree sampled every half second.
 
-| wall time | peak memory (process tree RSS) | fine-tunes | π0 over the final views | selected policy, same views |
-|---|---|---|---|---|
-| {" | ".join(cells)} |
+| wall time | peak memory (process tree RSS) | headline p-value |
+|---|---|---|
+| {wall_min:.1f} min ({ok_wall} ≤ {WALL_TARGET_MIN:g} min) | {record["peak_rss_gb"]:.2f} GB ({ok_mem} ≤ \
+{MEMORY_TARGET_GB:g} GB) | {p:.2g} ({ok_p} < {P_TARGET:g}) |
 
-Work done (summed over worker processes, which run side by side): {work}.
+The report's first sentence: {record["headline"]}
 
-At the default view ({default_rollouts} rollouts each, scene seed 0, 95% Wilson interval), π0:
-{_count(at_default["base"])}; its fine-tunes: {", ".join(_count(c) for c in at_default["fine_tunes"])}.
+| column | views of its fine-tune | over Θ (held-out scenes) | moving camera | default view | vs π0 over Θ (paired) |
+|---|---|---|---|---|---|
+{rows}
 """
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--config", default="configs/quickstart.yaml")
-    parser.add_argument("--keep", help="run folder to keep (default: a temporary one)")
-    parser.add_argument("--default-rollouts", type=int, default=20, help="π0 and each fine-tune at (0, 0)")
-    parser.add_argument("--section-only", action="store_true", help="rewrite BENCHMARKS.md from the last record")
+    parser.add_argument("--in-place", action="store_true", help="only `vantage run`, in this checkout")
+    parser.add_argument("--keep", help="folder to keep the clone (or run folder) in (default: a temporary one)")
     args = parser.parse_args()
-    if args.section_only:
-        record = json.loads((RESULTS / "quickstart.json").read_text())
-        update_section("quickstart", quickstart_section(record, args.default_rollouts))
-        return
-    config = ROOT / args.config
     with tempfile.TemporaryDirectory() as tmp:
-        out = Path(args.keep) if args.keep else Path(tmp) / "run"
-        m = measure(config, out)
-        results = m.pop("results")
-        strategy = results.strategies[0]
-        tuned = [out / t.policy for t in strategy.trials if t.policy]
-        at_default = default_view_success([out / results.base.policy, *tuned], args.default_rollouts)
-    base, best = results.base.final, strategy.final
+        where = Path(args.keep) if args.keep else Path(tmp)
+        if args.in_place:
+            wall, peak, out = in_place_run(where / "run")
+        else:
+            wall, peak, out = fresh_clone_demo(where)
+        results = load_results(out)
+        if not args.keep:
+            shutil.rmtree(where, ignore_errors=True)
+    answer = headline(results)
     record = {
-        **m,
-        "config": args.config,
+        "wall_s": round(wall, 1),
+        "peak_rss_gb": round(peak / 1e9, 2),
+        "fresh_clone": not args.in_place,
+        "config": CONFIG,
+        "headline": answer.sentence if answer else None,
+        "headline_p_value": answer.difference.p_value if answer else None,
+        "columns": columns(results),
         "work": {kind: entry.as_json() for kind, entry in results.work.items()},
-        "fine_tunes": len(strategy.trials),
-        "base_over_views": base.views.mean,
-        "selected_over_views": best.views.mean if best else None,
-        "selected_view": [list(v) for v in strategy.best.views] if strategy.best else None,
-        "default_view": {"base": at_default[0], "fine_tunes": at_default[1:]},
         "command": reproduce_command("quickstart.py", parser, args),
         "machine": machine(),
     }
     write_json(RESULTS / "quickstart.json", record)
-    markdown = quickstart_section(record, args.default_rollouts)
+    markdown = quickstart_section(record)
     update_section("quickstart", markdown)
     print(markdown)
 

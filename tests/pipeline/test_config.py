@@ -50,13 +50,16 @@ def test_the_lift_set_config_reuses_the_lift_tables_fine_tunes_and_gives_each_se
         assert entries[name].demos_per_view * entries[name].vr_views == sets.demos.episodes, name
 
 
-def test_quickstart_budget_and_views() -> None:
+def test_quickstart_compares_the_search_and_a_few_view_plan_on_held_out_per_view_scenes() -> None:
     cfg = load_config(ROOT / "configs" / "quickstart.yaml")
-    (entry,) = cfg.entries()
-    assert entry.strategy == "vantage"
-    assert cfg.rounds_of(entry) == 1 + cfg.study.rounds
-    assert [cfg.batch_size(entry, r) for r in range(cfg.rounds_of(entry))] == [2, 2, 2]  # two workers, two at a time
+    search, plan = cfg.entries()
+    assert (search.strategy, plan.strategy, plan.vr_views) == ("vantage", "vr", 4)
+    assert cfg.rounds_of(search) == 1 + cfg.study.rounds and cfg.rounds_of(plan) == 1
+    assert [cfg.batch_size(search, r) for r in range(cfg.rounds_of(search))] == [2, 2]  # two workers, two at a time
     assert len(cfg.evaluation.objective_views()) == 8
+    ev = cfg.evaluation
+    assert ev.scenes == "per_view" and ev.final_scene_seed() != ev.seed  # held-out scenes, a scene per view
+    assert len(ev.final_view_list()) * ev.final_rollout_count() >= 100  # enough rollouts to separate the columns
 
 
 def test_paper_configs_carry_the_papers_settings() -> None:

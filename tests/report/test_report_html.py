@@ -50,7 +50,8 @@ def test_write_report_links_every_figure(full_report) -> None:
     report, _ = full_report
     assert report.name == "report.html" and report.parent.name == "report"
     sources = _check_pngs(report)
-    assert sources == ["success_map.png", "bo_progression.png", "convergence.png", "gp_rounds_vantage.png"]
+    assert sources == ["headline_map.png", "success_map.png", "bo_progression.png", "convergence.png",
+                       "gp_rounds_vantage.png"]  # fmt: skip
     assert sorted(p.name for p in report.parent.iterdir()) == sorted([*sources, "report.html"])  # no temp files left
 
 
@@ -285,7 +286,8 @@ def test_the_report_leads_with_the_answer(full_report) -> None:
     assert re.search(r"vantage reached [\d.]+% \[[\d.]+, [\d.]+\] against π0's [\d.]+% \[[\d.]+, [\d.]+\]", answer)
     assert re.search(r"[+-][\d.]+ points \[[+-][\d.]+, [+-][\d.]+\] paired, a difference this run establishes", answer)
     head = page.index('id="headline"')
-    assert head < page.index('src="success_map.png"') < page.index("<h2>Summary") < page.index('class="notes"')
+    assert head < page.index('src="headline_map.png"') < page.index("<h2>Summary") < page.index('class="notes"')
+    assert page.index("<h2>Summary") < page.index('src="success_map.png"')  # every policy's map: with the figures
 
 
 def test_the_headline_and_its_maps_fit_the_first_screen_in_a_browser(full_report) -> None:
@@ -298,5 +300,5 @@ def test_the_headline_and_its_maps_fit_the_first_screen_in_a_browser(full_report
     seen = load_page(report, binary)
     assert seen.errors == [] and seen.broken_images == []
     assert seen.headline is not None and "vantage reached" in seen.headline["text"]
-    maps = [i for i in seen.images if i["src"] == "success_map.png"]
+    maps = [i for i in seen.images if i["src"] == "headline_map.png"]
     assert seen.headline["bottom"] <= 1000 and maps and maps[0]["bottom"] <= 1000, (seen.headline, maps)

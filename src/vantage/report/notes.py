@@ -3,7 +3,7 @@ a strategy without a surrogate, a final evaluation not done), so a report can be
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import vantage.report.figures as figures
@@ -85,17 +85,22 @@ def usable_snapshots(strat: StrategyResult) -> list[dict[str, Any]]:
     return [s for s in strat.snapshots if figures.snapshot_arrays(s) is not None]
 
 
-def success_panels(results: RunResults) -> dict[str, list[ViewCount]]:
-    """Panel label → per-view counts: base π0 first, then each strategy's selected policy."""
+def panel_label(strat: StrategyResult) -> str:
+    """A selection's success-map panel title: its name and the view(s) its fine-tune trained on."""
+    views = strat.best.views if strat.best else []
+    where = f"best view {format_views(views)}" if len(views) == 1 else f"{len(views)} views" if views else "best"
+    return f"{strat.name}, {where}"
+
+
+def success_panels(results: RunResults, only: Sequence[StrategyResult] | None = None) -> dict[str, list[ViewCount]]:
+    """Panel label → per-view counts: base π0 first, then each strategy's selected policy (or those of ``only``)."""
     panels: dict[str, list[ViewCount]] = {}
     if results.base.final and results.base.final.per_view:
         panels[BASE_LABEL] = results.base.final.per_view
-    for strat in results.strategies:
+    for strat in results.strategies if only is None else only:
         if not strat.final or not strat.final.per_view:
             continue
-        views = strat.best.views if strat.best else []
-        where = f"best view {format_views(views)}" if len(views) == 1 else f"{len(views)} views" if views else "best"
-        label = f"{strat.name}, {where}"
+        label = panel_label(strat)
         while label in panels:
             label += "'"
         panels[label] = strat.final.per_view

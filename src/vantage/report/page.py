@@ -46,6 +46,7 @@ from vantage.report.tables import (
 REPORT_DIR = "report"
 REPORT_FILE = "report.html"
 SUCCESS_MAP = "success_map.png"
+HEADLINE_MAP = "headline_map.png"
 PROGRESSION = "bo_progression.png"
 CONVERGENCE = "convergence.png"
 
@@ -91,6 +92,10 @@ class FigureEntry(NamedTuple):
 
 
 _CAPTIONS = {
+    HEADLINE_MAP: (
+        "π0 and the best selection over Θ",
+        "Success over the final views of π0 and of the selection the first sentence names, side by side.",
+    ),
     SUCCESS_MAP: (
         "Success over Θ",
         "Success rate over the final views on the viewing hemisphere (centre: default view, top: overhead), "
@@ -129,6 +134,9 @@ def write_figures(results: RunResults, out_dir: Path) -> list[FigureEntry]:
     """Write the report's PNGs into ``out_dir``, only those the results have data for."""
     out: list[FigureEntry] = []
     strategies = results.strategies
+    if (found := headline(results)) is not None and len(pair := success_panels(results, only=[found.winner])) == 2:
+        figures.success_map(pair, out_dir / HEADLINE_MAP, title=f"π0 and {found.winner.name} over Θ")
+        out.append(FigureEntry(HEADLINE_MAP, *_CAPTIONS[HEADLINE_MAP]))
     if panels := success_panels(results):
         figures.success_map(panels, out_dir / SUCCESS_MAP)
         out.append(FigureEntry(SUCCESS_MAP, *_CAPTIONS[SUCCESS_MAP]))
@@ -199,7 +207,7 @@ def _headline_section(results: RunResults, figs: Sequence[FigureEntry]) -> str:
     found = headline(results)
     if found is None:
         return ""
-    maps = next((f for f in figs if f.file == SUCCESS_MAP), None)
+    maps = next((f for f in figs if f.file == HEADLINE_MAP), None)
     picture = f'<img src="{_e(maps.file)}" alt="{_e(maps.heading)}" class="headline-map">' if maps else ""
     commands = "\n".join(repeat_commands(results))
     return (
@@ -404,7 +412,7 @@ def render_html(results: RunResults | Mapping[str, Any], figs: Sequence[FigureEn
         _summary_section(results),
         _tables_section(results),
         _budget_section(results),
-        _figures_section([f for f in figs if not (f.file == SUCCESS_MAP and headline(results))]),  # shown above
+        _figures_section([f for f in figs if f.file != HEADLINE_MAP]),  # shown above
         _trials_section(results),
         _evaluation_section(results),
         _config_section(results),
