@@ -163,7 +163,8 @@ def main() -> None:
         "headline_p_value": answer.difference.p_value if answer else None,
         "columns": columns(results),
         "work": {kind: entry.as_json() for kind, entry in results.work.items()},
-        "command": reproduce_command("quickstart.py", parser, args),
+        # where the clone was kept is this machine's business, not the command's
+        "command": reproduce_command("quickstart.py", parser, argparse.Namespace(**{**vars(args), "keep": None})),
         "machine": machine(),
     }
     write_json(RESULTS / "quickstart.json", record)

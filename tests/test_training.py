@@ -103,7 +103,7 @@ def test_bad_inputs(lift_raw, lift_default, tmp_path):
         train("bc", "cpu", [lift_raw], tmp_path / "x", overrides=TINY, progress=False)
     with pytest.raises(VantageError, match="not a Vantage policy checkpoint"):
         read_checkpoint(tmp_path)
-    with pytest.raises(VantageError, match="unknown device"):
+    with pytest.raises(VantageError, match=r"^device = tpu: use cpu, cuda or auto$"):
         train("bc", "cpu", [lift_default], tmp_path / "x", device="tpu", overrides=TINY, progress=False)
     assert not (tmp_path / "x").exists()
 
@@ -312,7 +312,7 @@ def test_acting_settings_change_how_a_checkpoint_acts_and_nothing_else(lift_defa
     assert (ensembled.n_chunks, open_loop.n_chunks) == (5, 1)  # a chunk a step, against one per chunk
     with pytest.raises(VantageError, match="not a setting of how a trained act policy acts"):
         load_policy(act.path, acting={"learning_rate": 1.0})
-    with pytest.raises(VantageError, match=r"--acting: .*ensemble_m"):
+    with pytest.raises(VantageError, match=r"^acting settings: ensemble_m: "):
         load_policy(act.path, acting={"ensemble_m": -1})
 
 

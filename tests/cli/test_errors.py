@@ -25,3 +25,13 @@ def test_the_library_names_the_setting_and_the_cli_its_flag(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert err == [f"vantage: error: {err[0].removeprefix('vantage: error: ')}"] and said in err[0], err
     assert not (tmp_path / "d.hdf5").exists()
+
+
+def test_a_library_setting_error_is_named_as_the_callers_flag(lift_default, tmp_path, capsys) -> None:
+    """The library says ``device = tpu``; `vantage train` names its flag, with the fix, in one line."""
+    from vantage.cli.main import main
+
+    code = main(["train", "--policy", "bc", "--preset", "tiny", "--dataset", str(lift_default), "--out",
+                 str(tmp_path / "pi0"), "--device", "tpu"])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and err == ["vantage: error: --device tpu: use cpu, cuda or auto"]

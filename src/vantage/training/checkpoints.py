@@ -37,7 +37,7 @@ import torch
 from pydantic import ValidationError
 
 from vantage import protocols
-from vantage.errors import VantageError, validation_message
+from vantage.errors import SettingError, VantageError, validation_message
 from vantage.fileio import (
     disk_refusals_named,
     file_digest,
@@ -81,11 +81,11 @@ class Checkpoint:
 
 def resolve_device(device: str) -> str:
     if device not in ("cpu", "cuda", "auto"):
-        raise VantageError(f"unknown device {device!r}: use cpu, cuda or auto")
+        raise SettingError("device", device, "use cpu, cuda or auto")
     if device == "auto":
         return "cuda" if torch.cuda.is_available() else "cpu"
     if device == "cuda" and not torch.cuda.is_available():
-        raise VantageError("--device cuda but no CUDA device is visible: use --device cpu")
+        raise SettingError("device", device, "no CUDA device is visible: use cpu")
     return device
 
 
@@ -135,11 +135,11 @@ def acting_config(meta: dict[str, Any], acting: dict[str, Any] | None = None) ->
     for key in acting:
         if key not in allowed:
             choices = ", ".join(sorted(allowed)) or "none: it acts as it was trained"
-            raise VantageError(f"--acting {key}: not a setting of how a trained {family.name} policy acts ({choices})")
+            raise SettingError("acting", key, f"not a setting of how a trained {family.name} policy acts ({choices})")
     try:
         return family, family.policy_class.config_class(**{**meta["config"], **acting})
     except ValidationError as exc:
-        raise VantageError(f"--acting: {validation_message(exc)}") from None
+        raise VantageError(f"acting settings: {validation_message(exc)}") from None
 
 
 def run_key(payload: dict[str, Any]) -> str:

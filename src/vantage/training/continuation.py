@@ -66,10 +66,10 @@ def train_longer(
     if not checkpoint_intact(base.path):
         raise VantageError(f"{shorter}: its files do not match their recorded digests: retrain it")
     if epochs is None and steps is None:
-        raise VantageError("--continue-from: say how long the longer run is (--epochs or --steps)")
+        raise VantageError(f"{shorter}: say how long the longer run is, in epochs or steps")
     if [r["sha256"] for r in datasets_record([Path(p) for p in datasets])] != [r["sha256"] for r in meta["datasets"]]:
         names = ", ".join(r["name"] for r in meta["datasets"])
-        raise VantageError(f"{shorter}: trained on other data ({names}): pass the same --dataset files")
+        raise VantageError(f"{shorter}: trained on other data ({names}): give the same dataset files")
     config = {**meta["config"], "steps": steps}
     if epochs is not None:
         config["epochs"] = epochs
