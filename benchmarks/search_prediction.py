@@ -115,6 +115,35 @@ def spearman(xs: list[float], ys: list[float]) -> float:
     return float(spearmanr(xs, ys).statistic)
 
 
+def _counts(mounts: list[dict], key: str) -> list[int]:
+    return [m["scores"][key]["successes"] for m in mounts]
+
+
+def spearman_difference(mounts: list[dict], resamples: int = 5000, seed: int = 0) -> dict[str, float]:
+    """Per-view minus shared Spearman correlation, with a 95% percentile bootstrap over mounts (resamples
+    whose ranks are all tied, where a correlation is undefined, are left out)."""
+    import numpy as np
+
+    per_view = np.array([_counts(mounts, f"per_view/seed{s}") for s in (SEARCH_SEED, HELD_OUT_SEED)])
+    shared = np.array([_counts(mounts, f"shared/seed{s}") for s in (SEARCH_SEED, HELD_OUT_SEED)])
+    rng, diffs = np.random.default_rng(seed), []
+    for _ in range(resamples):
+        pick = rng.integers(0, len(mounts), len(mounts))
+        a, b = per_view[:, pick], shared[:, pick]
+        if min(len(set(row)) for row in (*a, *b)) > 1:
+            diffs.append(spearman(*a) - spearman(*b))
+    mean = spearman(*per_view) - spearman(*shared)
+    low, high = np.percentile(diffs, [2.5, 97.5])
+    return {"mean": mean, "low": float(low), "high": float(high), "resamples": len(diffs)}
+
+
+def top_held_out_rank(mounts: list[dict], design: str) -> int:
+    """Where the mount with the best search score (ties: the first) ranks on held-out scenes (1 = best)."""
+    search, held = _counts(mounts, f"{design}/seed{SEARCH_SEED}"), _counts(mounts, f"{design}/seed{HELD_OUT_SEED}")
+    top = search.index(max(search))
+    return 1 + sum(h > held[top] for h in held)
+
+
 def summary() -> str:
     stored = _stored()
     mounts = sorted(stored.get("mounts", {}).values(), key=lambda m: m["view"])
@@ -131,12 +160,20 @@ def summary() -> str:
             held = [m["scores"][f"{design}/seed1"]["successes"] for m in mounts]
             correlations[design] = spearman(search, held)
     stored["spearman"] = correlations
+    if len(correlations) == 2:
+        stored["spearman_difference"] = spearman_difference(mounts)
+        stored["search_top_held_out_rank"] = {d: top_held_out_rank(mounts, d) for d in correlations}
     if RESULT.exists():
         write_json(RESULT, stored)
     same = sum(m["scores"]["shared/seed0"]["successes"] == m["scores"]["shared/seed0"]["landscape_successes"]
                for m in mounts)  # fmt: skip
     check_line = f"The shared-scene search counts equal the landscape's recorded ones at {same} of {len(mounts)}."
     corr = ", ".join(f"{d} scenes {r:+.2f}" for d, r in correlations.items()) or "not yet (fewer than 3 mounts)"
+    if "spearman_difference" in stored:
+        diff, ranks = stored["spearman_difference"], stored["search_top_held_out_rank"]
+        corr += (f"; per-view minus shared {diff['mean']:+.2f}, 95% bootstrap interval over mounts "
+                 f"[{diff['low']:+.2f}, {diff['high']:+.2f}]. The mount with the best search score ranks "
+                 + ", ".join(f"{ranks[d]} of {len(mounts)} held out ({d})" for d in ranks))  # fmt: skip
     return "\n".join(
         [
             "## Evaluation: does the search's score predict the held-out one? (shared against per-view scenes)",
