@@ -124,7 +124,7 @@ def quickstart_section(record: dict) -> str:
     return f"""## Quickstart end to end (`make demo`)
 
 `{record["command"]}`: {what}, {record["machine"]["cpu_count"]} shared CPU cores, no GPU; the memory of
-the whole process tree sampled every half second.
+the whole process tree sampled every half second.{f" Measured while {record['load']}." if record.get("load") else ""}
 
 | wall time | peak memory (process tree RSS) | headline p-value |
 |---|---|---|
