@@ -125,7 +125,7 @@ def test_gp_rounds_caps_the_rows(tmp_path: Path) -> None:
     many = _is_png(figures.gp_rounds(snaps, [], tmp_path / "ten.png", max_rows=4))
     assert many[1] > few[1] * 1.6  # four rows, not ten, not two
     assert many[1] < few[1] * 2.5
-    assert [s["round"] for s in figures._rounds_to_show(snaps, 4)] == [1, 4, 7, 10]
+    assert [s["round"] for s in figures.rounds_to_show(snaps, 4)] == [1, 4, 7, 10]
 
 
 def test_snapshot_arrays_are_v_major() -> None:
@@ -148,7 +148,7 @@ def test_hemisphere_projection_orientation() -> None:
 
 def test_theta_axes_put_overhead_on_top() -> None:
     ax = Figure().subplots()
-    figures._theta_axes(ax, "t")
+    figures.theta_axes(ax, "t")
     bottom, top = ax.get_ylim()
     assert bottom > 45 and top < -45  # v grows downwards: −45 (overhead) is at the top
     assert ax.get_xlim()[0] < -90 < 90 < ax.get_xlim()[1]
