@@ -13,18 +13,19 @@ with an OSC_POSE arm) and owns three things robosuite gets wrong for Vantage:
   substeps between actions from :mod:`vantage.sim.lean_control` (the same arithmetic as
   robosuite's controller, about half its Python overhead).
 
-It also offers the few readings of privileged state the scripted experts act on (the grip site's
-pose and velocity, the fingers' opening, a body's pose, a site's position, a pick-and-place
-goal), so that this module is the one that knows robosuite's robot and task fields.
+It also offers the few readings of privileged state the scripted experts act on
+(:class:`~vantage.sim.readings.PrivilegedReadings`: the grip site's pose and velocity, the fingers'
+opening, a body's pose, a site's position, a pick-and-place goal) and computes only the observations
+a policy reads (:class:`~vantage.sim.observables.KeptObservables`), so that these modules are the ones
+that know robosuite's robot and task fields.
 
 Whatever acts in it (a scripted expert, a trained policy) is an :class:`Actor`.
 """
 
 from __future__ import annotations
 
-import collections
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterator
 from typing import Any, Literal, Protocol
 
 import mujoco
@@ -33,6 +34,8 @@ import numpy as np
 from vantage.errors import VantageError
 from vantage.sim.lean_control import install_lean_control
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, ROBOSUITE_PROFILE, check_profile
+from vantage.sim.observables import KeptObservables
+from vantage.sim.readings import PrivilegedReadings
 from vantage.sim.render import FastRenderer, load_triton_before_gl, robosuite_flips_images, same_scenery
 from vantage.sim.tasks import TaskSpec, get_task
 from vantage.viewpoints import DEFAULT_VIEW, CameraPath, CameraPose, Viewpoint
@@ -106,37 +109,7 @@ def seed_robosuite_env(env: Any, seed: int) -> None:
         sampler.rng = env.rng
 
 
-class _CacheLog(dict):
-    """robosuite's observation cache, recording for each observable's sensor whose results it looks up
-    (``current``: the observable whose sensor runs now; an entry counts as its last writer's)."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.current = ""
-        self.reads: dict[str, set[str]] = collections.defaultdict(set)
-        self.writers: dict[str, str] = {}
-
-    def __setitem__(self, key: str, value: Any) -> None:
-        self.writers[key] = self.current
-        super().__setitem__(key, value)
-
-    def __contains__(self, key: object) -> bool:
-        self._read(str(key))
-        return super().__contains__(key)
-
-    def __getitem__(self, key: str) -> Any:
-        self._read(key)
-        return super().__getitem__(key)
-
-    def get(self, key: str, default: Any = None) -> Any:
-        self._read(key)
-        return super().get(key, default)
-
-    def _read(self, key: str) -> None:
-        self.reads[self.current].add(self.writers.get(key, key))
-
-
-class ViewpointEnv:
+class ViewpointEnv(KeptObservables, PrivilegedReadings):
     """A task whose camera observation comes from viewpoint θ, or from a moving camera.
 
     Args:
@@ -328,76 +301,6 @@ class ViewpointEnv:
         self.timing["render"] = self.timing.get("render", 0.0) + time.perf_counter() - start
         return obs
 
-    @property
-    def observation_keys(self) -> tuple[str, ...]:
-        """Every observation this environment can give: the camera image, robosuite's observables, then
-        robosuite's concatenation of each modality's (``robot0_proprio-state``, ``object-state``)."""
-        return (self.image_key, *self.env._observables, *self._modality_keys())
-
-    def _modality_keys(self) -> dict[str, list[str]]:
-        """robosuite's concatenated observation of each modality, and the observables it is made of."""
-        groups: dict[str, list[str]] = {}
-        for name, observable in self.env._observables.items():
-            groups.setdefault(f"{observable.modality}-state", []).append(name)
-        return groups
-
-    def keep_observations(self, keys: Iterable[str]) -> None:
-        """Compute only the observations named in ``keys`` (and those their sensors read) from now on.
-
-        robosuite computes every observable of a task at every control step (PickPlaceCan has 27,
-        mostly poses of objects relative to the gripper) and updates each at every substep; a policy
-        reads a few. The others are switched off, again after every reset (a pick-and-place reset
-        re-enables its object's). A sensor may read another's result from robosuite's observation
-        cache (e.g. ``robot0_joint_pos_cos`` reads ``robot0_joint_pos``): the sensors are run on a cache
-        that records what each looks up (:meth:`_sensor_reads`), and those observables are kept too, so
-        every kept observation has the numbers it has with all of them on. A modality's concatenation
-        (``robot0_proprio-state``) keeps all of that modality's observables. A key the task does not
-        have is refused in one line.
-        """
-        names = list(self.env._observables)
-        groups = self._modality_keys()
-        wanted = set(keys) - {self.image_key}
-        unknown = sorted(wanted - set(names) - set(groups))
-        if unknown:
-            raise VantageError(
-                f"observation {unknown[0]!r} is not one of {self.task.name}'s: use one of {', '.join(names)}"
-            )
-        wanted = {part for key in wanted for part in groups.get(key, [key])}  # a modality: all of its own
-        reads = self._sensor_reads()
-        kept, frontier = set(), list(wanted)
-        while frontier:
-            name = frontier.pop()
-            if name not in kept:
-                kept.add(name)
-                frontier.extend(reads[name] & reads.keys())
-        self._kept_observations = kept
-        self._apply_kept_observations()
-
-    def _apply_kept_observations(self) -> None:
-        """Switch off robosuite's observables that are not kept (a pick-and-place reset re-enables its
-        object's). Only those: robosuite's ``set_enabled`` also zeroes an observable's value and timer."""
-        if self._kept_observations is None:
-            return
-        for name, observable in self.env._observables.items():
-            if name not in self._kept_observations and observable.is_enabled():
-                observable.set_enabled(False)
-
-    def _sensor_reads(self) -> dict[str, set[str]]:
-        """For each robosuite observable, the observables whose results its sensor reads.
-
-        The sensors run in robosuite's order on one cache, as its updates do, twice: the cache outlives
-        an update, and a sensor may read an entry that a later one writes (PickPlaceCan's
-        ``Can_to_robot0_eef_pos`` reads ``Can_pos``, which comes after it, and returns zeros until it is
-        there). An entry a sensor wrote for another (that sensor writes the ``…_quat`` entry its sibling
-        reads) counts as its writer's.
-        """
-        log = _CacheLog()
-        for _ in range(2):
-            for name, observable in self.env._observables.items():
-                log.current = name
-                log[name] = observable._sensor(log)
-        return {name: log.reads[name] - {name} for name in self.env._observables}
-
     # ----------------------------------------------------------------- episode
 
     def reset(self, seed: int | None = None) -> dict[str, Any]:
@@ -433,45 +336,6 @@ class ViewpointEnv:
 
     def is_success(self) -> bool:
         return bool(self.env._check_success())
-
-    # ----------------------------------------------------------------- readings (privileged state)
-    # World frame, metres and rotation matrices; copies, so a caller cannot edit the simulation.
-
-    def grip_site_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        """Position (3,) and orientation (3 × 3: x closes the fingers, z is the approach) of the grip site."""
-        sid = self._robot.eef_site_id["right"]
-        return np.array(self.sim.data.site_xpos[sid]), np.array(self.sim.data.site_xmat[sid]).reshape(3, 3)
-
-    def grip_site_velocity(self) -> np.ndarray:
-        """The grip site's linear velocity (m/s)."""
-        sid = self._robot.eef_site_id["right"]
-        return np.array(self.sim.data.get_site_xvelp(self.sim.model.site_id2name(sid)))
-
-    def finger_opening(self) -> float:
-        """The distance the fingers' joints hold apart (m): ~1 mm closed on nothing, more on an object."""
-        joints = self._robot.gripper["right"].joints
-        q = [self.sim.data.qpos[self.sim.model.get_joint_qpos_addr(name)] for name in joints]
-        return float(q[0] - q[1])
-
-    def body_pose(self, body: str) -> tuple[np.ndarray, np.ndarray]:
-        """Position (3,) and orientation (3 × 3) of the model's body named ``body``."""
-        bid = self.sim.model.body_name2id(body)
-        return np.array(self.sim.data.body_xpos[bid]), np.array(self.sim.data.body_xmat[bid]).reshape(3, 3)
-
-    def site_position(self, site: str) -> np.ndarray:
-        """Position (3,) of the model's site named ``site``."""
-        return np.array(self.sim.data.site_xpos[self.sim.model.site_name2id(site)])
-
-    def placement_goal(self, obj: str) -> np.ndarray:
-        """Where a pick-and-place task wants ``obj`` (e.g. ``"can"``): its compartment's centre (3,)."""
-        placements = getattr(self.env, "target_bin_placements", None)
-        if placements is None:
-            raise VantageError(f"{self.task.name} has no placement goals: only pick-and-place tasks do")
-        return np.array(placements[self.env.object_to_id[obj]], dtype=float)
-
-    @property
-    def _robot(self) -> Any:
-        return self.env.robots[0]
 
     @property
     def action_dim(self) -> int:
