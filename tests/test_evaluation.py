@@ -184,14 +184,15 @@ def test_lockstep_environments_give_the_results_of_one_for_any_workers():
 def test_a_stopped_evaluation_with_a_spool_runs_only_the_rest(tmp_path, monkeypatch):
     """Stopped on its second lockstep group, an evaluation kept the first; started again it runs only the
     others, and its results are an unbroken evaluation's."""
-    from vantage.evaluation import Rollout, _Evaluator, rollout_chunks
+    from vantage.evaluation import Rollout, rollout_chunks
+    from vantage.evaluation.lockstep import LockstepEvaluator
     from vantage.spool import spooled
 
     expert, settings = ExpertPolicy("Lift"), {"rollouts": 4, "horizon": 70, "envs": 1, "progress": False}
     whole = evaluate(expert, "Lift", VIEWS, **settings)
     groups = len(rollout_chunks([Rollout(c, i) for i in range(4) for c in range(len(VIEWS))], 1))
     assert groups > 1
-    real_run, calls = _Evaluator.run, []
+    real_run, calls = LockstepEvaluator.run, []
 
     def stopping_run(self, chunk):
         calls.append(chunk)
@@ -199,7 +200,7 @@ def test_a_stopped_evaluation_with_a_spool_runs_only_the_rest(tmp_path, monkeypa
             raise KeyboardInterrupt
         return real_run(self, chunk)
 
-    monkeypatch.setattr(_Evaluator, "run", stopping_run)
+    monkeypatch.setattr(LockstepEvaluator, "run", stopping_run)
     out = tmp_path / "eval.json"
     with pytest.raises(KeyboardInterrupt), spooled(out, "expert at two views") as spool:
         evaluate(expert, "Lift", VIEWS, spool=spool, **settings)
