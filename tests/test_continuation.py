@@ -93,7 +93,7 @@ def test_what_cannot_be_trained_longer(lift_default, lift_view, tmp_path, per_pa
         train_longer(short.path, [lift_default], tmp_path / "same", steps=4, progress=False)
     with pytest.raises(VantageError, match="trained on other data"):
         train_longer(short.path, [lift_view], tmp_path / "other", steps=8, progress=False)
-    with pytest.raises(VantageError, match="--epochs or --steps"):
+    with pytest.raises(VantageError, match="say how long the longer run is, in epochs or steps"):
         train_longer(short.path, [lift_default], tmp_path / "unsaid", progress=False)
     tuned = finetune(short.path, [lift_default, lift_view], tmp_path / "ft", overrides={"steps": 2}, progress=False)
     with pytest.raises(VantageError, match="a fine-tune: only a π0"):

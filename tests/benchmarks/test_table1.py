@@ -20,7 +20,7 @@ from table1 import (  # noqa: E402
     reused_note,
     summary_markdown,
 )
-from vantage.pipeline.config import load_config  # noqa: E402
+from vantage.pipeline.config import config_from_dict, load_config  # noqa: E402
 
 LIFT = json.loads((ROOT / "benchmarks" / "results" / "lift_table1.json").read_text())
 
@@ -62,7 +62,7 @@ def test_only_keeps_the_named_compare_entries_in_the_configs_order_and_refuses_a
     with pytest.raises(SystemExit, match="no compare entry named vr3: choose from vr2, grid2"):
         only_entries(cfg, "vr2,vr3")
     with pytest.raises(SystemExit, match="has no compare list"):
-        only_entries(load_config(ROOT / "configs" / "quickstart.yaml"), "vr2")
+        only_entries(config_from_dict({"name": "one", "study": {"strategy": "grid"}}), "vr2")
 
 
 def test_a_table_reading_a_recorded_landscape_says_so_and_one_that_does_not_says_nothing():
