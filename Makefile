@@ -10,7 +10,7 @@ TORCH  := torch==2.14.1 torchvision==0.29.1
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: setup test test-all lint docs demo bench clean-venv
+.PHONY: setup test test-fast test-all lint docs demo bench clean-venv
 
 setup: $(VENV)/.vantage-installed
 
@@ -39,6 +39,11 @@ docs: setup
 # tests marked long (the policies' memorization checks, minutes each)
 test: lint docs
 	$(BIN)/python -m pytest -n 2 --dist loadfile
+
+# the fast lane: what runs without the simulator (no test using the shared simulator fixtures, none marked
+# slow); about 2 minutes on 2 cores
+test-fast: lint docs
+	$(BIN)/python -m pytest -n 2 --dist loadfile -m "not sim and not slow"
 
 test-all: lint docs
 	$(BIN)/python -m pytest -n 2 --dist loadfile --long

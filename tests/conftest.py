@@ -29,7 +29,14 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     parser.addoption("--long", action="store_true", help="also run the tests marked long (minutes each)")
 
 
+#: the session fixtures that run the simulator (scripted demos, renders, a whole tiny run)
+SIM_FIXTURES = frozenset({"lift_raw", "lift_default", "lift_view", "lift84", "tiny_run"})
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:  # the fast lane (`-m "not sim"`) is what runs without the simulator
+        if SIM_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.sim)
     if config.getoption("--long"):
         return
     long = [item for item in items if item.get_closest_marker("long")]
