@@ -7,14 +7,14 @@ from vantage.data.demos import Episode, record_episode
 from vantage.data.hdf5 import LOW_DIM_KEYS
 from vantage.errors import VantageError
 from vantage.sim.env import ViewpointEnv
-from vantage.sim.experts import EXPERTS, make_expert, nearest_equivalent
+from vantage.sim.experts import make_expert, nearest_equivalent
 
 OBJECT_KEY = "object"
 
 SEEDS = (0, 1, 2)
 
 
-@pytest.fixture(scope="module", params=list(EXPERTS))
+@pytest.fixture(scope="module", params=["Lift", "PickPlaceCan", "NutAssemblySquare"])
 def recorded(request) -> tuple[ViewpointEnv, dict[int, Episode]]:
     """One environment per task and its expert's episodes on a few seeds (shared: episodes cost seconds)."""
     env = ViewpointEnv(request.param, seed=0, images=False)
@@ -169,7 +169,7 @@ def test_an_empty_grasp_goes_back_to_approach(recorded):
 
 
 def test_unknown_task_is_a_vantage_error():
-    with pytest.raises(VantageError, match="no scripted expert"):
+    with pytest.raises(VantageError, match=r"unknown task 'Stack': choose one of Lift, PickPlaceCan"):
         make_expert("Stack", None)
 
 

@@ -19,6 +19,7 @@ simulator state *before* each action, so T states for T actions).
 
 from __future__ import annotations
 
+import importlib
 import math
 from collections.abc import Callable
 from typing import Any, ClassVar
@@ -28,6 +29,7 @@ from scipy.spatial.transform import Rotation
 
 from vantage.errors import VantageError
 from vantage.sim.env import ViewpointEnv
+from vantage.sim.tasks import TASKS, get_task
 
 POS_SCALE = 0.05  # metres per unit of position action
 ROT_SCALE = 0.5  # radians per unit of rotation action
@@ -75,7 +77,7 @@ def _limit(vector: np.ndarray, norm: float) -> np.ndarray:
 # --------------------------------------------------------------------------- base machine
 
 
-class _PhaseExpert:
+class PhaseExpert:
     """A named-phase state machine that servoes the grip site towards target poses.
 
     The shared phases pick the object up from above: ``approach`` (hover over the grasp point,
@@ -240,7 +242,7 @@ class _PhaseExpert:
 # --------------------------------------------------------------------------- Lift
 
 
-class LiftExpert(_PhaseExpert):
+class LiftExpert(PhaseExpert):
     """Lift the cube: fingers square to its faces, grasp at its centre, lift straight up."""
 
     cube = "cube_main"  # the cube's body
@@ -264,7 +266,7 @@ class LiftExpert(_PhaseExpert):
         return action
 
 
-class _PlacingExpert(_PhaseExpert):
+class _PlacingExpert(PhaseExpert):
     """The placing tasks' phases after the grasp: lift, carry, lower, let go (open) and retreat."""
 
     done_gripper = OPEN
@@ -426,17 +428,15 @@ class NutAssemblySquareExpert(_PlacingExpert):
 
 # --------------------------------------------------------------------------- registry
 
-EXPERTS: dict[str, type[_PhaseExpert]] = {
-    "Lift": LiftExpert,
-    "PickPlaceCan": PickPlaceCanExpert,
-    "NutAssemblySquare": NutAssemblySquareExpert,
-}
 
-
-def make_expert(task_name: str, env: ViewpointEnv) -> _PhaseExpert:
-    """The scripted expert of a task (exact robosuite spelling), acting in ``env``."""
-    try:
-        expert = EXPERTS[task_name]
-    except KeyError:
-        raise VantageError(f"no scripted expert for task {task_name!r}: choose one of {', '.join(EXPERTS)}") from None
+def make_expert(task_name: str, env: ViewpointEnv) -> PhaseExpert:
+    """The scripted expert the task names (:attr:`~vantage.sim.tasks.TaskSpec.expert`), acting in ``env``."""
+    task = get_task(task_name)
+    if task.expert is None:
+        with_expert = ", ".join(name for name, spec in TASKS.items() if spec.expert)
+        raise VantageError(f"no scripted expert for task {task_name!r}: choose one of {with_expert}")
+    module, _, name = task.expert.partition(":")
+    expert = vars(importlib.import_module(module)).get(name)
+    if not (isinstance(expert, type) and issubclass(expert, PhaseExpert)):
+        raise VantageError(f"task {task_name}: its expert {task.expert} is not a PhaseExpert subclass")
     return expert(env)
