@@ -31,7 +31,7 @@ from typing import Any
 from _report import ROOT, machine, publish
 from evaluation import THROUGHPUT_VIEWS
 from finetune import fmt, two_proportion_z
-from vantage.evaluation import CheckpointPolicy, evaluate
+from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, evaluate
 from vantage.sim.meshes import RENDER_PROFILES
 from vantage.training import load_policy
 
@@ -68,14 +68,11 @@ def one_run(source: CheckpointPolicy, arm: Arm, rollouts: int, horizon: int | No
     started, cpu_started = time.perf_counter(), cpu_seconds_so_far()
     result = evaluate(
         drawn,
-        "Lift",
         THROUGHPUT_VIEWS,
-        rollouts=rollouts,
-        horizon=horizon,
-        envs=envs,
+        EvaluationProtocol("Lift", rollouts=rollouts, horizon=horizon, control=control),
         workers=workers,
+        envs=envs,
         progress=False,
-        control=control,
     )
     seconds, cpu_seconds = time.perf_counter() - started, cpu_seconds_so_far() - cpu_started
     count = {"successes": sum(c.successes for c in result.cameras), "trials": sum(c.trials for c in result.cameras)}

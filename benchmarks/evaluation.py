@@ -15,7 +15,7 @@ import json
 import time
 
 from _report import RESULTS, ROOT, machine, reproduce_command, update_section
-from vantage.evaluation import CheckpointPolicy, evaluate
+from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, evaluate
 from vantage.fileio import write_json
 from vantage.viewpoints import REFERENCE_PATHS, Viewpoint, grid67
 
@@ -29,7 +29,11 @@ def throughput(source: CheckpointPolicy, rollouts: int, horizon: int, repeats: i
         for workers in (1, 2):
             start = time.perf_counter()
             result = evaluate(
-                source, "Lift", THROUGHPUT_VIEWS, rollouts=rollouts, horizon=horizon, workers=workers, progress=False
+                source,
+                THROUGHPUT_VIEWS,
+                EvaluationProtocol("Lift", rollouts=rollouts, horizon=horizon),
+                workers=workers,
+                progress=False,
             )
             rates[workers].append(len(THROUGHPUT_VIEWS) * rollouts / (time.perf_counter() - start))
             if workers == 1:
@@ -47,9 +51,13 @@ def throughput(source: CheckpointPolicy, rollouts: int, horizon: int, repeats: i
 
 
 def base_column(source: CheckpointPolicy, default_rollouts: int, grid_rollouts: int, path_rollouts: int) -> dict:
-    default = evaluate(source, "Lift", [Viewpoint(0, 0)], rollouts=default_rollouts, workers=2, label="default")
-    over = evaluate(source, "Lift", grid67(), rollouts=grid_rollouts, workers=2, label="grid67")
-    moving = evaluate(source, "Lift", list(REFERENCE_PATHS), rollouts=path_rollouts, workers=2, label="paths")
+    default = evaluate(
+        source, [Viewpoint(0, 0)], EvaluationProtocol("Lift", rollouts=default_rollouts), workers=2, label="default"
+    )
+    over = evaluate(source, grid67(), EvaluationProtocol("Lift", rollouts=grid_rollouts), workers=2, label="grid67")
+    moving = evaluate(
+        source, list(REFERENCE_PATHS), EvaluationProtocol("Lift", rollouts=path_rollouts), workers=2, label="paths"
+    )
 
     def summary(result) -> dict:
         return {"mean": result.mean, "stderr": result.stderr, "cameras": [c.as_dict() for c in result.cameras]}

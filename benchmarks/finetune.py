@@ -40,7 +40,7 @@ from _report import RESULTS, ROOT, machine, reproduce_command, update_section
 from policies import lift_default_dataset, lift_demos
 from vantage.data.render import render_dataset
 from vantage.errors import VantageError
-from vantage.evaluation import CheckpointPolicy, evaluate
+from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, evaluate
 from vantage.fileio import write_json
 from vantage.pipeline.artifacts import content_key, view_name
 from vantage.pipeline.results import wilson_interval
@@ -113,8 +113,14 @@ def success(
         parts = (key, view.as_list(), rollouts, seed) + ((list(map(list, acting)),) if acting else ())
         path = work / "evaluations" / f"{content_key(*parts)}.json"
         if not path.exists():
-            result = evaluate(CheckpointPolicy(str(policy), acting=acting), task, [view], rollouts=rollouts,
-                              seed=seed, workers=1, envs=envs, progress=False)  # fmt: skip
+            result = evaluate(
+                CheckpointPolicy(str(policy), acting=acting),
+                [view],
+                EvaluationProtocol(task, rollouts=rollouts, seed=seed),
+                workers=1,
+                envs=envs,
+                progress=False,
+            )
             camera = result.cameras[0]
             write_json(path, {"policy": key, "view": view.as_list(), "successes": camera.successes,
                               "trials": camera.trials, "seed": seed})  # fmt: skip

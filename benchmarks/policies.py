@@ -26,7 +26,7 @@ from pathlib import Path
 from _report import ROOT, machine, publish
 from vantage.data.collect import collect_demos
 from vantage.data.render import render_dataset
-from vantage.evaluation import CheckpointPolicy, evaluate
+from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, evaluate
 from vantage.policies import BUILT_IN_FAMILIES, get_family
 from vantage.training import train
 from vantage.viewpoints import Viewpoint
@@ -60,7 +60,12 @@ def capability(dataset: Path, rollouts: int) -> dict:
     start = time.perf_counter()
     checkpoint = train("bc", "cpu", [dataset], ROOT / "runs" / "lift_bc0", seed=0, progress=False)
     train_wall = time.perf_counter() - start
-    result = evaluate(CheckpointPolicy(str(checkpoint.path)), "Lift", [Viewpoint(0, 0)], rollouts=rollouts, workers=2)
+    result = evaluate(
+        CheckpointPolicy(str(checkpoint.path)),
+        [Viewpoint(0, 0)],
+        EvaluationProtocol("Lift", rollouts=rollouts),
+        workers=2,
+    )
     view = result.cameras[0]
     return {
         "policy": "bc (cpu preset)",

@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 from _report import RESULTS, locked, machine, update_section
-from vantage.evaluation import CheckpointPolicy, evaluate
+from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, evaluate
 from vantage.fileio import write_json
 from vantage.intervals import SCENE_DESIGNS, over_views, wilson_interval
 from vantage.pipeline.config import load_config
@@ -45,8 +45,14 @@ def _unit_name(policy: str, design: str, seed: int) -> str:
 def run_unit(name: str, path: str, design: str, seed: int, views, rollouts: int, envs: int) -> dict:
     """One evaluation of π0 over the views: per-rollout outcomes, mean and the design's interval."""
     started = time.perf_counter()
-    ev = evaluate(CheckpointPolicy(path), "Lift", views, rollouts=rollouts, seed=seed, envs=envs, scenes=design,
-                  progress=False, label=_unit_name(name, design, seed))  # fmt: skip
+    ev = evaluate(
+        CheckpointPolicy(path),
+        views,
+        EvaluationProtocol("Lift", rollouts=rollouts, seed=seed, scenes=design),
+        envs=envs,
+        progress=False,
+        label=_unit_name(name, design, seed),
+    )
     interval = ev.interval()
     return {
         "policy": path,

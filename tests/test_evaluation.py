@@ -6,7 +6,14 @@ import numpy as np
 import pytest
 
 from vantage.errors import VantageError
-from vantage.evaluation import ExpertPolicy, PlacementNoise, evaluate, scene_seed, success_from_demo_starts
+from vantage.evaluation import (
+    EvaluationProtocol,
+    ExpertPolicy,
+    PlacementNoise,
+    evaluate,
+    scene_seed,
+    success_from_demo_starts,
+)
 from vantage.viewpoints import REFERENCE_PATHS, Viewpoint
 
 VIEWS = [Viewpoint(0, 0), Viewpoint(45, 15)]
@@ -44,7 +51,9 @@ class _RecordingActor:
 
 
 def test_the_expert_reaches_its_known_success():
-    result = evaluate(ExpertPolicy("Lift"), "Lift", [Viewpoint(0, 0)], rollouts=3, horizon=80, progress=False)
+    result = evaluate(
+        ExpertPolicy("Lift"), [Viewpoint(0, 0)], EvaluationProtocol("Lift", rollouts=3, horizon=80), progress=False
+    )
     assert result.cameras[0].successes == 3 and result.mean == 1.0 and result.stderr == 0.0
 
 
@@ -52,7 +61,7 @@ def test_first_frame_comes_from_the_target_view_and_each_view_has_scenes_of_its_
     from vantage.sim.env import ViewpointEnv
 
     log: list = []
-    evaluate(Recorder(log), "Lift", VIEWS, rollouts=2, horizon=2, progress=False)
+    evaluate(Recorder(log), VIEWS, EvaluationProtocol("Lift", rollouts=2, horizon=2), progress=False)
     assert len(log) == 4  # jobs run rollout-major: (view 0, r0), (view 1, r0), (view 0, r1), (view 1, r1)
     # a source that names no render profile is shown robosuite's full meshes, as a file without a record is
     with ViewpointEnv("Lift", seed=0, camera=VIEWS[1], profile="full") as env:
@@ -64,18 +73,23 @@ def test_first_frame_comes_from_the_target_view_and_each_view_has_scenes_of_its_
     # common random numbers: another policy at the same (view, rollout) starts from the same scene,
     # whichever other views it is evaluated with (a camera is named by its view, not its place in the list)
     other: list = []
-    evaluate(Recorder(other, 0.5), "Lift", [VIEWS[1], Viewpoint(-30, 0)], rollouts=2, horizon=2, progress=False)
+    evaluate(
+        Recorder(other, 0.5),
+        [VIEWS[1], Viewpoint(-30, 0)],
+        EvaluationProtocol("Lift", rollouts=2, horizon=2),
+        progress=False,
+    )
     assert np.array_equal(other[0]["object"], log[1]["object"]) and np.array_equal(other[2]["object"], log[3]["object"])
 
 
 def test_shared_scenes_repeat_rollout_i_at_every_view():
     log: list = []
-    evaluate(Recorder(log), "Lift", VIEWS, rollouts=2, horizon=1, progress=False, scenes="shared")
+    evaluate(Recorder(log), VIEWS, EvaluationProtocol("Lift", rollouts=2, scenes="shared", horizon=1), progress=False)
     assert np.array_equal(log[0]["object"], log[1]["object"])  # the protocol before per-view scenes
     assert not np.array_equal(log[0]["object"], log[2]["object"])
     assert scene_seed(3, 5, scenes="shared") == scene_seed(3, 5, VIEWS[1], scenes="shared") == 1_000_300_005
     with pytest.raises(VantageError, match="use per_view or shared"):
-        evaluate(Recorder([]), "Lift", VIEWS, rollouts=1, horizon=1, progress=False, scenes="mixed")
+        evaluate(Recorder([]), VIEWS, EvaluationProtocol("Lift", rollouts=1, scenes="mixed", horizon=1), progress=False)
 
 
 def test_per_view_scene_seeds_are_distinct_and_never_a_demonstrations():
@@ -88,7 +102,7 @@ def test_per_view_scene_seeds_are_distinct_and_never_a_demonstrations():
 
 def test_a_moving_camera_moves_every_step():
     log: list = []
-    evaluate(Recorder(log), "Lift", [REFERENCE_PATHS[2]], rollouts=1, horizon=6, progress=False)
+    evaluate(Recorder(log), [REFERENCE_PATHS[2]], EvaluationProtocol("Lift", rollouts=1, horizon=6), progress=False)
     positions = [tuple(np.round(p.pos, 9)) for p in log[0]["poses"]]
     assert len(positions) == 6 and len(set(positions)) == 6
 
@@ -102,18 +116,23 @@ def test_placement_noise_is_seeded_and_moves_the_camera():
     edge = PlacementNoise(5.0, "uniform").perturb(Viewpoint(90, 45), np.random.default_rng(1))
     assert edge.h <= 90 and edge.v <= 45  # clipped to Θ
     log: list = []
-    evaluate(Recorder(log), "Lift", [Viewpoint(0, 0)], rollouts=2, horizon=1, noise=noise, progress=False)
+    evaluate(
+        Recorder(log), [Viewpoint(0, 0)], EvaluationProtocol("Lift", rollouts=2, horizon=1, noise=noise), progress=False
+    )
     assert not np.array_equal(log[0]["frames"][0], log[1]["frames"][0])
 
 
 def test_bad_settings():
-    for kwargs in ({"rollouts": 0}, {"rollouts": 1, "workers": 0}):
-        with pytest.raises(VantageError):
-            evaluate(ExpertPolicy("Lift"), "Lift", VIEWS, progress=False, **kwargs)
+    with pytest.raises(VantageError, match="rollouts = 0"):
+        EvaluationProtocol("Lift", rollouts=0)
+    with pytest.raises(VantageError, match="horizon = 0"):
+        EvaluationProtocol("Lift", rollouts=1, horizon=0)
+    with pytest.raises(VantageError, match="workers = 0"):
+        evaluate(ExpertPolicy("Lift"), VIEWS, EvaluationProtocol("Lift", rollouts=1), workers=0, progress=False)
     with pytest.raises(VantageError):
         PlacementNoise(-1.0)
     with pytest.raises(VantageError, match="unknown task"):
-        evaluate(ExpertPolicy("Lift"), "Stack", VIEWS, rollouts=1, progress=False)
+        evaluate(ExpertPolicy("Lift"), VIEWS, EvaluationProtocol("Stack", rollouts=1), progress=False)
 
 
 def test_write_video_leaves_only_the_video(tmp_path):
@@ -170,9 +189,9 @@ def test_success_from_demo_starts_keeps_the_first_limit_demos(lift_default):
 def test_lockstep_environments_give_the_results_of_one_for_any_workers():
     """One against two workers (one environment each), and three environments in lockstep (slots refilled
     as rollouts of different lengths end) on two workers: the same successes and steps for every rollout."""
-    expert, settings = ExpertPolicy("Lift"), {"rollouts": 4, "horizon": 70, "progress": False}
+    expert, protocol = ExpertPolicy("Lift"), EvaluationProtocol("Lift", rollouts=4, horizon=70)
     runs = {
-        (envs, workers): evaluate(expert, "Lift", VIEWS, envs=envs, workers=workers, **settings)
+        (envs, workers): evaluate(expert, VIEWS, protocol, envs=envs, workers=workers, progress=False)
         for envs, workers in ((1, 1), (1, 2), (3, 2))
     }
     tables = {key: ([c.as_dict() for c in run.cameras], run.rollouts) for key, run in runs.items()}
@@ -188,8 +207,9 @@ def test_a_stopped_evaluation_with_a_spool_runs_only_the_rest(tmp_path, monkeypa
     from vantage.evaluation.lockstep import LockstepEvaluator
     from vantage.spool import spooled
 
-    expert, settings = ExpertPolicy("Lift"), {"rollouts": 4, "horizon": 70, "envs": 1, "progress": False}
-    whole = evaluate(expert, "Lift", VIEWS, **settings)
+    expert, protocol = ExpertPolicy("Lift"), EvaluationProtocol("Lift", rollouts=4, horizon=70)
+    settings = {"envs": 1, "progress": False}
+    whole = evaluate(expert, VIEWS, protocol, **settings)
     groups = len(rollout_chunks([Rollout(c, i) for i in range(4) for c in range(len(VIEWS))], 1))
     assert groups > 1
     real_run, calls = LockstepEvaluator.run, []
@@ -203,10 +223,10 @@ def test_a_stopped_evaluation_with_a_spool_runs_only_the_rest(tmp_path, monkeypa
     monkeypatch.setattr(LockstepEvaluator, "run", stopping_run)
     out = tmp_path / "eval.json"
     with pytest.raises(KeyboardInterrupt), spooled(out, "expert at two views") as spool:
-        evaluate(expert, "Lift", VIEWS, spool=spool, **settings)
+        evaluate(expert, VIEWS, protocol, spool=spool, **settings)
     calls.clear()
     with spooled(out, "expert at two views") as spool:
-        again = evaluate(expert, "Lift", VIEWS, spool=spool, **settings)
+        again = evaluate(expert, VIEWS, protocol, spool=spool, **settings)
     assert len(calls) == groups - 1
     assert [c.as_dict() for c in again.cameras] == [c.as_dict() for c in whole.cameras]
     assert again.rollouts == whole.rollouts
@@ -220,7 +240,7 @@ def test_rollout_chunks_depend_on_the_environments_only():
     assert [len(c) for c in chunks] == [2 * ROLLOUTS_PER_SLOT] * 2 + [21 - 4 * ROLLOUTS_PER_SLOT]
     assert [job for chunk in chunks for job in chunk] == jobs  # in order, none lost
     with pytest.raises(VantageError, match="envs = 0: give at least 1"):
-        evaluate(ExpertPolicy("Lift"), "Lift", VIEWS, rollouts=1, envs=0, progress=False)
+        evaluate(ExpertPolicy("Lift"), VIEWS, EvaluationProtocol("Lift", rollouts=1), envs=0, progress=False)
 
 
 @dataclass
@@ -267,8 +287,13 @@ def test_a_policy_acts_on_the_batch_of_environments_as_on_each_alone(family, lif
     pi0 = train(family, "tiny", [lift_default], tmp_path / "pi0", overrides={"steps": 5}, progress=False)
     logs = {envs: [] for envs in (1, 4)}
     for envs, log in logs.items():
-        evaluate(LoggedCheckpoint(str(pi0.path), log), "Lift", VIEWS, rollouts=3, horizon=9, envs=envs,
-                 image_size=48, progress=False)  # fmt: skip
+        evaluate(
+            LoggedCheckpoint(str(pi0.path), log),
+            VIEWS,
+            EvaluationProtocol("Lift", rollouts=3, horizon=9, image_size=48),
+            envs=envs,
+            progress=False,
+        )
     assert len(logs[1]) == len(logs[4]) == 6
     for alone, batched in zip(logs[1], logs[4], strict=True):
         np.testing.assert_allclose(np.stack(batched), np.stack(alone), atol=1e-5)
@@ -292,7 +317,13 @@ def test_the_lean_path_computes_only_what_the_policy_reads_and_it_acts_the_same(
     actions, enabled = {}, {}
     for control in ("lean", "robosuite"):
         seen = EnvsSeen(str(pi0.path), actions.setdefault(control, []), [])
-        evaluate(seen, "Lift", VIEWS[:1], rollouts=2, horizon=6, envs=2, image_size=48, control=control, progress=False)
+        evaluate(
+            seen,
+            VIEWS[:1],
+            EvaluationProtocol("Lift", rollouts=2, horizon=6, image_size=48, control=control),
+            envs=2,
+            progress=False,
+        )
         (env,) = seen.envs  # built once, in the first environment, for the batch
         enabled[control] = {name for name, o in env.env._observables.items() if o.is_enabled()}
     assert enabled["lean"] == {"robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos"}
@@ -314,5 +345,5 @@ def test_an_evaluation_leaves_no_environment_behind():
 
     before = alive()
     for _ in range(2):
-        evaluate(ExpertPolicy("Lift"), "Lift", VIEWS, rollouts=1, horizon=2, envs=3, progress=False)
+        evaluate(ExpertPolicy("Lift"), VIEWS, EvaluationProtocol("Lift", rollouts=1, horizon=2), envs=3, progress=False)
     assert alive() <= before

@@ -4,13 +4,13 @@ import pytest
 
 from vantage.cli.main import main
 from vantage.errors import SettingError
-from vantage.evaluation import ExpertPolicy, PlacementNoise, evaluate
+from vantage.evaluation import EvaluationProtocol, ExpertPolicy, PlacementNoise, evaluate
 from vantage.viewpoints import Viewpoint
 
 
 def test_the_library_names_the_setting_and_the_cli_its_flag(tmp_path, capsys):
     with pytest.raises(SettingError, match=r"^rollouts = 0: give at least 1$"):
-        evaluate(ExpertPolicy("Lift"), "Lift", [Viewpoint(0, 0)], rollouts=0, progress=False)
+        evaluate(ExpertPolicy("Lift"), [Viewpoint(0, 0)], EvaluationProtocol("Lift", rollouts=0), progress=False)
     with pytest.raises(SettingError, match=r"^noise_deg = -1\.0: give a non-negative"):
         PlacementNoise(-1.0)
     expert = ["evaluate", "--policy", "expert", "--task", "Lift", "--views", "0,0"]

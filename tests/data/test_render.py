@@ -139,7 +139,7 @@ def test_datasets_of_two_profiles_are_never_mixed(lift_default, lift_light, tmp_
     """Merging, training on both, and fine-tuning a full-profile π0 on a faces25 Dθ are refused in one line;
     a policy trained on faces25 images is evaluated with faces25 frames."""
     from vantage.data.merge import merge_datasets
-    from vantage.evaluation import CheckpointPolicy, evaluate
+    from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, evaluate
     from vantage.training import train
     from vantage.training.finetune import finetune
 
@@ -153,7 +153,9 @@ def test_datasets_of_two_profiles_are_never_mixed(lift_default, lift_light, tmp_
     light = train("bc", "tiny", [lift_light], tmp_path / "light", overrides={"steps": 1}, progress=False)
     source = CheckpointPolicy(str(light.path))
     assert source.render_profile == "faces25" and CheckpointPolicy(str(pi0.path)).render_profile == "faces50"
-    result = evaluate(source, "Lift", [Viewpoint(30, 15)], rollouts=1, horizon=2, image_size=48, progress=False)
+    result = evaluate(
+        source, [Viewpoint(30, 15)], EvaluationProtocol("Lift", rollouts=1, horizon=2, image_size=48), progress=False
+    )
     assert result.settings["profile"] == "faces25"
 
 

@@ -18,7 +18,7 @@ import pytest
 import torch
 
 from training_stops import Interrupted, crash_after, steps_per_pass
-from vantage.evaluation import CheckpointPolicy, evaluate, success_from_demo_starts
+from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, evaluate, success_from_demo_starts
 from vantage.policies import family_names, get_family
 from vantage.policies.base import Policy
 from vantage.policies.batches import batch_loader, spec_of_dataset
@@ -199,8 +199,12 @@ def test_checkpoint_finetune_evaluate(name, lift_default, lift_view, tmp_path):
     pi0 = train(name, "tiny", [lift_default], tmp_path / "pi0", overrides={"steps": 3}, progress=False)
     tuned = finetune(pi0.path, [lift_default, lift_view], tmp_path / "ft", overrides={"steps": 3}, progress=False)
     assert tuned.meta["base"]["key"] == pi0.key and tuned.meta["steps"] == 3
-    result = evaluate(CheckpointPolicy(str(tuned.path)), "Lift", [DEFAULT_VIEW], rollouts=1, horizon=5,
-                      image_size=spec_of_dataset(lift_default).image_size, progress=False)  # fmt: skip
+    result = evaluate(
+        CheckpointPolicy(str(tuned.path)),
+        [DEFAULT_VIEW],
+        EvaluationProtocol("Lift", rollouts=1, horizon=5, image_size=spec_of_dataset(lift_default).image_size),
+        progress=False,
+    )
     assert result.cameras[0].trials == 1
 
 

@@ -45,9 +45,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
     from vantage.cli.pairs import key_values
     from vantage.errors import VantageError
-    from vantage.evaluation import CheckpointPolicy, ExpertPolicy, PlacementNoise, evaluate
+    from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, ExpertPolicy, PlacementNoise, Videos, evaluate
     from vantage.fileio import write_json
     from vantage.training import acting_config, read_checkpoint
     from vantage.viewpoints import REFERENCE_PATHS, parse_path, resolve_view_set
@@ -62,21 +64,16 @@ def run_evaluate(args: argparse.Namespace) -> int:
         source = CheckpointPolicy(args.policy, args.device, tuple(sorted(acting.items())))
     views = resolve_view_set(args.views, seed=args.seed)
     noise = PlacementNoise(args.noise_deg, args.noise) if args.noise_deg else None
-    common = {
-        "rollouts": args.rollouts,
-        "seed": args.seed,
-        "workers": args.workers,
-        "envs": args.envs,
-        "horizon": args.horizon,
-        "image_size": args.size,
-        "scenes": args.scenes,
-    }
-    static = evaluate(source, args.task, views, noise=noise, video_dir=args.video, label="views", **common)
+    protocol = EvaluationProtocol(args.task, args.rollouts, seed=args.seed, scenes=args.scenes, horizon=args.horizon,
+                                  image_size=args.size)  # fmt: skip
+    common = {"workers": args.workers, "envs": args.envs}
+    videos = Videos(str(args.video)) if args.video else None
+    static = evaluate(source, views, replace(protocol, noise=noise), videos=videos, label="views", **common)
     report = {"views": static.as_dict()}
     print(f"success over {len(views)} views: {_with_interval(static)}")
     paths = ([*REFERENCE_PATHS] if args.dynamic else []) + [parse_path(p) for p in args.path]
     if paths:
-        moving = evaluate(source, args.task, paths, label="paths", **common)
+        moving = evaluate(source, paths, protocol, label="paths", **common)
         report["dynamic"] = moving.as_dict()
         print(f"success under {len(paths)} moving cameras: {_with_interval(moving)}")
     if args.json:

@@ -26,10 +26,12 @@ design (:mod:`vantage.intervals`).
 
 One module per part: :mod:`.scenes` (scene seeds, camera identity, placement noise), :mod:`.sources`
 (what acts), :mod:`.lockstep` (environments in lockstep), :mod:`.results` (counts and intervals),
-:mod:`.success` (:func:`evaluate`, :func:`success_from_demo_starts`).
+:mod:`.protocol` (what an evaluation measures, one object), :mod:`.success` (:func:`evaluate`,
+:func:`success_from_demo_starts`).
 """
 
 from vantage.evaluation.lockstep import ROLLOUTS_PER_SLOT, Rollout, RolloutResult, rollout_chunks, write_video
+from vantage.evaluation.protocol import EvaluationProtocol, Videos
 from vantage.evaluation.results import CameraResult, Evaluation
 from vantage.evaluation.scenes import EVAL_SEED_BASE, Camera, PlacementNoise, camera_identity, scene_seed
 from vantage.evaluation.sources import CheckpointPolicy, ExpertPolicy, PolicySource
@@ -42,11 +44,13 @@ __all__ = [
     "CameraResult",
     "CheckpointPolicy",
     "Evaluation",
+    "EvaluationProtocol",
     "ExpertPolicy",
     "PlacementNoise",
     "PolicySource",
     "Rollout",
     "RolloutResult",
+    "Videos",
     "camera_identity",
     "evaluate",
     "rollout_chunks",

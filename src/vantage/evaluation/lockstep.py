@@ -14,7 +14,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from vantage.errors import VantageError
-from vantage.evaluation.scenes import Camera, PlacementNoise, scene_seed
+from vantage.evaluation.protocol import EvaluationProtocol, Videos
+from vantage.evaluation.scenes import Camera, scene_seed
 from vantage.evaluation.sources import PolicySource
 from vantage.viewpoints import Viewpoint
 
@@ -100,42 +101,48 @@ class _Live:
 class LockstepEvaluator:
     """``envs`` environments and one policy, reused for every rollout a process runs."""
 
-    def __init__(self, source: PolicySource, task: str, cameras: Sequence[Camera], settings: dict[str, Any]) -> None:
+    def __init__(
+        self,
+        source: PolicySource,
+        cameras: Sequence[Camera],
+        protocol: EvaluationProtocol,
+        envs: int,
+        profile: str,
+        videos: Videos | None = None,
+    ) -> None:
         from vantage.sim.env import ViewpointEnv
 
         self.cameras = list(cameras)
-        self.settings = settings
+        self.protocol, self.videos = protocol, videos
         self.envs = [
             ViewpointEnv(
-                task,
-                seed=settings["seed"],
-                image_size=settings["image_size"],
-                profile=settings["profile"],
-                control=settings["control"],
-                culling=settings["control"] == "lean",  # robosuite's: the old path, every geom drawn
+                protocol.task,
+                seed=protocol.seed,
+                image_size=protocol.image_size,
+                profile=profile,
+                control=protocol.control,
+                culling=protocol.control == "lean",  # robosuite's: the old path, every geom drawn
             )
-            for _ in range(settings["envs"])
+            for _ in range(envs)
         ]
         for env in self.envs[1:]:  # one task and seed: one renderer draws them all
             env.share_renderer(self.envs[0])
         self.actors = _SlotActors(source, self.envs)
-        if settings["control"] == "lean" and self.actors.policy is not None:
+        if protocol.control == "lean" and self.actors.policy is not None:
             for env in self.envs:  # robosuite would compute the others at every step for nothing
                 env.keep_observations(self.actors.policy.spec.obs_keys)
-        noise = settings.get("noise")
-        self.noise = PlacementNoise(**noise) if noise else None
 
     def _start(self, slot: int, job: Rollout) -> _Live:
         import torch
 
         camera = self.cameras[job.camera_index]
-        scenes = self.settings["scenes"]
-        seed = scene_seed(self.settings["seed"], job.rollout, camera, scenes)
+        scenes, noise = self.protocol.scenes, self.protocol.noise
+        seed = scene_seed(self.protocol.seed, job.rollout, camera, scenes)
         executed = None
-        if isinstance(camera, Viewpoint) and self.noise is not None:
+        if isinstance(camera, Viewpoint) and noise is not None:
             # shared scenes keep the noise draws they had before designs (by the camera's place in the list)
-            stream = [self.settings["seed"], job.rollout, job.camera_index] if scenes == "shared" else [seed, 1]
-            camera = self.noise.perturb(camera, np.random.default_rng(stream))
+            stream = [self.protocol.seed, job.rollout, job.camera_index] if scenes == "shared" else [seed, 1]
+            camera = noise.perturb(camera, np.random.default_rng(stream))
             executed = camera.as_list()
         torch.manual_seed(seed)  # before the episode starts: a sampling policy's slot takes its stream from here
         env = self.envs[slot]
@@ -143,15 +150,15 @@ class LockstepEvaluator:
         obs = env.reset(seed=seed)
         self.actors.start(slot)
         env.timing.clear()
-        video_dir = self.settings.get("video_dir")
-        frames = [obs[env.image_key]] if video_dir and job.rollout < self.settings["video_rollouts"] else None
+        frames = [obs[env.image_key]] if self.videos and job.rollout < self.videos.rollouts else None
         return _Live(job, obs, executed, frames)
 
     def _finish(self, slot: int, live: _Live, success: bool) -> RolloutResult:
         env, job = self.envs[slot], live.job
         if live.frames is not None:
             name = f"{camera_label(self.cameras[job.camera_index]).replace(',', '_')}_rollout{job.rollout}.mp4"
-            write_video(live.frames, Path(self.settings["video_dir"]) / name)
+            assert self.videos is not None
+            write_video(live.frames, Path(self.videos.folder) / name)
         render = env.timing.get("render", 0.0)
         seconds = {"policy": live.policy_seconds, "render": render, "physics": live.step_seconds - render}
         return RolloutResult(job.camera_index, job.rollout, success, live.steps, live.executed, seconds)
@@ -176,7 +183,7 @@ class LockstepEvaluator:
                 if rollout.frames is not None:
                     rollout.frames.append(rollout.obs[env.image_key])
                 success = env.is_success()
-                if success or rollout.steps >= self.settings["horizon"]:
+                if success or rollout.steps >= self.protocol.steps:
                     results.append(self._finish(slot, rollout, success))
                     del live[slot]
                     if queue:

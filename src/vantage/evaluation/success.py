@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import asdict
 from functools import partial
 from typing import TYPE_CHECKING
 
@@ -14,86 +13,65 @@ import numpy as np
 
 from vantage.errors import SettingError, VantageError
 from vantage.evaluation.lockstep import LockstepEvaluator, Rollout, RolloutResult, camera_label, rollout_chunks
+from vantage.evaluation.protocol import EvaluationProtocol, Videos
 from vantage.evaluation.results import CameraResult, Evaluation
-from vantage.evaluation.scenes import Camera, PlacementNoise
+from vantage.evaluation.scenes import Camera
 from vantage.evaluation.sources import PolicySource
 from vantage.execution import map_ordered
-from vantage.intervals import SceneDesign, check_design
 from vantage.sim.meshes import ROBOSUITE_PROFILE
-from vantage.sim.tasks import get_task
 from vantage.viewpoints import Viewpoint
 
 if TYPE_CHECKING:
-    from vantage.sim.env import Actor, ControlPath
+    from vantage.sim.env import Actor
     from vantage.spool import Spool
 
 
 def evaluate(
     source: PolicySource,
-    task_name: str,
     cameras: Sequence[Camera],
+    protocol: EvaluationProtocol,
     *,
-    rollouts: int,
-    seed: int = 0,
     workers: int = 1,
     envs: int = 1,
-    horizon: int | None = None,
-    image_size: int = 84,
-    noise: PlacementNoise | None = None,
-    video_dir: str | os.PathLike[str] | None = None,
-    video_rollouts: int = 1,
+    videos: Videos | None = None,
     progress: bool = True,
     label: str = "evaluate",
-    control: ControlPath = "lean",
     spool: Spool | None = None,
-    scenes: SceneDesign = "per_view",
 ) -> Evaluation:
-    """Success of ``source`` from each camera (static views or moving paths), ``rollouts`` each; ``envs``
-    environments per worker in lockstep, the policy acting on their batch. ``control="lean"`` steps the
-    environments through the lean control path (:class:`~vantage.sim.env.ViewpointEnv`), computes
-    only the observations the policy reads and skips drawing meshes outside the view; ``"robosuite"``
-    keeps robosuite's own step, its controllers, every observable and every geom drawn (the old path,
-    the baseline of speed checks). Both give identical physics, observations and images.
-    With a ``spool`` (:mod:`vantage.spool`; its key must cover these arguments) each lockstep group of
-    rollouts is kept as it ends, and an evaluation stopped by a kill, started again, runs only the rest:
-    a rollout's result depends on its scene and camera alone. ``scenes``: a scene of its own per
-    (camera, rollout) (``per_view``), or one per rollout index at every camera (``shared``)."""
-    task = get_task(task_name)
-    if rollouts < 1:
-        raise SettingError("rollouts", rollouts, "give at least 1")
+    """Success of ``source`` from each camera (static views or moving paths) under ``protocol``; ``envs``
+    environments per worker in lockstep, the policy acting on their batch, ``workers`` processes.
+    ``protocol.control="lean"`` steps the environments through the lean control path
+    (:class:`~vantage.sim.env.ViewpointEnv`), computes only the observations the policy reads and skips
+    drawing meshes outside the view; ``"robosuite"`` keeps robosuite's own step, its controllers, every
+    observable and every geom drawn (the old path, the baseline of speed checks). Both give identical
+    physics, observations and images. With a ``spool`` (:mod:`vantage.spool`; its key must cover the
+    protocol, the policy, the cameras and ``envs``) each lockstep group of rollouts is kept as it ends,
+    and an evaluation stopped by a kill, started again, runs only the rest: a rollout's result depends on
+    its scene and camera alone."""
     if workers < 1:
         raise SettingError("workers", workers, "give at least 1")
     if envs < 1:
         raise SettingError("envs", envs, "give at least 1 environment per worker")
     if not cameras:
         raise VantageError("no views to evaluate: give a view set, e.g. grid67")
-    try:
-        check_design(scenes)
-    except ValueError as exc:
-        raise VantageError(str(exc)) from None
+    # the policy's training images' profile (its checkpoint says); the scripted expert sees full ones
+    profile = getattr(source, "render_profile", ROBOSUITE_PROFILE)
     settings = {
-        "task": task.name,
+        **protocol.record(),
         "policy": source.describe(),
-        "rollouts": rollouts,
-        "seed": seed,
-        "horizon": horizon or task.horizon,
-        "image_size": image_size,
-        "noise": asdict(noise) if noise else None,
         "envs": envs,
-        # the policy's training images' profile (its checkpoint says); the scripted expert sees full ones
-        "profile": getattr(source, "render_profile", ROBOSUITE_PROFILE),
-        "video_dir": str(video_dir) if video_dir else None,
-        "video_rollouts": video_rollouts,
-        "control": control,
-        "scenes": scenes,
+        "profile": profile,
+        "video_dir": videos.folder if videos else None,
+        "video_rollouts": videos.rollouts if videos else 1,
     }
+    rollouts = protocol.rollouts
     jobs = [Rollout(c, i) for i in range(rollouts) for c in range(len(cameras))]
     if spool is not None:  # its entries are lists of rollout results, kept and read back as plain data
         spool = spool.holding(RolloutResult)
     done = map_ordered(
         LockstepEvaluator.run,
         rollout_chunks(jobs, envs),
-        partial(LockstepEvaluator, source, task.name, list(cameras), settings),
+        partial(LockstepEvaluator, source, list(cameras), protocol, envs, profile, videos),
         workers=workers,
         desc=label,
         unit="rollout",

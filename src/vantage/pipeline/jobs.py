@@ -281,7 +281,7 @@ class EvaluationJob:
 
     def run(self) -> list[dict[str, Any]]:
         """Each camera's record, evaluating only the cameras without a whole one."""
-        from vantage.evaluation import CheckpointPolicy, evaluate
+        from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, evaluate
         from vantage.training import read_checkpoint
 
         cfg, run = self.cfg, RunDir(self.run_dir)
@@ -301,11 +301,21 @@ class EvaluationJob:
             with timed_work(run, self.work_kind, work, cameras=len(todo), policy=Path(self.policy).name), \
                     spooled(spool_at, spool_key) as spool:  # fmt: skip
                 ev = evaluate(
-                    CheckpointPolicy(self.policy, cfg.policy.device), cfg.task, missing,
-                    rollouts=self.rollouts, seed=self.seed, horizon=cfg.evaluation.horizon,
-                    image_size=cfg.image_size, workers=1, envs=cfg.evaluation.envs, progress=False, spool=spool,
-                    scenes=cfg.evaluation.scenes,
-                )  # fmt: skip
+                    CheckpointPolicy(self.policy, cfg.policy.device),
+                    missing,
+                    EvaluationProtocol(
+                        cfg.task,
+                        rollouts=self.rollouts,
+                        seed=self.seed,
+                        scenes=cfg.evaluation.scenes,
+                        horizon=cfg.evaluation.horizon,
+                        image_size=cfg.image_size,
+                    ),
+                    workers=1,
+                    envs=cfg.evaluation.envs,
+                    progress=False,
+                    spool=spool,
+                )
                 for j, i in enumerate(todo):
                     record = ev.cameras[j].as_dict()
                     record["rollouts"] = [r for r in ev.rollouts if r["camera"] == j]
