@@ -22,8 +22,8 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from landscapes import LANDSCAPES, Landscape
-from vantage.optim.strategies import StrategyConfig, make_strategy, preset_config
+from vantage.optim.landscapes import LANDSCAPES, Landscape, best_so_far
+from vantage.optim.strategies import StrategyConfig, preset_config
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -38,20 +38,7 @@ ARMS = {
 
 def run_study(landscape: Landscape, config: StrategyConfig, budget: int, trials: int, seed: int) -> list[float]:
     """True success of the best-observed view after each of ``budget`` evaluations."""
-    strategy = make_strategy(config)
-    rng = np.random.default_rng([seed, 7])
-    curve: list[float] = []
-    best_rate, best_true = -1.0, 0.0
-    while len(curve) < budget:
-        views = strategy.ask(min(config.q, budget - len(curve)))
-        for view in views:
-            p = landscape(view.h, view.v)
-            s = int(rng.binomial(trials, p))
-            strategy.tell(view, s, trials)
-            if s / trials > best_rate:
-                best_rate, best_true = s / trials, p
-            curve.append(best_true)
-    return curve[:budget]
+    return best_so_far(landscape, config, budget, trials, seed)
 
 
 def summarize(curves: np.ndarray) -> dict[str, list[float]]:
