@@ -1,0 +1,39 @@
+# Collection plans at equal demonstrations on Lift with BC (training and strategy seed 0 of 0, 1, 2):
+# D0's 200 demonstrations from the default view plus 200 spread by the plan (4 views × 50), each plan one
+# fine-tune of the shipped π0; every seed meets the same held-out scenes (seed 1, a scene per view and
+# rollout), so the columns are paired within and across seeds. experiments/plans_lift_bc/README.md.
+name: plans_lift_bc_seed0
+task: Lift
+seed: 0                 # every fine-tune
+image_size: 84
+render_profile: faces50
+demos:
+  episodes: 200
+  seed: 0
+  per_view: 50            # each plan view's first 50 demonstrations: 4 × 50 = 200 new ones
+policy:
+  family: bc
+  preset: cpu
+  checkpoint: checkpoints/lift_bc_cpu_faces50
+finetune: {}
+evaluation:
+  views: "-90,-30;-45,-30;0,-30;45,-30;90,-30;-90,-15;-30,-15;0,-15;30,-15;90,-15;-90,0;-45,0;0,0;45,0;90,0;-90,15;-45,15;0,15;45,15;90,15;-90,30;-45,30;0,30;45,30;90,30;0,-45"
+  rollouts: 4             # the cover search's objective (seed 0 scenes)
+  envs: 8
+  final_rollouts: 4       # over Θ: 26 views × 4 on held-out scenes
+  final_default_rollouts: 50   # the default view kept? 50 rollouts resolve a 5-point loss better than 4
+  final_seed: 1
+  dynamic: true
+  seed: 0
+study:
+  seed: 0               # VR's draw and the cover search's design
+  n_init: 4               # vantage_cover: 4 + 1 round of 4 single-view fine-tunes, then the set's
+  rounds: 1
+  q: 4
+  set_size: 4
+  optimizer:
+    candidates: [[-77.14, -30], [-51.43, -30], [-25.71, -30], [0, -30], [25.71, -30], [51.43, -30], [77.14, -30], [-77.14, 0], [-51.43, 0], [-25.71, 0], [0, 0], [25.71, 0], [51.43, 0], [77.14, 0], [-77.14, 30], [-51.43, 30], [-25.71, 30], [0, 30], [25.71, 30], [51.43, 30], [77.14, 30]]
+compare:
+  - {name: vr4, strategy: vr, vr_views: 4}
+  - {name: grid4, strategy: grid_set, vr_views: 4, optimizer: {candidates: [[-77.14, -30], [-51.43, -30], [-25.71, -30], [0, -30], [25.71, -30], [51.43, -30], [77.14, -30], [-77.14, 0], [-51.43, 0], [-25.71, 0], [25.71, 0], [51.43, 0], [77.14, 0], [-77.14, 30], [-51.43, 30], [-25.71, 30], [0, 30], [25.71, 30], [51.43, 30], [77.14, 30]]}}
+  - {name: cover4, strategy: vantage_cover, set_size: 4}
