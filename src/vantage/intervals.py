@@ -190,6 +190,17 @@ def _two_sided_p(mean: float, stderr: float, df: int) -> float:
     return float(2 * t.sf(abs(mean / stderr), df))
 
 
+def over_repeats(values: Sequence[float]) -> Interval:
+    """The mean of independent repeats (training seeds) with Student's t interval on n − 1 degrees of
+    freedom, and the two-sided p-value of "the mean is 0" (for a mean of paired differences). Each value
+    is one repeat's whole measurement, so the interval holds across repeats however each was drawn."""
+    if not values:
+        raise ValueError("no repeats to average")
+    mean, stderr, half = _t_interval([float(v) for v in values])
+    return Interval(mean, stderr, mean - half, mean + half, len(values), "t over seeds",
+                    _two_sided_p(mean, stderr, len(values) - 1))  # fmt: skip
+
+
 def outcomes_of(records: Iterable[Mapping[str, Any]]) -> dict[Any, dict[int, float]]:
     """Per-camera evaluation records (each with its ``rollouts`` list) as camera → {rollout: outcome}.
 

@@ -18,6 +18,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument("--executor", choices=["local", "ray"], help="override execution.executor")
     run.add_argument("--workers", type=int, help="override execution.workers (jobs in parallel)")
     run.add_argument("--ray-address", help="join this Ray cluster (e.g. auto or ray://head:10001)")
+    run.add_argument("--seeds", help="repeat every column with these training and strategy seeds, e.g. 0,1,2 "
+                     "(overrides the config's seeds)")  # fmt: skip
     run.add_argument(
         "--check", action="store_true", help="validate the config and the files it names, print the plan and stop"
     )
@@ -45,10 +47,24 @@ def _with_execution(cfg, args: argparse.Namespace):
     return cfg.model_copy(update={"execution": execution})
 
 
+def _with_seeds(cfg, seeds: str | None):
+    """``cfg`` with ``--seeds 0,1,2`` as its ``seeds`` (validated as the config key is)."""
+    from vantage.errors import VantageError
+    from vantage.pipeline.config import config_from_dict
+
+    if seeds is None:
+        return cfg
+    try:
+        values = [int(s) for s in seeds.split(",") if s.strip()]
+    except ValueError:
+        raise VantageError(f"--seeds {seeds}: give comma-separated non-negative integers, e.g. 0,1,2") from None
+    return config_from_dict({**cfg.model_dump(mode="json"), "seeds": values}, "--seeds")
+
+
 def run_run(args: argparse.Namespace) -> int:
     from vantage.pipeline.config import load_config
 
-    cfg = _with_execution(load_config(args.config), args)
+    cfg = _with_seeds(_with_execution(load_config(args.config), args), args.seeds)
     out = args.out or f"runs/{cfg.name}"
     entries = cfg.entries()
     plan = ", ".join(f"{e.name} ({e.strategy}, {cfg.rounds_of(e)} round(s))" for e in entries)

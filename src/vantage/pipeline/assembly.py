@@ -63,6 +63,8 @@ def assemble_results(
                 final=finals.get(name),
                 snapshots=study.snapshots(),
                 budget=strategy_budget(entry_cfg, run, groups, work, d0_demos),
+                column=entry.column,
+                seed=entry.seed,
             )
         )
     ev = cfg.evaluation
@@ -86,6 +88,7 @@ def assemble_results(
         base=BaseResult(policy=run.relative(base), final=finals.get("base")),
         strategies=strategies,
         tables=res.tables(finals.get("base"), strategies),
+        seeds=res.seed_summary(strategies, cfg.reference_column(), cfg.seeds) if cfg.seeds else None,
         work=work_summary(run),
     )
 

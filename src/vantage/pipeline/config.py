@@ -198,6 +198,10 @@ class StrategyEntry(_Locked):
         description="this column's demos per fine-tune view (default: demos.per_view); K views × 200/K "
         "against one view × 200 compares at equal total demonstrations",
     )
+    seed: int | None = Field(
+        None, ge=0, description="this column's training and strategy seed (set by `seeds`; default: seed, study.seed)"
+    )
+    column: str | None = Field(None, description="the compare entry a seed's column repeats (set by `seeds`)")
 
     @field_validator("preset")
     @classmethod
@@ -217,12 +221,23 @@ class RunConfig(_Locked):
         DEFAULT_RENDER_PROFILE, description="how D0 and every Dθ are drawn (sim/meshes.py); full: robosuite's meshes"
     )
     seed: int = Field(0, ge=0, description="seed of π0 training and of every fine-tune")
+    pi0_seed: int | None = Field(
+        None, ge=0, description="π0's training seed where it differs from the fine-tunes' (set for a seed's column)"
+    )
     demos: DemosSection = DemosSection()
     policy: PolicySection = PolicySection()
     finetune: FinetuneSection = FinetuneSection()
     evaluation: EvaluationSection = EvaluationSection()
     study: SearchSection = SearchSection()
     compare: list[StrategyEntry] | None = Field(None, description="several strategies against the same π0")
+    seeds: list[int] | None = Field(
+        None,
+        description="repeat every column with each of these training and strategy seeds, all on the same "
+        "evaluation scenes (paired); columns are named <name>-s<seed>",
+    )
+    reference: str | None = Field(
+        None, description="the compare entry every other column is compared with across seeds (default: the first)"
+    )
     execution: ExecutionConfig = ExecutionConfig()
 
     @field_validator("task")
@@ -232,8 +247,18 @@ class RunConfig(_Locked):
             raise ValueError(f"unknown task {value!r}: choose one of {', '.join(TASKS)}")
         return value
 
+    @field_validator("seeds")
+    @classmethod
+    def _distinct_seeds(cls, value: list[int] | None) -> list[int] | None:
+        if value is not None and (not value or len(set(value)) != len(value) or min(value) < 0):
+            raise ValueError("give distinct non-negative seeds, e.g. [0, 1, 2]")
+        return value
+
     @model_validator(mode="after")
     def _possible(self) -> RunConfig:
+        if self.reference is not None and self.reference not in [e.name for e in self.columns()]:
+            names = ", ".join(e.name for e in self.columns())
+            raise ValueError(f"reference {self.reference!r} is not a compare entry: choose one of {names}")
         names = [e.name for e in self.entries()]
         if len(set(names)) != len(names):
             raise ValueError("compare: two entries share a name; give each column its own name")
@@ -263,23 +288,48 @@ class RunConfig(_Locked):
         except VantageError as exc:
             raise ValueError(f"finetune: {exc}") from None
 
-    def entries(self) -> list[StrategyEntry]:
-        """The strategies to run: the ``compare`` list, or the single ``study.strategy``."""
+    def columns(self) -> list[StrategyEntry]:
+        """The compared strategies as the config names them: the ``compare`` list, or ``study.strategy``."""
         if self.compare:
             return list(self.compare)
         return [StrategyEntry(name=self.study.strategy, strategy=self.study.strategy, vr_views=self.study.vr_views)]
 
+    def entries(self) -> list[StrategyEntry]:
+        """The strategies to run: each column, or with ``seeds`` each column once per seed (``<name>-s<seed>``)."""
+        if self.seeds is None:
+            return self.columns()
+        return [e.model_copy(update={"name": f"{e.name}-s{s}", "seed": s, "column": e.name})
+                for e in self.columns() for s in self.seeds]  # fmt: skip
+
+    def base_seed(self) -> int:
+        """π0's training seed: ``pi0_seed``, else ``seed``."""
+        return self.seed if self.pi0_seed is None else self.pi0_seed
+
+    def reference_column(self) -> str:
+        """The column every other is compared with across seeds: ``reference``, else the first."""
+        return self.reference or self.columns()[0].name
+
     def for_entry(self, entry: StrategyEntry) -> RunConfig:
-        """The config ``entry``'s jobs run with: this one, with the entry's ``demos_per_view`` if it has one."""
-        if entry.demos_per_view is None:
-            return self
-        return self.model_copy(update={"demos": self.demos.model_copy(update={"per_view": entry.demos_per_view})})
+        """The config ``entry``'s jobs run with: this one, with the entry's ``demos_per_view`` and its seed
+        (every fine-tune's, and the strategy's) where it has them."""
+        cfg = self
+        if entry.demos_per_view is not None:
+            cfg = cfg.model_copy(update={"demos": cfg.demos.model_copy(update={"per_view": entry.demos_per_view})})
+        if entry.seed is not None:  # π0 stays the run's: only the fine-tunes and the strategy take the seed
+            updates: dict[str, Any] = {}
+            if entry.seed != cfg.seed:  # (at the run's own seed, the keys a run without seeds has)
+                updates.update(seed=entry.seed, pi0_seed=cfg.base_seed())
+            if entry.seed != cfg.study.seed:
+                updates["study"] = cfg.study.model_copy(update={"seed": entry.seed})
+            cfg = cfg.model_copy(update=updates)
+        return cfg
 
     def strategy_config(self, entry: StrategyEntry) -> StrategyConfig:
         """The optimizer config of one strategy (what its study store holds)."""
         study = self.study
         overrides: dict[str, Any] = {**study.optimizer, **entry.optimizer}
-        overrides.update(strategy=entry.strategy, q=study.q, n_init=study.n_init, seed=study.seed)
+        seed = study.seed if entry.seed is None else entry.seed
+        overrides.update(strategy=entry.strategy, q=study.q, n_init=study.n_init, seed=seed)
         cls = strategy_class(entry.strategy)
         if self.evaluation.scenes == "shared":  # the GP's noise: the objective holds rollouts-per-view draws
             overrides["gp"] = {**overrides.get("gp", {}), "scenes": "shared"}

@@ -50,7 +50,7 @@ def base_key(cfg: RunConfig) -> str:
         return content_key("checkpoint", str(Path(p.checkpoint).resolve()), demos_key(cfg), cfg.image_size, *profile,
                            *protocols.key_parts("render"))  # fmt: skip
     return content_key(demos_key(cfg), cfg.image_size, *profile, p.family, p.preset, p.overrides, p.epochs, p.steps,
-                       cfg.seed, *protocols.key_parts("render"), *protocols.key_parts("policy"))  # fmt: skip
+                       cfg.base_seed(), *protocols.key_parts("render"), *protocols.key_parts("policy"))  # fmt: skip
 
 
 def finetune_key(cfg: RunConfig, views: list[Viewpoint]) -> str:
@@ -202,7 +202,7 @@ class BaseJob:
             **({"steps": p.steps} if p.steps else {}),
         }
         config = get_family(p.family).config(p.preset, overrides)
-        shorter = shorter_run(run.root / "policies", p.family, p.preset, config, [Path(self.d0)], cfg.seed)
+        shorter = shorter_run(run.root / "policies", p.family, p.preset, config, [Path(self.d0)], cfg.base_seed())
         with timed_work(run, "train", key):
             if shorter is not None:  # the same run stopped earlier (a config asking for more epochs): go on from it
                 train_longer(
@@ -210,7 +210,7 @@ class BaseJob:
                 )
             else:
                 train(
-                    p.family, p.preset, [self.d0], out, seed=cfg.seed, device=p.device, overrides=overrides,
+                    p.family, p.preset, [self.d0], out, seed=cfg.base_seed(), device=p.device, overrides=overrides,
                     progress=False,
                 )  # fmt: skip
         return str(out)

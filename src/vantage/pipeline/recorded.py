@@ -33,6 +33,9 @@ LATER_SETTINGS: dict[tuple[str, ...], Any] = {
     ("evaluation", "final_default_rollouts"): None,
     ("finetune", "precision"): None,
     ("evaluation", "scenes"): "shared",  # every landscape before per-view scenes was recorded on shared ones
+    ("seeds",): None,
+    ("reference",): None,
+    ("pi0_seed",): None,
 }
 LATER_FINETUNE_SETTINGS: dict[tuple[str, ...], Any] = {("precision",): None}
 

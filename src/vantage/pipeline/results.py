@@ -12,7 +12,15 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from vantage.intervals import SceneDesign, outcomes_of, over_views, paired_difference, wilson_interval
+from vantage.intervals import (
+    Interval,
+    SceneDesign,
+    outcomes_of,
+    over_repeats,
+    over_views,
+    paired_difference,
+    wilson_interval,
+)
 from vantage.optim.strategies import known_strategy, table_strategies
 from vantage.pipeline.run_results import (
     Cell,
@@ -20,6 +28,8 @@ from vantage.pipeline.run_results import (
     FinalSummary,
     PairedDifferences,
     ResultTable,
+    SeedColumn,
+    SeedSummary,
     StrategyResult,
     Tables,
     TrialResult,
@@ -54,6 +64,11 @@ def _labelled(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return [{**r, "camera": r.get("camera", i)} for i, r in enumerate(records)]
 
 
+def _as_difference(iv: Interval) -> Difference:
+    return Difference(mean=iv.mean, low=iv.low, high=iv.high, stderr=iv.stderr, clusters=iv.clusters,
+                      method=iv.method, p_value=iv.p_value)  # fmt: skip
+
+
 def difference(
     records: Sequence[dict[str, Any]], reference: Sequence[dict[str, Any]], scenes: SceneDesign
 ) -> Difference | None:
@@ -61,8 +76,7 @@ def difference(
     if not records or not reference or not all(r.get("rollouts") for r in [*records, *reference]):
         return None
     iv = paired_difference(outcomes_of(_labelled(records)), outcomes_of(_labelled(reference)), scenes)
-    return Difference(mean=iv.mean, low=iv.low, high=iv.high, stderr=iv.stderr, clusters=iv.clusters,
-                      method=iv.method, p_value=iv.p_value)  # fmt: skip
+    return _as_difference(iv)
 
 
 FinalRecords = tuple[dict[str, Any], Sequence[dict[str, Any]], Sequence[dict[str, Any]]]  # default, views, paths
@@ -163,3 +177,31 @@ def trial_record(trials: Sequence[Any], policies: dict[int, str]) -> list[TrialR
             )
         )
     return out
+
+
+def _over_theta(strategy: StrategyResult | None) -> float | None:
+    final = strategy.final if strategy is not None else None
+    return final.views.mean if final is not None and final.views is not None else None
+
+
+def seed_summary(strategies: Sequence[StrategyResult], reference: str, seeds: Sequence[int]) -> SeedSummary:
+    """Every entry of a run with ``seeds`` over its seeds: success over Θ per seed, the mean with Student's
+    t interval over seeds, and the difference from ``reference`` per seed (every column of a seed meets
+    the same cameras and scenes, so it is paired) with its t interval and p-value over seeds. A seed
+    whose column (or the reference's) has no final evaluation yet is left out of the intervals."""
+    by_name = {s.name: s for s in strategies}
+    columns = list(dict.fromkeys(s.column for s in strategies if s.column is not None))
+    out = []
+    for column in columns:
+        rates = [_over_theta(by_name.get(f"{column}-s{seed}")) for seed in seeds]
+        refs = [_over_theta(by_name.get(f"{reference}-s{seed}")) for seed in seeds]
+        diffs = [None if r is None or f is None else r - f for r, f in zip(rates, refs, strict=True)]
+        known = [r for r in rates if r is not None]
+        paired = [d for d in diffs if d is not None]
+        out.append(SeedColumn(
+            column=column, seeds=list(seeds), per_seed=rates,
+            over_seeds=_as_difference(over_repeats(known)) if known else None,
+            vs_reference_per_seed=diffs if column != reference else [],
+            vs_reference=_as_difference(over_repeats(paired)) if column != reference and paired else None,
+        ))  # fmt: skip
+    return SeedSummary(reference=reference, seeds=list(seeds), columns=out)

@@ -184,6 +184,9 @@ class StrategyResult(_Record):
     snapshots: list[dict[str, Any]] = []
     #: what its search cost (results written before it was recorded have none)
     budget: StrategyBudget | None = None
+    #: with ``seeds``: the compare entry this column repeats, and its training and strategy seed
+    column: str | None = None
+    seed: int | None = None
 
     def done_trials(self) -> int:
         """How many of the trials are done."""
@@ -240,6 +243,26 @@ class WorkCount(_Record):
     seconds: float = 0.0
 
 
+class SeedColumn(_Record):
+    """One compared entry over seeds: success over Θ per seed, their mean with a t interval over seeds,
+    and its difference from the reference entry (the same scenes in every seed) per seed and over seeds."""
+
+    column: str = "?"
+    seeds: list[int] = []
+    per_seed: list[float | None] = []
+    over_seeds: Difference | None = None
+    vs_reference_per_seed: list[float | None] = []
+    vs_reference: Difference | None = None
+
+
+class SeedSummary(_Record):
+    """A run with ``seeds``: every entry over its seeds, against ``reference``."""
+
+    reference: str = "?"
+    seeds: list[int] = []
+    columns: list[SeedColumn] = []
+
+
 class RunResults(_Record):
     """Everything a run produced, as written to ``results.json``."""
 
@@ -254,6 +277,8 @@ class RunResults(_Record):
     base: BaseResult = BaseResult()
     strategies: list[StrategyResult] = []
     tables: Tables = Tables()
+    #: a run with ``seeds``: each entry over the seeds (None without)
+    seeds: SeedSummary | None = None
     work: dict[str, WorkCount] = {}
     wall_seconds: float | None = None
     sittings: list[dict[str, Any]] = []

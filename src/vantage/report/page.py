@@ -41,6 +41,7 @@ from vantage.report.tables import (
     format_views,
     interval_wording,
     scene_wording,
+    seed_table,
 )
 
 REPORT_DIR = "report"
@@ -193,7 +194,7 @@ def _tables_section(results: RunResults) -> str:
             parts.append(f'<h3>{label}</h3><p class="missing">{_e(table_absence(results, key))}</p>')
             continue
         parts.append(f"<h3>{label}: {_e(table.title)}</h3>{_result_table(table)}")
-    return "\n".join(parts) + _differences_section(results)
+    return "\n".join(parts) + _differences_section(results) + _seeds_section(results)
 
 
 def _difference_cell(diff: Difference | None) -> object:
@@ -231,6 +232,18 @@ def _differences_section(results: RunResults) -> str:
     hint = ('<p class="hint">Paired on the same cameras, rollouts and scenes; [95% interval]; '
             "<b>bold</b>: the interval excludes 0.</p>")  # fmt: skip
     return "\n<h3>Paired differences against π0</h3>\n" + hint + _table(header, rows, cls="differences")
+
+
+def _seeds_section(results: RunResults) -> str:
+    """With ``seeds``: every entry over its seeds, and against the reference entry."""
+    if results.seeds is None or not results.seeds.columns:
+        return ""
+    header, rows = seed_table(results.seeds)
+    hint = (
+        '<p class="hint">Success over Θ per training and strategy seed; the mean with Student\'s t interval over '
+        f"seeds; the difference from {_e(results.seeds.reference)} on the same scenes, over seeds.</p>"
+    )
+    return "\n<h3>Across seeds</h3>\n" + hint + _table(header, rows, cls="seeds")
 
 
 def _final_cells(final: FinalSummary | None) -> list[str]:

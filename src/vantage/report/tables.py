@@ -10,7 +10,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from vantage.pipeline.run_results import Cell, Difference, RunResults, StrategyBudget
+from vantage.pipeline.run_results import Cell, Difference, RunResults, SeedSummary, StrategyBudget
 
 
 def _as_cell(cell: Cell | Mapping[str, Any] | None) -> Cell | None:
@@ -97,3 +97,24 @@ def interval_wording(results: RunResults) -> str:
     if results.evaluation.scenes == "shared":
         return "Student's t over scene means, shared scenes"
     return "Wilson; scenes shared across views (recorded before per-view scenes)"
+
+
+def seed_table(summary: SeedSummary) -> tuple[list[str], list[list[str]]]:
+    """The across-seeds table: success over Θ (%) per seed, the mean over seeds [95% t interval], and the
+    difference from the reference entry (points) [95% t interval over seeds] with its p-value."""
+    header = ["entry", *[f"seed {s}" for s in summary.seeds], "mean over seeds",
+              f"− {summary.reference} (points), p"]  # fmt: skip
+    rows = []
+    for col in summary.columns:
+        per_seed = ["—" if r is None else f"{100 * r:.1f}" for r in col.per_seed]
+        mean = col.over_seeds
+        over = (
+            "—"
+            if mean is None or mean.mean is None
+            else f"{100 * mean.mean:.1f} [{100 * mean.low:.1f}, {100 * mean.high:.1f}]"
+        )
+        diff = col.vs_reference
+        p = f", p = {diff.p_value:.2g}" if diff is not None and diff.p_value is not None else ""
+        versus = "reference" if col.column == summary.reference else format_difference(diff) + p
+        rows.append([col.column, *per_seed, over, versus])
+    return header, rows
