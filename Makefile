@@ -38,7 +38,7 @@ docs: setup
 # two pytest workers, each test file on one of them (module fixtures are made once); `test-all` adds the
 # tests marked long (the policies' memorization checks, minutes each)
 test: lint docs
-	$(BIN)/python -m pytest -n 2 --dist loadfile
+	$(BIN)/python -m pytest -n 2 --dist loadfile --durations=15
 
 # the fast lane: what runs without the simulator (no test using the shared simulator fixtures, none marked
 # slow); about 2 minutes on 2 cores

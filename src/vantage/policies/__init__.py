@@ -18,6 +18,7 @@ import importlib
 import sys
 from importlib.metadata import EntryPoint, entry_points
 
+from vantage.entry_points import first_line, package_of
 from vantage.errors import VantageError
 from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig
 
@@ -78,11 +79,11 @@ def _load_plugins() -> tuple[dict[str, Family], dict[str, str]]:
         try:
             found = _families_of(point)
         except Exception as exc:  # a plugin's own bug: keep it out, keep the built-in families
-            broken[point.name] = f"{_package(point)} failed to load ({type(exc).__name__}: {_first_line(exc)})"
+            broken[point.name] = f"{package_of(point)} failed to load ({type(exc).__name__}: {first_line(exc)})"
             continue
         for family in found:
             if family.name in _MODULES or family.name in families:
-                print(f"vantage: warning: {_package(point)} registers policy family {family.name!r}, which "
+                print(f"vantage: warning: {package_of(point)} registers policy family {family.name!r}, which "
                       "already exists; it is ignored", file=sys.stderr)  # fmt: skip
                 continue
             families[family.name] = family
@@ -96,14 +97,6 @@ def _families_of(point: EntryPoint) -> list[Family]:
         if not isinstance(family, Family) or not issubclass(family.policy_class, Policy):
             raise TypeError(f"{point.value} is {type(family).__name__}, not a vantage.policies.base.Family")
     return found
-
-
-def _package(point: EntryPoint) -> str:
-    return f"package {point.dist.name}" if point.dist is not None else f"module {point.module}"
-
-
-def _first_line(exc: BaseException) -> str:
-    return (str(exc).splitlines() or [""])[0][:160]
 
 
 __all__ = [

@@ -20,6 +20,7 @@ import sys
 from importlib.metadata import EntryPoint, entry_points
 from typing import TYPE_CHECKING, TypeVar
 
+from vantage.entry_points import first_line, package_of
 from vantage.errors import VantageError
 
 if TYPE_CHECKING:
@@ -76,7 +77,7 @@ def _load_plugins() -> dict[str, str]:
             for cls in _strategies_of(point):
                 register_strategy(cls)
         except Exception as exc:  # a plugin's own bug: keep it out, keep the built-in strategies
-            broken[point.name] = f"{_package(point)} failed to load ({type(exc).__name__}: {_first_line(exc)})"
+            broken[point.name] = f"{package_of(point)} failed to load ({type(exc).__name__}: {first_line(exc)})"
     for name, why in broken.items():
         print(f"vantage: warning: strategy plugin {name!r} from {why}; the built-in strategies still work: "
               "fix or uninstall that package", file=sys.stderr)  # fmt: skip
@@ -92,14 +93,6 @@ def _strategies_of(point: EntryPoint) -> list[type[Strategy]]:
         if not (isinstance(cls, type) and issubclass(cls, Strategy)):
             raise TypeError(f"{point.value} is not a vantage.optim.strategies.Strategy subclass")
     return found
-
-
-def _package(point: EntryPoint) -> str:
-    return f"package {point.dist.name}" if point.dist is not None else f"module {point.module}"
-
-
-def _first_line(exc: BaseException) -> str:
-    return (str(exc).splitlines() or [""])[0][:160]
 
 
 def table_strategies(table: str) -> tuple[str, ...]:
