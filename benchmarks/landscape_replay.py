@@ -23,9 +23,10 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import RESULTS, ROOT, reproduce_command, update_section
-from sample_efficiency import ARMS, run_study, summarize
+from sample_efficiency import ARMS, summarize
 from vantage.errors import VantageError
 from vantage.fileio import atomic_path, write_json
+from vantage.optim.landscapes import best_so_far
 from vantage.optim.strategies import StrategyConfig
 from vantage.viewpoints import Viewpoint
 
@@ -96,7 +97,7 @@ def replay(
     for arm in arms:
         curves = np.array(
             [
-                run_study(landscape, arm_config(arm, s, budget, q, views), budget, landscape.trials, s)
+                best_so_far(landscape, arm_config(arm, s, budget, q, views), budget, landscape.trials, s)
                 for s in range(seeds)
             ]
         )

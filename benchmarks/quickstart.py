@@ -79,19 +79,23 @@ def _cell(cell) -> dict | None:
     return None if cell is None else {k: getattr(cell, k) for k in CELL_FIELDS}
 
 
-def columns(results: RunResults) -> list[dict]:
-    """π0 and each column: its views, over Θ / moving camera / default view, and its paired difference
+def _column(name: str, views: list | None, final) -> dict:
+    """One column of the record: its views, over Θ / moving camera / default view, and its paired difference
     from π0 over Θ."""
-    out = [{"name": "base", "views": [[0.0, 0.0]], "final": results.base.final}]
-    out += [{"name": s.name, "views": [list(v) for v in s.best.views] if s.best else None, "final": s.final}
-            for s in results.strategies]  # fmt: skip
-    for column in out:
-        final = column.pop("final")
-        for row in ("views", "dynamic", "default"):
-            column["over_theta" if row == "views" else row] = _cell(getattr(final, row) if final else None)
-        diff = final.vs_base.views if final is not None and final.vs_base is not None else None
-        column["vs_base_over_theta"] = diff.model_dump() if diff is not None else None
-    return out
+    diff = final.vs_base.views if final is not None and final.vs_base is not None else None
+    return {
+        "name": name,
+        "views": views,
+        **{key: _cell(getattr(final, row) if final else None)
+           for key, row in (("over_theta", "views"), ("dynamic", "dynamic"), ("default", "default"))},
+        "vs_base_over_theta": diff.model_dump() if diff is not None else None,
+    }  # fmt: skip
+
+
+def columns(results: RunResults) -> list[dict]:
+    """π0 and each compared column (:func:`_column`)."""
+    picks = [(s.name, [list(v) for v in s.best.views] if s.best else None, s.final) for s in results.strategies]
+    return [_column("base", [[0.0, 0.0]], results.base.final), *(_column(*pick) for pick in picks)]
 
 
 def _percent(cell: dict | None) -> str:

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from vantage.optim.landscapes import LANDSCAPES, Landscape, best_so_far
+from vantage.optim.landscapes import LANDSCAPES, best_so_far
 from vantage.optim.strategies import StrategyConfig, preset_config
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -34,11 +34,6 @@ ARMS = {
     "random": lambda seed, budget, q: StrategyConfig(strategy="random", seed=seed, q=q),
     "grid": lambda seed, budget, q: StrategyConfig(strategy="grid", seed=seed, q=q, budget=budget),
 }
-
-
-def run_study(landscape: Landscape, config: StrategyConfig, budget: int, trials: int, seed: int) -> list[float]:
-    """True success of the best-observed view after each of ``budget`` evaluations."""
-    return best_so_far(landscape, config, budget, trials, seed)
 
 
 def summarize(curves: np.ndarray) -> dict[str, list[float]]:
@@ -106,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
             t0 = time.perf_counter()
             curves = np.array(
                 [
-                    run_study(land, ARMS[arm](s, args.budget, args.q), args.budget, args.trials, s)
+                    best_so_far(land, ARMS[arm](s, args.budget, args.q), args.budget, args.trials, s)
                     for s in range(args.seeds)
                 ]
             )

@@ -156,8 +156,7 @@ def summary() -> str:
         rows.append(f"| ({m['view'][0]:g}, {m['view'][1]:g}) | {counts} |")
     for design in ("shared", "per_view"):
         if len(mounts) >= 3:
-            search = [m["scores"][f"{design}/seed0"]["successes"] for m in mounts]
-            held = [m["scores"][f"{design}/seed1"]["successes"] for m in mounts]
+            search, held = (_counts(mounts, f"{design}/seed{s}") for s in (SEARCH_SEED, HELD_OUT_SEED))
             correlations[design] = spearman(search, held)
     stored["spearman"] = correlations
     if len(correlations) == 2:
