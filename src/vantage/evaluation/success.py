@@ -63,6 +63,7 @@ def evaluate(
         "profile": profile,
         "video_dir": videos.folder if videos else None,
         "video_rollouts": videos.rollouts if videos else 1,
+        "workers": workers,
     }
     rollouts = protocol.rollouts
     jobs = [Rollout(c, i) for i in range(rollouts) for c in range(len(cameras))]
@@ -99,7 +100,7 @@ def evaluate(
         for r in sorted(results, key=lambda r: (r.camera_index, r.rollout))
     ]
     timing = {f"{k}_ms": v for k, v in split.items()}
-    return Evaluation(per_camera, {**settings, "workers": workers}, timing, records)
+    return Evaluation(per_camera, settings, timing, records)
 
 
 def success_from_demo_starts(

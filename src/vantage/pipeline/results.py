@@ -189,12 +189,12 @@ def seed_summary(strategies: Sequence[StrategyResult], reference: str, seeds: Se
     t interval over seeds, and the difference from ``reference`` per seed (every column of a seed meets
     the same cameras and scenes, so it is paired) with its t interval and p-value over seeds. A seed
     whose column (or the reference's) has no final evaluation yet is left out of the intervals."""
-    by_name = {s.name: s for s in strategies}
-    columns = list(dict.fromkeys(s.column for s in strategies if s.column is not None))
+    by_seed = {(s.column, s.seed): s for s in strategies if s.column is not None}
+    columns = list(dict.fromkeys(column for column, _ in by_seed))
     out = []
     for column in columns:
-        rates = [_over_theta(by_name.get(f"{column}-s{seed}")) for seed in seeds]
-        refs = [_over_theta(by_name.get(f"{reference}-s{seed}")) for seed in seeds]
+        rates = [_over_theta(by_seed.get((column, seed))) for seed in seeds]
+        refs = [_over_theta(by_seed.get((reference, seed))) for seed in seeds]
         diffs = [None if r is None or f is None else r - f for r, f in zip(rates, refs, strict=True)]
         known = [r for r in rates if r is not None]
         paired = [d for d in diffs if d is not None]

@@ -7,7 +7,7 @@ from typing import Any
 
 from vantage.pipeline.run_results import ResultTable, RunResults
 from vantage.report.notes import table_absence
-from vantage.report.tables import best_columns, finetune_count, format_cell, seed_table
+from vantage.report.tables import best_columns, finetune_count, format_cell, seed_caption, seed_table
 
 
 def _md(text: object) -> str:
@@ -44,9 +44,12 @@ def tables_markdown(results: RunResults | Mapping[str, Any]) -> str:
         out += [f"Each strategy's selection (the fine-tune its column evaluates): {', '.join(chosen)}.", ""]
     if results.seeds is not None and results.seeds.columns:
         header, rows = seed_table(results.seeds)
-        out += [f"**Across seeds.** Success over Θ (%) per training and strategy seed; the mean with Student's t "
-                f"interval over seeds; the difference from {results.seeds.reference} on the same scenes, over seeds.",
-                "", "| " + " | ".join(map(_md, header)) + " |", "|---|" + "---:|" * (len(header) - 1)]  # fmt: skip
+        out += [
+            f"**Across seeds.** {seed_caption(results.seeds)}",
+            "",
+            "| " + " | ".join(map(_md, header)) + " |",
+            "|---|" + "---:|" * (len(header) - 1),
+        ]
         out += ["| " + " | ".join(map(_md, row)) + " |" for row in rows] + [""]
     budgets = [(s.name, s.budget) for s in results.strategies if s.budget is not None]
     if budgets:

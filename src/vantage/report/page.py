@@ -41,6 +41,7 @@ from vantage.report.tables import (
     format_views,
     interval_wording,
     scene_wording,
+    seed_caption,
     seed_table,
 )
 
@@ -239,10 +240,7 @@ def _seeds_section(results: RunResults) -> str:
     if results.seeds is None or not results.seeds.columns:
         return ""
     header, rows = seed_table(results.seeds)
-    hint = (
-        '<p class="hint">Success over Θ per training and strategy seed; the mean with Student\'s t interval over '
-        f"seeds; the difference from {_e(results.seeds.reference)} on the same scenes, over seeds.</p>"
-    )
+    hint = f'<p class="hint">{_e(seed_caption(results.seeds))}</p>'
     return "\n<h3>Across seeds</h3>\n" + hint + _table(header, rows, cls="seeds")
 
 

@@ -99,6 +99,12 @@ def interval_wording(results: RunResults) -> str:
     return "Wilson; scenes shared across views (recorded before per-view scenes)"
 
 
+def seed_caption(summary: SeedSummary) -> str:
+    """What the across-seeds table shows, in one sentence."""
+    return (f"Success over Θ (%) per training and strategy seed; the mean with Student's t interval over seeds; "
+            f"the difference from {summary.reference} on the same scenes, over seeds.")  # fmt: skip
+
+
 def seed_table(summary: SeedSummary) -> tuple[list[str], list[list[str]]]:
     """The across-seeds table: success over Θ (%) per seed, the mean over seeds [95% t interval], and the
     difference from the reference entry (points) [95% t interval over seeds] with its p-value."""
