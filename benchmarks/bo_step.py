@@ -20,8 +20,8 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from vantage.landscapes.synthetic import LANDSCAPES
 from vantage.optim.acquisition import REFERENCE_SETTINGS, AcquisitionConfig, make_qucb, optimize_qucb
-from vantage.optim.landscapes import LANDSCAPES
 from vantage.optim.models import GPConfig, fit_gp
 from vantage.optim.strategies import StrategyConfig
 

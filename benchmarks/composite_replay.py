@@ -32,9 +32,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import RESULTS, ROOT, machine, reproduce_command, update_section
 from per_view_landscapes import PerViewLandscape, RecordedPerViewLandscape, synthetic_landscapes
 from vantage.fileio import atomic_path, write_json
+from vantage.landscapes.replay import ask_and_tell
 from vantage.optim.observations import ViewResult
 from vantage.optim.selection import choose
 from vantage.optim.strategies import StrategyConfig, make_strategy, preset_config
+from vantage.viewpoints import Viewpoint
 
 Landscape = PerViewLandscape | RecordedPerViewLandscape
 
@@ -77,10 +79,14 @@ def replay_selection(landscape: Landscape, config: StrategyConfig, budget: int, 
     rules = [config.selection] + ([r for r in OTHER_RULES if r != config.selection] if strategy.surrogate else [])
     rng = np.random.default_rng([seed, 11])
     scores: dict[str, list[float]] = {rule: [] for rule in rules}
-    while len(strategy.observations) < budget:
-        for view in strategy.ask(min(config.q, budget - len(strategy.observations))):
-            per_view = tuple(ViewResult(phi, s, n) for phi, s, n in landscape.draw(view, rng))
-            strategy.tell(view, sum(r.successes for r in per_view), sum(r.trials for r in per_view), per_view)
+
+    def answer(view: Viewpoint) -> tuple[int, int, tuple[ViewResult, ...]]:
+        per_view = tuple(ViewResult(phi, s, n) for phi, s, n in landscape.draw(view, rng))
+        return sum(r.successes for r in per_view), sum(r.trials for r in per_view), per_view
+
+    for _, batch_done in ask_and_tell(strategy, answer, budget, config.q):
+        if not batch_done:
+            continue
         fitted = strategy.fit_model(seed=seed) if strategy.surrogate else None  # one fit for every model rule
         for rule in rules:
             pick = choose(strategy.observations, rule, config.gp, config.model, seed=seed, fitted=fitted)

@@ -1,7 +1,7 @@
 """K views for one fine-tune on Lift at CPU scale: set strategies against VR-K and grid-K (Table 2 rows).
 
 Runs (or resumes) ``vantage run configs/lift_cpu_sets.yaml`` in the Lift table's run folder
-(``runs/lift_cpu_table1``), where the table run and ``lift_landscape.py`` have fine-tuned π0 on every
+(``runs/lift_cpu_table1``), where the table run and ``vantage landscape record`` have fine-tuned π0 on every
 candidate mount already: the set strategies' single-view searches are found by key, and what is new is
 each set's fine-tune and the final evaluations on held-out scenes. Writes Table 2 with each strategy's
 budget (fine-tunes, views and demonstrations recorded, CPU minutes) into BENCHMARKS.md and the results

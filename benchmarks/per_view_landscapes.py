@@ -27,7 +27,7 @@ from vantage.viewpoints import Viewpoint
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The Lift CPU run's 26 objective views (a 5 × 5 grid over Θ at v = −30 … 30 plus (0, −45)).
-LIFT_OBJECTIVE = ROOT / "benchmarks" / "landscapes" / "lift_bc_cpu.json"
+LIFT_OBJECTIVE = ROOT / "landscapes" / "lift_bc_cpu.json"
 
 
 def _dist2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -137,7 +137,7 @@ class RecordedPerViewLandscape:
         if not records or any("per_view" not in r for r in records):
             raise VantageError(
                 f"{name}: a per-view replay needs a landscape of format 2 (per-view counts in every record): "
-                "record it again with benchmarks/lift_landscape.py"
+                "record it again with `vantage landscape record`"
             )
         self.name, self.rollouts = name, rollouts
         self.objective = [Viewpoint(*item["view"]) for item in records[0]["per_view"]]

@@ -22,26 +22,10 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from vantage.optim.landscapes import LANDSCAPES, best_so_far
-from vantage.optim.strategies import StrategyConfig, preset_config
+from vantage.landscapes.replay import ARMS, best_so_far, summarize
+from vantage.landscapes.synthetic import LANDSCAPES
 
 ROOT = Path(__file__).resolve().parent.parent
-
-#: The strategies compared: name → config factory (seed, budget, q) → StrategyConfig.
-ARMS = {
-    "vantage": lambda seed, budget, q: preset_config("vantage", seed=seed, q=q),
-    "vantage-paper": lambda seed, budget, q: preset_config("paper", seed=seed, q=q),
-    "random": lambda seed, budget, q: StrategyConfig(strategy="random", seed=seed, q=q),
-    "grid": lambda seed, budget, q: StrategyConfig(strategy="grid", seed=seed, q=q, budget=budget),
-}
-
-
-def summarize(curves: np.ndarray) -> dict[str, list[float]]:
-    return {
-        "median": np.median(curves, axis=0).round(4).tolist(),
-        "q25": np.quantile(curves, 0.25, axis=0).round(4).tolist(),
-        "q75": np.quantile(curves, 0.75, axis=0).round(4).tolist(),
-    }
 
 
 def plot(results: dict, path: Path) -> None:

@@ -1,6 +1,6 @@
 """Does the search's score predict the held-out score? Shared against per-view scenes, mount by mount.
 
-For 8 of the 21 mounts of the recorded Lift landscape (`benchmarks/landscapes/lift_bc_cpu_v2.json`, the
+For 8 of the 21 mounts of the recorded Lift landscape (`landscapes/lift_bc_cpu_v2.json`, the
 ranks 0, 3, 6, 9, 11, 14, 17 and 20 of its recorded counts, so the mounts span its range), π0 is
 fine-tuned on D0 ∪ Dθ with `configs/lift_cpu_table1.yaml`'s settings (the job a search runs) and
 evaluated over the objective's 26 views × 4 rollouts on the search's scenes (seed 0) and on held-out
@@ -33,7 +33,7 @@ from vantage.viewpoints import Viewpoint
 
 RESULT = RESULTS / "search_prediction.json"
 CONFIG = ROOT / "configs" / "lift_cpu_table1.yaml"
-LANDSCAPE = ROOT / "benchmarks" / "landscapes" / "lift_bc_cpu_v2.json"
+LANDSCAPE = ROOT / "landscapes" / "lift_bc_cpu_v2.json"
 RANKS = (0, 3, 6, 9, 11, 14, 17, 20)
 SEARCH_SEED, HELD_OUT_SEED = 0, 1
 

@@ -1,12 +1,12 @@
 """The final choice of a study, best observed against the GP's posterior mean, replayed on a landscape.
 
-Each replayed study (as ``landscape_replay.py``: fresh Binomial(trials, p) draws at the recorded rate of
+Each replayed study (as ``vantage landscape replay``: fresh Binomial(trials, p) draws at the recorded rate of
 the view asked for) is scored after k fine-tunes by the *recorded* (true) success of the view each
 selection rule would deploy: ``best_observed`` (the paper's) and ``posterior_mean`` (the observed view
 whose GP posterior mean is highest, the strategy's own GP settings). Both rules see the same
 observations on the same seeds, so their difference is the rule alone.
 
-    .venv/bin/python benchmarks/selection_rules.py [--landscape benchmarks/landscapes/lift_bc_cpu.json]
+    .venv/bin/python benchmarks/selection_rules.py [--landscape landscapes/lift_bc_cpu.json]
 """
 
 from __future__ import annotations
@@ -20,8 +20,9 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import RESULTS, ROOT, reproduce_command, update_section
-from landscape_replay import SPACES, RecordedLandscape, arm_config
 from vantage.fileio import write_json
+from vantage.landscapes.recorded import RecordedLandscape
+from vantage.landscapes.replay import SPACES, arm_config, ask_and_tell, binomial_answer
 from vantage.optim.selection import choose
 from vantage.optim.strategies import StrategyConfig, make_strategy
 
@@ -33,18 +34,13 @@ def replay_rules(
 ) -> dict[str, list[float]]:
     """Per rule, the true success of its choice after each of ``budget`` evaluations of one replayed study."""
     strategy = make_strategy(config)
-    rng = np.random.default_rng([seed, 7])
-    views: list = []
+    answer = binomial_answer(landscape, landscape.trials, np.random.default_rng([seed, 7]))
     curves: dict[str, list[float]] = {rule: [] for rule in RULES}
-    while len(views) < budget:
-        for view in strategy.ask(min(config.q, budget - len(views))):
-            s = int(rng.binomial(landscape.trials, landscape(view.h, view.v)))
-            strategy.tell(view, s, landscape.trials)
-            views.append(view)
-            for rule in RULES:
-                pick = choose(strategy.observations, rule, config.gp, seed=seed)
-                chosen = strategy.observations[pick.index].view
-                curves[rule].append(landscape(chosen.h, chosen.v))
+    for _ in ask_and_tell(strategy, answer, budget, config.q):
+        for rule in RULES:
+            pick = choose(strategy.observations, rule, config.gp, seed=seed)
+            chosen = strategy.observations[pick.index].view
+            curves[rule].append(landscape(chosen.h, chosen.v))
     return curves
 
 
@@ -82,7 +78,7 @@ def table(runs: list[dict], checkpoints: list[int], seeds: int) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--landscape", default="benchmarks/landscapes/lift_bc_cpu.json")
+    parser.add_argument("--landscape", default="landscapes/lift_bc_cpu.json")
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--budget", type=int, default=12)
     parser.add_argument("--q", type=int, default=4)
@@ -102,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
         "selection_rules",
         f"""## Final selection: best observed against the GP's posterior mean
 
-`{reproduce_command("selection_rules.py", parser, args)}`: the replay of `landscape_replay.py`
+`{reproduce_command("selection_rules.py", parser, args)}`: the replay of `vantage landscape replay`
 ({len(landscape.views)} recorded views, {landscape.trials} trials each, q = {args.q}, {args.seeds} seeds); after
 k fine-tunes each rule picks one observed view and is scored by that view's *recorded* success (median
 over seeds). Both rules see the same observations; in brackets, on how many seeds the posterior-mean

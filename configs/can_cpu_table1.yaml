@@ -40,10 +40,10 @@ evaluation:
   # at every view (the protocol before per-view scenes); the default, per_view, re-measures them
   scenes: shared
 study:
-  # the 21 mounts' single-view fine-tunes, recorded with this config by benchmarks/lift_landscape.py (the
+  # the 21 mounts' single-view fine-tunes, recorded with this config by `vantage landscape record` (the
   # same settings, so the same fingerprint): the searches read their counts instead of fine-tuning again,
   # and only a strategy's final choice (and VR-8's fine-tune on eight views) is made before the held-out evaluation
-  recorded: benchmarks/landscapes/can_act_cpu.json
+  recorded: landscapes/can_act_cpu.json
   n_init: 4
   rounds: 2
   q: 4

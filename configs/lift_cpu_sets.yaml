@@ -43,7 +43,7 @@ evaluation:
 study:
   # the 21 mounts' single-view fine-tunes, recorded with configs/lift_cpu_table1.yaml (the same settings,
   # so the same fingerprint): the searches read their counts instead of fine-tuning again (README)
-  recorded: benchmarks/landscapes/lift_bc_cpu_v2.json
+  recorded: landscapes/lift_bc_cpu_v2.json
   n_init: 4
   rounds: 2
   q: 4

@@ -2,7 +2,7 @@
 # BC at CPU scale (BENCHMARKS.md, "Lift at CPU scale"), 200 scripted demos. Every strategy gets the same budget (4 initial
 # views + 2 rounds of 4), the same π0, demonstrations and evaluation seeds. To keep the cost within a
 # few CPU hours, the search runs over a finite set of 21 camera mounts (a cell-centred 7 × 3 grid of Θ);
-# benchmarks/lift_landscape.py records all 21 in the same run folder, reusing what this run did.
+# `vantage landscape record` records all 21 in the same run folder, reusing what this run did.
 name: lift_cpu_table1
 task: Lift
 seed: 0

@@ -79,7 +79,7 @@ def test_recorded_landscape_of_format_2(tmp_path):
         RecordedPerViewLandscape.load(v1, rollouts=4)
 
 
-LANDSCAPES = ROOT / "benchmarks" / "landscapes"
+LANDSCAPES = ROOT / "landscapes"
 #: every recorded landscape of format 2 in the repository (a task's, once its landscape is whole)
 RECORDED_V2 = sorted(
     path

@@ -27,6 +27,12 @@ pytestmark = pytest.mark.slow
 KILLS = 10
 
 
+def run_state(out: Path) -> str | None:
+    """The state ``run.json`` records (``None`` before the run has written it)."""
+    state = out / "run.json"
+    return json.loads(state.read_text())["state"] if state.exists() else None
+
+
 @pytest.fixture
 def uninterrupted(tiny_run) -> RunResults:
     """The results of the shared tiny run, never interrupted."""
@@ -52,6 +58,8 @@ def test_sigkill_at_ten_random_moments_resumes_to_the_same_results(uninterrupted
             break
         os.killpg(proc.pid, signal.SIGKILL)  # the run and its worker processes
         proc.wait()
+        if run_state(out) == "finished":  # the kill landed after the run had recorded its end
+            break
         killed += 1
         work = done_work(out)
         assert not work or max(work.values()) == 1, "a sitting redid work an earlier one had finished"

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from vantage.optim.landscapes import LANDSCAPES
-from vantage.optim.landscapes import best_so_far as replay_best_so_far
+from vantage.landscapes.replay import best_so_far as replay_best_so_far
+from vantage.landscapes.synthetic import LANDSCAPES
 from vantage.optim.strategies import StrategyConfig, preset_config
 
 TRIALS = 50

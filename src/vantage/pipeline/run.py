@@ -117,7 +117,7 @@ def _start(run: RunDir, cfg: RunConfig, resume: bool, recompute_stale: bool) -> 
     if not run.state.exists() and run.root.exists() and any(run.root.iterdir()):
         if not run.holds_only_artifacts():
             raise VantageError(f"{run.root} is not empty and holds no run: choose an empty or new --out folder")
-        if not resume:  # jobs of this config run outside a run (benchmarks/lift_landscape.py): keyed, so reusable
+        if not resume:  # jobs of this config run outside a run (`vantage landscape record`): keyed, so reusable
             raise VantageError(
                 f"{run.root} holds jobs' artifacts but no run: pass --resume to reuse them, or choose another --out"
             )

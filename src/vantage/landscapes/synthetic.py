@@ -1,10 +1,9 @@
-"""Synthetic success landscapes f(h, v) ∈ [0, 1] over Θ with known optima, and the replay of a strategy on one.
+"""Synthetic success landscapes f(h, v) ∈ [0, 1] over Θ with known optima.
 
 Each maps a view in degrees to the true success rate of "the policy fine-tuned on that view"; an
 evaluation draws Binomial(trials, f) successes. They are deterministic functions (no state), shipped
 with their optimum (found on a 0.5° grid) as BoTorch ships its test functions, so the optimizer's
-tests and the replay benchmarks share one definition. :func:`best_so_far` is the one ask/tell loop
-that runs a strategy on a landscape with binomial noise.
+tests and the replays share one definition (:mod:`vantage.landscapes.replay` runs a strategy on one).
 """
 
 from __future__ import annotations
@@ -14,8 +13,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-
-from vantage.optim.strategies import StrategyConfig, make_strategy
 
 
 def _bump(h: float, v: float, h0: float, v0: float, sh: float, sv: float) -> float:
@@ -65,22 +62,3 @@ def _max_on_grid(f: Callable[[float, float], float], n: int = 361) -> float:
 LANDSCAPES: dict[str, Landscape] = {
     f.__name__: Landscape(f.__name__, f, _max_on_grid(f)) for f in (narrow_peak, broad_regions, ridge, smooth)
 }
-
-
-def best_so_far(landscape: Callable[[float, float], float], config: StrategyConfig, budget: int, trials: int,
-                seed: int) -> list[float]:  # fmt: skip
-    """True success of the best-observed view after each of ``budget`` evaluations, each a
-    Binomial(``trials``, f(view)) draw seeded by ``seed`` (ties keep the earlier view)."""
-    strategy = make_strategy(config)
-    rng = np.random.default_rng([seed, 7])
-    curve: list[float] = []
-    best_rate, best_true = -1.0, 0.0
-    while len(curve) < budget:
-        for view in strategy.ask(min(config.q, budget - len(curve))):
-            p = landscape(view.h, view.v)
-            s = int(rng.binomial(trials, p))
-            strategy.tell(view, s, trials)
-            if s / trials > best_rate:
-                best_rate, best_true = s / trials, p
-            curve.append(best_true)
-    return curve[:budget]
