@@ -32,6 +32,14 @@ nav:
       - Optimizer: optimizer.md
       - Real robots: real-robots.md
   - Results: results.md
+  - Benchmarks:
+      - How they are measured: benchmarks/index.md
+      - Rendering and data: benchmarks/rendering-and-data.md
+      - Optimizer: benchmarks/optimizer.md
+      - Policies: benchmarks/policies.md
+      - Fine-tuning: benchmarks/fine-tuning.md
+      - Evaluation: benchmarks/evaluation.md
+      - Tasks: benchmarks/tasks.md
   - The project: project.md
 validation:
   omitted_files: warn

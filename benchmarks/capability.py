@@ -5,7 +5,7 @@ For each family in ``--families``: train π0 on the capability dataset (the one 
 seeded rollouts at (0, 0) and 2 rollouts at each view of the 26-view subset of grid67 the Lift
 comparison uses (its Base column). π0s are found again by key and every evaluation is its own file,
 so a stopped run resumes; families run one after another, and each finished family is merged into
-``benchmarks/results/capability.json`` and its BENCHMARKS.md table at once.
+``benchmarks/results/capability.json`` and its table in docs/benchmarks/policies.md at once.
 
     .venv/bin/python benchmarks/capability.py --families diffusion,act [--rollouts 50]
 

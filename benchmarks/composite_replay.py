@@ -244,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--recorded", default="", help="landscape files of format 2 to replay too (comma-separated)")
     parser.add_argument("--arms", default=",".join(ARMS))
     parser.add_argument("--png", default="docs/composite_replay.png")
-    parser.add_argument("--no-record", action="store_true", help="print only; leave BENCHMARKS.md and results alone")
+    parser.add_argument("--no-record", action="store_true", help="print only; leave docs/benchmarks and results alone")
     parser.add_argument(
         "--only", action="store_true", help="replay and keep these landscapes' results, but write no table"
     )

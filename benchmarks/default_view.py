@@ -71,7 +71,7 @@ def main() -> None:
     parser.add_argument("--config", default="configs/lift_cpu_sets.yaml")
     parser.add_argument("--out", default="runs/lift_cpu_table1", help="the finished run's folder")
     parser.add_argument("--rollouts", type=int, default=50)
-    parser.add_argument("--name", default="lift_sets", help="names the results file and BENCHMARKS section")
+    parser.add_argument("--name", default="lift_sets", help="names the results file and benchmark-page section")
     args = parser.parse_args()
     if args.rollouts < 1:
         raise SystemExit(f"--rollouts {args.rollouts}: give at least 1")

@@ -177,7 +177,7 @@ def main() -> None:
     parser.add_argument("--rollouts", type=int, default=4, help="per view")
     parser.add_argument("--horizon", type=int, help="steps per rollout (default: the task's)")
     parser.add_argument("--repeats", type=int, default=2)
-    parser.add_argument("--section", default="engine", help="BENCHMARKS.md section (and results file) to write")
+    parser.add_argument("--section", default="engine", help="docs/benchmarks section (and results file) to write")
     args = parser.parse_args()
     arms = [parse_arm(text) for text in args.arms.split(",")]
     source = CheckpointPolicy(str(ROOT / args.policy))

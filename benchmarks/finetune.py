@@ -15,7 +15,7 @@ Two parts, one command each (both resume: fine-tunes are found by key, every eva
   "θ ≥ 80% of π0 at (0, 0)" assumes θ can be learnt as well as (0, 0) can; this measures whether it can.
   Views run one after another, farthest first, each merged into the results as it finishes.
 
-Results go to ``benchmarks/results/finetune[_probe|_ceiling].json`` and BENCHMARKS.md; evaluation
+Results go to ``benchmarks/results/finetune[_probe|_ceiling].json`` and docs/benchmarks/fine-tuning.md; evaluation
 scenes are seed 0 (never a demonstration's scene), the same for every arm.
 
     .venv/bin/python benchmarks/finetune.py --probe [--rollouts 30]

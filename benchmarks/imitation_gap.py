@@ -12,7 +12,7 @@ For a π0 and the default-view dataset it was trained on, over its first ``--dem
 A π0 that predicts its own data well open loop and still misses the object closed loop fails by
 compounding error (its small mistakes lead it to states its data never shows), which more epochs do
 not cure and corrective data (``--action-noise``, DART) or more demonstrations may. Results merge into
-``benchmarks/results/imitation_gap.json`` (one row per π0) and the BENCHMARKS.md table.
+``benchmarks/results/imitation_gap.json`` (one row per π0) and its table in docs/benchmarks/policies.md.
 
     .venv/bin/python benchmarks/imitation_gap.py --task NutAssemblySquare \\
         --policy runs/task_pi0/square_act-30_epochs --data data/square200/view_0_0.hdf5 [--demos 8]

@@ -4,7 +4,7 @@ Runs (or resumes) ``vantage run configs/lift_cpu_sets.yaml`` in the Lift table's
 (``runs/lift_cpu_table1``), where the table run and ``vantage landscape record`` have fine-tuned π0 on every
 candidate mount already: the set strategies' single-view searches are found by key, and what is new is
 each set's fine-tune and the final evaluations on held-out scenes. Writes Table 2 with each strategy's
-budget (fine-tunes, views and demonstrations recorded, CPU minutes) into BENCHMARKS.md and the results
+budget (fine-tunes, views and demonstrations recorded, CPU minutes) into docs/benchmarks/tasks.md and the results
 into benchmarks/results/lift_sets.json.
 
     .venv/bin/python benchmarks/lift_sets.py [--config configs/lift_cpu_sets.yaml] [--out runs/lift_cpu_table1]
@@ -110,7 +110,7 @@ the Lift table's π0, demonstrations, {len(cfg.study.optimizer.get("candidates")
 objective ({len(ev.views)} views × {ev.rollouts} rollouts, scene seed {ev.seed}); every view's data is
 {per_view} demonstrations (equal views, equal demonstrations per view){per_column}. π0 and each strategy's final
 K-view fine-tune re-evaluated on {held_out(ev)}: "over Θ" = {len(ev.final_views)} views ×
-{ev.final_rollouts} rollouts. Run {results.created} → {results.finished}; {wall_note(results)}.
+{ev.final_rollouts} rollouts. {wall_note(results)}.
 Work logged in the run folder, which the table run and the landscape share, summed over processes:
 {", ".join(f"{k} {v:.0f} min" for k, v in minutes.items())}; each strategy's own cost is its budget row
 below (a fine-tune two strategies share is counted in full for both).{still}

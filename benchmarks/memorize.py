@@ -5,7 +5,7 @@ for each of ``--steps`` on the first ``--demos`` scripted Lift demonstrations (c
 rendered at (0, 0) and ``--size`` px, then run from each demonstration's own initial state
 (``success_from_demo_starts``). ``--samplers`` evaluates the same Diffusion Policy weights with
 each reverse-diffusion sampler. Results merge into ``benchmarks/results/memorize.json`` (one row
-per setting) and its BENCHMARKS.md table; checkpoints are found again by key under runs/memorize.
+per setting) and its table in docs/benchmarks/policies.md; checkpoints are found again by key under runs/memorize.
 
     .venv/bin/python benchmarks/memorize.py --families act,diffusion --steps 1000
     .venv/bin/python benchmarks/memorize.py --families diffusion --preset cpu --demos 10 --size 84 \\

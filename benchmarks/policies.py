@@ -12,7 +12,7 @@ Artifacts are content-addressed, so a rerun reuses the demos, renders and π0 it
     .venv/bin/python benchmarks/policies.py --device cuda     # the paper presets' speed on a GPU
 
 With ``--device cuda`` only the speed part runs, for every family's ``paper`` preset (its own results
-file and BENCHMARKS.md section); without a visible GPU it says so in one line and exits.
+file and section of docs/benchmarks/policies.md); without a visible GPU it says so in one line and exits.
 """
 
 from __future__ import annotations

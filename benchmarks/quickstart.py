@@ -106,7 +106,7 @@ def _percent(cell: dict | None) -> str:
 
 
 def quickstart_section(record: dict) -> str:
-    """BENCHMARKS.md's section from the measured record."""
+    """The section of docs/benchmarks/tasks.md from the measured record."""
     wall_min = record["wall_s"] / 60
     what = "fresh clone, `make demo` (set-up included)" if record["fresh_clone"] else "`vantage run` in place"
     ok_wall = "meets" if wall_min <= WALL_TARGET_MIN else "misses"

@@ -4,7 +4,7 @@ For each π0 given, success over the Lift table's 26-view subset × 4 rollouts u
 0–7, once with shared scenes (rollout i starts from the same scene at every view, the protocol before
 per-view scenes) and once with per-view scenes, at equal rollouts. Each (policy, design, seed) is one
 unit, merged into the results file as it ends (so a killed run, started again, does only the rest,
-also from a fresh clone with the committed file). ``--summary`` writes the table into BENCHMARKS.md:
+also from a fresh clone with the committed file). ``--summary`` writes the table into docs/benchmarks/evaluation.md:
 the spread of the eight means against the standard error and 95% interval each design reports.
 
     MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python benchmarks/scene_design.py \\
@@ -175,7 +175,7 @@ def main() -> None:
     parser.add_argument("--policy", action="append", default=[], help="name=checkpoint folder; repeatable")
     parser.add_argument("--shard", default="0/1", help="i/k: this process runs every k-th unit from the i-th")
     parser.add_argument("--envs", type=int, default=8, help="environments in lockstep")
-    parser.add_argument("--summary", action="store_true", help="write the table into BENCHMARKS.md")
+    parser.add_argument("--summary", action="store_true", help="write the table into docs/benchmarks/evaluation.md")
     args = parser.parse_args()
     if args.summary:
         update_section("scene_design", summary())

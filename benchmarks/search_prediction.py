@@ -197,7 +197,7 @@ def main() -> None:
     parser.add_argument("--out", default="runs/search_prediction", help="the run folder")
     parser.add_argument("--shard", default="0/1", help="i/k: this process measures every k-th mount from the i-th")
     parser.add_argument("--mounts", type=int, help="measure at most this many mounts in this process, then stop")
-    parser.add_argument("--summary", action="store_true", help="write the table into BENCHMARKS.md")
+    parser.add_argument("--summary", action="store_true", help="write the table into docs/benchmarks/evaluation.md")
     args = parser.parse_args()
     if args.summary:
         update_section("search_prediction", summary())

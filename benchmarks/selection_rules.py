@@ -83,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--budget", type=int, default=12)
     parser.add_argument("--q", type=int, default=4)
     parser.add_argument("--arms", default="vantage,random,grid")
-    parser.add_argument("--no-record", action="store_true", help="print only; leave BENCHMARKS.md and results alone")
+    parser.add_argument("--no-record", action="store_true", help="print only; leave docs/benchmarks and results alone")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     landscape = RecordedLandscape.load(ROOT / args.landscape)

@@ -2,7 +2,7 @@
 
 Runs (or resumes: the study stores and content-addressed artifacts make it safe to stop and rerun)
 ``vantage run CONFIG`` in ``runs/<config name>``, then writes the tables next to the paper's numbers
-for the same task into BENCHMARKS.md (section ``<task>_table1``), the results into
+for the same task into docs/benchmarks/tasks.md (section ``<task>_table1``), the results into
 ``benchmarks/results/<task>_table1.json`` and the report's figures into ``docs/<task>_cpu/``.
 ``--summary`` runs nothing: it sets the three tasks' measured rows side by side with the paper's, from
 the results files that exist (section ``tasks_table1``).
@@ -89,7 +89,7 @@ def wall_note(results: RunResults) -> str:
     sittings = results.sittings
     done = [s["wall_seconds"] for s in sittings if s.get("wall_seconds") is not None]
     killed = len(sittings) - len(done)
-    text = f"wall time {sum(done) / 60:.0f} min over {len(done)} recorded sitting(s)"
+    text = f"Wall time {sum(done) / 60:.0f} min over {len(done)} recorded sitting(s)"
     return text + (f", plus {killed} interrupted one(s) of unknown length" if killed else "")
 
 
@@ -187,7 +187,7 @@ Objective (what the search maximizes): {len(ev.views)} views of grid67 (listed i
 "dynamic" = the six moving-camera paths × {ev.final_rollouts}, "default view" = (0, 0) × {default_rollouts}.
 Cells: success % (mean over cameras) [95% Wilson interval]; the default-view cell is {default_rollouts}
 rollouts{", so its interval is wide" if default_rollouts < 10 else ""}.
-Run {results.created} → {results.finished}; {wall_note(results)}. Work done in this run folder,
+{wall_note(results)}. Work done in this run folder,
 summed over worker processes: {work}.{reused_note(cfg, minutes)}{recorded_note(cfg)}
 
 {tables_markdown(results)}

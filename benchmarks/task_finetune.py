@@ -16,7 +16,7 @@ whether that holds on the task a table is about to be recorded for, before its c
 
 Every step is found again on a rerun (the render by file, each fine-tune by key, each evaluation by
 file), so a stopped command, started again, goes on where it stopped; each arm is merged into
-``benchmarks/results/task_finetune.json`` and its BENCHMARKS.md table as soon as it is measured.
+``benchmarks/results/task_finetune.json`` and its table in docs/benchmarks/fine-tuning.md as soon as it is measured.
 
     .venv/bin/python benchmarks/task_finetune.py --pi0 checkpoints/can400_act_cpu_16epochs [--view -51.43,0]
         [--per-view 200] [--epochs 1,3] [--base-fraction 0.25] [--rollouts 30]

@@ -22,7 +22,7 @@ on NutAssemblySquare. For one task and family:
 Every step is found again on a rerun (the demos and the render by file, π0 by key, the evaluations
 by file) and training goes on from its last saved pass, so a stopped command, started again, goes
 on where it stopped. Each result is merged into ``benchmarks/results/task_pi0.json`` and its
-BENCHMARKS.md table as soon as it is measured.
+table in docs/benchmarks/policies.md as soon as it is measured.
 
     .venv/bin/python benchmarks/task_pi0.py --task PickPlaceCan --family act [--episodes 200] [--rollouts 50]
 """

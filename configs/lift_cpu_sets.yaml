@@ -1,4 +1,4 @@
-# K views for one fine-tune on Lift at CPU scale (BENCHMARKS.md, "Choosing K views"): the same π0,
+# K views for one fine-tune on Lift at CPU scale (docs/benchmarks/tasks.md, "K views for one fine-tune"): the same π0,
 # demonstrations, candidate mounts, objective and seeds as configs/lift_cpu_table1.yaml, and the same
 # run folder (--out runs/lift_cpu_table1), so every single-view fine-tune the table run made is found
 # by key, and those the recorded landscape holds are read from it (study.recorded). Compared at equal

@@ -1,5 +1,5 @@
 # The paper's Table 1 (base, grid, standard, vantage) and Table 2 (VR with 1 and 8 views) for Lift with
-# BC at CPU scale (BENCHMARKS.md, "Lift at CPU scale"), 200 scripted demos. Every strategy gets the same budget (4 initial
+# BC at CPU scale (docs/benchmarks/tasks.md, "Lift at CPU scale"), 200 scripted demos. Every strategy gets the same budget (4 initial
 # views + 2 rounds of 4), the same π0, demonstrations and evaluation seeds. To keep the cost within a
 # few CPU hours, the search runs over a finite set of 21 camera mounts (a cell-centred 7 × 3 grid of Θ);
 # `vantage landscape record` records all 21 in the same run folder, reusing what this run did.

@@ -1,7 +1,7 @@
 # The paper's Table 1 (base, grid, standard, vantage) and Table 2 (VR with 1 and 8 views) for NutAssemblySquare
 # at CPU scale, 200 scripted demos, with the same budget and protocol as configs/lift_cpu_table1.yaml
 # (4 initial views + 2 rounds of 4 over the same 21 camera mounts, the same 26 objective views).
-# The paper uses BC-Transformer here; on this machine ACT is the family that learnt Lift best (BENCHMARKS.md,
+# The paper uses BC-Transformer here; on this machine ACT is the family that learnt Lift best (docs/benchmarks/policies.md,
 # "Policies: every family on Lift"), and benchmarks/task_pi0.py measures whether its π0 meets this
 # task's gate before this run is worth its cost.
 name: square_cpu_table1
@@ -13,7 +13,7 @@ demos:
   episodes: 200
   seed: 0
   # recorded with DART noise on the expert's translation (192 of 200 kept): the data π0 was trained on,
-  # whose recoveries lifted it from 1/50 to 5/50 at 15 epochs (BENCHMARKS.md)
+  # whose recoveries lifted it from 1/50 to 5/50 at 15 epochs (docs/benchmarks/policies.md)
   action_noise: 0.2
 policy:
   family: act
@@ -23,7 +23,7 @@ policy:
   # it again here with the preset's 15 epochs
   checkpoint: checkpoints/square200_dart0.2_act_cpu_25epochs
 # every fine-tune: the ACT cpu preset's fine-tune settings with 1 epoch of D0 ∪ Dθ, as PickPlaceCan's
-# config (there 1, 2 and 3 epochs measured alike at a far mount; BENCHMARKS.md), at a third of the cost
+# config (there 1, 2 and 3 epochs measured alike at a far mount; docs/benchmarks/fine-tuning.md), at a third of the cost
 finetune: {epochs: 1}
 evaluation:
   # a documented 26-view subset of grid67: h ∈ {±90, ±45, 0} on the v = -30, 0, 15, 30 rows,

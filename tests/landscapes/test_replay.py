@@ -101,3 +101,20 @@ def test_reach_counts_and_misses() -> None:
     reach = evaluations_to_reach(curves, 0.9)
     assert reach == [3, None]
     assert median_reach(reach, 3) == "> 3" and median_reach([1, 2, 3], 3) == "2"
+
+
+def test_allocations_replayed_on_a_landscape_pair_with_fixed_and_spend_what_they_say() -> None:
+    from vantage.landscapes.allocation import per_view_rates, replay_allocations
+
+    rates, rollouts = per_view_rates(ROOT / "landscapes" / "lift_bc_cpu_v2.json")
+    assert rates.shape == (21, 26) and rollouts == 4
+    out = replay_allocations(rates, rollouts, ["halving", "fixed-half"], replays=20, columns=5)
+    assert out == replay_allocations(rates, rollouts, ["halving", "fixed-half"], replays=20, columns=5)
+    fixed, halving, half = (out["arms"][a] for a in ("fixed", "halving", "fixed-half"))
+    assert fixed["rollouts"] == 5 * 4 * 26 and half["rollouts"] == 5 * 2 * 26
+    assert halving["rollouts"] == 26 * (5 + 3 + 2)  # 5 columns, then 3, then 2
+    assert fixed["found_best_minus_fixed"] is None and fixed["agrees_with_fixed"] == 1.0
+    diff = halving["found_best_minus_fixed"]
+    assert diff["mean"] == pytest.approx(halving["found_best"] - fixed["found_best"]) and diff["clusters"] == 20
+    with pytest.raises(SettingError, match="columns = 30: give 2 to 21"):
+        replay_allocations(rates, rollouts, ["halving"], replays=20, columns=30)

@@ -4,7 +4,7 @@ import torch
 
 @pytest.fixture(autouse=True, scope="session")
 def _one_torch_thread():
-    """Small GP problems run fastest on one thread, and the CI machine is shared (BENCHMARKS.md, "Optimizer")."""
+    """Small GP problems run fastest on one thread, and the CI machine is shared (docs/benchmarks/optimizer.md)."""
     previous = torch.get_num_threads()
     torch.set_num_threads(1)
     yield

@@ -1,5 +1,5 @@
-"""``vantage landscape record | show | replay``: a task's success at every candidate mount, measured once
-and replayed offline (strategies compared without a fine-tune)."""
+"""``vantage landscape record | show | replay | allocate``: a task's success at every candidate mount, measured
+once and replayed offline (strategies, and final-evaluation rollout allocations, compared without a fine-tune)."""
 
 from __future__ import annotations
 
@@ -34,6 +34,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     replay.add_argument("--json", help="write the curves here (JSON)")
     replay.add_argument("--png", help="draw the curves here (PNG)")
     replay.set_defaults(func=run_replay)
+
+    allocate = commands.add_parser(
+        "allocate", help="final-evaluation rollouts: successive halving against today's fixed design, replayed"
+    )
+    allocate.add_argument("landscapes", nargs="+", help="version-2 landscape files (counts per objective view)")
+    allocate.add_argument("--arms", default="fixed-half,halving,halving-2x,race", help="allocations besides fixed "
+                          "(default: %(default)s)")  # fmt: skip
+    allocate.add_argument("--replays", type=int, default=400, help="replays per landscape (default: %(default)s)")
+    allocate.add_argument("--seed", type=int, default=0, help="seed of the replays' draws (default: %(default)s)")
+    allocate.add_argument("--columns", help="columns per replay, comma-separated, each drawn at random from the "
+                          "mounts (default: all of them)")  # fmt: skip
+    allocate.add_argument("--json", help="write the results here (JSON)")
+    allocate.set_defaults(func=run_allocate)
 
 
 def run_record(args: argparse.Namespace) -> int:
@@ -98,3 +111,37 @@ def run_replay(args: argparse.Namespace) -> int:
 
         replay_curves(runs, args.png, f"replay on {Path(args.landscape).name}, median of {seeds} seeds")
     return 0
+
+
+def run_allocate(args: argparse.Namespace) -> int:
+    from vantage.fileio import write_json
+    from vantage.landscapes.allocation import allocation_table, per_view_rates, replay_allocations
+
+    arms = [a for a in args.arms.split(",") if a]
+    results = {}
+    for path in args.landscapes:
+        rates, rollouts = per_view_rates(path)
+        for columns in _columns(args.columns, rates.shape[0]):
+            result = replay_allocations(rates, rollouts, arms, args.replays, args.seed, columns)
+            results[f"{Path(path).stem} ({columns} columns)"] = result
+    print(allocation_table(results))
+    if args.json:
+        write_json(args.json, {"command": _allocate_command(args), "landscapes": results})
+    return 0
+
+
+def _columns(text: str | None, mounts: int) -> list[int]:
+    from vantage.errors import SettingError
+
+    if text is None:
+        return [mounts]
+    try:
+        return [int(c) for c in text.split(",") if c.strip()]
+    except ValueError:
+        raise SettingError("columns", text, "give comma-separated integers, e.g. 5,21") from None
+
+
+def _allocate_command(args: argparse.Namespace) -> str:
+    columns = ["--columns", args.columns] if args.columns else []
+    return " ".join(["vantage landscape allocate", *args.landscapes, "--arms", args.arms, *columns,
+                     "--replays", str(args.replays), "--seed", str(args.seed)])  # fmt: skip

@@ -124,7 +124,7 @@ class FinetuneSettings(BaseModel):
     The learning rate follows a linear warm-up from 0 over ``warmup_steps``, then stays at
     ``learning_rate`` (``constant``) or decays to 0 by the last step (``cosine``, Loshchilov & Hutter,
     2017). A fresh Adam's first steps move every weight by about the full rate (its moment estimates
-    are one gradient old); the warm-up keeps those steps small. BENCHMARKS.md's probe measured
+    are one gradient old); the warm-up keeps those steps small. The probe of docs/benchmarks/fine-tuning.md measured
     warm-up + cosine against the old constant rate, not the warm-up on its own.
     """
 

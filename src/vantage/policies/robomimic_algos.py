@@ -174,7 +174,7 @@ class RobomimicPolicy(Policy):
             device=self.device,
         )
         # convolution weights in NHWC order: the same network, 6–9% faster training steps on a CPU
-        # (BENCHMARKS.md, "Policies: a training step's memory format"); the optimizer keeps its parameters
+        # (docs/benchmarks/policies.md, "a training step's memory format"); the optimizer keeps its parameters
         self.algo.nets.to(memory_format=torch.channels_last)
         self._epoch = 0
         self.reset()
@@ -376,14 +376,14 @@ FAMILIES: dict[str, Family] = {
         "bc",
         BCPolicy,
         {
-            # measured on 200 scripted Lift demos at (0, 0) (BENCHMARKS.md): lr 1e-3 with 76 px crops reaches
+            # measured on 200 Lift demos at (0, 0) (docs/benchmarks/policies.md): lr 1e-3 with 76 px crops reaches
             # 29/50 in 10 epochs and 47/50 in 30; lr 1e-4 for 30 epochs on 50 demos reached 0/20
             "cpu": {**_CPU_ENCODER, "batch_size": 32, "epochs": 30, "learning_rate": 1e-3, "crop": 76},
             "paper": {**_PAPER_ENCODER, "batch_size": 16, "epochs": 600, "actor_layers": (1024, 1024)},
             "tiny": _TINY,
         },
         finetune_presets={
-            # measured on 200 Lift demos (BENCHMARKS.md, "Fine-tuning"): 500 steps at a constant 1e-3 kept
+            # measured on 200 Lift demos (docs/benchmarks/fine-tuning.md): 500 steps at a constant 1e-3 kept
             # 20/30 at (0, 0) after D0 ∪ Dθ (π0: 29/30); warm-up + cosine over 3 epochs kept 28/30 and
             # learnt θ as well (26/30); carrying π0's Adam moments did not help (20/30 at θ)
             "cpu": {"learning_rate": 1e-3, "warmup_steps": 100, "schedule": "cosine", "epochs": 3},

@@ -1,4 +1,4 @@
-"""The results' tables as Markdown (for a terminal, a README or BENCHMARKS.md)."""
+"""The results' tables as Markdown (for a terminal, a README or the benchmark pages, docs/benchmarks/)."""
 
 from __future__ import annotations
 

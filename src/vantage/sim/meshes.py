@@ -32,7 +32,7 @@ RenderProfileName = Literal["full", "faces50", "faces25", "faces10"]
 #: ``full``: robosuite's meshes as they are)
 RENDER_PROFILES: dict[str, float] = {"full": 0.0, "faces50": 0.5, "faces25": 0.75, "faces10": 0.9}
 #: the profile new images are drawn with: the fastest whose images stay within 3 grey levels (mean absolute
-#: difference) of robosuite's own, measured by ``benchmarks/render_profiles.py`` (BENCHMARKS.md)
+#: difference) of robosuite's own, measured by ``benchmarks/render_profiles.py`` (docs/benchmarks/rendering-and-data.md)
 DEFAULT_RENDER_PROFILE: RenderProfileName = "faces50"
 #: the profile of images Vantage did not draw or drew before profiles existed: robosuite's meshes
 ROBOSUITE_PROFILE: RenderProfileName = "full"

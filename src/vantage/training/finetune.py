@@ -7,7 +7,7 @@ warm-up, schedule, length, D0's share of each batch, whether Adam's moments carr
 
 The forgetting check: before and after training, the policy's loss (eval mode, fixed batches) on
 D0's held-out demos (``mask/valid``; its training demos when it has none). Measured on Lift with BC
-(BENCHMARKS.md, "Fine-tuning"), the two fine-tunes that lost success at (0, 0) by 3 and 9 of 30
+(docs/benchmarks/fine-tuning.md, the probe), the two fine-tunes that lost success at (0, 0) by 3 and 9 of 30
 rollouts ended 12% and 7% above π0's held-out loss, the ones that kept it 10% or more below; the
 loss on D0's training demos fell for all of them (the fine-tune trains on them too), so it cannot
 tell them apart. The check does not see every loss: a fine-tune at (−51.4, 0) fell to 24/30 at

@@ -35,7 +35,7 @@ CAMERA_PREFIX = "observation.images."
 VIDEO_CODEC = "libx264"  # H.264, yuv420p: what every player and LeRobot's decoders read
 
 
-DEFAULT_CRF = 10  # H.264 quality (0 best, 51 worst); BENCHMARKS.md measures the loss
+DEFAULT_CRF = 10  # H.264 quality (0 best, 51 worst); docs/benchmarks/rendering-and-data.md measures the loss
 
 
 ImageFormat = Literal["video", "png"]
