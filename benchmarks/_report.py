@@ -1,4 +1,5 @@
-"""Shared by the benchmark scripts: machine facts, and writing results and a named section of the benchmark
+"""Shared by the timing scripts here and the experiments (``experiments/<name>/``, which put this folder on their
+``sys.path``): machine facts, a success count as text, and writing results and a named section of the benchmark
 pages (``docs/benchmarks/*.md``, one page per topic)."""
 
 from __future__ import annotations
@@ -6,6 +7,7 @@ from __future__ import annotations
 import argparse
 import fcntl
 import json
+import math
 import os
 import platform
 import re
@@ -15,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from vantage.fileio import atomic_path, write_json
+from vantage.intervals import wilson_interval
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -70,6 +73,13 @@ def machine() -> dict[str, object]:
     }
 
 
+def script_path(script: str) -> str:
+    """Where ``script`` (a file name) lives, from the repository root: ``experiments/<its stem>/<script>`` for an
+    experiment, else ``benchmarks/<script>`` (a timing script)."""
+    moved = Path("experiments") / Path(script).stem / script
+    return moved.as_posix() if (ROOT / moved).is_file() else f"benchmarks/{script}"
+
+
 def reproduce_command(script: str, parser: argparse.ArgumentParser, args: argparse.Namespace) -> str:
     """The command line that reproduces a run: the script and every option not at its default."""
     options = []
@@ -77,7 +87,24 @@ def reproduce_command(script: str, parser: argparse.ArgumentParser, args: argpar
         if value != parser.get_default(key):
             flag = f"--{key.replace('_', '-')}"
             options.append(flag if value is True else f"{flag} {value}")
-    return " ".join([f".venv/bin/python benchmarks/{script}", *options])
+    return " ".join([f".venv/bin/python {script_path(script)}", *options])
+
+
+def two_proportion_z(a: dict[str, int], b: dict[str, int]) -> float:
+    """z of the pooled two-proportion test of a's rate against b's (negative: a is lower)."""
+    p1, p2 = a["successes"] / a["trials"], b["successes"] / b["trials"]
+    pooled = (a["successes"] + b["successes"]) / (a["trials"] + b["trials"])
+    se = math.sqrt(pooled * (1 - pooled) * (1 / a["trials"] + 1 / b["trials"]))
+    return 0.0 if se == 0 else (p1 - p2) / se
+
+
+def fmt(count: dict[str, int] | None) -> str:
+    """A success count as ``s/n = r% [low, high]`` (95% Wilson interval), or a dash where there is none."""
+    if not count:
+        return "–"
+    rate = count["successes"] / count["trials"]
+    low, high = wilson_interval(rate, count["trials"])
+    return f"{count['successes']}/{count['trials']} = {100 * rate:.0f}% [{100 * low:.0f}, {100 * high:.0f}]"
 
 
 def merge_result(path: Path, group: str, name: str, record: dict[str, Any]) -> dict[str, Any]:

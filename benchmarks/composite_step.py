@@ -2,7 +2,7 @@
 
 The target: the composite model's fit and acquisition for q = 4 with 40 trials × 67 views in
 at most 5 s on one core. The per-view counts come from the ``medium`` synthetic landscape of
-``per_view_landscapes.py`` at the paper's 67 objective views (``grid67``), 4 rollouts per view. The
+``experiments/_shared/per_view_landscapes.py`` at the paper's 67 objective views (``grid67``), 4 rollouts per view. The
 scalar model's step on the same 40 fine-tunes (their summed counts) runs side by side as the baseline.
 
     .venv/bin/python benchmarks/composite_step.py [--repeats 5]
@@ -20,8 +20,10 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _report import RESULTS, machine, reproduce_command, update_section
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments" / "_shared"))  # per_view_landscapes.py
 from per_view_landscapes import MODELS, PerViewLandscape
+
+from _report import RESULTS, machine, reproduce_command, update_section
 from vantage.fileio import write_json
 from vantage.optim.acquisition import optimize_qucb
 from vantage.optim.composite import composite_domain

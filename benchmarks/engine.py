@@ -28,9 +28,8 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from _report import ROOT, machine, publish
+from _report import ROOT, fmt, machine, publish, two_proportion_z
 from evaluation import THROUGHPUT_VIEWS
-from finetune import fmt, two_proportion_z
 from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, evaluate
 from vantage.sim.meshes import RENDER_PROFILES
 from vantage.training import load_policy

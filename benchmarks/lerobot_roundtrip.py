@@ -114,7 +114,7 @@ def main() -> None:
     args = parser.parse_args()
     source = ROOT / args.dataset
     if not source.is_file():
-        raise SystemExit(f"{source}: missing: make it with benchmarks/policies.py (or give --dataset)")
+        raise SystemExit(f"{source}: missing: make it with python experiments/run.py policies (or give --dataset)")
     with tempfile.TemporaryDirectory(prefix="lerobot-bench-", dir=ROOT / "runs") as tmp:
         work = Path(tmp)
         dataset = _subset(source, args.demos, work / "subset.hdf5")

@@ -5,7 +5,8 @@ on the same batches in fp32 and in bf16 (``vantage.training.step_precision``, th
 fine-tune step runs in), the arms alternating over ``--repeats`` passes (the best pass is shown), and
 reports the loss after the last step of each. bf16 pays off where the CPU multiplies bfloat16 natively
 (AMX or AVX-512 BF16; ``lscpu`` lists ``amx_bf16`` / ``avx512_bf16``); elsewhere it is emulated and slower.
-Whether bf16 learns as well is measured by training π0 with it (``capability.py --set precision=bf16``).
+Whether bf16 learns as well is measured by training π0 with it (the ``capability`` experiment's ``bc_bf16``
+variant: ``python experiments/run.py capability --variant bc_bf16``).
 
     .venv/bin/python benchmarks/precision.py [--families bc,act,diffusion] [--steps 10] [--repeats 2]
 """

@@ -2,7 +2,7 @@
 # at CPU scale, 400 scripted demos, with the same budget and protocol as configs/lift_cpu_table1.yaml
 # (4 initial views + 2 rounds of 4 over the same 21 camera mounts, the same 26 objective views).
 # The paper uses Diffusion Policy here; on this machine ACT is the family that learnt Lift best (docs/benchmarks/policies.md,
-# "Policies: every family on Lift"), and benchmarks/task_pi0.py measures whether its π0 meets this
+# "Policies: every family on Lift"), and experiments/task_pi0/task_pi0.py measures whether its π0 meets this
 # task's gate before this run is worth its cost.
 name: can_cpu_table1
 task: PickPlaceCan
@@ -16,11 +16,11 @@ demos:
 policy:
   family: act
   preset: cpu
-  # π0 as benchmarks/task_pi0.py trained it on these 400 demos (checkpoints/README.md: how, and what it
+  # π0 as experiments/task_pi0/task_pi0.py trained it on these 400 demos (checkpoints/README.md: how, and what it
   # scores); delete the line to train it again here (about 4.5 hours on one core)
   checkpoint: checkpoints/can400_act_cpu_16epochs
 # every fine-tune: the ACT cpu preset's fine-tune settings with 1 epoch of D0 ∪ Dθ (3,461 steps): on this
-# π0, benchmarks/task_finetune.py measured 1, 2 and 3 epochs alike at a far mount (docs/benchmarks/fine-tuning.md)
+# π0, experiments/task_finetune/task_finetune.py measured 1, 2 and 3 epochs alike at a far mount (docs/benchmarks/fine-tuning.md)
 finetune: {epochs: 1}
 evaluation:
   # a documented 26-view subset of grid67: h ∈ {±90, ±45, 0} on the v = -30, 0, 15, 30 rows,

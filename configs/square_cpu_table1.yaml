@@ -2,7 +2,7 @@
 # at CPU scale, 200 scripted demos, with the same budget and protocol as configs/lift_cpu_table1.yaml
 # (4 initial views + 2 rounds of 4 over the same 21 camera mounts, the same 26 objective views).
 # The paper uses BC-Transformer here; on this machine ACT is the family that learnt Lift best (docs/benchmarks/policies.md,
-# "Policies: every family on Lift"), and benchmarks/task_pi0.py measures whether its π0 meets this
+# "Policies: every family on Lift"), and experiments/task_pi0/task_pi0.py measures whether its π0 meets this
 # task's gate before this run is worth its cost.
 name: square_cpu_table1
 task: NutAssemblySquare
@@ -18,7 +18,7 @@ demos:
 policy:
   family: act
   preset: cpu
-  # π0 as benchmarks/task_pi0.py trained it on these demos, 25 epochs (checkpoints/README.md: how, and
+  # π0 as experiments/task_pi0/task_pi0.py trained it on these demos, 25 epochs (checkpoints/README.md: how, and
   # what it scores: 11/50 at the default view, below this task's 50% gate); delete the line to train
   # it again here with the preset's 15 epochs
   checkpoint: checkpoints/square200_dart0.2_act_cpu_25epochs

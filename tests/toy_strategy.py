@@ -21,7 +21,6 @@ class DiagonalStrategy(Strategy):
     name = "diagonal"
     tables = ("table1",)
     table_order = 3
-    colour = "tab:orange"
 
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         return [diagonal_view(k) for k in range(self.n_suggested, self.n_suggested + q)]

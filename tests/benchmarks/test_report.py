@@ -3,6 +3,7 @@ sections of the benchmark pages (replaced on the page that holds them, new ones 
 
 from __future__ import annotations
 
+import argparse
 import json
 import re
 import sys
@@ -13,7 +14,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from _report import PAGE_OF_SECTION, merge_result, page_of_section, update_section  # noqa: E402
+from _report import PAGE_OF_SECTION, merge_result, page_of_section, reproduce_command, update_section  # noqa: E402
 
 
 def test_a_merge_keeps_other_runs_results_and_replaces_its_own(tmp_path: Path) -> None:
@@ -110,3 +111,13 @@ def test_a_section_on_two_pages_is_refused(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="more than one page"):
         update_section("engine", "## Engine\n\nnew", pages=pages)
     assert {p.name: p.read_text() for p in pages.iterdir()} == before
+
+
+def test_a_reproduce_command_names_the_script_where_it_lives() -> None:
+    """An experiment's script is run from its folder of experiments/, a timing script from benchmarks/."""
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--probe", action="store_true")
+    parser.add_argument("--rollouts", type=int, default=30)
+    command = reproduce_command("finetune.py", parser, parser.parse_args(["--probe"]))
+    assert command == ".venv/bin/python experiments/finetune/finetune.py --probe"
+    assert reproduce_command("render.py", parser, parser.parse_args([])) == ".venv/bin/python benchmarks/render.py"

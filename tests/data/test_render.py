@@ -109,9 +109,9 @@ def test_states_that_do_not_fit_the_model_are_refused(lift_raw, tmp_path):
 
 
 @pytest.fixture(scope="module")
-def lift_light(lift_raw):
+def lift_light(lift_raw, tmp_path_factory):
     """The demos at (30, 15), 48 px, drawn with the faces25 render profile."""
-    out = lift_raw.parent / "view_30_15_faces25.hdf5"
+    out = tmp_path_factory.mktemp("faces25") / "view_30_15_faces25.hdf5"
     return render_dataset(lift_raw, Viewpoint(30, 15), out, size=48, profile="faces25", progress=False).path
 
 
@@ -132,7 +132,8 @@ def test_a_profile_is_recorded_and_its_images_are_the_live_cameras(lift_raw, lif
         live = env.reset(seed=seed)[env.image_key].astype(int)
     assert_as_live(live, light[0])
     with pytest.raises(VantageError, match="unknown render profile"):
-        render_dataset(lift_raw, Viewpoint(30, 15), lift_raw.parent / "x.hdf5", size=48, profile="half", progress=False)
+        render_dataset(lift_raw, Viewpoint(30, 15), lift_light.with_name("x.hdf5"), size=48, profile="half",
+                       progress=False)  # fmt: skip
 
 
 def test_datasets_of_two_profiles_are_never_mixed(lift_default, lift_light, tmp_path):

@@ -4,6 +4,7 @@ resumable across sittings through its partial file."""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -73,7 +74,8 @@ def test_a_config_without_mounts_is_refused_before_any_work(tmp_path) -> None:
 
 @pytest.mark.slow
 def test_a_landscape_recorded_in_a_run_folder_reuses_its_jobs_and_resumes_from_its_partial(tiny_run, tmp_path):
-    out, _ = tiny_run
+    out = tmp_path / "run"
+    shutil.copytree(tiny_run[0], out)  # other tests read the shared run folder: this one adds to a copy
     cfg = tiny_with_mounts()
     first = record_landscape(cfg, out, tmp_path / "tiny.json", "tiny", {"config": "tiny.yaml"}, progress=False)
     assert read_landscape(tmp_path / "tiny.json") == first and first["config"] == "tiny.yaml"

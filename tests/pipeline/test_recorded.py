@@ -155,7 +155,7 @@ def test_a_budget_counts_the_work_of_the_fine_tunes_made_here_only(tmp_path) -> 
 @pytest.mark.slow
 def test_a_measurement_after_the_run_is_logged_apart_from_the_runs_evaluations(tiny_run, tmp_path) -> None:
     """A later measurement with the run's keyed evaluation (``work_kind="measure"``, as
-    ``benchmarks/default_view.py`` runs it) is logged as ``measure``, which no budget counts, and is
+    ``experiments/default_view`` runs it) is logged as ``measure``, which no budget counts, and is
     found again by key."""
     import shutil
 

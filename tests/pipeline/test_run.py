@@ -60,8 +60,9 @@ def test_local_run_writes_results_and_report(local_run) -> None:
     assert kinds["finetune"] == 3 and kinds["train"] == 1 and kinds["demos"] == 1
 
 
-def test_rerun_without_resume_is_refused_and_resume_redoes_nothing(local_run) -> None:
+def test_rerun_without_resume_is_refused_and_resume_redoes_nothing(local_run, tmp_path: Path) -> None:
     out, results = local_run
+    out = Path(shutil.copytree(out, tmp_path / "run"))  # the shared folder stays as the run left it
     with pytest.raises(VantageError, match="--resume"):
         run_pipeline(config_from_dict(TINY), out, progress=False)
     before = RunDir(out).work()

@@ -181,10 +181,10 @@ def test_per_view_rates_pool_repeated_views() -> None:
 
 
 def test_strategy_colours_are_distinct() -> None:
-    strategies = [StrategyResult(strategy=s) for s in ("vantage", "vantage", "random", "default")]
+    strategies = [StrategyResult(strategy=s) for s in ("vantage", "vantage", "random", "default", "toy_sweep")]
     colours = figures.strategy_colours(strategies)
     assert colours[0] == "tab:red" and colours[2] == "tab:blue"
-    assert len(set(colours)) == 4
+    assert len(set(colours)) == 5 and colours[4] in figures.common.SPARE_COLOURS  # a plugin's: a spare one
 
 
 def _share_of_colour(path: Path, rgb: tuple[int, int, int], tol: int = 30) -> float:

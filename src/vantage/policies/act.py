@@ -354,7 +354,7 @@ PRESETS: dict[str, dict[str, Any]] = {
 }
 
 #: the shape BC's fine-tune probe chose (warm-up + cosine over 3 epochs), at π0's own rate;
-#: benchmarks/finetune.py --family act measures it on five views
+#: experiments/finetune/finetune.py --family act measures it on five views
 FINETUNE_PRESETS: dict[str, dict[str, Any]] = {"cpu": {"warmup_steps": 100, "schedule": "cosine", "epochs": 3}}
 
 FAMILIES = {"act": Family("act", ACTPolicy, PRESETS, FINETUNE_PRESETS)}

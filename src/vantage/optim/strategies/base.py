@@ -56,7 +56,9 @@ class Strategy(ABC):
       and/or ``"table2"`` (viewpoint randomization against the method).
     * ``table_order``: its place among a table's columns (ascending; the method last).
     * ``column``: its column header in Table 1 (default: its name).
-    * ``colour``: its matplotlib colour in the convergence figures.
+
+    How a strategy looks in the report's figures (its colour) is the report's business
+    (:mod:`vantage.report.figures.common`).
     """
 
     name: ClassVar[str] = ""
@@ -70,7 +72,6 @@ class Strategy(ABC):
     tables: ClassVar[tuple[str, ...]] = ()
     table_order: ClassVar[int] = 50
     column: ClassVar[str] = ""
-    colour: ClassVar[str] = "tab:gray"
 
     @classmethod
     def column_label(cls) -> str:

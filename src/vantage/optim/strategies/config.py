@@ -87,7 +87,7 @@ class StrategyConfig(BaseModel):
 
 #: Named presets. ``paper``: the paper's exact settings (4 random initial views, β = 0.3, q = 4,
 #: a learned homoskedastic noise as in the reference code). ``vantage``: this toolkit's defaults,
-#: chosen with ``benchmarks/sample_efficiency.py`` (see docs/optimizer.md).
+#: chosen with ``experiments/sample_efficiency/sample_efficiency.py`` (see docs/optimizer.md).
 PRESETS: dict[str, dict[str, object]] = {
     "vantage": {},
     "paper": {"init": "random", "n_init": 4, "q": 4, "gp": {"noise": "learned"}, "acquisition": {"beta": 0.3}},

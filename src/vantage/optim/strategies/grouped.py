@@ -17,7 +17,6 @@ class VRStrategy(Strategy):
     single_round = True
     tables = ("table2",)
     table_order = 10
-    colour = "tab:purple"
 
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         return self._random_views(self.n_suggested, self.config.vr_views)
@@ -33,7 +32,6 @@ class GridSetStrategy(Strategy):
     single_round = True
     tables = ("table2",)
     table_order = 11
-    colour = "tab:olive"
 
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         return self._space_filling(self.config.vr_views)

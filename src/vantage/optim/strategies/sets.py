@@ -44,7 +44,6 @@ class VantageSetStrategy(Strategy):
     builds_set = True
     tables = ("table2",)
     table_order = 90
-    colour = "tab:orange"
 
     @classmethod
     def settings_from_study(cls, budget: int, views_per_finetune: int, set_size: int) -> dict[str, object]:
@@ -160,7 +159,6 @@ class VantageCoverStrategy(VantageSetStrategy):
     set_stages = "one"
     final_round = True
     table_order = 91
-    colour = "tab:brown"
 
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         budget = self.config.stage_budget

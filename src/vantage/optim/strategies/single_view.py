@@ -27,7 +27,6 @@ class VantageStrategy(Strategy):
     surrogate = True
     tables = ("table1", "table2")
     table_order = 99
-    colour = "tab:red"
 
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         cfg = self.config
@@ -91,7 +90,6 @@ class RandomStrategy(Strategy):
     tables = ("table1",)
     table_order = 2
     column = "standard"  # the paper's name for fine-tuning on random views
-    colour = "tab:blue"
 
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         return self._random_views(self.n_suggested, q)
@@ -105,7 +103,6 @@ class GridStrategy(Strategy):
     needs_budget = True
     tables = ("table1",)
     table_order = 1
-    colour = "tab:green"
 
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         assert self.config.budget is not None

@@ -21,7 +21,6 @@ from matplotlib.patches import Rectangle
 
 from vantage.fileio import atomic_path
 from vantage.optim.selection import best_observed
-from vantage.optim.strategies import known_strategy
 from vantage.pipeline.run_results import StrategyResult, TrialResult, ViewCount
 from vantage.viewpoints import H_RANGE, V_RANGE
 
@@ -50,6 +49,16 @@ RATE_LABEL = "success rate"
 PANEL_W, PANEL_H = 5.4, 3.1  # inches of one (h, v) panel with its labels
 
 
+#: each built-in strategy's colour in every figure (a strategy from a plugin takes a spare one)
+STRATEGY_COLOURS = {
+    "vantage": "tab:red",
+    "random": "tab:blue",
+    "grid": "tab:green",
+    "vr": "tab:purple",
+    "grid_set": "tab:olive",
+    "vantage_set": "tab:orange",
+    "vantage_cover": "tab:brown",
+}
 SPARE_COLOURS = ("tab:orange", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray")
 
 
@@ -113,11 +122,11 @@ def snapshot_arrays(snap: Record) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
 
 
 def strategy_colours(strategies: Sequence[StrategyResult]) -> list[str]:
-    """One colour per strategy: its registered colour (vantage red, random blue, …); repeats get spare colours."""
+    """One colour per strategy: its own (:data:`STRATEGY_COLOURS`: vantage red, random blue, …); a repeat
+    or a strategy from a plugin gets a spare colour."""
     used: list[str] = []
     for strat in strategies:
-        known = known_strategy(strat.strategy)
-        colour = known.colour if known is not None else None
+        colour = STRATEGY_COLOURS.get(strat.strategy)
         if colour is None or colour in used:
             free = [c for c in SPARE_COLOURS if c not in used]
             colour = free[0] if free else SPARE_COLOURS[len(used) % len(SPARE_COLOURS)]
