@@ -28,8 +28,8 @@ $(VENV)/.vantage-installed: $(VENV)/.torch-installed pyproject.toml
 	@touch $@
 
 lint: setup
-	$(BIN)/ruff check src tests benchmarks experiments
-	$(BIN)/ruff format --check src tests benchmarks experiments
+	$(BIN)/ruff check src tests benchmarks experiments docs/hooks
+	$(BIN)/ruff format --check src tests benchmarks experiments docs/hooks
 
 # the documentation site (mkdocs.yml, docs/): every link and page checked, warnings are errors
 docs: setup

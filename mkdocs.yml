@@ -17,6 +17,9 @@ markdown_extensions:
   - pymdownx.superfences
   - pymdownx.arithmatex:
       generic: true
+hooks:
+  - docs/hooks/results_tables.py   # results tables made from benchmarks/results/ at build time
+
 nav:
   - Home: index.md
   - Getting started:
