@@ -50,8 +50,24 @@ def test_demos_render_merge_info(demos: Path):
     assert summary["task"] == "Lift" and summary["demos"] == 4
     assert summary["views"] == [[0.0, 0.0], [-30.0, 15.0]]
     assert summary["obs"]["agentview_image"] == [32, 32, 3]
+    assert len(summary["cameras"]) == 4 and len({json.dumps(c) for c in summary["cameras"]}) == 2
     text = vantage("dataset", "info", str(demos), check=True).stdout
-    assert "kept 2 of 2 attempted" in text and "none rendered" in text
+    assert "kept 2 of 2 attempted" in text and "none rendered" in text and "cameras   none recorded" in text
+
+
+def test_render_with_a_camera_per_demo(demos: Path):
+    out = demos.parent / "stair.hdf5"
+    args = ("render", "--dataset", str(demos), "--cameras", "stair", "--views-per-demo", "2", "--seed", "1",
+            "--out", str(out), "--size", "32")  # fmt: skip
+    result = vantage(*args, check=True)
+    assert result.stdout.startswith("wrote") and "4 demos" in result.stdout and "stair cameras" in result.stdout
+    assert vantage(*args).stdout.startswith("found existing")
+    text = vantage("dataset", "info", str(out), check=True).stdout
+    # stair order with 2 cameras: the second demo keeps one camera of the first and moves the other
+    assert "cameras   4 of 4 demos, 3 distinct (fovy 45°, 32x32); stair plan, seed 1" in text
+    bad = vantage("render", "--dataset", str(demos), "--cameras", "uniform", "--views-per-demo", "0", "--out",
+                  str(demos.parent / "bad.hdf5"))  # fmt: skip
+    assert_one_line_error(bad, "views per demo")
 
 
 def test_bad_datasets_give_one_line_and_exit_2(demos: Path, tmp_path: Path):

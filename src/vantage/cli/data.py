@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from vantage.data.camera_plans import CAMERA_PLANS
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE
 from vantage.sim.tasks import TASKS
 from vantage.viewpoints import Viewpoint
@@ -29,7 +30,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     render = subparsers.add_parser("render", help="re-render a dataset's images from a viewpoint")
     render.add_argument("--dataset", required=True, help="robomimic HDF5 with states and model_file")
-    render.add_argument("--view", required=True, help="h,v in degrees, e.g. 30,15")
+    where = render.add_mutually_exclusive_group(required=True)
+    where.add_argument("--view", help="h,v in degrees, e.g. 30,15: every demo from this view of Θ")
+    where.add_argument(
+        "--cameras",
+        choices=CAMERA_PLANS,
+        help="a camera per demo instead: uniform over Θ, stair order, or the peer's (arXiv 2510.02268) distribution",
+    )
     render.add_argument("--out", required=True, help="HDF5 file to write")
     render.add_argument("--size", type=int, default=84, help="square image size in pixels")
     render.add_argument(
@@ -39,6 +46,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     render.add_argument("--workers", type=int, default=1, help="parallel processes")
     render.add_argument("--demos", type=int, help="keep only the first N demos (a view's share of a demo budget)")
+    render.add_argument("--views-per-demo", type=int, default=1, help="--cameras: views each demo is drawn from")
+    render.add_argument("--seed", type=int, default=0, help="--cameras: the seed of the camera draw")
     render.set_defaults(func=run_render)
 
     dataset = subparsers.add_parser("dataset", help="inspect, merge or import datasets")
@@ -87,6 +96,8 @@ def run_demos(args: argparse.Namespace) -> int:
 def run_render(args: argparse.Namespace) -> int:
     from vantage.data.render import render_dataset
 
+    if args.cameras:
+        return _render_with_cameras(args)
     view = Viewpoint.parse(args.view)
     result = render_dataset(
         args.dataset, view, args.out, size=args.size, profile=args.profile, workers=args.workers, demos=args.demos
@@ -96,12 +107,32 @@ def run_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _render_with_cameras(args: argparse.Namespace) -> int:
+    from vantage.data.camera_plans import CameraPlan
+    from vantage.data.hdf5 import demo_names, open_dataset
+    from vantage.data.render import render_with_cameras
+
+    if args.demos is None:
+        with open_dataset(args.dataset) as f:
+            args.demos = len(demo_names(f))
+    plan = CameraPlan(args.cameras, demos=args.demos, views_per_demo=args.views_per_demo, seed=args.seed)
+    result = render_with_cameras(
+        args.dataset, plan, args.out, size=args.size, profile=args.profile, workers=args.workers
+    )
+    verb = "found existing" if result.reused else "wrote"
+    print(f"{verb} {result.path}: {result.demos} demos, {result.frames} frames, {plan.label()}")
+    return 0
+
+
 def run_info(args: argparse.Namespace) -> int:
+    from vantage.data.camera_records import camera_plan_of, camera_records
     from vantage.data.hdf5 import info
 
     summary = info(args.file)
+    cameras = [None if c is None else c.as_dict() for c in camera_records(args.file).values()]
+    plan = camera_plan_of(args.file)
     if args.json:
-        print(json.dumps(summary.as_dict()))
+        print(json.dumps({**summary.as_dict(), "cameras": cameras, "camera_plan": plan}))
         return 0
     print(f"{summary.path}")
     print(f"  task      {summary.task} (robosuite {summary.robosuite_version or 'unknown'})")
@@ -109,11 +140,25 @@ def run_info(args: argparse.Namespace) -> int:
     print(f"  demos     {summary.demos}{kept}")
     print(f"  steps     {summary.steps} ({summary.steps / summary.demos:.1f} per demo)")
     print(f"  masks     {', '.join(f'{k}: {v}' for k, v in summary.masks.items()) or 'none'}")
-    views = "; ".join(f"{h:g},{v:g}" for h, v in summary.views) or "none rendered"
-    print(f"  views     {views}")
+    views = "; ".join(f"{h:g},{v:g}" for h, v in summary.views[:8]) or "none rendered"
+    more = f" and {len(summary.views) - 8} more" if len(summary.views) > 8 else ""
+    print(f"  views     {views}{more}")
+    print(f"  cameras   {_cameras_line(cameras, plan)}")
     for key, shape in summary.obs.items():
         print(f"  obs       {key} {tuple(shape)}")
     return 0
+
+
+def _cameras_line(cameras: list[dict | None], plan: dict | None) -> str:
+    """How many demos have a camera record, how many distinct cameras, and the plan that drew them."""
+    known = [c for c in cameras if c is not None]
+    if not known:
+        return "none recorded"
+    distinct = {json.dumps(c, sort_keys=True) for c in known}
+    first = known[0]
+    fov = f"fovy {first['fovy_deg']:g}°, {first['width']}x{first['height']}"
+    drawn = f"; {plan['kind']} plan, seed {plan['seed']}" if plan else ""
+    return f"{len(known)} of {len(cameras)} demos, {len(distinct)} distinct ({fov}){drawn}"
 
 
 def run_merge(args: argparse.Namespace) -> int:

@@ -20,6 +20,9 @@ import mujoco
 import numpy as np
 
 from vantage import protocols
+from vantage.cameras import CameraRecord
+from vantage.data.camera_plans import CameraPlan, Placement, draw_cameras
+from vantage.data.camera_records import write_camera
 from vantage.data.hdf5 import (
     FORMAT_VERSION,
     demo_names,
@@ -37,7 +40,7 @@ from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, ROBOSUITE_PROFILE, check_
 from vantage.sim.render import FastRenderer
 from vantage.sim.tasks import get_task
 from vantage.spool import spooled
-from vantage.viewpoints import Viewpoint
+from vantage.viewpoints import CameraPose, Viewpoint
 
 
 @dataclass(frozen=True)
@@ -130,6 +133,16 @@ class DemoRenderer:
             self._xml, self._model, self._renderer = xml, model, renderer
         return self._model, self._renderer
 
+    def place(self, xml: str, pose: CameraPose) -> CameraRecord:
+        """Move the camera of ``xml``'s model to ``pose`` for the next renders; the record of that camera.
+
+        The frame's camera comes from the data's kinematics (``cam_xpos``/``cam_xmat``, recomputed from
+        the model at every frame), so moving it in the model is enough: no model or context is rebuilt."""
+        model, renderer = self._load(xml)
+        model.cam_pos[renderer.camera_id] = pose.pos
+        model.cam_quat[renderer.camera_id] = pose.quat_wxyz
+        return CameraRecord(pose, float(model.cam_fovy[renderer.camera_id]), self.size, self.size)
+
     def render(self, name: str, xml: str, states: np.ndarray) -> np.ndarray:
         """Images (T, size, size, 3) uint8 of a demo's states."""
         model, renderer = self._load(xml)
@@ -161,6 +174,14 @@ def _read_demo(source: str, name: str) -> tuple[str, np.ndarray]:
 
 def _render_demo(source: str, renderer: DemoRenderer, name: str) -> np.ndarray:
     return renderer.render(name, *_read_demo(source, name))
+
+
+def _render_demo_at(source: str, renderer: DemoRenderer, item: tuple[str, Placement]) -> tuple[np.ndarray, dict]:
+    """A demo's images from one placement's camera, and that camera's record (as a dict: it pickles)."""
+    name, placement = item
+    xml, states = _read_demo(source, name)
+    record = renderer.place(xml, placement.pose)
+    return renderer.render(name, xml, states), record.as_dict()
 
 
 def render_dataset(
@@ -245,4 +266,110 @@ def write_rendered(
         data.attrs["vantage_image_size"] = size
         data.attrs["vantage_render_profile"] = profile
         data.attrs["vantage_source"] = source.name
+        dst.flush()
+
+
+def camera_plan_key(source_digest: str, plan: CameraPlan, placements: list[list[Placement]], size: int,
+                    profile: str) -> str:  # fmt: skip
+    """Key of a rendering with a camera per demonstration: the source, the plan and the poses it drew."""
+    poses = [[p.pose.as_dict() for p in demo] for demo in placements]
+    fields = {"source": source_digest, "cameras": plan.as_dict(), "poses": json_digest(poses, 24), "size": size,
+              "format": FORMAT_VERSION, "profile": profile, "protocol": protocols.version("render")}  # fmt: skip
+    return json_digest(fields, 24)
+
+
+def render_with_cameras(
+    source: str | os.PathLike[str],
+    plan: CameraPlan,
+    out: str | os.PathLike[str],
+    *,
+    size: int = 84,
+    profile: str = DEFAULT_RENDER_PROFILE,
+    workers: int = 1,
+    progress: bool = True,
+) -> RenderResult:
+    """Write the first ``plan.demos`` demos of ``source``, each rendered from its own camera(s) drawn by ``plan``.
+
+    Demo i's view j becomes ``demo_{i·m + j}`` (m = ``plan.views_per_demo``), a copy of the trajectory with
+    ``vantage_source_demo``, its ``vantage_camera`` record and, for a view of Θ, its ``vantage_view``; a copy
+    goes to the mask its source demo is in. Resumable and found again by key as :func:`render_dataset` is."""
+    source, out = Path(source), Path(out)
+    if size < 8:
+        raise VantageError(f"image size {size} is too small: give at least 8, e.g. 84")
+    if workers < 1:
+        raise SettingError("workers", workers, "give at least 1")
+    with open_dataset(source) as f:
+        validate(f, source)
+        task = env_args(f)["env_name"]
+        every = demo_names(f)
+        if plan.demos > len(every):
+            raise VantageError(f"{source}: has {len(every)} demos, not {plan.demos}: ask the plan for fewer")
+        names = every[: plan.demos]
+        frame_count = int(sum(f["data"][n]["states"].shape[0] for n in names)) * plan.views_per_demo
+    check_profile(profile)
+    placements = draw_cameras(plan, get_task(task).rig)
+    key = camera_plan_key(file_digest(source), plan, placements, size, profile)
+    if _existing_key(out) == key and verified(out, unsealed_ok=lambda _path: True):
+        return RenderResult(out, reused=True, demos=plan.rendered, frames=frame_count)
+    items = [(name, placement) for name, demo in zip(names, placements, strict=True) for placement in demo]
+    with spooled(out, key) as spool:
+        rendered = map_ordered(
+            partial(_render_demo_at, str(source)),
+            items,
+            partial(DemoRenderer, task, Viewpoint(0.0, 0.0), size, profile),
+            workers=workers,
+            desc=f"render {plan.kind} cameras",
+            unit="demo",
+            progress=progress,
+            spool=spool,
+        )
+        _write_with_cameras(source, out, items, rendered, plan, key, size, profile)
+    seal(out)
+    return RenderResult(out, reused=False, demos=plan.rendered, frames=frame_count)
+
+
+def _write_with_cameras(
+    source: Path,
+    out: Path,
+    items: list[tuple[str, Placement]],
+    rendered: list[tuple[np.ndarray, dict]],
+    plan: CameraPlan,
+    key: str,
+    size: int,
+    profile: str,
+) -> None:
+    """``out``, atomically: a demo group per (source demo, camera), masks following the source demos."""
+    with atomic_path(out) as tmp, open_dataset(source) as src, h5py.File(tmp, "w") as dst:
+        for name in src:
+            if name not in ("data", "mask"):
+                src.copy(src[name], dst, name=name)
+        data = dst.create_group("data")
+        for attr, value in src["data"].attrs.items():
+            data.attrs[attr] = value
+        masks: dict[str, list[str]] = {"train": [], "valid": []}
+        in_valid = set(read_mask(src, "valid"))
+        views: list[list[float]] = []
+        for k, ((name, placement), (images, record)) in enumerate(zip(items, rendered, strict=True)):
+            copy = f"demo_{k}"
+            src.copy(src["data"][name], data, name=copy)
+            group = data[copy]
+            write_images(group.require_group("obs"), images)
+            write_camera(group, CameraRecord.from_dict(record))
+            group.attrs["vantage_source_demo"] = name
+            if placement.view is None:
+                group.attrs.pop("vantage_view", None)  # a view the source demo may carry is not this camera's
+            else:
+                group.attrs["vantage_view"] = placement.view.as_list()
+                if placement.view.as_list() not in views:
+                    views.append(placement.view.as_list())
+            masks["valid" if name in in_valid else "train"].append(copy)
+        data.attrs["total"] = int(sum(data[n]["actions"].shape[0] for n in data))
+        data.attrs["vantage_demos_kept"] = len(items)
+        data.attrs["vantage_views"] = json.dumps(views)
+        data.attrs["vantage_camera_plan"] = json.dumps(plan.as_dict())
+        data.attrs["vantage_render_key"] = key
+        data.attrs["vantage_image_size"] = size
+        data.attrs["vantage_render_profile"] = profile
+        data.attrs["vantage_source"] = source.name
+        write_masks(dst, masks)
         dst.flush()
