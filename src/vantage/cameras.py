@@ -14,6 +14,7 @@ returns), column 0 its left; a pixel's ray goes through its centre.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,6 +23,14 @@ from scipy.spatial.transform import Rotation
 
 from vantage.errors import VantageError
 from vantage.viewpoints import CameraPose
+
+#: the observation that tells a camera-aware policy where its camera is: :func:`pose_vector` of the pose
+CAMERA_KEY = "camera_pose"
+
+
+def pose_vector(pos: Sequence[float], quat_wxyz: Sequence[float]) -> np.ndarray:
+    """A camera pose as the observation ``camera_pose`` holds it: (7,) float32, position then quaternion (w first)."""
+    return np.asarray([*pos, *quat_wxyz], dtype=np.float32)
 
 
 @dataclass(frozen=True)

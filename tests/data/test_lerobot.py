@@ -13,6 +13,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from lerobot_rig import rig_episodes_from, write_rig_folder
+from vantage.data.camera_records import camera_records
 from vantage.data.hdf5 import demo_names, read_mask
 from vantage.data.lerobot import export_lerobot, import_lerobot
 from vantage.errors import VantageError
@@ -85,6 +86,30 @@ def test_export_is_a_lerobot_v3_folder(lift_default: Path, tmp_path: Path):
     stats = json.loads((folder / "meta/stats.json").read_text())
     assert np.array(stats["observation.images.agentview"]["mean"]).shape == (3, 1, 1)
     assert len(stats["action"]["mean"]) == 7
+    # the camera of every frame: the pose per frame, the field of view beside the frames
+    camera = camera_records(lift_default)["demo_0"]
+    assert info["features"]["observation.camera_pose"]["names"] == ["x", "y", "z", "qw", "qx", "qy", "qz"]
+    assert info["features"]["observation.images.agentview"]["info"]["camera.fovy_deg"] == camera.fovy_deg
+    first = np.array(data["observation.camera_pose"][0].as_py())
+    np.testing.assert_allclose(first, [*camera.pose.pos, *camera.pose.quat_wxyz], atol=1e-6)
+
+
+def test_a_foreign_folder_with_camera_poses_imports_them_as_camera_records(lift_default: Path, tmp_path: Path):
+    folder = export_lerobot(lift_default, tmp_path / "lerobot", images="png")
+    info_path = folder / "meta/info.json"
+    info = json.loads(info_path.read_text())
+    del info["vantage"]  # as if another tool wrote it: no Vantage metadata, only LeRobot's features
+    info_path.write_text(json.dumps(info))
+    episodes = folder / "meta/episodes/chunk-000/file-000.parquet"
+    table = pq.read_table(episodes)
+    pq.write_table(table.drop([c for c in table.column_names if c.startswith("vantage/")]), episodes)
+    out = import_lerobot(folder, tmp_path / "imported.hdf5").path
+    expected = camera_records(lift_default)
+    got = camera_records(out)
+    assert len(got) == len(expected)
+    for name, record in zip(got, expected.values(), strict=True):
+        assert got[name] is not None and got[name].fovy_deg == record.fovy_deg
+        np.testing.assert_allclose(got[name].pose.pos, record.pose.pos, atol=1e-6)
 
 
 def test_a_rigs_folder_imports_the_named_camera(lift_default: Path, tmp_path: Path):

@@ -26,6 +26,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--epochs", type=int, help="override the preset's epochs")
     train.add_argument("--steps", type=int, help="gradient steps instead of epochs")
     train.add_argument("--precision", choices=PRECISIONS, help=PRECISION_OPTION_HELP + " (default: the preset's)")
+    train.add_argument(
+        "--camera",
+        choices=("none", "plucker"),
+        help="the camera as input: none (the presets'), or plucker (its ray map; act and diffusion)",
+    )
     train.add_argument("--device", default="auto", help="cpu, cuda or auto")
     train.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 is fastest on a shared CPU)")
     train.add_argument(
@@ -71,7 +76,7 @@ def run_train(args: argparse.Namespace) -> int:
     from vantage.training.continuation import train_longer
 
     if args.continue_from:
-        if args.policy or args.seed or args.precision:
+        if args.policy or args.seed or args.precision or args.camera:
             raise VantageError(
                 "--continue-from: the family, seed and precision are its checkpoint's: "
                 "drop --policy, --seed and --precision"
@@ -89,7 +94,7 @@ def run_train(args: argparse.Namespace) -> int:
         return 0
     if not args.policy:
         raise VantageError("--policy: name the family to train (or --continue-from a finished π0)")
-    given = (("epochs", args.epochs), ("steps", args.steps), ("precision", args.precision))
+    given = (("epochs", args.epochs), ("steps", args.steps), ("precision", args.precision), ("camera", args.camera))
     overrides = {k: v for k, v in given if v is not None}
     checkpoint = train(
         args.policy,

@@ -130,7 +130,7 @@ class LockstepEvaluator:
         self.actors = _SlotActors(source, self.envs)
         if protocol.control == "lean" and self.actors.policy is not None:
             for env in self.envs:  # robosuite would compute the others at every step for nothing
-                env.keep_observations(self.actors.policy.spec.obs_keys)
+                env.keep_observations(self.actors.policy.spec.file_keys)
 
     def _start(self, slot: int, job: Rollout) -> _Live:
         import torch
@@ -146,7 +146,8 @@ class LockstepEvaluator:
             executed = camera.as_list()
         torch.manual_seed(seed)  # before the episode starts: a sampling policy's slot takes its stream from here
         env = self.envs[slot]
-        env.set_camera(camera)
+        nominal = self.cameras[job.camera_index]  # what a camera-aware policy is told: the rig's belief
+        env.set_camera(camera, believed=nominal if executed is not None else None)
         obs = env.reset(seed=seed)
         self.actors.start(slot)
         env.timing.clear()

@@ -35,7 +35,10 @@ import torch.nn.functional as F
 from pydantic import Field
 from torch import nn
 
+from vantage.cameras import CAMERA_KEY
+from vantage.errors import VantageError
 from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig, eval_mode
+from vantage.policies.camera_input import RAY_CHANNELS, with_rays
 from vantage.policies.encoders import (
     ActionNormalization,
     ActionNormalizer,
@@ -106,7 +109,9 @@ class ACTModel(nn.Module):
         self.config = config
         self.spec = spec
         self.crop = Crop(spec.image_size, config.crop_fraction)
-        self.backbone = make_backbone(config.encoder, config.conv_channels)
+        self.camera_fovy = spec.camera_fovy if spec.camera != "none" else None
+        rays = RAY_CHANNELS if self.camera_fovy is not None else 0
+        self.backbone = make_backbone(config.encoder, config.conv_channels, 3 + rays)
         self.image_proj = nn.Conv2d(self.backbone.out_channels, d, 1)
         self.low_dim = LowDimNormalizer(spec)
         self.actions = ActionNormalizer(spec.action_dim, config.action_normalization)
@@ -129,9 +134,15 @@ class ACTModel(nn.Module):
         nn.init.normal_(self.cls, std=0.02)
         nn.init.normal_(self.extra_pos, std=0.02)
 
-    def image_tokens(self, images: torch.Tensor) -> torch.Tensor:
-        """(B, H, W, 3) uint8 -> (B, h·w, d) tokens with 2-D sinusoidal positions added."""
-        fmap = self.backbone(self.crop(to_float_chw(images)))
+    def image_tokens(self, images: torch.Tensor, poses: torch.Tensor | None = None) -> torch.Tensor:
+        """(B, H, W, 3) uint8 [and camera poses (B, 7)] -> (B, h·w, d) tokens with 2-D sinusoidal positions
+        added; a camera-aware model stacks the ray map on the image before the crop (early fusion)."""
+        x = to_float_chw(images)
+        if self.camera_fovy is not None:
+            if poses is None:
+                raise VantageError("this ACT takes the camera: give the camera_pose observation")
+            x = with_rays(x, poses, self.camera_fovy)
+        fmap = self.backbone(self.crop(x))
         if self.config.token_grid:
             fmap = F.adaptive_avg_pool2d(fmap, self.config.token_grid)
         fmap = self.image_proj(fmap)
@@ -168,7 +179,7 @@ class ACTModel(nn.Module):
             mu = logvar = None
             z = torch.zeros(b, self.config.latent_dim, device=state.device)
         extra = torch.stack([self.latent_proj(z), self.state_proj(state)], 1) + self.extra_pos
-        memory = self.encoder(torch.cat([extra, self.image_tokens(obs[self.spec.image_key])], 1))
+        memory = self.encoder(torch.cat([extra, self.image_tokens(obs[self.spec.image_key], obs.get(CAMERA_KEY))], 1))
         out = self.decoder(self.queries.expand(b, -1, -1), memory)
         return self.action_head(out), mu, logvar
 
@@ -222,6 +233,7 @@ class ACTPolicy(Policy):
 
     family = "act"
     future_images = False  # its loss sees no frame after the current step
+    takes_camera = True
     acting_settings = frozenset({"temporal_ensemble", "ensemble_m"})
     config_class = ACTConfig
     config: ACTConfig

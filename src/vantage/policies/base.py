@@ -51,6 +51,10 @@ class ObsSpec:
     action_dim: int = 7
     #: how the images were drawn (:mod:`vantage.sim.meshes`); evaluation renders the same way
     render_profile: str = "full"
+    #: the camera as input (:mod:`vantage.policies.camera_input`): ``none``, or ``plucker`` (the ray map
+    #: of the ``camera_pose`` observation, for a camera of vertical field of view ``camera_fovy``)
+    camera: str = "none"
+    camera_fovy: float = 45.0
 
     @property
     def low_dim_keys(self) -> tuple[str, ...]:
@@ -58,19 +62,30 @@ class ObsSpec:
         return tuple(key for key, _ in self.low_dim)
 
     @property
-    def obs_keys(self) -> tuple[str, ...]:
-        """Every observation key the policy reads: the image, then the low-dim keys."""
+    def file_keys(self) -> tuple[str, ...]:
+        """The observation keys read from a dataset's demos: the image, then the low-dim keys."""
         return (self.image_key, *self.low_dim_keys)
 
+    @property
+    def obs_keys(self) -> tuple[str, ...]:
+        """Every observation key the policy reads: the file's, then the camera pose if it takes the camera."""
+        from vantage.cameras import CAMERA_KEY
+
+        return (*self.file_keys, CAMERA_KEY) if self.camera != "none" else self.file_keys
+
     def as_dict(self) -> dict[str, Any]:
-        """The spec as JSON-able data (a checkpoint's ``spec``)."""
-        return {
+        """The spec as JSON-able data (a checkpoint's ``spec``); a camera-blind spec is written as before
+        the camera input existed, so its checkpoints keep their keys."""
+        data: dict[str, Any] = {
             "image_key": self.image_key,
             "image_size": self.image_size,
             "low_dim": [list(item) for item in self.low_dim],
             "action_dim": self.action_dim,
             "render_profile": self.render_profile,
         }
+        if self.camera != "none":
+            data.update(camera=self.camera, camera_fovy=self.camera_fovy)
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ObsSpec:
@@ -81,6 +96,8 @@ class ObsSpec:
             low_dim=tuple((str(k), int(d)) for k, d in data["low_dim"]),
             action_dim=int(data["action_dim"]),
             render_profile=str(data.get("render_profile", "full")),  # checkpoints from before profiles
+            camera=str(data.get("camera", "none")),
+            camera_fovy=float(data.get("camera_fovy", 45.0)),
         )
 
 
@@ -91,7 +108,7 @@ PRECISION_HELP = (
 )
 #: settings added after content keys were in use: each enters a key only when set away from its default,
 #: so everything trained or fine-tuned before it (a shipped π0 included) keeps its key
-KEYED_WHEN_SET = frozenset({"precision"})
+KEYED_WHEN_SET = frozenset({"precision", "camera"})
 
 
 def key_values(model: BaseModel) -> dict[str, Any]:
@@ -116,6 +133,9 @@ class PolicyConfig(BaseModel):
     seq_length: int = Field(1, ge=1, description="actions per sample (chunk / prediction horizon)")
     num_workers: int = Field(0, ge=0, description="DataLoader worker processes")
     precision: Precision = Field("fp32", description=PRECISION_HELP)
+    camera: Literal["none", "plucker"] = Field(
+        "none", description="the camera as input: none, or plucker (its per-pixel ray map stacked on the image)"
+    )
 
 
 class FinetuneSettings(BaseModel):
@@ -169,8 +189,13 @@ class Policy(ABC):
     #: config fields that change only how a trained policy acts, never what it learns: an evaluation may
     #: set them on a checkpoint (``vantage evaluate --acting key=value``) without training again
     acting_settings: ClassVar[frozenset[str]] = frozenset()
+    #: whether the family can take the camera as input (``camera: plucker``)
+    takes_camera: ClassVar[bool] = False
 
     def __init__(self, config: PolicyConfig, spec: ObsSpec, device: str = "cpu") -> None:
+        from vantage.policies.camera_input import check_camera_input
+
+        check_camera_input(spec.camera, self.family, self.takes_camera)
         self.config = config
         self.spec = spec
         self.device = torch.device(device)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import os
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import h5py
@@ -52,8 +53,20 @@ def spec_of_dataset(path: str | os.PathLike[str], image_key: str = "agentview_im
         return ObsSpec(image_key, size, low_dim, int(demo["actions"].shape[1]), render_profile_of(f))
 
 
+def policy_spec(path: str | os.PathLike[str], camera: str = "none") -> ObsSpec:
+    """The spec of a policy trained on ``path`` that takes the camera as ``camera`` (none or plucker):
+    the dataset's, with its cameras' field of view where the camera is an input."""
+    spec = spec_of_dataset(path)
+    if camera == "none":
+        return spec
+    from vantage.policies.camera_input import dataset_camera_poses
+
+    _, fovy = dataset_camera_poses(path)
+    return replace(spec, camera=camera, camera_fovy=fovy)
+
+
 def check_compatible(path: str | os.PathLike[str], spec: ObsSpec) -> None:
-    got = spec_of_dataset(path, spec.image_key)
+    got = replace(spec_of_dataset(path, spec.image_key), camera=spec.camera, camera_fovy=spec.camera_fovy)
     if got.render_profile != spec.render_profile:
         raise VantageError(
             f"{path}: rendered with profile {got.render_profile!r}, the policy's images with "
@@ -101,7 +114,7 @@ def training_dataset(
             parts.append(
                 dataset_class(
                     hdf5_path=str(path),
-                    obs_keys=spec.obs_keys,
+                    obs_keys=spec.file_keys,
                     dataset_keys=dataset_keys,
                     load_next_obs=False,
                     frame_stack=frame_stack,
@@ -117,7 +130,20 @@ def training_dataset(
                     **extra,
                 )
             )
+    if spec.camera != "none":
+        parts = [with_camera_poses(part, path, spec) for part, path in zip(parts, map(Path, paths), strict=True)]
     return parts[0] if len(parts) == 1 else ConcatDataset(parts)
+
+
+def with_camera_poses(part: Dataset, path: Path, spec: ObsSpec) -> Dataset:
+    """``part``'s samples with each demo's camera pose, for a camera-aware policy (its cameras must have
+    the policy's field of view)."""
+    from vantage.policies.camera_input import WithCameraPoses, dataset_camera_poses
+
+    poses, fovy = dataset_camera_poses(path)
+    if abs(fovy - spec.camera_fovy) > 1e-6:
+        raise VantageError(f"{path}: its cameras' field of view is {fovy:g}°, the policy's {spec.camera_fovy:g}°")
+    return WithCameraPoses(part, poses)
 
 
 def batch_loader(

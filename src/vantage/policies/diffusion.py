@@ -212,6 +212,7 @@ class DiffusionModel(nn.Module):
             config.image_feature_dim,
             config.crop_fraction,
             config.conv_channels,
+            camera_fovy=spec.camera_fovy if spec.camera != "none" else None,
         )
         self.obs_encoder = ObsEncoder(spec, image)
         self.actions = ActionNormalizer(spec.action_dim, config.action_normalization)
@@ -243,6 +244,7 @@ class DiffusionPolicy(Policy):
 
     family = "diffusion"
     future_images = False  # its loss sees no frame after the current step
+    takes_camera = True
     acting_settings = frozenset({"action_horizon", "n_inference_steps", "sampler", "inference_seed"})
     config_class = DiffusionConfig
     config: DiffusionConfig

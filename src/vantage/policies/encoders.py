@@ -21,7 +21,10 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from vantage.cameras import CAMERA_KEY
+from vantage.errors import VantageError
 from vantage.policies.base import ObsSpec
+from vantage.policies.camera_input import RAY_CHANNELS, with_rays
 
 EncoderName = Literal["small_conv", "resnet18_gn"]
 PoolName = Literal["spatial_softmax", "avg"]
@@ -35,10 +38,10 @@ def to_float_chw(images: torch.Tensor) -> torch.Tensor:
 class SmallConv(nn.Module):
     """A four-layer conv net (stride 2, 2, 1, 1): 84 px -> 21×21 maps of ``channels`` features."""
 
-    def __init__(self, channels: int = 32) -> None:
+    def __init__(self, channels: int = 32, in_channels: int = 3) -> None:
         super().__init__()
         layers: list[nn.Module] = []
-        in_ch = 3
+        in_ch = in_channels
         for stride in (2, 2, 1, 1):
             layers += [
                 nn.Conv2d(in_ch, channels, 3, stride, 1),
@@ -56,11 +59,13 @@ class SmallConv(nn.Module):
 class ResNet18GN(nn.Module):
     """ResNet-18 (He et al., 2016) with GroupNorm, no pretrained weights: 84 px -> 3×3 maps of 512."""
 
-    def __init__(self) -> None:
+    def __init__(self, in_channels: int = 3) -> None:
         super().__init__()
         from torchvision.models import resnet18
 
         net = resnet18(weights=None, norm_layer=lambda c: nn.GroupNorm(c // 16, c))
+        if in_channels != 3:  # early fusion: the first convolution takes the extra channels too
+            net.conv1 = nn.Conv2d(in_channels, 64, kernel_size=7, stride=2, padding=3, bias=False)
         self.net = nn.Sequential(*list(net.children())[:-2])  # drop avgpool and fc
         self.out_channels = 512
 
@@ -68,12 +73,12 @@ class ResNet18GN(nn.Module):
         return self.net(x)
 
 
-def make_backbone(name: EncoderName, channels: int = 32) -> nn.Module:
-    """The conv trunk called ``name`` (``channels`` only sizes ``small_conv``)."""
+def make_backbone(name: EncoderName, channels: int = 32, in_channels: int = 3) -> nn.Module:
+    """The conv trunk called ``name`` (``channels`` only sizes ``small_conv``) on ``in_channels`` input channels."""
     if name == "small_conv":
-        return SmallConv(channels)
+        return SmallConv(channels, in_channels)
     if name == "resnet18_gn":
-        return ResNet18GN()
+        return ResNet18GN(in_channels)
     raise ValueError(f"unknown image encoder {name!r}")
 
 
@@ -102,7 +107,8 @@ class SpatialSoftmax(nn.Module):
 
 
 class Crop(nn.Module):
-    """(N, 3, H, W) -> (N, 3, size, size): a random window per image in training, the centre in eval."""
+    """(N, C, H, W) -> (N, C, size, size): a random window per image in training, the centre in eval (the
+    same window for all of an image's channels: a ray map stacked on it is cropped with it)."""
 
     def __init__(self, image_size: int, fraction: float) -> None:
         super().__init__()
@@ -126,7 +132,9 @@ class ImageEncoder(nn.Module):
     """uint8 image (N, H, W, 3) -> feature vector (N, out_dim): trunk, pool head, linear layer.
 
     In training mode a random ``crop``-sized window is taken (Chi et al.'s augmentation), in
-    eval mode the centre one, so a crop never changes eval outputs.
+    eval mode the centre one, so a crop never changes eval outputs. With ``camera_fovy`` the encoder takes
+    the camera too: the ray map of each image's camera pose (N, 7) is stacked onto its channels first
+    (:func:`~vantage.policies.camera_input.with_rays`), so crop and trunk see both.
     """
 
     def __init__(
@@ -138,10 +146,12 @@ class ImageEncoder(nn.Module):
         crop_fraction: float = 1.0,
         channels: int = 32,
         num_keypoints: int = 32,
+        camera_fovy: float | None = None,
     ) -> None:
         super().__init__()
+        self.camera_fovy = camera_fovy
         self.crop = Crop(image_size, crop_fraction)
-        self.backbone = make_backbone(backbone, channels)
+        self.backbone = make_backbone(backbone, channels, 3 + (RAY_CHANNELS if camera_fovy is not None else 0))
         c = self.backbone.out_channels
         if pool == "spatial_softmax":
             self.pool: nn.Module = SpatialSoftmax(c, num_keypoints)
@@ -152,12 +162,21 @@ class ImageEncoder(nn.Module):
         self.fc = nn.Linear(pooled, out_dim)
         self.out_dim = out_dim
 
-    def feature_map(self, images: torch.Tensor) -> torch.Tensor:
-        """uint8 (N, H, W, 3) -> trunk features (N, C, h, w) (ACT uses these as tokens)."""
-        return self.backbone(self.crop(to_float_chw(images)))
+    def feature_map(self, images: torch.Tensor, poses: torch.Tensor | None = None) -> torch.Tensor:
+        """uint8 (N, H, W, 3) [and camera poses (N, 7)] -> trunk features (N, C, h, w)."""
+        return self.backbone(self.crop(self.input_channels(images, poses)))
 
-    def forward(self, images: torch.Tensor) -> torch.Tensor:
-        return self.fc(self.pool(self.feature_map(images)))
+    def input_channels(self, images: torch.Tensor, poses: torch.Tensor | None) -> torch.Tensor:
+        """The trunk's input before the crop: the image in [0, 1], with its ray map for a camera-aware encoder."""
+        x = to_float_chw(images)
+        if self.camera_fovy is None:
+            return x
+        if poses is None:
+            raise VantageError("this encoder takes the camera: give the camera_pose observation")
+        return with_rays(x, poses, self.camera_fovy)
+
+    def forward(self, images: torch.Tensor, poses: torch.Tensor | None = None) -> torch.Tensor:
+        return self.fc(self.pool(self.feature_map(images, poses)))
 
 
 @torch.no_grad()
@@ -285,7 +304,10 @@ class ObsEncoder(nn.Module):
     def forward(self, obs: dict[str, Any]) -> torch.Tensor:
         images = torch.as_tensor(obs[self.spec.image_key]).to(self.low_dim.mean.device)
         lead = images.shape[:-3]
-        feats = self.image(images.reshape(-1, *images.shape[-3:])).reshape(*lead, -1)
+        poses = None
+        if self.spec.camera != "none":
+            poses = torch.as_tensor(obs[CAMERA_KEY]).to(images.device).reshape(-1, 7)
+        feats = self.image(images.reshape(-1, *images.shape[-3:]), poses).reshape(*lead, -1)
         return torch.cat([feats, self.low_dim(obs)], dim=-1)
 
 

@@ -31,6 +31,7 @@ from typing import Any, Literal, Protocol
 import mujoco
 import numpy as np
 
+from vantage.cameras import CAMERA_KEY, pose_vector
 from vantage.errors import VantageError
 from vantage.sim.lean_control import install_lean_control
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, ROBOSUITE_PROFILE, check_profile
@@ -178,6 +179,7 @@ class ViewpointEnv(KeptObservables, PrivilegedReadings):
         self._renderer_owner: ViewpointEnv | None = None  # share_renderer
         self._shared_models: tuple[Any, Any] | None = None  # (this model, the owner's) last found alike
         self._camera: Viewpoint | CameraPath = camera
+        self._believed: Viewpoint | None = None
         self._pose: CameraPose = self._first_pose()
         self.steps = 0
         self._apply_pose(self._pose)
@@ -199,9 +201,13 @@ class ViewpointEnv(KeptObservables, PrivilegedReadings):
         model = self.sim.model._model
         return CameraPose(tuple(float(x) for x in model.cam_pos[cid]), tuple(float(x) for x in model.cam_quat[cid]))
 
-    def set_camera(self, camera: Viewpoint | CameraPath) -> None:
-        """Place the camera at a viewpoint or the start of a path; it stays there across resets."""
+    def set_camera(self, camera: Viewpoint | CameraPath, believed: Viewpoint | None = None) -> None:
+        """Place the camera at a viewpoint or the start of a path; it stays there across resets.
+
+        ``believed``: the view the rig believes its camera is at (a calibration error's nominal view),
+        which the ``camera_pose`` observation reports instead of the true pose."""
         self._camera = camera
+        self._believed = believed
         self._pose = self._first_pose()
         self._apply_pose(self._pose)
 
@@ -283,8 +289,16 @@ class ViewpointEnv(KeptObservables, PrivilegedReadings):
         if self.renderer_name == "robosuite":
             self.sim._render_context_offscreen.gl_ctx.make_current()
 
+    def believed_pose(self) -> CameraPose:
+        """The camera pose the rig reports: the believed view's, else the true current one (a moving
+        camera's at every step)."""
+        return self._pose if self._believed is None else self.task.rig.pose_for(self._believed)
+
     def _observe(self, obs: dict[str, Any], *, refresh: bool = False) -> dict[str, Any]:
-        """Add the camera image; robosuite's own (re-rendered at the current pose if ``refresh``)."""
+        """Add the camera's pose (:data:`~vantage.cameras.CAMERA_KEY`, as the rig believes it) and image;
+        robosuite's own image (re-rendered at the current pose if ``refresh``)."""
+        pose = self.believed_pose()
+        obs = {**obs, CAMERA_KEY: pose_vector(pose.pos, pose.quat_wxyz)}
         if not self.images:
             return {k: v for k, v in obs.items() if k != self.image_key}
         if self.renderer_name == "robosuite":

@@ -10,6 +10,7 @@ import collections
 from collections.abc import Iterable
 from typing import Any
 
+from vantage.cameras import CAMERA_KEY
 from vantage.errors import VantageError
 
 
@@ -53,9 +54,9 @@ class KeptObservables:
 
     @property
     def observation_keys(self) -> tuple[str, ...]:
-        """Every observation this environment can give: the camera image, robosuite's observables, then
-        robosuite's concatenation of each modality's (``robot0_proprio-state``, ``object-state``)."""
-        return (self.image_key, *self.env._observables, *self._modality_keys())
+        """Every observation this environment can give: the camera image and pose, robosuite's observables,
+        then robosuite's concatenation of each modality's (``robot0_proprio-state``, ``object-state``)."""
+        return (self.image_key, CAMERA_KEY, *self.env._observables, *self._modality_keys())
 
     def _modality_keys(self) -> dict[str, list[str]]:
         """robosuite's concatenated observation of each modality, and the observables it is made of."""
@@ -79,7 +80,7 @@ class KeptObservables:
         """
         names = list(self.env._observables)
         groups = self._modality_keys()
-        wanted = set(keys) - {self.image_key}
+        wanted = set(keys) - {self.image_key, CAMERA_KEY}  # drawn by this environment, not robosuite
         unknown = sorted(wanted - set(names) - set(groups))
         if unknown:
             raise VantageError(

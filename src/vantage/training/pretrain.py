@@ -13,7 +13,7 @@ from vantage.errors import VantageError
 from vantage.execution import torch_threads
 from vantage.policies import get_family
 from vantage.policies.base import key_values
-from vantage.policies.batches import spec_of_dataset
+from vantage.policies.batches import policy_spec
 from vantage.training.checkpoints import (
     Checkpoint,
     datasets_record,
@@ -57,7 +57,7 @@ def train(
     paths = [Path(p) for p in datasets]
     if not paths:
         raise VantageError("no dataset given: give π0's training data, D0")
-    spec = spec_of_dataset(paths[0])
+    spec = policy_spec(paths[0], config.camera)
     record = datasets_record(paths)
     payload = {
         "family": family.name,

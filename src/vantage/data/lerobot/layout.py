@@ -30,6 +30,9 @@ INDEX_FEATURES = {
 
 
 CAMERA_PREFIX = "observation.images."
+#: the per-frame pose of the camera that drew the frame (world frame, MuJoCo convention), and its entries
+CAMERA_POSE_FEATURE = "observation.camera_pose"
+POSE_NAMES = ("x", "y", "z", "qw", "qx", "qy", "qz")
 
 
 VIDEO_CODEC = "libx264"  # H.264, yuv420p: what every player and LeRobot's decoders read

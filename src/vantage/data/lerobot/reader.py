@@ -13,14 +13,17 @@ from typing import Any
 import h5py
 import numpy as np
 
+from vantage.cameras import CameraRecord
+from vantage.data.camera_records import CAMERA_ATTR, write_camera
 from vantage.data.hdf5 import (
     train_valid_split,
     write_images,
     write_masks,
 )
-from vantage.data.lerobot.layout import CAMERA_PREFIX, DATA_PATH, VIDEO_PATH
+from vantage.data.lerobot.layout import CAMERA_POSE_FEATURE, CAMERA_PREFIX, DATA_PATH, VIDEO_PATH
 from vantage.errors import VantageError
 from vantage.fileio import atomic_path
+from vantage.viewpoints import CameraPose
 
 
 @dataclass(frozen=True)
@@ -110,6 +113,9 @@ def import_lerobot(
             attrs = json.loads(episode.extra.get("vantage/attrs") or "{}")
             for key, value in {**attrs, "num_samples": episode.length}.items():
                 group.attrs[key] = value
+            record = _camera_of(rows, features[camera_key], (height, width), images.shape[1:3])
+            if CAMERA_ATTR not in attrs and record is not None:
+                write_camera(group, record)
             names.append(name)
             total += episode.length
         for key, value in (vantage.get("data_attrs") or {}).items():
@@ -130,6 +136,23 @@ def import_lerobot(
         else:
             write_masks(dst, train_valid_split(names, 0.1, seed=0))
     return LeRobotImport(Path(out), len(episodes), total, camera_key, fps, bool(vantage))
+
+
+def _camera_of(
+    rows: Any, feature: dict[str, Any], original: tuple[int, int], size: tuple[int, ...]
+) -> CameraRecord | None:
+    """The episode's camera from its per-frame pose and its camera feature's field of view, where the
+    folder records both, the camera stood still (a moving camera's frames would need a record each) and
+    a square crop kept the frames' full height (the vertical field of view is then the source's)."""
+    fovy = (feature.get("info") or {}).get("camera.fovy_deg")
+    if CAMERA_POSE_FEATURE not in rows.column_names or fovy is None or original[0] > original[1]:
+        return None
+    poses = _column(rows, CAMERA_POSE_FEATURE)
+    if poses.ndim != 2 or poses.shape[1] != 7 or not np.allclose(poses, poses[0], atol=1e-6):
+        return None
+    pose = CameraPose(tuple(float(x) for x in poses[0, :3]), tuple(float(x) for x in poses[0, 3:]))
+    height, width = (int(n) for n in size)
+    return CameraRecord(pose, float(fovy), width, height)
 
 
 def _read_info(root: Path) -> dict[str, Any]:

@@ -14,6 +14,8 @@ from typing import Any
 import h5py
 import numpy as np
 
+from vantage.cameras import pose_vector
+from vantage.data.camera_records import demo_camera
 from vantage.data.hdf5 import (
     IMAGE_KEY,
     demo_names,
@@ -23,12 +25,14 @@ from vantage.data.hdf5 import (
     validate,
 )
 from vantage.data.lerobot.layout import (
+    CAMERA_POSE_FEATURE,
     CAMERA_PREFIX,
     CODEBASE_VERSION,
     DATA_PATH,
     DEFAULT_CRF,
     EPISODES_PATH,
     INDEX_FEATURES,
+    POSE_NAMES,
     VIDEO_CODEC,
     VIDEO_PATH,
     ImageFormat,
@@ -134,6 +138,12 @@ def export_lerobot(
             add_scalar("next.done", [data[n]["dones"][()] for n in names], "bool")
         if has["states"]:
             add_vector("sim_state", [data[n]["states"][()] for n in names], None)
+        cameras = [demo_camera(f, n, source) for n in names] if camera_key else []
+        known = all(c is not None for c in cameras) and bool(cameras)
+        if known:  # the camera that drew every frame, as LeRobot users keep extrinsics: a per-frame feature
+            poses = [np.tile(pose_vector(c.pose.pos, c.pose.quat_wxyz), (n, 1))
+                     for c, n in zip(cameras, lengths, strict=True)]  # fmt: skip
+            add_vector(CAMERA_POSE_FEATURE, poses, list(POSE_NAMES))
         frame_index = np.concatenate([np.arange(n) for n in lengths])
         columns["timestamp"] = pa.array((frame_index / fps).astype(np.float32))
         columns["frame_index"] = pa.array(frame_index.astype(np.int64))
@@ -167,6 +177,9 @@ def export_lerobot(
                     pngs, stats[camera_key] = _png_frames(frames)
                     struct = pa.struct([("bytes", pa.binary()), ("path", pa.string())])
                     columns[camera_key] = pa.array([{"bytes": b, "path": None} for b in pngs], type=struct)
+                if known:  # the intrinsics beside the frames (one vertical field of view for the file)
+                    shape["info"] = {**shape.get("info", {}), "camera.fovy_deg": cameras[0].fovy_deg,
+                                     "camera.pose_feature": CAMERA_POSE_FEATURE}  # fmt: skip
                 features = {camera_key: shape, **features}
             data_file = root / DATA_PATH.format(chunk_index=0, file_index=0)
             data_file.parent.mkdir(parents=True)

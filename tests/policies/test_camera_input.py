@@ -1,0 +1,123 @@
+"""The camera as policy input: the torch ray map is the reference one, the batches carry each demo's pose,
+the action follows the camera alone, evaluation tells the policy the pose the rig believes, and the
+families that do not take it, or files without camera records, are refused in one line."""
+
+import h5py
+import numpy as np
+import pytest
+import torch
+
+from vantage.cameras import CAMERA_KEY, CameraRecord, plucker_map
+from vantage.data.camera_records import camera_records
+from vantage.errors import VantageError
+from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, evaluate
+from vantage.evaluation.scenes import PlacementNoise
+from vantage.policies import family_names, get_family
+from vantage.policies.batches import batch_loader, policy_spec
+from vantage.policies.camera_input import plucker_rays
+from vantage.sim.tasks import get_task
+from vantage.training import policy_dataset, train
+from vantage.training.finetune import finetune
+from vantage.viewpoints import CameraPose, Viewpoint
+
+CAMERA_FAMILIES = [n for n in family_names() if get_family(n).policy_class.takes_camera]
+
+
+def test_the_torch_ray_map_is_the_reference_one():
+    rig = get_task("Lift").rig
+    poses = [rig.pose_for(Viewpoint(h, v)) for h, v in ((0, 0), (-60, 25), (85, -40))]
+    vectors = torch.tensor([[*p.pos, *p.quat_wxyz] for p in poses])
+    maps = plucker_rays(vectors, 45.0, 12, 20)
+    for pose, got in zip(poses, maps, strict=True):
+        expected = plucker_map(CameraRecord(pose, 45.0, 20, 12))
+        assert got.shape == (6, 12, 20)
+        np.testing.assert_allclose(got.numpy(), expected, atol=1e-5)
+
+
+def test_act_and_diffusion_take_the_camera():
+    assert {"act", "diffusion"} <= set(CAMERA_FAMILIES)
+
+
+def build(name, spec, camera="plucker"):
+    family = get_family(name)
+    return family.policy_class(family.config("tiny", {"camera": camera}), spec)
+
+
+@pytest.mark.parametrize("name", CAMERA_FAMILIES)
+def test_batches_carry_each_demos_camera_and_the_action_follows_it(name, lift_view):
+    spec = policy_spec(lift_view, "plucker")
+    assert spec.camera == "plucker" and spec.camera_fovy == 45.0 and CAMERA_KEY in spec.obs_keys
+    policy = build(name, spec)
+    batch = next(iter(batch_loader(policy_dataset(policy, [lift_view]), 4, seed=0)))
+    record = next(iter(camera_records(lift_view).values()))
+    expected = torch.tensor([*record.pose.pos, *record.pose.quat_wxyz])
+    assert torch.allclose(batch["obs"][CAMERA_KEY], expected.expand_as(batch["obs"][CAMERA_KEY]))
+    assert np.isfinite(policy.train_step(batch))
+    with h5py.File(lift_view) as f:
+        obs = {k: f["data/demo_0/obs"][k][0] for k in spec.file_keys}
+    moved = get_task("Lift").rig.pose_for(Viewpoint(-40, -20))
+
+    def action(pose: CameraPose) -> np.ndarray:
+        torch.manual_seed(0)
+        policy.reset()
+        return policy.act({**obs, CAMERA_KEY: np.array([*pose.pos, *pose.quat_wxyz], dtype=np.float32)})
+
+    assert np.array_equal(action(record.pose), action(record.pose))
+    assert not np.allclose(action(record.pose), action(moved))  # the same pixels, another camera
+
+
+def test_the_camera_blind_setting_writes_the_spec_and_keys_it_always_had(lift_view):
+    blind = policy_spec(lift_view)
+    assert "camera" not in blind.as_dict() and CAMERA_KEY not in blind.obs_keys
+    family = get_family("act")
+    from vantage.policies.base import key_values
+
+    assert "camera" not in key_values(family.config("cpu"))
+    assert key_values(family.config("cpu", {"camera": "plucker"}))["camera"] == "plucker"
+
+
+def test_families_without_camera_input_and_files_without_records_are_refused(lift_view, tmp_path):
+    spec = policy_spec(lift_view, "plucker")
+    with pytest.raises(VantageError, match="use camera: none for bc") as err:
+        build("bc", spec)
+    assert "\n" not in str(err.value)
+    unknown = tmp_path / "no_records.hdf5"
+    unknown.write_bytes(lift_view.read_bytes())
+    with h5py.File(unknown, "a") as f:
+        del f["data/demo_0"].attrs["model_file"]  # nothing left to tell which camera drew it
+    with pytest.raises(VantageError, match="no camera record") as err:
+        policy_spec(unknown, "plucker")
+    assert "\n" not in str(err.value)
+
+
+def test_a_camera_aware_checkpoint_fine_tunes_and_is_told_the_believed_camera(lift_default, lift_view, tmp_path):
+    pi0 = train("act", "tiny", [lift_default], tmp_path / "pi0", overrides={"steps": 3, "camera": "plucker"},
+                progress=False)  # fmt: skip
+    assert pi0.meta["spec"]["camera"] == "plucker"
+    tuned = finetune(pi0.path, [lift_default, lift_view], tmp_path / "ft", overrides={"steps": 3}, progress=False)
+    seen: list[np.ndarray] = []
+
+    class Spied(CheckpointPolicy):
+        """The checkpoint, noting every camera pose it is told."""
+
+        def build(self, env):
+            policy = super().build(env)
+            act_episodes = policy.act_episodes
+
+            def noting(obs, episodes):
+                seen.extend(obs[CAMERA_KEY])
+                return act_episodes(obs, episodes)
+
+            policy.act_episodes = noting
+            return policy
+
+    result = evaluate(
+        Spied(str(tuned.path)),
+        [Viewpoint(30, 15)],
+        EvaluationProtocol("Lift", rollouts=1, horizon=3, image_size=48, noise=PlacementNoise(5.0)),
+        progress=False,
+    )
+    assert result.cameras[0].trials == 1 and seen and result.rollouts[0]["executed"] != [30.0, 15.0]
+    believed = get_task("Lift").rig.pose_for(Viewpoint(30, 15))
+    for pose in seen:  # the nominal view's pose, though the renderer drew the camera 5° off it
+        np.testing.assert_allclose(pose, [*believed.pos, *believed.quat_wxyz], atol=1e-6)
