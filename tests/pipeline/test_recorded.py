@@ -69,7 +69,7 @@ def test_a_landscape_of_other_settings_is_refused_in_one_line(tiny_run, tmp_path
     with pytest.raises(VantageError, match="recorded under other settings"):
         RecordedAnswers.load(file, cfg)
     file.write_text(json.dumps({"format": "vantage-landscape", "version": 1, "views": []}))
-    with pytest.raises(VantageError, match="has no per-view counts .version 2 needed."):
+    with pytest.raises(VantageError, match=r"has no per-view counts \(version 2 needed\)"):
         RecordedAnswers.load(file, cfg)
     with pytest.raises(VantageError, match="cannot read it"):
         RecordedAnswers.load(tmp_path / "missing.json", cfg)
