@@ -10,7 +10,7 @@ TORCH  := torch==2.14.1 torchvision==0.29.1
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: setup test test-fast test-all lint docs demo bench clean-venv
+.PHONY: setup test test-e2e test-fast test-all lint docs demo bench clean-venv
 
 setup: $(VENV)/.vantage-installed
 
@@ -38,7 +38,11 @@ docs: setup
 # two pytest workers, each test file on one of them (module fixtures are made once); `test-all` adds the
 # tests marked long (the policies' memorization checks, minutes each)
 test: lint docs
-	$(BIN)/python -m pytest -n 2 --dist loadfile --durations=15
+	$(BIN)/python -m pytest -n 2 --dist loadfile --durations=15 -m "not e2e"
+
+# the end-to-end runs of a minute or more each (marked e2e); CI runs them after `make test`
+test-e2e: setup
+	$(BIN)/python -m pytest -n 2 --dist loadfile --durations=15 -m e2e
 
 # the fast lane: what runs without the simulator (no test using the shared simulator fixtures, none marked
 # slow); about 2 minutes on 2 cores

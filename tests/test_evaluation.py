@@ -186,6 +186,7 @@ def test_success_from_demo_starts_keeps_the_first_limit_demos(lift_default):
     assert replay.episode == 1  # the third demonstration's scene was never started
 
 
+@pytest.mark.e2e  # a minute or more: make test-e2e and CI run it, make test leaves it out
 def test_lockstep_environments_give_the_results_of_one_for_any_workers():
     """One against two workers (one environment each), and three environments in lockstep (slots refilled
     as rollouts of different lengths end) on two workers: the same successes and steps for every rollout."""

@@ -60,9 +60,9 @@ def test_a_checkpoint_of_other_policy_inputs_is_not_reused(pi0, lift_default, mo
 
     import vantage.training.pretrain as training
 
-    derived = training.spec_of_dataset(lift_default)
+    derived = training.policy_spec(lift_default)
     other = dataclasses.replace(derived, low_dim=(*derived.low_dim, ("object", 10)))
-    monkeypatch.setattr(training, "spec_of_dataset", lambda path: other)
+    monkeypatch.setattr(training, "policy_spec", lambda path, camera="none": other)
     with pytest.raises(VantageError, match="holds another run"):
         train("bc", "cpu", [lift_default], pi0.path, overrides=TINY, progress=False)
 

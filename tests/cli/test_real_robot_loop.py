@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import h5py
+import pytest
 
 from lerobot_rig import rig_episodes_from, write_rig_folder
 
@@ -22,6 +23,7 @@ def vantage(*args: str) -> str:
     return result.stdout
 
 
+@pytest.mark.e2e  # a minute or more: make test-e2e and CI run it, make test leaves it out
 def test_the_real_robot_loop_from_lerobot_folders(lift_default: Path, lift_view: Path, tmp_path: Path):
     # the rig's recorder wrote D0 at the default pose, in LeRobot v3.0
     rig_d0 = write_rig_folder(tmp_path / "rig_d0", rig_episodes_from(lift_default))

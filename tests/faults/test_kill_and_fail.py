@@ -39,6 +39,7 @@ def uninterrupted(tiny_run) -> RunResults:
     return tiny_run[1]
 
 
+@pytest.mark.e2e  # a minute or more: make test-e2e and CI run it, make test leaves it out
 def test_sigkill_at_ten_random_moments_resumes_to_the_same_results(uninterrupted, tmp_path: Path) -> None:
     config = tmp_path / "tiny.yaml"
     config.write_text(yaml.safe_dump(TINY))

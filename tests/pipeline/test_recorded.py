@@ -42,6 +42,7 @@ def landscape_of(out: Path, results: RunResults, path: Path, fingerprint: str) -
 
 
 @pytest.mark.slow
+@pytest.mark.e2e  # a minute or more: make test-e2e and CI run it, make test leaves it out
 def test_a_recorded_run_observes_what_the_live_run_did_without_its_search_fine_tunes(tiny_run, tmp_path) -> None:
     """Same observations, same final tables; of the search, only the selected fine-tune is made (and
     not evaluated on the objective again); a column with its own demos per view runs live."""

@@ -98,6 +98,7 @@ def test_larger_budget_reuses_every_finished_job(local_run, tmp_path: Path) -> N
     assert kinds["finetune"] == 4 and kinds["train"] == 1 and kinds["demos"] == 1
 
 
+@pytest.mark.e2e  # a minute or more: make test-e2e and CI run it, make test leaves it out
 def test_a_registered_toy_strategy_runs_through_vantage_run(local_run, tmp_path: Path) -> None:
     """A strategy defined outside the package (tests/toy_strategy.py) joins a comparison by its name."""
     out, _ = local_run

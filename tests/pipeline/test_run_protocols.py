@@ -40,6 +40,7 @@ def test_artifacts_of_an_older_protocol_are_refused_then_recomputed(local_run, t
     assert json.loads((copy / "run.json").read_text())["protocols"]["evaluation"] == 3
 
 
+@pytest.mark.e2e  # a minute or more: make test-e2e and CI run it, make test leaves it out
 def test_a_run_from_before_per_view_scenes_has_its_evaluations_recomputed(tmp_path: Path) -> None:
     """A folder made under evaluation protocol 1 (shared scenes, their keys unchanged since) is refused on
     resume; with --recompute-stale its evaluations are made again with per-view scenes, nothing else."""

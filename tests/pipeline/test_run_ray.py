@@ -15,6 +15,7 @@ from vantage.pipeline.run import run_pipeline
 pytestmark = pytest.mark.slow
 
 
+@pytest.mark.e2e  # a minute or more: make test-e2e and CI run it, make test leaves it out
 def test_ray_executor_gives_the_same_study(local_run, tmp_path: Path) -> None:
     _, results = local_run
     cfg = config_from_dict({**TINY, "execution": {"executor": "ray", "workers": 2}})

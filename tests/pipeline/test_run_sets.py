@@ -23,6 +23,7 @@ from vantage.viewpoints import Viewpoint
 pytestmark = pytest.mark.slow
 
 
+@pytest.mark.e2e  # a minute or more: make test-e2e and CI run it, make test leaves it out
 def test_a_set_study_runs_through_the_cli_and_every_fine_tune_starts_from_pi0(tmp_path) -> None:
     """vantage_set (K = 2, two fine-tunes a stage) beside grid_set (grid-2) in one `vantage run`, each
     view's data one of the two demos (``demos.per_view``: K views × N demos for equal data)."""

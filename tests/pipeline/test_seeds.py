@@ -51,6 +51,7 @@ def test_the_summary_over_seeds_takes_each_seed_as_one_draw_and_pairs_columns_wi
     assert missing.columns[1].per_seed[2] is None and missing.columns[1].vs_reference.clusters == 2
 
 
+@pytest.mark.e2e  # a minute or more: make test-e2e and CI run it, make test leaves it out
 def test_a_run_with_seeds_evaluates_every_column_on_the_same_scenes_and_summarizes_them(tmp_path) -> None:
     results = run_pipeline(config_from_dict({**TWO, "seeds": [0, 1]}), tmp_path / "run", progress=False)
     names = [s.name for s in results.strategies]

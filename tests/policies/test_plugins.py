@@ -55,6 +55,7 @@ def vantage(*args: str, site: Path | None) -> subprocess.CompletedProcess:
     return run(["-m", "vantage.cli.main", *args], site)
 
 
+@pytest.mark.e2e  # a minute or more: make test-e2e and CI run it, make test leaves it out
 def test_an_installed_plugin_trains_finetunes_and_validates_in_configs(site, lift_default, lift_view, tmp_path):
     pi0 = tmp_path / "pi0"
     trained = vantage("train", "--policy", "toy_mlp", "--preset", "tiny", "--dataset", str(lift_default), "--out",
@@ -103,6 +104,7 @@ def test_the_contract_test_takes_the_plugin_without_being_edited(site):
     assert f"{len(cases)} passed" in result.stdout, result.stdout[-2000:]
 
 
+@pytest.mark.e2e  # a minute or more: make test-e2e and CI run it, make test leaves it out
 def test_an_installed_strategy_plugin_is_known_to_configs_and_studies(site, tmp_path):
     """A strategy registered through ``vantage.strategies`` is a name like any other; a broken one is a line."""
     listed = run(["-c", "from vantage.optim.strategies import strategy_names; print(','.join(strategy_names()))"],
