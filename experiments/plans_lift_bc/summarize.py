@@ -1,0 +1,101 @@
+"""The plans experiment over seeds: each column's cells per seed, their mean, and the paired difference
+against VR-4 (and π0's default view) with Student's t interval over the seeds.
+
+Reads the seeds' results files (``benchmarks/results/plans_lift_bc/seed<S>.json``, each one ``vantage run``
+of ``experiments/plans_lift_bc/seed<S>.yaml``) and writes a Markdown table and ``summary.json`` beside them.
+Within a seed every column met the same held-out scenes, so a seed's difference between two columns is
+paired; the seeds are independent repeats, so the interval over seeds holds however each was drawn.
+
+    .venv/bin/python experiments/plans_lift_bc/summarize.py [--results benchmarks/results/plans_lift_bc]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from vantage.fileio import write_json
+from vantage.intervals import over_repeats
+
+ROOT = Path(__file__).resolve().parents[2]
+ROWS = {"views": "over Θ", "dynamic": "moving camera", "default": "default view"}
+
+
+def cells_of(results: dict) -> dict[str, dict[str, dict]]:
+    """Column → row → {successes, trials} of one seed's results (π0 as ``base``)."""
+    columns = {"base": results["base"]["final"]}
+    columns.update({s["name"]: s["final"] for s in results["strategies"] if s.get("final")})
+    return {name: {row: {"successes": f[row]["successes"], "trials": f[row]["trials"]} for row in ROWS}
+            for name, f in columns.items()}  # fmt: skip
+
+
+def rate(cell: dict) -> float:
+    return cell["successes"] / cell["trials"]
+
+
+def summarize(per_seed: dict[int, dict[str, dict[str, dict]]], reference: str = "vr4") -> dict:
+    """Per column and row: the seeds' cells, their mean rate, and the mean paired difference against
+    ``reference`` and against π0 with its interval over the seeds (None with fewer than two seeds)."""
+    columns = [c for c in next(iter(per_seed.values())) if all(c in cells for cells in per_seed.values())]
+    out: dict = {"seeds": sorted(per_seed), "reference": reference, "columns": {}}
+    for column in columns:
+        rows = {}
+        for row in ROWS:
+            cells = {seed: per_seed[seed][column][row] for seed in sorted(per_seed)}
+            entry: dict = {"per_seed": cells, "mean": sum(map(rate, cells.values())) / len(cells)}
+            for against in (reference, "base"):
+                if column == against or against not in per_seed[next(iter(per_seed))]:
+                    continue
+                diffs = [rate(per_seed[s][column][row]) - rate(per_seed[s][against][row]) for s in sorted(per_seed)]
+                entry[f"minus_{against}"] = over_repeats(diffs).as_dict() if len(diffs) > 1 else {"mean": diffs[0]}
+            rows[row] = entry
+        out["columns"][column] = rows
+    return out
+
+
+def markdown(summary: dict) -> str:
+    """One row per column: the mean over seeds of each row, each seed's count, and the differences."""
+    ref = summary["reference"]
+    seeds = summary["seeds"]
+    lines = [
+        f"| column | over Θ, mean of {len(seeds)} seed(s) | per seed | − {ref} over Θ (points, t over seeds) "
+        "| moving camera | default view | − π0 at the default view |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for column, rows in summary["columns"].items():
+        views = rows["views"]
+        per_seed = ", ".join(f"{c['successes']}/{c['trials']}" for c in views["per_seed"].values())
+        lines.append(
+            f"| {column} | {100 * views['mean']:.1f}% | {per_seed} | {_difference(views.get(f'minus_{ref}'))} "
+            f"| {100 * rows['dynamic']['mean']:.1f}% | {100 * rows['default']['mean']:.1f}% "
+            f"| {_difference(rows['default'].get('minus_base'))} |"
+        )
+    return "\n".join(lines)
+
+
+def _difference(interval: dict | None) -> str:
+    if interval is None:
+        return "–"
+    if "low" not in interval:
+        return f"{100 * interval['mean']:+.1f} (one seed)"
+    return f"{100 * interval['mean']:+.1f} [{100 * interval['low']:+.1f}, {100 * interval['high']:+.1f}]"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--results", default=str(ROOT / "benchmarks/results/plans_lift_bc"), help="seed<S>.json files")
+    parser.add_argument("--reference", default="vr4")
+    args = parser.parse_args()
+    folder = Path(args.results)
+    per_seed = {int(p.stem.removeprefix("seed")): cells_of(json.loads(p.read_text()))
+                for p in sorted(folder.glob("seed*.json"))}  # fmt: skip
+    if not per_seed:
+        raise SystemExit(f"summarize.py: no seed<S>.json in {folder}")
+    summary = summarize(per_seed, args.reference)
+    write_json(folder / "summary.json", summary)
+    print(markdown(summary))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,37 @@
+"""The plans experiment's summary over seeds: paired per seed, interval over seeds."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "experiments" / "plans_lift_bc"))
+
+from summarize import markdown, summarize  # noqa: E402
+
+
+def cells(views: int, default: int) -> dict:
+    return {"views": {"successes": views, "trials": 100}, "dynamic": {"successes": 5, "trials": 20},
+            "default": {"successes": default, "trials": 50}}  # fmt: skip
+
+
+def test_differences_are_paired_within_seeds_and_averaged_over_them():
+    per_seed = {
+        0: {"base": cells(5, 30), "vr4": cells(30, 25), "grid4": cells(40, 20)},
+        1: {"base": cells(7, 32), "vr4": cells(50, 26), "grid4": cells(54, 22)},
+        2: {"base": cells(6, 31), "vr4": cells(40, 24), "grid4": cells(48, 21)},
+    }
+    summary = summarize(per_seed)
+    grid = summary["columns"]["grid4"]["views"]
+    assert grid["mean"] == pytest.approx((0.40 + 0.54 + 0.48) / 3)
+    minus = grid["minus_vr4"]  # +10, +4, +8 points: mean +7.33, t on 2 d.f.
+    assert minus["mean"] == pytest.approx(0.0733, abs=1e-4) and minus["clusters"] == 3
+    # sd 3.06 points, se 1.76, t(0.975, 2) = 4.30: half-width 7.6 points, so three seeds this close cannot exclude 0
+    assert minus["low"] == pytest.approx(-0.0026, abs=2e-4) and minus["high"] == pytest.approx(0.1492, abs=2e-4)
+    assert "minus_vr4" not in summary["columns"]["vr4"]["views"]
+    assert summary["columns"]["grid4"]["default"]["minus_base"]["mean"] == pytest.approx(-0.2)
+    table = markdown(summary)
+    assert "| grid4 | 47.3% | 40/100, 54/100, 48/100 | +7.3 [" in table
