@@ -68,6 +68,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     imp.add_argument("--out", required=True, help="HDF5 file to write")
     imp.add_argument("--camera", help="LeRobot: the camera to keep, e.g. front or observation.images.front")
     imp.add_argument("--size", type=int, help="LeRobot: crop frames to a centred square and resize to N×N")
+    imp.add_argument(
+        "--camera-record", help="a camera record (JSON, `vantage camera calibrate`) to give every imported demo"
+    )
     imp.set_defaults(func=run_import)
     export = commands.add_parser("export", help="write a Vantage dataset in another format (LeRobot v3.0)")
     export.add_argument("file", help="Vantage / robomimic HDF5 file")
@@ -172,6 +175,32 @@ def run_merge(args: argparse.Namespace) -> int:
 
 
 def run_import(args: argparse.Namespace) -> int:
+
+    record = _camera_record(args.camera_record) if args.camera_record else None
+    code = _import(args)
+    if record is not None:
+        from vantage.data.camera_records import attach_camera
+
+        demos = attach_camera(args.out, record)
+        print(f"gave {demos} demos the camera of {args.camera_record}")
+    return code
+
+
+def _camera_record(path: str):
+    from vantage.cameras import CameraRecord
+    from vantage.errors import VantageError
+
+    try:
+        fields = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as exc:
+        raise VantageError(f"--camera-record {path}: not a readable JSON file ({type(exc).__name__})") from None
+    try:
+        return CameraRecord.from_dict(fields if isinstance(fields, dict) else {})
+    except VantageError as exc:
+        raise VantageError(f"--camera-record {path}: {exc}") from None
+
+
+def _import(args: argparse.Namespace) -> int:
     from vantage.data.legacy import import_dataset
     from vantage.data.lerobot import import_lerobot, is_lerobot_folder
     from vantage.errors import VantageError

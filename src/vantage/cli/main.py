@@ -12,10 +12,10 @@ import sys
 from collections.abc import Sequence
 
 from vantage import __version__
-from vantage.cli import checkpoint, data, evaluate, landscape, run, study, train, views
+from vantage.cli import camera, checkpoint, data, evaluate, landscape, run, study, train, views
 from vantage.errors import SettingError, VantageError
 
-COMMAND_MODULES = [views, data, train, evaluate, study, run, landscape, checkpoint]
+COMMAND_MODULES = [views, data, train, evaluate, study, run, landscape, checkpoint, camera]
 
 # A value that starts with a minus sign and a digit: "-90,-45", "-0.1,0.2", "-5".
 _NEGATIVE_VALUE = re.compile(r"^-\.?\d")

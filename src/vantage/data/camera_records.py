@@ -101,6 +101,30 @@ def camera_records(path: str | os.PathLike[str]) -> dict[str, CameraRecord | Non
         return {name: demo_camera(f, name, path) for name in demo_names(f)}
 
 
+def attach_camera(path: str | os.PathLike[str], record: CameraRecord) -> int:
+    """Give every demo of ``path`` the camera ``record`` (a calibrated rig's), atomically; the number of
+    demos. Frames of another size than the record's are refused in one line."""
+    import shutil
+
+    from vantage.fileio import atomic_path
+
+    with atomic_path(path) as tmp:
+        shutil.copyfile(path, tmp)
+        with h5py.File(tmp, "a") as f:
+            names = demo_names(f)
+            for name in names:
+                obs = f["data"][name].get("obs", {})
+                if IMAGE_KEY in obs:
+                    height, width = (int(n) for n in obs[IMAGE_KEY].shape[1:3])
+                    if (width, height) != (record.width, record.height):
+                        raise VantageError(
+                            f"{path}: data/{name} has {width}x{height} frames, the camera record "
+                            f"{record.width}x{record.height}: calibrate from an image of the size you import"
+                        )
+                write_camera(f["data"][name], record)
+    return len(names)
+
+
 def camera_plan_of(path: str | os.PathLike[str]) -> dict[str, Any] | None:
     """The camera plan that drew a file's cameras (``vantage render --cameras``), or None."""
     with open_dataset(path) as f:
