@@ -108,6 +108,7 @@ def test_bad_inputs(lift_raw, lift_default, tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.e2e  # 20 s or more: make test-e2e and CI run it, make test leaves it out
 def test_cli_train_and_finetune(lift_default, lift_view, tmp_path):
     def vantage(*args):
         return subprocess.run([sys.executable, "-m", "vantage.cli.main", *args], capture_output=True, text=True)

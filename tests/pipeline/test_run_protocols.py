@@ -89,6 +89,7 @@ def rerun_with_evaluation(local_run, tmp_path: Path, **evaluation) -> tuple[Path
     return copy, again, _done_work(copy) - before
 
 
+@pytest.mark.e2e  # 20 s or more: make test-e2e and CI run it, make test leaves it out
 def test_final_seed_reevaluates_on_held_out_scenes_only(local_run, tmp_path: Path) -> None:
     out, results = local_run
     copy, again, new = rerun_with_evaluation(local_run, tmp_path, final_seed=1)

@@ -20,7 +20,9 @@ from vantage.training import policy_dataset, train
 from vantage.training.finetune import finetune
 from vantage.viewpoints import CameraPose, Viewpoint
 
-CAMERA_FAMILIES = [n for n in family_names() if get_family(n).policy_class.takes_camera]
+#: (family, way) for every way each registered family takes the camera
+CAMERA_CASES = [(n, way) for n in family_names() for way in sorted(get_family(n).policy_class.camera_inputs)]
+BUILT_IN = {"bc", "bc_rnn", "bcq", "bc_transformer", "act", "diffusion"}
 
 
 def test_the_torch_ray_map_is_the_reference_one():
@@ -34,8 +36,10 @@ def test_the_torch_ray_map_is_the_reference_one():
         np.testing.assert_allclose(got.numpy(), expected, atol=1e-5)
 
 
-def test_act_and_diffusion_take_the_camera():
-    assert {"act", "diffusion"} <= set(CAMERA_FAMILIES)
+def test_every_built_in_family_takes_the_camera():
+    ways = {n: get_family(n).policy_class.camera_inputs for n in BUILT_IN}
+    assert ways["act"] == ways["diffusion"] == {"plucker"}
+    assert all(ways[n] == {"pose"} for n in BUILT_IN - {"act", "diffusion"})
 
 
 def build(name, spec, camera="plucker"):
@@ -43,11 +47,11 @@ def build(name, spec, camera="plucker"):
     return family.policy_class(family.config("tiny", {"camera": camera}), spec)
 
 
-@pytest.mark.parametrize("name", CAMERA_FAMILIES)
-def test_batches_carry_each_demos_camera_and_the_action_follows_it(name, lift_view):
-    spec = policy_spec(lift_view, "plucker")
-    assert spec.camera == "plucker" and spec.camera_fovy == 45.0 and CAMERA_KEY in spec.obs_keys
-    policy = build(name, spec)
+@pytest.mark.parametrize(("name", "way"), CAMERA_CASES)
+def test_batches_carry_each_demos_camera_and_the_action_follows_it(name, way, lift_view):
+    spec = policy_spec(lift_view, way)
+    assert spec.camera == way and spec.camera_fovy == 45.0 and CAMERA_KEY in spec.obs_keys
+    policy = build(name, spec, way)
     batch = next(iter(batch_loader(policy_dataset(policy, [lift_view]), 4, seed=0)))
     record = next(iter(camera_records(lift_view).values()))
     expected = torch.tensor([*record.pose.pos, *record.pose.quat_wxyz])
@@ -78,7 +82,7 @@ def test_the_camera_blind_setting_writes_the_spec_and_keys_it_always_had(lift_vi
 
 def test_families_without_camera_input_and_files_without_records_are_refused(lift_view, tmp_path):
     spec = policy_spec(lift_view, "plucker")
-    with pytest.raises(VantageError, match="use camera: none for bc") as err:
+    with pytest.raises(VantageError, match="'plucker' is not built for this family: use camera: none or pose") as err:
         build("bc", spec)
     assert "\n" not in str(err.value)
     unknown = tmp_path / "no_records.hdf5"

@@ -28,8 +28,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--precision", choices=PRECISIONS, help=PRECISION_OPTION_HELP + " (default: the preset's)")
     train.add_argument(
         "--camera",
-        choices=("none", "plucker"),
-        help="the camera as input: none (the presets'), or plucker (its ray map; act and diffusion)",
+        choices=("none", "plucker", "pose"),
+        help="the camera as input: none (the presets'), plucker (its ray map: act, diffusion) or pose (robomimic's)",
     )
     train.add_argument("--device", default="auto", help="cpu, cuda or auto")
     train.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 is fastest on a shared CPU)")

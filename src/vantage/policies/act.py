@@ -233,7 +233,7 @@ class ACTPolicy(Policy):
 
     family = "act"
     future_images = False  # its loss sees no frame after the current step
-    takes_camera = True
+    camera_inputs = frozenset({"plucker"})
     acting_settings = frozenset({"temporal_ensemble", "ensemble_m"})
     config_class = ACTConfig
     config: ACTConfig

@@ -51,8 +51,8 @@ class ObsSpec:
     action_dim: int = 7
     #: how the images were drawn (:mod:`vantage.sim.meshes`); evaluation renders the same way
     render_profile: str = "full"
-    #: the camera as input (:mod:`vantage.policies.camera_input`): ``none``, or ``plucker`` (the ray map
-    #: of the ``camera_pose`` observation, for a camera of vertical field of view ``camera_fovy``)
+    #: the camera as input (:mod:`vantage.policies.camera_input`): ``none``, ``plucker`` (the ray map of the
+    #: ``camera_pose`` observation, for a camera of vertical field of view ``camera_fovy``) or ``pose``
     camera: str = "none"
     camera_fovy: float = 45.0
 
@@ -133,8 +133,10 @@ class PolicyConfig(BaseModel):
     seq_length: int = Field(1, ge=1, description="actions per sample (chunk / prediction horizon)")
     num_workers: int = Field(0, ge=0, description="DataLoader worker processes")
     precision: Precision = Field("fp32", description=PRECISION_HELP)
-    camera: Literal["none", "plucker"] = Field(
-        "none", description="the camera as input: none, or plucker (its per-pixel ray map stacked on the image)"
+    camera: Literal["none", "plucker", "pose"] = Field(
+        "none",
+        description="the camera as input: none, plucker (its per-pixel ray map stacked on the image: act, "
+        "diffusion) or pose (its 7-number pose joins the low-dim input: the robomimic families)",
     )
 
 
@@ -189,13 +191,13 @@ class Policy(ABC):
     #: config fields that change only how a trained policy acts, never what it learns: an evaluation may
     #: set them on a checkpoint (``vantage evaluate --acting key=value``) without training again
     acting_settings: ClassVar[frozenset[str]] = frozenset()
-    #: whether the family can take the camera as input (``camera: plucker``)
-    takes_camera: ClassVar[bool] = False
+    #: the ways the family can take the camera as input (``camera: plucker`` or ``pose``), none by default
+    camera_inputs: ClassVar[frozenset[str]] = frozenset()
 
     def __init__(self, config: PolicyConfig, spec: ObsSpec, device: str = "cpu") -> None:
         from vantage.policies.camera_input import check_camera_input
 
-        check_camera_input(spec.camera, self.family, self.takes_camera)
+        check_camera_input(spec.camera, self.family, self.camera_inputs)
         self.config = config
         self.spec = spec
         self.device = torch.device(device)

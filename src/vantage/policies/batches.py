@@ -32,7 +32,8 @@ def init_robomimic_obs(spec: ObsSpec) -> None:
     """Tell robomimic which keys are images and which low-dim (it keeps this in module state)."""
     import robomimic.utils.obs_utils as ObsUtils
 
-    ObsUtils.initialize_obs_utils_with_obs_specs({"obs": {"low_dim": list(spec.low_dim_keys), "rgb": [spec.image_key]}})
+    low_dim = [*spec.low_dim_keys, *(spec.obs_keys[len(spec.file_keys) :])]  # and the camera pose, if read
+    ObsUtils.initialize_obs_utils_with_obs_specs({"obs": {"low_dim": low_dim, "rgb": [spec.image_key]}})
 
 
 def spec_of_dataset(path: str | os.PathLike[str], image_key: str = "agentview_image") -> ObsSpec:

@@ -6,8 +6,10 @@ convention). In training it comes from the datasets' camera records (:mod:`vanta
 the same pose at every step of a demo); in evaluation from the environment, which reports the pose
 the rig *believes* it has (the nominal one, when a calibration error moves the true camera). The
 policy turns it into the 6-channel ray map of :func:`vantage.cameras.plucker_map` and stacks it onto
-the image's channels before its random crop, so image and map are cropped together (early fusion,
-as arXiv 2510.02268 does for its conv encoders).
+the image's channels before its random crop, so image and map are cropped together (``plucker``: early
+fusion, as arXiv 2510.02268 does for its conv encoders; ACT and Diffusion Policy), or takes the 7 numbers
+as one more low-dim input beside the robot state (``pose``: late fusion through the policy's MLP, the
+robomimic families, whose image encoder is robomimic's own).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from torch.utils.data import Dataset
 from vantage.cameras import CAMERA_KEY, pose_vector
 from vantage.errors import VantageError
 
-CameraInput = Literal["none", "plucker"]
+CameraInput = Literal["none", "plucker", "pose"]
 #: channels the ray map adds to the image's 3
 RAY_CHANNELS = 6
 
@@ -63,12 +65,11 @@ def with_rays(images: torch.Tensor, poses: torch.Tensor, fovy_deg: float) -> tor
     return torch.cat([images, rays.to(images.dtype)], dim=1)
 
 
-def check_camera_input(camera: str, family: str, supported: bool) -> None:
-    """A family that does not take the camera refuses ``camera: plucker`` in one line."""
-    if camera != "none" and not supported:
-        raise VantageError(
-            f"{family}: camera input {camera!r} is built for act and diffusion so far: use camera: none for {family}"
-        )
+def check_camera_input(camera: str, family: str, supported: frozenset[str]) -> None:
+    """A family refuses a way of taking the camera it does not have, in one line."""
+    if camera != "none" and camera not in supported:
+        ways = " or ".join(sorted(supported | {"none"}))
+        raise VantageError(f"{family}: camera input {camera!r} is not built for this family: use camera: {ways}")
 
 
 class WithCameraPoses(Dataset):

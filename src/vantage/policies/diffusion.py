@@ -244,7 +244,7 @@ class DiffusionPolicy(Policy):
 
     family = "diffusion"
     future_images = False  # its loss sees no frame after the current step
-    takes_camera = True
+    camera_inputs = frozenset({"plucker"})
     acting_settings = frozenset({"action_horizon", "n_inference_steps", "sampler", "inference_seed"})
     config_class = DiffusionConfig
     config: DiffusionConfig

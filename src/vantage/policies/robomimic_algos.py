@@ -25,6 +25,7 @@ import numpy as np
 import torch
 from pydantic import Field, model_validator
 
+from vantage.cameras import CAMERA_KEY
 from vantage.errors import VantageError
 from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig, eval_mode
 from vantage.policies.batches import quiet_stdout
@@ -81,7 +82,7 @@ def robomimic_config(algo: str, cfg: RobomimicConfig, spec: ObsSpec):
     config = config_factory(algo)
     with config.values_unlocked():
         obs = config.observation
-        obs.modalities.obs.low_dim = list(spec.low_dim_keys)
+        obs.modalities.obs.low_dim = list(spec.low_dim_keys) + ([CAMERA_KEY] if spec.camera == "pose" else [])
         obs.modalities.obs.rgb = [spec.image_key]
         backbone = "ShallowConv" if cfg.encoder == "shallow_conv" else "ResNet18Conv"
         backbone_kwargs = {} if backbone == "ShallowConv" else {"pretrained": False, "input_coord_conv": False}
@@ -150,6 +151,7 @@ class RobomimicPolicy(Policy):
 
     algo_name: ClassVar[str]
     dataset_keys: ClassVar[tuple[str, ...]] = ("actions",)
+    camera_inputs = frozenset({"pose"})  # the camera's pose joins the low-dim input robomimic's MLP reads
 
     def __init__(self, config: RobomimicConfig, spec: ObsSpec, device: str = "cpu") -> None:
         super().__init__(config, spec, device)
@@ -166,6 +168,8 @@ class RobomimicPolicy(Policy):
         with quiet_stdout():
             ObsUtils.initialize_obs_utils_with_config(self._rm_config)
         shapes = {spec.image_key: [3, spec.image_size, spec.image_size], **{k: [d] for k, d in spec.low_dim}}
+        if spec.camera == "pose":
+            shapes[CAMERA_KEY] = [7]
         self.algo = algo_factory(
             algo_name=self.algo_name,
             config=self._rm_config,
@@ -224,7 +228,7 @@ class RobomimicPolicy(Policy):
 
         image = np.asarray(obs[self.spec.image_key])
         out = {self.spec.image_key: torch.from_numpy(ObsUtils.process_obs(image, obs_key=self.spec.image_key))}
-        for key in self.spec.low_dim_keys:
+        for key in self.spec.low_dim_keys + ((CAMERA_KEY,) if self.spec.camera == "pose" else ()):
             out[key] = torch.as_tensor(np.asarray(obs[key], dtype=np.float32))
         return {k: v.float().to(self.device) for k, v in out.items()}
 
