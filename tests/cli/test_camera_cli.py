@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import cv2
@@ -14,20 +12,11 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from cli_runs import assert_one_line_error, vantage
 from lerobot_rig import rig_episodes_from, write_rig_folder
 from test_calibration import FOVY, HEIGHT, WIDTH, board_pose, scene_xml
 from vantage.data.camera_records import camera_records
 from vantage.sim.render import load_triton_before_gl
-
-
-def vantage(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "vantage.cli.main", *args], capture_output=True, text=True)
-
-
-def assert_one_line_error(result: subprocess.CompletedProcess, needle: str) -> None:
-    assert result.returncode == 2, result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and needle in lines[0], result.stderr
 
 
 def test_print_the_board_photograph_it_and_calibrate(tmp_path: Path):

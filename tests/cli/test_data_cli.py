@@ -12,18 +12,7 @@ from pathlib import Path
 import h5py
 import pytest
 
-
-def vantage(*args: str, check: bool = False) -> subprocess.CompletedProcess:
-    result = subprocess.run([sys.executable, "-m", "vantage.cli.main", *args], capture_output=True, text=True)
-    if check:
-        assert result.returncode == 0, result.stderr
-    return result
-
-
-def assert_one_line_error(result: subprocess.CompletedProcess, needle: str) -> None:
-    assert result.returncode == 2, result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and needle in lines[0], result.stderr
+from cli_runs import assert_one_line_error, vantage
 
 
 @pytest.fixture(scope="module")

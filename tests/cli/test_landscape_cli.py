@@ -3,22 +3,12 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
+
+from cli_runs import assert_one_line_error, vantage
 
 ROOT = Path(__file__).resolve().parents[2]
 LIFT = ROOT / "landscapes" / "lift_bc_cpu_v2.json"
-
-
-def vantage(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "vantage.cli.main", *args], capture_output=True, text=True)
-
-
-def assert_one_line_error(result: subprocess.CompletedProcess, needle: str) -> None:
-    assert result.returncode == 2, result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and needle in lines[0], result.stderr
 
 
 def test_show_prints_the_grid_and_the_best_mount() -> None:

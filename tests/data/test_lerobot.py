@@ -3,8 +3,6 @@ folders are refused in one line and leave nothing behind."""
 
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import h5py
@@ -12,21 +10,12 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+from cli_runs import assert_one_line_error, vantage
 from lerobot_rig import rig_episodes_from, write_rig_folder
 from vantage.data.camera_records import camera_records
 from vantage.data.hdf5 import demo_names, read_mask
 from vantage.data.lerobot import export_lerobot, import_lerobot
 from vantage.errors import VantageError
-
-
-def vantage(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "vantage.cli.main", *args], capture_output=True, text=True)
-
-
-def assert_one_line_error(result: subprocess.CompletedProcess, needle: str) -> None:
-    assert result.returncode == 2, result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and needle in lines[0], result.stderr
 
 
 def _arrays(path: Path) -> dict[str, np.ndarray]:

@@ -184,6 +184,13 @@ def _render_demo_at(source: str, renderer: DemoRenderer, item: tuple[str, Placem
     return renderer.render(name, xml, states), record.as_dict()
 
 
+def _check_settings(size: int, workers: int) -> None:
+    if size < 8:
+        raise VantageError(f"image size {size} is too small: give at least 8, e.g. 84")
+    if workers < 1:
+        raise SettingError("workers", workers, "give at least 1")
+
+
 def render_dataset(
     source: str | os.PathLike[str],
     view: Viewpoint,
@@ -201,10 +208,7 @@ def render_dataset(
     ``demos`` keeps only the first that many demos (their masks follow): a view's share when K views
     split one budget of demonstrations."""
     source, out = Path(source), Path(out)
-    if size < 8:
-        raise VantageError(f"image size {size} is too small: give at least 8, e.g. 84")
-    if workers < 1:
-        raise SettingError("workers", workers, "give at least 1")
+    _check_settings(size, workers)
     if demos is not None and demos < 1:
         raise VantageError(f"demos = {demos}: keep at least one demo")
     with open_dataset(source) as f:
@@ -294,10 +298,7 @@ def render_with_cameras(
     ``vantage_source_demo``, its ``vantage_camera`` record and, for a view of Θ, its ``vantage_view``; a copy
     goes to the mask its source demo is in. Resumable and found again by key as :func:`render_dataset` is."""
     source, out = Path(source), Path(out)
-    if size < 8:
-        raise VantageError(f"image size {size} is too small: give at least 8, e.g. 84")
-    if workers < 1:
-        raise SettingError("workers", workers, "give at least 1")
+    _check_settings(size, workers)
     with open_dataset(source) as f:
         validate(f, source)
         task = env_args(f)["env_name"]
