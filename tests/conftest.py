@@ -30,6 +30,14 @@ if TYPE_CHECKING:
 TESTS_DIR = Path(__file__).resolve().parent
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    """Load triton (where torch ships it) before any test makes a GL context: the tests that draw with
+    MuJoCo's own renderer would otherwise crash a later torch import in the same worker."""
+    from vantage.sim.render import load_triton_before_gl
+
+    load_triton_before_gl()
+
+
 def pytest_addoption(parser: pytest.Parser) -> None:
     parser.addoption("--long", action="store_true", help="also run the tests marked long (minutes each)")
 

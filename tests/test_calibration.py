@@ -13,7 +13,6 @@ from scipy.spatial.transform import Rotation
 
 from vantage.calibration import BoardSpec, calibrate_camera, rotation_error_deg
 from vantage.errors import VantageError
-from vantage.sim.render import load_triton_before_gl
 from vantage.viewpoints import CameraPose
 
 BOARD = BoardSpec(squares_x=5, squares_y=7, square_m=0.04, marker_m=0.03)
@@ -58,7 +57,6 @@ def views(tmp_path_factory):
     """Each camera's image of the board and its true pose (MuJoCo's, read back from the data)."""
     texture = tmp_path_factory.mktemp("board") / "board.png"
     cv2.imwrite(str(texture), BOARD.image(pixels_per_square=160))
-    load_triton_before_gl()  # as every renderer here: a GL context made before torch loads triton crashes it
     model = mujoco.MjModel.from_xml_string(scene_xml(str(texture)))
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)

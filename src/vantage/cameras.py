@@ -14,6 +14,7 @@ returns), column 0 its left; a pixel's ray goes through its centre.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -43,6 +44,13 @@ class CameraRecord:
     height: int
 
     def __post_init__(self) -> None:
+        numbers = [*self.pose.pos, *self.pose.quat_wxyz, self.fovy_deg]
+        if len(self.pose.pos) != 3 or len(self.pose.quat_wxyz) != 4:
+            raise VantageError("a camera pose needs 3 position numbers and 4 quaternion numbers (w, x, y, z)")
+        if not all(math.isfinite(x) for x in numbers):
+            raise VantageError("the camera record holds NaN or infinity: measure or render the camera again")
+        if abs(math.sqrt(sum(q * q for q in self.pose.quat_wxyz)) - 1) > 1e-3:
+            raise VantageError("the camera orientation is not a unit quaternion (w, x, y, z): normalize it")
         if not 0 < self.fovy_deg < 180:
             raise VantageError(f"fovy {self.fovy_deg}°: give a field of view between 0 and 180 degrees")
         if self.width < 1 or self.height < 1:
@@ -58,10 +66,11 @@ class CameraRecord:
             pose = CameraPose(tuple(float(x) for x in record["pos"]), tuple(float(x) for x in record["quat_wxyz"]))
             if len(pose.pos) != 3 or len(pose.quat_wxyz) != 4:
                 raise ValueError("pos needs 3 numbers and quat_wxyz 4")
-            return cls(pose, float(record["fovy_deg"]), int(record["width"]), int(record["height"]))
+            fovy, width, height = float(record["fovy_deg"]), int(record["width"]), int(record["height"])
         except (KeyError, TypeError, ValueError) as exc:
             needs = "pos, quat_wxyz, fovy_deg, width, height"
             raise VantageError(f"not a camera record ({exc}): it needs {needs}") from None
+        return cls(pose, fovy, width, height)
 
     def rotation(self) -> np.ndarray:
         """The 3×3 rotation from camera axes (x right, y up, z backwards) to world axes."""

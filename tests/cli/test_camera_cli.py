@@ -16,7 +16,6 @@ from cli_runs import assert_one_line_error, vantage
 from lerobot_rig import rig_episodes_from, write_rig_folder
 from test_calibration import FOVY, HEIGHT, WIDTH, board_pose, scene_xml
 from vantage.data.camera_records import camera_records
-from vantage.sim.render import load_triton_before_gl
 
 
 def test_print_the_board_photograph_it_and_calibrate(tmp_path: Path):
@@ -25,7 +24,6 @@ def test_print_the_board_photograph_it_and_calibrate(tmp_path: Path):
     assert made.returncode == 0 and "20 x 28 cm" in made.stdout, made.stderr
     assert cv2.imread(str(board), cv2.IMREAD_GRAYSCALE).shape == (7 * 160, 5 * 160)
     # the printed board, photographed: MuJoCo draws it from the "oblique" camera of the calibration tests
-    load_triton_before_gl()
     model = mujoco.MjModel.from_xml_string(scene_xml(str(board)))
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)

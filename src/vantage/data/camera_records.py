@@ -12,7 +12,6 @@ robot's recording without a calibration) has no record.
 from __future__ import annotations
 
 import json
-import math
 import os
 import xml.etree.ElementTree as ET
 from typing import Any
@@ -46,15 +45,9 @@ def stored_camera(group: h5py.Group, where: str) -> CameraRecord | None:
     if not isinstance(fields, dict):
         raise VantageError(f"{where}: its {CAMERA_ATTR} is not a camera record: render the file again")
     try:
-        record = CameraRecord.from_dict(fields)
+        return CameraRecord.from_dict(fields)
     except VantageError as exc:
         raise VantageError(f"{where}: {exc}") from None
-    numbers = [*record.pose.pos, *record.pose.quat_wxyz, record.fovy_deg]
-    if not all(math.isfinite(x) for x in numbers):
-        raise VantageError(f"{where}: its camera record holds NaN or infinity: render the file again")
-    if abs(math.sqrt(sum(q * q for q in record.pose.quat_wxyz)) - 1) > 1e-3:
-        raise VantageError(f"{where}: its camera orientation is not a unit quaternion: render the file again")
-    return record
 
 
 def model_fovy(xml: str, camera: str) -> float | None:
