@@ -56,7 +56,7 @@ def test_render_with_a_camera_per_demo(demos: Path):
     assert "cameras   4 of 4 demos, 3 distinct (fovy 45°, 32x32); stair plan, seed 1" in text
     bad = vantage("render", "--dataset", str(demos), "--cameras", "uniform", "--views-per-demo", "0", "--out",
                   str(demos.parent / "bad.hdf5"))  # fmt: skip
-    assert_one_line_error(bad, "views per demo")
+    assert_one_line_error(bad, "--views-per-demo 0: give at least 1")
 
 
 def test_bad_datasets_give_one_line_and_exit_2(demos: Path, tmp_path: Path):

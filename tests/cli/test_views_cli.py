@@ -99,3 +99,21 @@ def test_snapshot_bad_task_writes_nothing(tmp_path: Path):
     out = tmp_path / "sheet.png"
     result = run_cli("snapshot", "--task", "Nope", "--views", "grid67", "--out", str(out))
     assert result.returncode == 2 and not out.exists()
+
+
+def test_a_recording_schedule_is_the_plan_that_render_draws():
+    from vantage.data.camera_plans import CameraPlan, draw_cameras
+    from vantage.sim.tasks import get_task
+
+    result = run_cli("plan", "--task", "Lift", "--cameras", "stair", "--demos", "5", "--views-per-demo", "3",
+                     "--seed", "2", "--json")  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    schedule = json.loads(result.stdout)
+    drawn = draw_cameras(CameraPlan("stair", 5, 3, 2), get_task("Lift").rig)
+    assert [[c["view"] for c in d["cameras"]] for d in schedule["demos"]] == [
+        [p.view.as_list() for p in demo] for demo in drawn
+    ]
+    text = run_cli("plan", "--task", "Lift", "--cameras", "peer", "--demos", "2")
+    assert text.returncode == 0 and "demo    1  pos (" in text.stdout, text.stderr
+    bad = run_cli("plan", "--task", "Lift", "--cameras", "uniform", "--demos", "0")
+    assert bad.returncode == 2 and bad.stderr.strip().splitlines() == ["vantage: error: --demos 0: give at least 1"]

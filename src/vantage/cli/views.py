@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from vantage.data.camera_plans import CAMERA_PLANS
 from vantage.sim.tasks import TASKS, get_task
 from vantage.viewpoints import VIEW_SET_HELP, Viewpoint, resolve_view_set
 
@@ -21,6 +22,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     views.add_argument("--seed", type=int, default=0, help="seed for random:N")
     views.add_argument("--json", action="store_true", help="print JSON")
     views.set_defaults(func=run_views)
+
+    plan = subparsers.add_parser(
+        "plan", help="a recording schedule: the camera pose(s) of each demonstration, drawn by a camera plan"
+    )
+    plan.add_argument("--task", required=True, help=f"one of {', '.join(TASKS)} (its camera rig)")
+    plan.add_argument(
+        "--cameras", required=True, choices=CAMERA_PLANS, help="uniform over Θ, stair order, or the peer's"
+    )
+    plan.add_argument("--demos", type=int, required=True, help="demonstrations to record")
+    plan.add_argument("--views-per-demo", type=int, default=1, help="cameras rigged at once for each demonstration")
+    plan.add_argument("--seed", type=int, default=0, help="the seed of the draw (the same as `vantage render`'s)")
+    plan.add_argument("--json", action="store_true", help="print JSON")
+    plan.set_defaults(func=run_plan)
 
     snap = subparsers.add_parser("snapshot", help="render a labelled contact sheet of a seeded scene over views")
     snap.add_argument("--task", required=True, help=f"one of {', '.join(TASKS)}")
@@ -42,6 +56,31 @@ def run_pose(args: argparse.Namespace) -> int:
         pos = ", ".join(f"{x:.4f}" for x in pose.pos)
         quat = ", ".join(f"{x:.4f}" for x in pose.quat_wxyz)
         print(f"{task.name} view ({view}): pos = ({pos})  quat_wxyz = ({quat})")
+    return 0
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    from vantage.data.camera_plans import CameraPlan, draw_cameras
+
+    plan = CameraPlan(args.cameras, demos=args.demos, views_per_demo=args.views_per_demo, seed=args.seed)
+    schedule = [
+        {
+            "demo": i,
+            "cameras": [{"view": None if p.view is None else p.view.as_list(), **p.pose.as_dict()} for p in demo],
+        }
+        for i, demo in enumerate(draw_cameras(plan, get_task(args.task).rig))
+    ]
+    if args.json:
+        print(json.dumps({"task": args.task, "plan": plan.as_dict(), "demos": schedule}))
+        return 0
+    print(f"{args.task}: {plan.label()}")
+    for entry in schedule:
+        cameras = "; ".join(
+            f"({camera['view'][0]:g}, {camera['view'][1]:g})" if camera["view"] is not None
+            else "pos (" + ", ".join(f"{x:.3f}" for x in camera["pos"]) + ")"
+            for camera in entry["cameras"]
+        )  # fmt: skip
+        print(f"  demo {entry['demo']:>4}  {cameras}")
     return 0
 
 

@@ -48,11 +48,11 @@ class CameraPlan:
 
     def __post_init__(self) -> None:
         if self.kind not in CAMERA_PLANS:
-            raise SettingError("camera plan", self.kind, f"use one of {', '.join(CAMERA_PLANS)}")
+            raise SettingError("cameras", self.kind, f"use one of {', '.join(CAMERA_PLANS)}")
         if self.demos < 1:
-            raise SettingError("camera plan demos", self.demos, "give at least 1")
+            raise SettingError("demos", self.demos, "give at least 1")
         if self.views_per_demo < 1:
-            raise SettingError("camera plan views per demo", self.views_per_demo, "give at least 1")
+            raise SettingError("views_per_demo", self.views_per_demo, "give at least 1")
 
     @property
     def rendered(self) -> int:
