@@ -1,0 +1,134 @@
+"""Camera-blind against camera-aware policies on the same data, trained from scratch, on a run's scenes.
+
+For each data arm (D0 plus a collection plan's demonstrations) and each camera input (``none``, or the
+family's way: ``plucker`` for ACT and Diffusion Policy, ``pose`` for the robomimic families), one policy is
+trained from scratch with the run's family, preset and seed, and evaluated by the run's own jobs in the
+run's folder: its final cameras, rollouts and held-out scenes, so every pair of arms is paired scene for
+scene. The calibration sweep evaluates each policy over the final views again with the camera placed off
+its nominal pose by Gaussian noise of each ``--noise-deg`` (the policy is told the nominal pose).
+
+    .venv/bin/python experiments/camera_input/camera_input.py --config experiments/camera_input/lift_act.yaml \\
+        --out runs/camera_input --arm views:77.14,-30;-25.71,0;-77.14,-30;25.71,0 --arm uniform:200x1 \\
+        --arm peer:200x1 --camera none --camera plucker [--noise-deg 1 --noise-deg 2 --noise-deg 5]
+
+An arm is ``views:H,V;H,V;…`` (each view's first ``demos.per_view`` demos, as a run's Dθ) or
+``KIND:DEMOSxVIEWS`` (a camera plan, as ``vantage render --cameras`` draws it with the run's seed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "camera_plans"))
+from camera_plans import final_records, parse_arm
+from vantage.data.render import render_with_cameras
+from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, evaluate
+from vantage.evaluation.scenes import PlacementNoise
+from vantage.fileio import read_sealed_json, write_json, write_sealed_json
+from vantage.pipeline import results as res
+from vantage.pipeline.artifacts import RunDir, content_key
+from vantage.pipeline.config import RunConfig, load_config
+from vantage.pipeline.jobs import DemosJob, demos_key, render_view
+from vantage.training import read_checkpoint, train
+from vantage.viewpoints import parse_views
+
+
+def arm_data(cfg: RunConfig, run: RunDir, arm: str) -> tuple[str, list[Path]]:
+    """The arm's name and its datasets besides D0 (rendered, or found by key)."""
+    key = demos_key(cfg)
+    if arm.startswith("views:"):
+        views = parse_views(arm.removeprefix("views:"))
+        files = [render_view(run, key, run.demos(key), v, cfg.image_size, cfg.render_profile, first=cfg.demos.per_view)
+                 for v in views]  # fmt: skip
+        return f"views{len(views)}", files
+    name, plan = parse_arm(arm, cfg.seed)
+    out = run.data(key) / f"cameras_{content_key(plan.as_dict(), cfg.image_size, cfg.render_profile)}.hdf5"
+    render_with_cameras(run.demos(key), plan, out, size=cfg.image_size, profile=cfg.render_profile, progress=True)
+    return name, [out]
+
+
+def trained_policy(cfg: RunConfig, run: RunDir, d0: str, files: list[Path], camera: str) -> str:
+    """A policy of the run's family and preset trained from scratch on D0 ∪ ``files`` with ``camera`` input."""
+    p = cfg.policy
+    overrides = {**p.overrides, "camera": camera, **({"epochs": p.epochs} if p.epochs else {}),
+                 **({"steps": p.steps} if p.steps else {})}  # fmt: skip
+    key = content_key("trained", p.family, p.preset, overrides, [Path(d0).name, *(f.name for f in files)], cfg.seed)
+    out = run.policy("trained", key)
+    started = time.perf_counter()
+    ckpt = train(p.family, p.preset, [d0, *files], out, seed=cfg.seed, device=p.device, overrides=overrides)
+    if not ckpt.reused:
+        run.log_work("train", key, time.perf_counter() - started, camera=camera)
+    return str(out)
+
+
+def noise_sweep(cfg: RunConfig, run: RunDir, policy: str, noise_deg: list[float]) -> dict[str, dict]:
+    """Success over the final views with the camera off its nominal pose by each noise, kept by key."""
+    out = {}
+    rollouts, seed = cfg.evaluation.final_rollout_count(), cfg.evaluation.final_scene_seed()
+    for deg in noise_deg:
+        path = run.evaluation(content_key("noise", read_checkpoint(policy).key, deg, rollouts, seed))
+        record = read_sealed_json(path)
+        if record is None:
+            ev = evaluate(
+                CheckpointPolicy(policy, cfg.policy.device),
+                cfg.evaluation.final_view_list(),
+                EvaluationProtocol(
+                    cfg.task,
+                    rollouts=rollouts,
+                    seed=seed,
+                    scenes=cfg.evaluation.scenes,
+                    horizon=cfg.evaluation.horizon,
+                    image_size=cfg.image_size,
+                    noise=PlacementNoise(deg),
+                ),
+                envs=cfg.evaluation.envs,
+                progress=False,
+            )
+            successes = sum(c.successes for c in ev.cameras)
+            write_sealed_json(
+                path, {"noise_deg": deg, "successes": successes, "trials": sum(c.trials for c in ev.cameras)}
+            )
+            record = read_sealed_json(path)
+        out[f"{deg:g}"] = {"successes": record["successes"], "trials": record["trials"]}
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", required=True, help="a run config: task, demos, policy, evaluation, seed")
+    parser.add_argument("--out", required=True, help="the run folder the arms are made and evaluated in")
+    parser.add_argument("--arm", action="append", required=True, help="views:H,V;… or KIND:DEMOSxVIEWS")
+    parser.add_argument("--camera", action="append", required=True, help="none, plucker or pose (repeat)")
+    parser.add_argument("--noise-deg", type=float, action="append", default=[], help="calibration error sweep")
+    parser.add_argument("--results", help="results file (default: experiments/camera_input/results_seed<S>.json)")
+    args = parser.parse_args()
+    cfg = load_config(args.config)
+    run = RunDir(args.out)
+    d0 = DemosJob(cfg, str(run.root)).run()
+    scenes = cfg.evaluation.scenes
+    record: dict = {"config": args.config, "seed": cfg.seed, "family": cfg.policy.family, "arms": {}}
+    for arm in args.arm:
+        name, files = arm_data(cfg, run, arm)
+        cells: dict = {}
+        blind = None
+        for camera in args.camera:
+            policy = trained_policy(cfg, run, d0, files, camera)
+            mine = final_records(cfg, run, policy)
+            cell = {"final": res.final_summary(*mine, scenes=scenes, base=blind).as_json(),
+                    "noise": noise_sweep(cfg, run, policy, args.noise_deg)}  # fmt: skip
+            if camera == "none":
+                blind = mine  # the camera-aware cells are paired with it (``final.vs_base``)
+            cells[camera] = cell
+            views = cell["final"]["views"]
+            print(f"{name} camera={camera}: over Θ {views['successes']}/{views['trials']}")
+        record["arms"][name] = cells
+    out = Path(args.results or Path(__file__).parent / f"results_seed{cfg.seed}.json")
+    write_json(out, record)
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
