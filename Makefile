@@ -40,7 +40,7 @@ docs: setup
 test: lint docs
 	$(BIN)/python -m pytest -n 2 --dist loadfile --durations=15 -m "not e2e"
 
-# the end-to-end checks of 20 s or more each (marked e2e); CI runs them after `make test`
+# the end-to-end checks of 10 s or more each (marked e2e); CI runs them after `make test`
 test-e2e: setup
 	$(BIN)/python -m pytest -n 2 --dist loadfile --durations=15 -m e2e
 

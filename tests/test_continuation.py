@@ -104,7 +104,7 @@ def test_what_cannot_be_trained_longer(lift_default, lift_view, tmp_path, per_pa
     assert not any((tmp_path / name).exists() for name in ("same", "other", "unsaid", "x", "y"))
 
 
-@pytest.mark.e2e  # 20 s or more: make test-e2e and CI run it, make test leaves it out
+@pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_cli_trains_a_pi0_longer(lift_default, tmp_path):
     def vantage(*args):
         return subprocess.run([sys.executable, "-m", "vantage.cli.main", *args], capture_output=True, text=True)

@@ -201,6 +201,7 @@ def test_lockstep_environments_give_the_results_of_one_for_any_workers():
     assert runs[(3, 2)].settings["envs"] == 3
 
 
+@pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_a_stopped_evaluation_with_a_spool_runs_only_the_rest(tmp_path, monkeypatch):
     """Stopped on its second lockstep group, an evaluation kept the first; started again it runs only the
     others, and its results are an unbroken evaluation's."""

@@ -452,7 +452,7 @@ print(json.dumps(report))
 """
 
 
-@pytest.mark.e2e  # 20 s or more: make test-e2e and CI run it, make test leaves it out
+@pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_ray_executor_stops_the_instance_it_started_and_reports_bad_requests() -> None:
     env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
     done = subprocess.run([sys.executable, "-c", OWN_RAY_INSTANCE], env=env, capture_output=True, text=True)

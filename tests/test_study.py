@@ -299,7 +299,7 @@ def _drive(path, total, kill_after_lines=None):
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "model", ["scalar", *(pytest.param(m, marks=pytest.mark.e2e) for m in ("composite", "set", "cover"))]
-)  # the mechanism in make test, each other model's store in make test-e2e (20 s or more each)
+)  # the mechanism in make test, each other model's store in make test-e2e (10 s or more each)
 def test_sigkill_mid_study_resumes_with_identical_state(tmp_path, model):
     """``set``: a two-stage vantage_set study killed as its second stage begins (the step that chooses
     the first stage's view and fits the new stage's model); ``cover``: a vantage_cover study killed as

@@ -108,7 +108,7 @@ def test_bad_inputs(lift_raw, lift_default, tmp_path):
     assert not (tmp_path / "x").exists()
 
 
-@pytest.mark.e2e  # 20 s or more: make test-e2e and CI run it, make test leaves it out
+@pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_cli_train_and_finetune(lift_default, lift_view, tmp_path):
     def vantage(*args):
         return subprocess.run([sys.executable, "-m", "vantage.cli.main", *args], capture_output=True, text=True)
@@ -259,6 +259,7 @@ def torch_load(path):
     return load_state(path)  # a resume state is plain data: the restricted unpickler reads it
 
 
+@pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_a_killed_cli_training_goes_on_where_it_stopped(lift_default, tmp_path):
     """SIGKILL once a pass is saved; the same command again goes on from there to an unbroken run's weights."""
     import os

@@ -57,7 +57,7 @@ _WORKER = textwrap.dedent(
 )
 
 
-@pytest.mark.e2e  # 20 s or more: make test-e2e and CI run it, make test leaves it out
+@pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_eight_writers_at_once_lose_nothing_and_are_refused_in_one_line(tmp_path, capsys) -> None:
     store = str(tmp_path / "S.db")
     assert main(["study", "create", "--store", store, "--task", "Lift", "--q", "8", "--init", "8"]) == 0

@@ -73,7 +73,7 @@ def test_a_config_without_mounts_is_refused_before_any_work(tmp_path) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.e2e  # 20 s or more: make test-e2e and CI run it, make test leaves it out
+@pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_a_landscape_recorded_in_a_run_folder_reuses_its_jobs_and_resumes_from_its_partial(tiny_run, tmp_path):
     out = tmp_path / "run"
     shutil.copytree(tiny_run[0], out)  # other tests read the shared run folder: this one adds to a copy

@@ -19,6 +19,7 @@ def best_so_far(config: StrategyConfig, budget: int, seed: int) -> list[float]:
 
 
 @pytest.mark.slow
+@pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_vantage_finds_a_near_optimal_view_and_beats_random_search():
     seeds = range(10)
     vantage = [best_so_far(preset_config("vantage", seed=s), 24, s) for s in seeds]

@@ -85,6 +85,7 @@ def test_a_folder_of_jobs_artifacts_without_a_run_is_taken_over_with_resume(loca
         run_pipeline(config_from_dict(TINY), stray, resume=True, progress=False)
 
 
+@pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_larger_budget_reuses_every_finished_job(local_run, tmp_path: Path) -> None:
     out, results = local_run
     copy = tmp_path / "run"

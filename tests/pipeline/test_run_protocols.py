@@ -24,6 +24,7 @@ from vantage.pipeline.run_results import RunResults
 pytestmark = pytest.mark.slow
 
 
+@pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_artifacts_of_an_older_protocol_are_refused_then_recomputed(local_run, tmp_path: Path, monkeypatch) -> None:
     out, results = local_run
     copy = tmp_path / "run"
@@ -61,6 +62,7 @@ def test_a_run_from_before_per_view_scenes_has_its_evaluations_recomputed(tmp_pa
     assert strategy.final.vs_base is not None and strategy.final.vs_base.views.clusters == 2  # 2 views × 1 rollout
 
 
+@pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_an_edited_evaluation_is_recomputed_not_used(local_run, tmp_path: Path) -> None:
     out, results = local_run
     copy = tmp_path / "run"
@@ -89,7 +91,7 @@ def rerun_with_evaluation(local_run, tmp_path: Path, **evaluation) -> tuple[Path
     return copy, again, _done_work(copy) - before
 
 
-@pytest.mark.e2e  # 20 s or more: make test-e2e and CI run it, make test leaves it out
+@pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_final_seed_reevaluates_on_held_out_scenes_only(local_run, tmp_path: Path) -> None:
     out, results = local_run
     copy, again, new = rerun_with_evaluation(local_run, tmp_path, final_seed=1)
@@ -102,6 +104,7 @@ def test_final_seed_reevaluates_on_held_out_scenes_only(local_run, tmp_path: Pat
         assert final.views.trials == 2 and final.dynamic.trials == 6
 
 
+@pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_the_default_view_row_takes_its_own_rollouts(local_run, tmp_path: Path) -> None:
     """``final_default_rollouts`` measures the default view's row apart: only that job runs again, and the
     default view among the final views keeps their count (the over-Θ cell weighs every view alike)."""

@@ -77,7 +77,7 @@ def test_a_set_study_runs_through_the_cli_and_every_fine_tune_starts_from_pi0(tm
     assert "<h3>Budget</h3>" in (out / "report" / "report.html").read_text()
 
 
-@pytest.mark.e2e  # 20 s or more: make test-e2e and CI run it, make test leaves it out
+@pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_a_column_with_its_own_demos_per_view_fine_tunes_on_that_many_at_equal_total_demos(local_run, tmp_path) -> None:
     """VR-2 on each view's two demos beside VR-2 on its first one (``demos_per_view``), in one run: the
     same views, two fine-tunes and two stores, and each column's budget counts its own demonstrations."""

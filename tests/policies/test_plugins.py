@@ -76,7 +76,7 @@ def test_an_installed_plugin_trains_finetunes_and_validates_in_configs(site, lif
     assert without.returncode == 2 and "unknown policy family 'toy_mlp'" in without.stderr
 
 
-@pytest.mark.e2e  # 20 s or more: make test-e2e and CI run it, make test leaves it out
+@pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_a_broken_plugin_is_one_line_and_the_built_in_families_still_work(site, lift_default, tmp_path):
     listed = run(["-c", "from vantage.policies import family_names; print(','.join(family_names()))"], site)
     assert listed.returncode == 0 and listed.stdout.strip().endswith(",act,toy_mlp"), listed.stderr
@@ -93,6 +93,7 @@ def test_a_broken_plugin_is_one_line_and_the_built_in_families_still_work(site, 
     assert not (tmp_path / "b").exists()
 
 
+@pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_the_contract_test_takes_the_plugin_without_being_edited(site):
     """The registry's contract test, run as it is with the plugin installed, checks the plugin too."""
     contract = ["-m", "pytest", "-q", "-p", "no:cacheprovider", "-k", "toy_mlp", "-m", "not long",
