@@ -7,8 +7,10 @@ process's ``sys.path`` (which has tests/ in it); the Ray fixture puts tests/ on 
 import json
 import multiprocessing
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -454,8 +456,13 @@ print(json.dumps(report))
 
 @pytest.mark.e2e  # 10 s or more: make test-e2e and CI run it, make test leaves it out
 def test_ray_executor_stops_the_instance_it_started_and_reports_bad_requests() -> None:
-    env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
-    done = subprocess.run([sys.executable, "-c", OWN_RAY_INSTANCE], env=env, capture_output=True, text=True)
+    # a Ray temp folder of its own: "auto" must not find a cluster another test (another worker) has up
+    ray_tmp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's socket paths must fit in 107 bytes
+    env = {**{k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}, "RAY_TMPDIR": ray_tmp}
+    try:
+        done = subprocess.run([sys.executable, "-c", OWN_RAY_INSTANCE], env=env, capture_output=True, text=True)
+    finally:
+        shutil.rmtree(ray_tmp, ignore_errors=True)
     assert done.returncode == 0, done.stderr[-3000:]
     report = json.loads(done.stdout.strip().splitlines()[-1])
     assert report["auto"].startswith("cannot join the Ray cluster at 'auto' (ConnectionError: ")
