@@ -29,7 +29,7 @@ from vantage.fileio import write_json
 from vantage.pipeline import results as res
 from vantage.pipeline.artifacts import RunDir, camera_spec, content_key
 from vantage.pipeline.config import RunConfig, load_config
-from vantage.pipeline.final import final_cameras
+from vantage.pipeline.final import final_cameras_with_their_rollouts
 from vantage.pipeline.jobs import BaseJob, DemosJob, EvaluationJob, base_key, demos_key
 from vantage.policies.base import key_values
 from vantage.training import checkpoint_intact
@@ -66,9 +66,7 @@ def plan_policy(cfg: RunConfig, run: RunDir, base: str, d0: str, plan: CameraPla
 def final_records(cfg: RunConfig, run: RunDir, policy: str) -> res.FinalRecords:
     """The policy's records on the run's final cameras: default view, final views, moving paths."""
     seed, rollouts = cfg.evaluation.final_scene_seed(), cfg.evaluation.final_rollout_count()
-    cameras, final_views = final_cameras(cfg), cfg.evaluation.final_view_list()
-    if cfg.evaluation.final_default_rollout_count() != rollouts and DEFAULT_VIEW not in final_views:
-        cameras = [c for c in cameras if c != DEFAULT_VIEW]  # its own job below, as the run's final evaluation
+    cameras, final_views = final_cameras_with_their_rollouts(cfg), cfg.evaluation.final_view_list()
     records = EvaluationJob(cfg, str(run.root), policy, tuple(cameras), rollouts, seed).run()
     by_spec = {str(camera_spec(c)): r for c, r in zip(cameras, records, strict=True)}
     (default,) = EvaluationJob(

@@ -36,6 +36,16 @@ def final_cameras(cfg: RunConfig) -> list[Camera]:
     return unique
 
 
+def final_cameras_with_their_rollouts(cfg: RunConfig) -> list[Camera]:
+    """The final cameras the final views' rollout count covers: :func:`final_cameras`, less the default view
+    where it has a rollout count of its own and is not among the final views (its own job measures it)."""
+    cameras = final_cameras(cfg)
+    default_apart = cfg.evaluation.final_default_rollout_count() != cfg.evaluation.final_rollout_count()
+    if default_apart and DEFAULT_VIEW not in cfg.evaluation.final_view_list():
+        cameras = [c for c in cameras if c != DEFAULT_VIEW]
+    return cameras
+
+
 def selected_views(study: Study, chosen: Choice) -> tuple[Viewpoint, ...]:
     """The views of the fine-tune the study's selection rule chose (``Study.selection``)."""
     return finetune_views(groups_of(study.trials())[chosen[0].group])
@@ -95,7 +105,7 @@ def final_evaluation(
     The default view's row gets its own ``final_default_rollouts`` (a job of its own when that differs
     from the final views' count); the default view among the final views keeps their count, so the
     over-Θ cell weighs every view alike."""
-    cameras = final_cameras(cfg)
+    cameras = final_cameras_with_their_rollouts(cfg)
     rollouts = cfg.evaluation.final_rollout_count()
     default_rollouts = cfg.evaluation.final_default_rollout_count()
     seed = cfg.evaluation.final_scene_seed()
@@ -103,8 +113,6 @@ def final_evaluation(
     for name, entry in entries_by_name(cfg).items():
         policies[name] = selected_policy(cfg.for_entry(entry), run, studies[name], choices[name])
     distinct = sorted({p for p in policies.values() if p is not None})
-    if default_rollouts != rollouts and DEFAULT_VIEW not in cfg.evaluation.final_view_list():
-        cameras = [c for c in cameras if c != DEFAULT_VIEW]  # measured only by its own job below
     chunk = max(1, math.ceil(len(cameras) / max(1, cfg.execution.workers)))
     jobs = [
         EvaluationJob(cfg, str(run.root), policy, tuple(cameras[i : i + chunk]), rollouts, seed)
