@@ -187,6 +187,30 @@ def test_success_from_demo_starts_keeps_the_first_limit_demos(lift_default):
 
 
 @pytest.mark.e2e  # a minute or more: make test-e2e and CI run it, make test leaves it out
+def test_a_randomized_scenery_gives_each_rollout_the_look_of_its_scene():
+    """Every first frame is the one an environment alone shows after a reset to that rollout's scene; the
+    fixed arena's frames are not."""
+    from vantage.sim.env import ViewpointEnv
+    from vantage.sim.scenery import Scenery
+
+    looks = Scenery("randomized", seed=3)
+    log: list = []
+    protocol = EvaluationProtocol("Lift", rollouts=2, horizon=1, scenery=looks)
+    result = evaluate(Recorder(log), VIEWS, protocol, progress=False)
+    assert result.settings["scenery"] == {"kind": "randomized", "seed": 3}
+    jobs = [(view, rollout) for rollout in range(2) for view in VIEWS]
+    with (
+        ViewpointEnv("Lift", seed=0, profile="full", scenery=looks) as alone,
+        ViewpointEnv("Lift", profile="full") as fixed,
+    ):
+        for (view, rollout), episode in zip(jobs, log, strict=True):
+            alone.set_camera(view)
+            fixed.set_camera(view)
+            seed = scene_seed(0, rollout, view)
+            assert np.array_equal(episode["frames"][0], alone.reset(seed=seed)[alone.image_key])
+            assert not np.array_equal(episode["frames"][0], fixed.reset(seed=seed)[fixed.image_key])
+
+
 def test_lockstep_environments_give_the_results_of_one_for_any_workers():
     """One against two workers (one environment each), and three environments in lockstep (slots refilled
     as rollouts of different lengths end) on two workers: the same successes and steps for every rollout."""

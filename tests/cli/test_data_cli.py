@@ -54,6 +54,11 @@ def test_render_with_a_camera_per_demo(demos: Path):
     text = vantage("dataset", "info", str(out), check=True).stdout
     # stair order with 2 cameras: the second demo keeps one camera of the first and moves the other
     assert "cameras   4 of 4 demos, 3 distinct (fovy 45°, 32x32); stair plan, seed 1" in text
+    assert "scenery   fixed" in text
+    looks = vantage(*args[:-4], "--out", str(demos.parent / "looks.hdf5"), "--size", "32", "--scenery", "randomized",
+                    "--scenery-seed", "4", check=True)  # fmt: skip
+    assert looks.stdout.startswith("wrote")
+    assert "scenery   randomized (seed 4)" in vantage("dataset", "info", str(demos.parent / "looks.hdf5")).stdout
     bad = vantage("render", "--dataset", str(demos), "--cameras", "uniform", "--views-per-demo", "0", "--out",
                   str(demos.parent / "bad.hdf5"))  # fmt: skip
     assert_one_line_error(bad, "--views-per-demo 0: give at least 1")

@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from vantage.cli.scenery_options import add_scenery_options, scenery_from
 from vantage.data.camera_plans import CAMERA_PLANS
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE
 from vantage.sim.tasks import TASKS
@@ -48,6 +49,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     render.add_argument("--demos", type=int, help="keep only the first N demos (a view's share of a demo budget)")
     render.add_argument("--views-per-demo", type=int, default=1, help="--cameras: views each demo is drawn from")
     render.add_argument("--seed", type=int, default=0, help="--cameras: the seed of the camera draw")
+    add_scenery_options(render)
     render.set_defaults(func=run_render)
 
     dataset = subparsers.add_parser("dataset", help="inspect, merge or import datasets")
@@ -103,8 +105,9 @@ def run_render(args: argparse.Namespace) -> int:
         return _render_with_cameras(args)
     view = Viewpoint.parse(args.view)
     result = render_dataset(
-        args.dataset, view, args.out, size=args.size, profile=args.profile, workers=args.workers, demos=args.demos
-    )
+        args.dataset, view, args.out, size=args.size, profile=args.profile, workers=args.workers, demos=args.demos,
+        scenery=scenery_from(args),
+    )  # fmt: skip
     verb = "found existing" if result.reused else "wrote"
     print(f"{verb} {result.path}: {result.demos} demos, {result.frames} frames from view ({view})")
     return 0
@@ -120,8 +123,9 @@ def _render_with_cameras(args: argparse.Namespace) -> int:
             args.demos = len(demo_names(f))
     plan = CameraPlan(args.cameras, demos=args.demos, views_per_demo=args.views_per_demo, seed=args.seed)
     result = render_with_cameras(
-        args.dataset, plan, args.out, size=args.size, profile=args.profile, workers=args.workers
-    )
+        args.dataset, plan, args.out, size=args.size, profile=args.profile, workers=args.workers,
+        scenery=scenery_from(args),
+    )  # fmt: skip
     verb = "found existing" if result.reused else "wrote"
     print(f"{verb} {result.path}: {result.demos} demos, {result.frames} frames, {plan.label()}")
     return 0
@@ -147,6 +151,8 @@ def run_info(args: argparse.Namespace) -> int:
     more = f" and {len(summary.views) - 8} more" if len(summary.views) > 8 else ""
     print(f"  views     {views}{more}")
     print(f"  cameras   {_cameras_line(cameras, plan)}")
+    looks = "fixed" if summary.scenery is None else "{kind} (seed {seed})".format(**summary.scenery)
+    print(f"  scenery   {looks}")
     for key, shape in summary.obs.items():
         print(f"  obs       {key} {tuple(shape)}")
     return 0

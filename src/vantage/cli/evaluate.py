@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from vantage.cli.scenery_options import add_scenery_options, scenery_from
 from vantage.sim.tasks import TASKS
 from vantage.viewpoints import VIEW_SET_HELP
 
@@ -28,6 +29,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ev.add_argument("--path", action="append", default=[], help="custom moving camera dv,dh[@h,v]; repeatable")
     ev.add_argument("--noise-deg", type=float, default=0.0, help="placement noise on (h, v), degrees")
     ev.add_argument("--noise", default="gaussian", help="gaussian (σ = --noise-deg) or uniform (±)")
+    add_scenery_options(ev)
     ev.add_argument("--horizon", type=int, help="steps per rollout (default: the task's)")
     ev.add_argument("--size", type=int, default=84, help="image size the policy was trained on")
     ev.add_argument("--device", default="cpu", help="cpu or cuda")
@@ -65,7 +67,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     views = resolve_view_set(args.views, seed=args.seed)
     noise = PlacementNoise(args.noise_deg, args.noise) if args.noise_deg else None
     protocol = EvaluationProtocol(args.task, args.rollouts, seed=args.seed, scenes=args.scenes, horizon=args.horizon,
-                                  image_size=args.size)  # fmt: skip
+                                  image_size=args.size, scenery=scenery_from(args))  # fmt: skip
     common = {"workers": args.workers, "envs": args.envs}
     videos = Videos(str(args.video)) if args.video else None
     static = evaluate(source, views, replace(protocol, noise=noise), videos=videos, label="views", **common)

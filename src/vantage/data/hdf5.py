@@ -110,6 +110,7 @@ class DatasetInfo:
     attempted: int | None = None
     kept: int | None = None
     robosuite_version: str | None = None
+    scenery: dict[str, Any] | None = None  # a randomized scenery's record; None: robosuite's fixed arena
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -123,6 +124,7 @@ class DatasetInfo:
             "attempted": self.attempted,
             "kept": self.kept,
             "robosuite_version": self.robosuite_version,
+            "scenery": self.scenery,
         }
 
 
@@ -191,6 +193,7 @@ def info(path: str | os.PathLike[str]) -> DatasetInfo:
             attempted=None if attempted is None else int(attempted),
             kept=None if kept is None else int(kept),
             robosuite_version=env_args(f).get("env_version"),
+            scenery=json.loads(data.attrs["vantage_scenery"]) if "vantage_scenery" in data.attrs else None,
         )
 
 

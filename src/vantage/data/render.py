@@ -38,6 +38,7 @@ from vantage.execution import map_ordered
 from vantage.fileio import atomic_path, file_digest, json_digest, seal, verified
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, ROBOSUITE_PROFILE, check_profile
 from vantage.sim.render import FastRenderer
+from vantage.sim.scenery import FIXED_SCENERY, Scenery
 from vantage.sim.tasks import get_task
 from vantage.spool import spooled
 from vantage.viewpoints import CameraPose, Viewpoint
@@ -51,13 +52,16 @@ class RenderResult:
     frames: int
 
 
-def render_key(source_digest: str, view: Viewpoint, size: int, profile: str, demos: int | None = None) -> str:
+def render_key(source_digest: str, view: Viewpoint, size: int, profile: str, demos: int | None = None,
+               scenery: Scenery = FIXED_SCENERY) -> str:  # fmt: skip
     fields: dict[str, object] = {"source": source_digest, "view": view.as_list(), "size": size}
     fields["format"] = FORMAT_VERSION
     if profile != ROBOSUITE_PROFILE:  # files rendered before profiles existed keep their keys
         fields["profile"] = profile
     if demos is not None:  # a subset: the first ``demos`` demos only
         fields["demos"] = demos
+    if scenery.randomized:  # fixed-scenery files keep their keys
+        fields["scenery"] = scenery.as_dict()
     if protocols.key_parts("render"):
         fields["protocol"] = protocols.version("render")
     return json_digest(fields, 24, sort_keys=False)  # insertion order: the keys of files rendered so far
@@ -105,16 +109,19 @@ def load_saved_model(xml: str) -> mujoco.MjModel:
 
 
 class DemoRenderer:
-    """Renders demos of one task from one view, each in its own saved model.
+    """Renders demos of one task from one view, each in its own saved model, in ``scenery``'s looks
+    (randomized: a look per rendered demo, drawn from its name).
 
     Compiling a model (~1.6 s here) and making a GL context (~0.8 s) cost far more than the
     frames of a demo, so the last model and its renderer are kept for the next demo with the
     same XML (all demos recorded by one environment share it).
     """
 
-    def __init__(self, task: str, view: Viewpoint, size: int, profile: str = DEFAULT_RENDER_PROFILE) -> None:
+    def __init__(self, task: str, view: Viewpoint, size: int, profile: str = DEFAULT_RENDER_PROFILE,
+                 scenery: Scenery = FIXED_SCENERY) -> None:  # fmt: skip
         self.task = get_task(task)
         self.profile = profile
+        self.scenery = scenery
         self.pose = self.task.rig.pose_for(view)
         self.size = size
         self._xml: str | None = None
@@ -129,7 +136,8 @@ class DemoRenderer:
             if camera >= 0:  # placed before the renderer is made: a render profile copies the model then
                 model.cam_pos[camera] = self.pose.pos
                 model.cam_quat[camera] = self.pose.quat_wxyz
-            renderer = FastRenderer(model, self.task.camera, self.size, self.size, profile=self.profile)
+            renderer = FastRenderer(model, self.task.camera, self.size, self.size, profile=self.profile,
+                                    restylable=self.scenery.randomized)  # fmt: skip
             self._xml, self._model, self._renderer = xml, model, renderer
         return self._model, self._renderer
 
@@ -143,9 +151,12 @@ class DemoRenderer:
         model.cam_quat[renderer.camera_id] = pose.quat_wxyz
         return CameraRecord(pose, float(model.cam_fovy[renderer.camera_id]), self.size, self.size)
 
-    def render(self, name: str, xml: str, states: np.ndarray) -> np.ndarray:
-        """Images (T, size, size, 3) uint8 of a demo's states."""
+    def render(self, name: str, xml: str, states: np.ndarray, look: str | None = None) -> np.ndarray:
+        """Images (T, size, size, 3) uint8 of a demo's states; a randomized scenery draws them in the look of
+        ``look`` (default: the demo's name)."""
         model, renderer = self._load(xml)
+        if self.scenery.randomized:
+            renderer.restyle(self.scenery.look(look or name))
         nq, nv = int(model.nq), int(model.nv)
         if states.ndim != 2 or states.shape[1] != 1 + nq + nv:
             raise VantageError(
@@ -176,12 +187,13 @@ def _render_demo(source: str, renderer: DemoRenderer, name: str) -> np.ndarray:
     return renderer.render(name, *_read_demo(source, name))
 
 
-def _render_demo_at(source: str, renderer: DemoRenderer, item: tuple[str, Placement]) -> tuple[np.ndarray, dict]:
-    """A demo's images from one placement's camera, and that camera's record (as a dict: it pickles)."""
-    name, placement = item
+def _render_demo_at(source: str, renderer: DemoRenderer, item: tuple[str, Placement, str]) -> tuple[np.ndarray, dict]:
+    """A demo's images from one placement's camera (in the look of the copy it becomes), and that camera's
+    record (as a dict: it pickles)."""
+    name, placement, copy = item
     xml, states = _read_demo(source, name)
     record = renderer.place(xml, placement.pose)
-    return renderer.render(name, xml, states), record.as_dict()
+    return renderer.render(name, xml, states, look=copy), record.as_dict()
 
 
 def _check_settings(size: int, workers: int) -> None:
@@ -201,12 +213,13 @@ def render_dataset(
     workers: int = 1,
     progress: bool = True,
     demos: int | None = None,
+    scenery: Scenery = FIXED_SCENERY,
 ) -> RenderResult:
     """Write a copy of ``source`` whose demos hold ``obs/agentview_image`` rendered from ``view`` with the
     render ``profile`` (recorded in the file: training and evaluation take it from there).
 
     ``demos`` keeps only the first that many demos (their masks follow): a view's share when K views
-    split one budget of demonstrations."""
+    split one budget of demonstrations. ``scenery`` randomized: each demo in a look of its own."""
     source, out = Path(source), Path(out)
     _check_settings(size, workers)
     if demos is not None and demos < 1:
@@ -220,7 +233,7 @@ def render_dataset(
         names = every if demos is None else every[:demos]
         frame_count = int(sum(f["data"][n]["states"].shape[0] for n in names))
     check_profile(profile)
-    key = render_key(file_digest(source), view, size, profile, demos)
+    key = render_key(file_digest(source), view, size, profile, demos, scenery)
     # the key check has just opened the file: an unsealed one that has our key is readable, seal it
     if _existing_key(out) == key and verified(out, unsealed_ok=lambda _path: True):
         return RenderResult(out, reused=True, demos=len(names), frames=frame_count)
@@ -229,7 +242,7 @@ def render_dataset(
         rendered = map_ordered(
             partial(_render_demo, str(source)),
             names,
-            partial(DemoRenderer, task, view, size, profile),
+            partial(DemoRenderer, task, view, size, profile, scenery),
             workers=workers,
             desc=f"render {view}",
             unit="demo",
@@ -237,7 +250,7 @@ def render_dataset(
             spool=spool,
         )
         images = dict(zip(names, rendered, strict=True))
-        write_rendered(source, out, names, images, view, key, size, profile, whole=demos is None)
+        write_rendered(source, out, names, images, view, key, size, profile, whole=demos is None, scenery=scenery)
     seal(out)
     return RenderResult(out, reused=False, demos=len(names), frames=frame_count)
 
@@ -253,6 +266,7 @@ def write_rendered(
     profile: str,
     *,
     whole: bool,
+    scenery: Scenery = FIXED_SCENERY,
 ) -> None:
     """``out``, atomically: ``source`` (all of it, or only ``names`` and their masks) with each demo's frames."""
     with atomic_path(out) as tmp, open_dataset(source) as src, h5py.File(tmp, "w") as dst:
@@ -270,15 +284,24 @@ def write_rendered(
         data.attrs["vantage_image_size"] = size
         data.attrs["vantage_render_profile"] = profile
         data.attrs["vantage_source"] = source.name
+        _write_scenery(data, scenery)
         dst.flush()
 
 
+def _write_scenery(data: h5py.Group, scenery: Scenery) -> None:
+    """A randomized scenery's record in the file (a fixed one writes nothing: files keep their bytes)."""
+    if scenery.randomized:
+        data.attrs["vantage_scenery"] = json.dumps(scenery.as_dict())
+
+
 def camera_plan_key(source_digest: str, plan: CameraPlan, placements: list[list[Placement]], size: int,
-                    profile: str) -> str:  # fmt: skip
+                    profile: str, scenery: Scenery = FIXED_SCENERY) -> str:  # fmt: skip
     """Key of a rendering with a camera per demonstration: the source, the plan and the poses it drew."""
     poses = [[p.pose.as_dict() for p in demo] for demo in placements]
     fields = {"source": source_digest, "cameras": plan.as_dict(), "poses": json_digest(poses, 24), "size": size,
               "format": FORMAT_VERSION, "profile": profile, "protocol": protocols.version("render")}  # fmt: skip
+    if scenery.randomized:
+        fields["scenery"] = scenery.as_dict()
     return json_digest(fields, 24)
 
 
@@ -291,8 +314,10 @@ def render_with_cameras(
     profile: str = DEFAULT_RENDER_PROFILE,
     workers: int = 1,
     progress: bool = True,
+    scenery: Scenery = FIXED_SCENERY,
 ) -> RenderResult:
-    """Write the first ``plan.demos`` demos of ``source``, each rendered from its own camera(s) drawn by ``plan``.
+    """Write the first ``plan.demos`` demos of ``source``, each rendered from its own camera(s) drawn by ``plan``
+    (randomized ``scenery``: each copy in a look of its own).
 
     Demo i's view j becomes ``demo_{i·m + j}`` (m = ``plan.views_per_demo``), a copy of the trajectory with
     ``vantage_source_demo``, its ``vantage_camera`` record and, for a view of Θ, its ``vantage_view``; a copy
@@ -309,22 +334,23 @@ def render_with_cameras(
         frame_count = int(sum(f["data"][n]["states"].shape[0] for n in names)) * plan.views_per_demo
     check_profile(profile)
     placements = draw_cameras(plan, get_task(task).rig)
-    key = camera_plan_key(file_digest(source), plan, placements, size, profile)
+    key = camera_plan_key(file_digest(source), plan, placements, size, profile, scenery)
     if _existing_key(out) == key and verified(out, unsealed_ok=lambda _path: True):
         return RenderResult(out, reused=True, demos=plan.rendered, frames=frame_count)
-    items = [(name, placement) for name, demo in zip(names, placements, strict=True) for placement in demo]
+    pairs = [(name, placement) for name, demo in zip(names, placements, strict=True) for placement in demo]
+    items = [(name, placement, f"demo_{k}") for k, (name, placement) in enumerate(pairs)]
     with spooled(out, key) as spool:
         rendered = map_ordered(
             partial(_render_demo_at, str(source)),
             items,
-            partial(DemoRenderer, task, Viewpoint(0.0, 0.0), size, profile),
+            partial(DemoRenderer, task, Viewpoint(0.0, 0.0), size, profile, scenery),
             workers=workers,
             desc=f"render {plan.kind} cameras",
             unit="demo",
             progress=progress,
             spool=spool,
         )
-        _write_with_cameras(source, out, items, rendered, plan, key, size, profile)
+        _write_with_cameras(source, out, items, rendered, plan, key, size, profile, scenery)
     seal(out)
     return RenderResult(out, reused=False, demos=plan.rendered, frames=frame_count)
 
@@ -332,12 +358,13 @@ def render_with_cameras(
 def _write_with_cameras(
     source: Path,
     out: Path,
-    items: list[tuple[str, Placement]],
+    items: list[tuple[str, Placement, str]],
     rendered: list[tuple[np.ndarray, dict]],
     plan: CameraPlan,
     key: str,
     size: int,
     profile: str,
+    scenery: Scenery,
 ) -> None:
     """``out``, atomically: a demo group per (source demo, camera), masks following the source demos."""
     with atomic_path(out) as tmp, open_dataset(source) as src, h5py.File(tmp, "w") as dst:
@@ -350,8 +377,7 @@ def _write_with_cameras(
         masks: dict[str, list[str]] = {"train": [], "valid": []}
         in_valid = set(read_mask(src, "valid"))
         views: list[list[float]] = []
-        for k, ((name, placement), (images, record)) in enumerate(zip(items, rendered, strict=True)):
-            copy = f"demo_{k}"
+        for (name, placement, copy), (images, record) in zip(items, rendered, strict=True):
             src.copy(src["data"][name], data, name=copy)
             group = data[copy]
             write_images(group.require_group("obs"), images)
@@ -372,5 +398,6 @@ def _write_with_cameras(
         data.attrs["vantage_image_size"] = size
         data.attrs["vantage_render_profile"] = profile
         data.attrs["vantage_source"] = source.name
+        _write_scenery(data, scenery)
         write_masks(dst, masks)
         dst.flush()

@@ -122,6 +122,7 @@ class LockstepEvaluator:
                 profile=profile,
                 control=protocol.control,
                 culling=protocol.control == "lean",  # robosuite's: the old path, every geom drawn
+                scenery=protocol.scenery,
             )
             for _ in range(envs)
         ]

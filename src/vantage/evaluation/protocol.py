@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 from vantage.errors import SettingError, VantageError
 from vantage.evaluation.scenes import PlacementNoise
 from vantage.intervals import SceneDesign, check_design
+from vantage.sim.scenery import FIXED_SCENERY, Scenery
 from vantage.sim.tasks import get_task
 
 if TYPE_CHECKING:
@@ -23,7 +24,8 @@ class EvaluationProtocol:
     scene design ``scenes`` (:func:`~vantage.evaluation.scenes.scene_seed`), each stopped at success or
     after ``horizon`` steps (default: the task's), from ``image_size`` px frames; ``noise`` perturbs each
     executed static camera placement; ``control`` is the environments' step (``lean`` or ``robosuite``,
-    identical physics and images)."""
+    identical physics and images); ``scenery`` how the scenes look (randomized: each rollout's arena
+    textures and lights drawn from its scene seed, :mod:`vantage.sim.scenery`)."""
 
     task: str
     rollouts: int
@@ -33,6 +35,7 @@ class EvaluationProtocol:
     image_size: int = 84
     noise: PlacementNoise | None = None
     control: ControlPath = "lean"
+    scenery: Scenery = FIXED_SCENERY
 
     def __post_init__(self) -> None:
         get_task(self.task)  # one line naming the tasks
@@ -51,10 +54,13 @@ class EvaluationProtocol:
         return self.horizon or get_task(self.task).horizon
 
     def record(self) -> dict[str, Any]:
-        """The protocol as an evaluation's settings record (plain data)."""
-        return {"task": self.task, "rollouts": self.rollouts, "seed": self.seed, "horizon": self.steps,
-                "image_size": self.image_size, "noise": asdict(self.noise) if self.noise else None,
-                "control": self.control, "scenes": self.scenes}  # fmt: skip
+        """The protocol as an evaluation's settings record (plain data; a fixed scenery's records as before)."""
+        record = {"task": self.task, "rollouts": self.rollouts, "seed": self.seed, "horizon": self.steps,
+                  "image_size": self.image_size, "noise": asdict(self.noise) if self.noise else None,
+                  "control": self.control, "scenes": self.scenes}  # fmt: skip
+        if self.scenery.randomized:
+            record["scenery"] = self.scenery.as_dict()
+        return record
 
 
 @dataclass(frozen=True)

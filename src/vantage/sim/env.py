@@ -38,6 +38,7 @@ from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, ROBOSUITE_PROFILE, check_
 from vantage.sim.observables import KeptObservables
 from vantage.sim.readings import PrivilegedReadings
 from vantage.sim.render import FastRenderer, load_triton_before_gl, robosuite_flips_images, same_scenery
+from vantage.sim.scenery import FIXED_SCENERY, Scenery
 from vantage.sim.tasks import TaskSpec, get_task
 from vantage.viewpoints import DEFAULT_VIEW, CameraPath, CameraPose, Viewpoint
 
@@ -128,6 +129,8 @@ class ViewpointEnv(KeptObservables, PrivilegedReadings):
             controller allows it; ``"robosuite"`` keeps robosuite's own code (the baseline of speed checks).
         culling: the fast renderer skips mesh geoms wholly outside the view (the same images;
             :class:`~vantage.sim.render.FrustumCuller`); False draws every one (the old renderer, for checks).
+        scenery: how scenes look (:mod:`vantage.sim.scenery`): ``randomized`` redraws the arena's textures
+            and lights at every reset, the look drawn from the episode's scene seed (the fast renderer's).
     """
 
     def __init__(
@@ -143,6 +146,7 @@ class ViewpointEnv(KeptObservables, PrivilegedReadings):
         profile: str | None = None,
         control: ControlPath = "lean",
         culling: bool = True,
+        scenery: Scenery = FIXED_SCENERY,
     ) -> None:
         self.task = get_task(task) if isinstance(task, str) else task
         if profile is None:
@@ -159,6 +163,9 @@ class ViewpointEnv(KeptObservables, PrivilegedReadings):
             raise VantageError(f"unknown control path {control!r}: use lean or robosuite")
         if image_size < 1:
             raise VantageError(f"image size {image_size} is not positive: give e.g. 84")
+        if scenery.randomized and renderer == "robosuite":
+            raise VantageError("a randomized scenery is drawn by the fast renderer: use renderer='fast'")
+        self.scenery = scenery
         self.renderer_name = renderer
         self.culling = culling
         self.images = images
@@ -257,6 +264,8 @@ class ViewpointEnv(KeptObservables, PrivilegedReadings):
         """
         if owner is self or owner.renderer_name != "fast" or self.renderer_name != "fast":
             return
+        if self.scenery.randomized or owner.scenery.randomized:
+            return  # every episode has a look of its own: each environment draws its own
         self._renderer_owner = owner
 
     @property
@@ -279,8 +288,9 @@ class ViewpointEnv(KeptObservables, PrivilegedReadings):
                 self._renderer.close()
             size = self.image_size
             self._renderer = FastRenderer(
-                model, self.task.camera, size, size, profile=self.profile, culling=self.culling
-            )
+                model, self.task.camera, size, size, profile=self.profile, culling=self.culling,
+                restylable=self.scenery.randomized,
+            )  # fmt: skip
             self._renderer_model = model
         return self._renderer
 
@@ -318,7 +328,8 @@ class ViewpointEnv(KeptObservables, PrivilegedReadings):
     # ----------------------------------------------------------------- episode
 
     def reset(self, seed: int | None = None) -> dict[str, Any]:
-        """Start an episode; its scene is drawn from ``seed`` (default: env seed + episode index).
+        """Start an episode; its scene is drawn from ``seed`` (default: env seed + episode index), and so is
+        its look under a randomized scenery.
 
         The camera is placed before the first observation is rendered, so it shows θ.
         """
@@ -332,6 +343,8 @@ class ViewpointEnv(KeptObservables, PrivilegedReadings):
         self._pose = self._first_pose()
         self._apply_pose(self._pose)
         self.steps = 0
+        if self.scenery.randomized:
+            self._fast_renderer().restyle(self.scenery.look(scene_seed))
         return self._observe(obs, refresh=True)
 
     def step(self, action: np.ndarray) -> tuple[dict[str, Any], float, bool, dict[str, Any]]:

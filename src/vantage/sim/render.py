@@ -12,6 +12,7 @@ environment wrapper flips robosuite's bottom-up ``"opengl"`` images the same way
 from __future__ import annotations
 
 import atexit
+import copy
 import functools
 import importlib.util
 import weakref
@@ -21,6 +22,7 @@ import numpy as np
 
 from vantage.errors import VantageError
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, render_model
+from vantage.sim.scenery import SceneryStyler
 
 
 @functools.cache
@@ -166,6 +168,8 @@ class FastRenderer:
             renderer's copy of the model changes).
         culling: skip the mesh geoms wholly outside the view (:class:`FrustumCuller`; the same image) where
             nothing outside the view can show inside it; False draws every geom (the old renderer, for checks).
+        restylable: draw from a copy of the model of the renderer's own, so :meth:`restyle` can change its
+            look (a simplified profile draws from a copy anyway; ``full`` would draw the simulator's own).
     """
 
     def __init__(
@@ -179,11 +183,15 @@ class FastRenderer:
         fast: bool = True,
         profile: str = DEFAULT_RENDER_PROFILE,
         culling: bool = True,
+        restylable: bool = False,
     ) -> None:
         if height < 1 or width < 1:
             raise VantageError(f"image size {width}x{height} is empty: give a positive size, e.g. 84")
         load_triton_before_gl()
-        model = render_model(model, profile)
+        drawn = render_model(model, profile)
+        model = copy.deepcopy(drawn) if restylable and drawn is model else drawn
+        self._styler: SceneryStyler | None = None
+        self.restylable = restylable
         self.profile = profile
         self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
         if self.camera_id < 0:
@@ -221,6 +229,20 @@ class FastRenderer:
             for slot in self.culler.outside(scene, data):
                 scene.geoms[slot].type = mujoco.mjtGeom.mjGEOM_NONE
         return self._renderer.render()
+
+    def restyle(self, look: int | None) -> None:
+        """Draw the next frames with look ``look`` of a randomized scenery (:mod:`vantage.sim.scenery`;
+        None: the model's own), its changed textures uploaded to this renderer's GL context."""
+        if not self.restylable:
+            raise VantageError("this renderer draws the simulator's own model: make it with restylable=True")
+        if self._styler is None:
+            if look is None:
+                return  # the model's own look, never changed
+            self._styler = SceneryStyler(self._renderer.model)
+        changed = self._styler.restyle(look)
+        self._renderer._gl_context.make_current()  # mujoco.Renderer keeps its context private
+        for texture in changed:
+            mujoco.mjr_uploadTexture(self._renderer.model, self._renderer._mjr_context, texture)
 
     def close(self) -> None:
         """Free the GL context now (idempotent)."""
