@@ -5,14 +5,17 @@ family's way: ``plucker`` for ACT and Diffusion Policy, ``pose`` for the robomim
 trained from scratch with the run's family, preset and seed, and evaluated by the run's own jobs in the
 run's folder: its final cameras, rollouts and held-out scenes, so every pair of arms is paired scene for
 scene. The calibration sweep evaluates each policy over the final views again with the camera placed off
-its nominal pose by Gaussian noise of each ``--noise-deg`` (the policy is told the nominal pose).
+its nominal pose by Gaussian noise of each ``--noise-deg`` (the policy is told the nominal pose);
+``--randomized-scenery`` once more in randomized scenery (the arena's textures and lights drawn per rollout).
 
     .venv/bin/python experiments/camera_input/camera_input.py --config experiments/camera_input/lift_act.yaml \\
         --out runs/camera_input --arm views:77.14,-30;-25.71,0;-77.14,-30;25.71,0 --arm uniform:200x1 \\
-        --arm peer:200x1 --camera none --camera plucker [--noise-deg 1 --noise-deg 2 --noise-deg 5]
+        --arm peer:200x1 --camera none --camera plucker [--noise-deg 1 --noise-deg 2 --noise-deg 5] \
+        [--randomized-scenery]
 
 An arm is ``views:H,V;H,V;…`` (each view's first ``demos.per_view`` demos, as a run's Dθ) or
-``KIND:DEMOSxVIEWS`` (a camera plan, as ``vantage render --cameras`` draws it with the run's seed).
+``KIND:DEMOSxVIEWS`` (a camera plan, as ``vantage render --cameras`` draws it with the run's seed); a plan
+arm ending in ``@randomized`` renders its demonstrations in randomized scenery (D0 stays as recorded).
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from vantage.pipeline import results as res
 from vantage.pipeline.artifacts import RunDir, content_key
 from vantage.pipeline.config import RunConfig, load_config
 from vantage.pipeline.jobs import DemosJob, demos_key, render_view
+from vantage.sim.scenery import FIXED_SCENERY, Scenery
 from vantage.training import read_checkpoint, train
 from vantage.viewpoints import parse_views
 
@@ -44,10 +48,14 @@ def arm_data(cfg: RunConfig, run: RunDir, arm: str) -> tuple[str, list[Path]]:
         files = [render_view(run, key, run.demos(key), v, cfg.image_size, cfg.render_profile, first=cfg.demos.per_view)
                  for v in views]  # fmt: skip
         return f"views{len(views)}", files
+    arm, randomized = arm.removesuffix("@randomized"), arm.endswith("@randomized")
     name, plan = parse_arm(arm, cfg.seed)
-    out = run.data(key) / f"cameras_{content_key(plan.as_dict(), cfg.image_size, cfg.render_profile)}.hdf5"
-    render_with_cameras(run.demos(key), plan, out, size=cfg.image_size, profile=cfg.render_profile, progress=True)
-    return name, [out]
+    scenery = Scenery("randomized", cfg.seed) if randomized else FIXED_SCENERY
+    looks = [scenery.as_dict()] if randomized else []  # a fixed arena's file keeps its name
+    out = run.data(key) / f"cameras_{content_key(plan.as_dict(), cfg.image_size, cfg.render_profile, *looks)}.hdf5"
+    render_with_cameras(run.demos(key), plan, out, size=cfg.image_size, profile=cfg.render_profile, progress=True,
+                        scenery=scenery)  # fmt: skip
+    return name + ("_randomized" if randomized else ""), [out]
 
 
 def trained_policy(cfg: RunConfig, run: RunDir, d0: str, files: list[Path], camera: str) -> str:
@@ -64,36 +72,25 @@ def trained_policy(cfg: RunConfig, run: RunDir, d0: str, files: list[Path], came
     return str(out)
 
 
-def noise_sweep(cfg: RunConfig, run: RunDir, policy: str, noise_deg: list[float]) -> dict[str, dict]:
-    """Success over the final views with the camera off its nominal pose by each noise, kept by key."""
-    out = {}
+def stressed(cfg: RunConfig, run: RunDir, policy: str, noise_deg: float = 0.0, scenery: Scenery = FIXED_SCENERY
+             ) -> dict[str, int]:  # fmt: skip
+    """Success over the final views on the final scenes with the camera off its nominal pose by ``noise_deg``
+    and in ``scenery``'s looks, kept by key."""
     rollouts, seed = cfg.evaluation.final_rollout_count(), cfg.evaluation.final_scene_seed()
-    for deg in noise_deg:
-        path = run.evaluation(content_key("noise", read_checkpoint(policy).key, deg, rollouts, seed))
+    condition = {"noise_deg": noise_deg, "scenery": scenery.as_dict()}
+    path = run.evaluation(content_key("stressed", read_checkpoint(policy).key, condition, rollouts, seed))
+    record = read_sealed_json(path)
+    if record is None:
+        noise = PlacementNoise(noise_deg) if noise_deg else None
+        protocol = EvaluationProtocol(cfg.task, rollouts=rollouts, seed=seed, scenes=cfg.evaluation.scenes,
+                                      horizon=cfg.evaluation.horizon, image_size=cfg.image_size, noise=noise,
+                                      scenery=scenery)  # fmt: skip
+        ev = evaluate(CheckpointPolicy(policy, cfg.policy.device), cfg.evaluation.final_view_list(), protocol,
+                      envs=cfg.evaluation.envs, progress=False)  # fmt: skip
+        counts = {"successes": sum(c.successes for c in ev.cameras), "trials": sum(c.trials for c in ev.cameras)}
+        write_sealed_json(path, {**condition, **counts})
         record = read_sealed_json(path)
-        if record is None:
-            ev = evaluate(
-                CheckpointPolicy(policy, cfg.policy.device),
-                cfg.evaluation.final_view_list(),
-                EvaluationProtocol(
-                    cfg.task,
-                    rollouts=rollouts,
-                    seed=seed,
-                    scenes=cfg.evaluation.scenes,
-                    horizon=cfg.evaluation.horizon,
-                    image_size=cfg.image_size,
-                    noise=PlacementNoise(deg),
-                ),
-                envs=cfg.evaluation.envs,
-                progress=False,
-            )
-            successes = sum(c.successes for c in ev.cameras)
-            write_sealed_json(
-                path, {"noise_deg": deg, "successes": successes, "trials": sum(c.trials for c in ev.cameras)}
-            )
-            record = read_sealed_json(path)
-        out[f"{deg:g}"] = {"successes": record["successes"], "trials": record["trials"]}
-    return out
+    return {"successes": record["successes"], "trials": record["trials"]}
 
 
 def main() -> None:
@@ -103,6 +100,7 @@ def main() -> None:
     parser.add_argument("--arm", action="append", required=True, help="views:H,V;… or KIND:DEMOSxVIEWS")
     parser.add_argument("--camera", action="append", required=True, help="none, plucker or pose (repeat)")
     parser.add_argument("--noise-deg", type=float, action="append", default=[], help="calibration error sweep")
+    parser.add_argument("--randomized-scenery", action="store_true", help="also evaluate in randomized scenery")
     parser.add_argument("--results", help="results file (default: experiments/camera_input/results_seed<S>.json)")
     args = parser.parse_args()
     cfg = load_config(args.config)
@@ -117,8 +115,10 @@ def main() -> None:
         for camera in args.camera:
             policy = trained_policy(cfg, run, d0, files, camera)
             mine = final_records(cfg, run, policy)
-            cell = {"final": res.final_summary(*mine, scenes=scenes, base=blind).as_json(),
-                    "noise": noise_sweep(cfg, run, policy, args.noise_deg)}  # fmt: skip
+            noise = {f"{deg:g}": stressed(cfg, run, policy, noise_deg=deg) for deg in args.noise_deg}
+            cell = {"final": res.final_summary(*mine, scenes=scenes, base=blind).as_json(), "noise": noise}
+            if args.randomized_scenery:
+                cell["randomized_scenery"] = stressed(cfg, run, policy, scenery=Scenery("randomized", cfg.seed))
             if camera == "none":
                 blind = mine  # the camera-aware cells are paired with it (``final.vs_base``)
             cells[camera] = cell

@@ -1,4 +1,4 @@
-description: Camera-blind against camera-aware ACT on Lift at equal data (D0 plus VR-4's views, 200 demos each from its own camera over Θ, 200 from the peer's distribution), trained from scratch, on held-out scenes with a calibration sweep; one seed per variant.
+description: Camera-blind against camera-aware ACT on Lift at equal data (D0 plus VR-4's views, 200 demos each from its own camera over Θ, 200 from the peer's distribution), trained from scratch, on held-out scenes with a calibration sweep and in randomized scenery; one seed per variant.
 script: camera_input.py
 settings:
   config: experiments/camera_input/lift_act_seed0.yaml
@@ -6,4 +6,5 @@ settings:
   arm: ["views:77.14,-30;-25.71,0;-77.14,-30;25.71,0", uniform:200x1, peer:200x1]
   camera: [none, plucker]
   noise-deg: [1, 2, 5]
+  randomized-scenery: true
   results: experiments/camera_input/results_seed0.json
