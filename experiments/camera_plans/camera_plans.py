@@ -78,13 +78,15 @@ def final_records(cfg: RunConfig, run: RunDir, policy: str) -> res.FinalRecords:
 
 
 def column_policies(cfg: RunConfig, run: RunDir) -> dict[str, str]:
-    """The run's own columns' chosen fine-tunes, from its results.json when it holds this seed's."""
-    if not run.results.exists():
-        return {}
-    results = json.loads(run.results.read_text())
-    if results.get("config", {}).get("seed") != cfg.seed:
-        return {}  # the folder's last results are another seed's
-    return {e["name"]: str(run.root / e["best"]["policy"]) for e in results["strategies"] if e.get("best")}
+    """The run's own columns' chosen fine-tunes, from this seed's results: ``results.json`` when it holds
+    them, else the copy a seeds script keeps beside it (``results_seed<S>.json``, as the plans' run.sh does)."""
+    for path in (run.results, run.root / f"results_seed{cfg.seed}.json"):
+        if not path.exists():
+            continue
+        results = json.loads(path.read_text())
+        if results.get("config", {}).get("seed") == cfg.seed:  # else the folder's last results are another seed's
+            return {e["name"]: str(run.root / e["best"]["policy"]) for e in results["strategies"] if e.get("best")}
+    return {}
 
 
 def main() -> None:

@@ -36,8 +36,12 @@ def test_an_arm_is_paired_with_pi0_and_the_runs_column(tiny_run, tmp_path, monke
     assert arm["final"]["vs_base"]["views"]["clusters"] == 2  # paired scene for scene
     assert record["reference"] == "vantage" and arm["vs_reference"]["views"]["clusters"] == 2
     before = done_work(run_dir)
-    camera_plans.main()  # again: every job found by key
+    # the folder's results.json now another seed's, this seed's kept beside it as a seeds script keeps it
+    (run_dir / "results.json").rename(run_dir / f"results_seed{TINY.get('seed', 0)}.json")
+    (run_dir / "results.json").write_text(json.dumps({"config": {"seed": 99}, "strategies": []}))
+    camera_plans.main()  # again: every job found by key, the column found in the kept copy
     assert done_work(run_dir) == before
+    assert json.loads(out.read_text())["arms"]["uniform_2x1"]["vs_reference"]["views"]["clusters"] == 2
     assert (
         sum(1 for kind, _ in before if kind == "finetune")
         == sum(1 for kind, _ in done_work(tiny_run[0]) if kind == "finetune") + 1
