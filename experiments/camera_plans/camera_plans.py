@@ -20,20 +20,16 @@ from __future__ import annotations
 import argparse
 import json
 import re
-import time
 from pathlib import Path
 
 from vantage.data.camera_plans import CAMERA_PLANS, CameraPlan
-from vantage.data.render import render_with_cameras
 from vantage.fileio import write_json
 from vantage.pipeline import results as res
-from vantage.pipeline.artifacts import RunDir, camera_spec, content_key
+from vantage.pipeline.artifacts import RunDir, camera_spec
 from vantage.pipeline.config import RunConfig, load_config
 from vantage.pipeline.final import final_cameras_with_their_rollouts
-from vantage.pipeline.jobs import BaseJob, DemosJob, EvaluationJob, base_key, demos_key
-from vantage.policies.base import key_values
-from vantage.training import checkpoint_intact
-from vantage.training.finetune import finetune
+from vantage.pipeline.jobs import BaseJob, DemosJob, EvaluationJob
+from vantage.pipeline.plan_columns import PlanJob
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
 
 ARM = re.compile(r"^(?P<kind>[a-z]+):(?P<demos>\d+)x(?P<views>\d+)$")
@@ -49,18 +45,9 @@ def parse_arm(text: str, seed: int) -> tuple[str, CameraPlan]:
 
 
 def plan_policy(cfg: RunConfig, run: RunDir, base: str, d0: str, plan: CameraPlan) -> str:
-    """π0 fine-tuned on D0 ∪ the plan's rendering (each found by key when made already)."""
-    key = demos_key(cfg)
-    rendered = run.data(key) / f"cameras_{content_key(plan.as_dict(), cfg.image_size, cfg.render_profile)}.hdf5"
-    render_with_cameras(run.demos(key), plan, rendered, size=cfg.image_size, profile=cfg.render_profile, progress=True)
-    ft_key = content_key(base_key(cfg), {"cameras": plan.as_dict()}, key_values(cfg.finetune_settings()), cfg.seed)
-    out = run.policy("ft", ft_key)
-    if not checkpoint_intact(out):
-        started = time.perf_counter()
-        finetune(base, [d0, rendered], out, seed=cfg.seed, overrides=cfg.finetune.overrides(),
-                 device=cfg.policy.device, progress=True)  # fmt: skip
-        run.log_work("finetune", ft_key, time.perf_counter() - started, cameras=plan.as_dict())
-    return str(out)
+    """π0 fine-tuned on D0 ∪ the plan's rendering: a run's camera-plan column's job (each found by key when
+    made already, here or by a run with the same ``camera_plans`` entry)."""
+    return PlanJob(cfg, str(run.root), base, d0, plan).run()
 
 
 def final_records(cfg: RunConfig, run: RunDir, policy: str) -> res.FinalRecords:

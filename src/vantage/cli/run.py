@@ -67,7 +67,12 @@ def run_run(args: argparse.Namespace) -> int:
     cfg = _with_seeds(_with_execution(load_config(args.config), args), args.seeds)
     out = args.out or f"runs/{cfg.name}"
     entries = cfg.entries()
-    plan = ", ".join(f"{e.name} ({e.strategy}, {cfg.rounds_of(e)} round(s))" for e in entries)
+    plan = ", ".join(
+        [
+            *(f"{e.name} ({e.strategy}, {cfg.rounds_of(e)} round(s))" for e in entries),
+            *(f"{e.name} ({e.cameras} cameras, {e.demos}x{e.views_per_demo})" for e in cfg.plan_entries()),
+        ]
+    )
     print(f"{cfg.name}: {cfg.task}, {cfg.policy.family}/{cfg.policy.preset}, budget {cfg.study.budget}: {plan}")
     from vantage.pipeline.run import preflight, run_pipeline
 

@@ -58,7 +58,8 @@ def landscape_fingerprint(cfg: RunConfig) -> str:
     from vantage.training import read_checkpoint
 
     settings = cfg.model_dump(mode="json", exclude={"name": True, "execution": True, "study": True,
-                                                    "compare": True, "evaluation": {"envs"}})  # fmt: skip
+                                                    "compare": True, "camera_plans": True,
+                                                    "evaluation": {"envs"}})  # fmt: skip
     if cfg.policy.checkpoint:
         settings["policy"]["checkpoint"] = read_checkpoint(cfg.policy.checkpoint).meta["weights_sha256"]
     finetune = _without_later_defaults(cfg.finetune_settings().model_dump(mode="json"), LATER_FINETUNE_SETTINGS)

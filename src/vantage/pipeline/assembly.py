@@ -12,6 +12,7 @@ from vantage.pipeline.artifacts import RunDir
 from vantage.pipeline.config import RunConfig
 from vantage.pipeline.final import Choice
 from vantage.pipeline.jobs import demos_key, finetune_dir
+from vantage.pipeline.plan_columns import plan_results
 from vantage.pipeline.rounds import entries_by_name, finetune_views, groups_of
 from vantage.pipeline.run_results import (
     BaseResult,
@@ -38,6 +39,7 @@ def assemble_results(
     base: str,
     finals: dict[str, FinalSummary | None],
     started_at: str,
+    plans: dict[str, str] | None = None,
 ) -> RunResults:
     strategies = []
     work = list(run.work())
@@ -67,6 +69,7 @@ def assemble_results(
                 seed=entry.seed,
             )
         )
+    plan_columns = plan_results(cfg, run, plans or {}, finals)
     ev = cfg.evaluation
     return RunResults(
         name=cfg.name,
@@ -87,8 +90,9 @@ def assemble_results(
         ),
         base=BaseResult(policy=run.relative(base), final=finals.get("base")),
         strategies=strategies,
+        plans=plan_columns,
         tables=res.tables(finals.get("base"), strategies),
-        seeds=res.seed_summary(strategies, cfg.reference_column(), cfg.seeds) if cfg.seeds else None,
+        seeds=res.seed_summary([*strategies, *plan_columns], cfg.reference_column(), cfg.seeds) if cfg.seeds else None,
         work=work_summary(run),
     )
 

@@ -15,6 +15,7 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from vantage.data.camera_plans import CameraPlan
 from vantage.errors import VantageError, validation_message
 from vantage.execution import ExecutionConfig
 from vantage.fileio import json_digest
@@ -211,6 +212,22 @@ class StrategyEntry(_Locked):
         return value
 
 
+class CameraPlanEntry(_Locked):
+    """A column whose new data is a camera per demonstration (:mod:`vantage.data.camera_plans`): one
+    fine-tune of π0 on D0 ∪ the plan's rendering, evaluated beside the strategies' choices; no search."""
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_-]{1,32}$")
+    cameras: Literal["uniform", "stair", "peer"] = Field(description="how each demonstration's cameras are drawn")
+    demos: int = Field(ge=1, description="demonstrations re-rendered (the first of D0's recordings)")
+    views_per_demo: int = Field(1, ge=1, le=16, description="cameras each demonstration is drawn from")
+    seed: int | None = Field(None, ge=0, description="its draw's and fine-tune's seed (set by `seeds`; default: seed)")
+    column: str | None = Field(None, description="the camera_plans entry a seed's column repeats (set by `seeds`)")
+
+    def plan(self, run_seed: int) -> CameraPlan:
+        """The camera plan it renders, drawn with its seed (else the run's)."""
+        return CameraPlan(self.cameras, self.demos, self.views_per_demo, run_seed if self.seed is None else self.seed)
+
+
 class RunConfig(_Locked):
     """Everything ``vantage run`` does, in one file."""
 
@@ -230,6 +247,9 @@ class RunConfig(_Locked):
     evaluation: EvaluationSection = EvaluationSection()
     study: SearchSection = SearchSection()
     compare: list[StrategyEntry] | None = Field(None, description="several strategies against the same π0")
+    camera_plans: list[CameraPlanEntry] | None = Field(
+        None, description="columns of a camera per demonstration (uniform, stair, peer) beside the strategies"
+    )
     seeds: list[int] | None = Field(
         None,
         description="repeat every column with each of these training and strategy seeds, all on the same "
@@ -256,14 +276,18 @@ class RunConfig(_Locked):
 
     @model_validator(mode="after")
     def _possible(self) -> RunConfig:
-        if self.reference is not None and self.reference not in [e.name for e in self.columns()]:
-            names = ", ".join(e.name for e in self.columns())
-            raise ValueError(f"reference {self.reference!r} is not a compare entry: choose one of {names}")
-        names = [e.name for e in self.entries()]
+        columns = [e.name for e in self.columns()] + [e.name for e in self.camera_plans or []]
+        if self.reference is not None and self.reference not in columns:
+            raise ValueError(f"reference {self.reference!r} is not a compare entry: choose one of {', '.join(columns)}")
+        names = [e.name for e in self.entries()] + [e.name for e in self.plan_entries()]
         if len(set(names)) != len(names):
             raise ValueError("compare: two entries share a name; give each column its own name")
         if "base" in names:
             raise ValueError("compare: 'base' names the π0 column; call the strategy something else")
+        for plan in self.plan_entries():
+            if self.demos.source is None and plan.demos > self.demos.episodes:
+                raise ValueError(f"camera_plans {plan.name}: demos = {plan.demos} exceeds demos.episodes = "
+                                 f"{self.demos.episodes}")  # fmt: skip
         per_view = self.demos.per_view
         if per_view is not None and self.demos.source is None and per_view > self.demos.episodes:
             raise ValueError(f"demos.per_view = {per_view} exceeds demos.episodes = {self.demos.episodes}")
@@ -300,6 +324,20 @@ class RunConfig(_Locked):
             return self.columns()
         return [e.model_copy(update={"name": f"{e.name}-s{s}", "seed": s, "column": e.name})
                 for e in self.columns() for s in self.seeds]  # fmt: skip
+
+    def plan_entries(self) -> list[CameraPlanEntry]:
+        """The camera-plan columns to run: each entry, or with ``seeds`` each once per seed (``<name>-s<seed>``)."""
+        plans = list(self.camera_plans or [])
+        if self.seeds is None:
+            return plans
+        return [e.model_copy(update={"name": f"{e.name}-s{s}", "seed": s, "column": e.name})
+                for e in plans for s in self.seeds]  # fmt: skip
+
+    def for_plan(self, entry: CameraPlanEntry) -> RunConfig:
+        """The config a camera-plan column's fine-tune runs with: this one at the entry's seed (π0 the run's)."""
+        if entry.seed is None or entry.seed == self.seed:
+            return self
+        return self.model_copy(update={"seed": entry.seed, "pi0_seed": self.base_seed()})
 
     def base_seed(self) -> int:
         """π0's training seed: ``pi0_seed``, else ``seed``."""

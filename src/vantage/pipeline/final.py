@@ -99,8 +99,10 @@ def final_evaluation(
     choices: dict[str, Choice | None],
     base: str,
     progress: bool,
+    plans: dict[str, str] | None = None,
 ) -> dict[str, FinalSummary | None]:
-    """Evaluate π0 and each strategy's selection on every final camera, spread over the executor.
+    """Evaluate π0, each strategy's selection and each camera-plan column's fine-tune (``plans``, by name)
+    on every final camera, spread over the executor.
 
     The default view's row gets its own ``final_default_rollouts`` (a job of its own when that differs
     from the final views' count); the default view among the final views keeps their count, so the
@@ -112,6 +114,7 @@ def final_evaluation(
     policies: dict[str, str | None] = {"base": base}
     for name, entry in entries_by_name(cfg).items():
         policies[name] = selected_policy(cfg.for_entry(entry), run, studies[name], choices[name])
+    policies.update(plans or {})
     distinct = sorted({p for p in policies.values() if p is not None})
     chunk = max(1, math.ceil(len(cameras) / max(1, cfg.execution.workers)))
     jobs = [

@@ -27,6 +27,7 @@ from vantage.pipeline.run_results import (
     Difference,
     FinalSummary,
     PairedDifferences,
+    PlanResult,
     ResultTable,
     SeedColumn,
     SeedSummary,
@@ -184,7 +185,8 @@ def _over_theta(strategy: StrategyResult | None) -> float | None:
     return final.views.mean if final is not None and final.views is not None else None
 
 
-def seed_summary(strategies: Sequence[StrategyResult], reference: str, seeds: Sequence[int]) -> SeedSummary:
+def seed_summary(strategies: Sequence[StrategyResult | PlanResult], reference: str, seeds: Sequence[int]
+                 ) -> SeedSummary:  # fmt: skip
     """Every entry of a run with ``seeds`` over its seeds: success over Θ per seed, the mean with Student's
     t interval over seeds, and the difference from ``reference`` per seed (every column of a seed meets
     the same cameras and scenes, so it is paired) with its t interval and p-value over seeds. A seed

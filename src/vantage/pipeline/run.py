@@ -2,9 +2,9 @@
 
 Data flows one way: demos → D0 → π0 → for each strategy, rounds of {θ → Dθ → π_θ → success over
 the objective's views} told to that strategy's study store (:mod:`.rounds`) → best observed π_θ per
-strategy → final evaluation (default view, final views, moving paths) of π0 and of each selection
-(:mod:`.final`) → results (:mod:`.assembly`) and report. This module claims the run folder and runs
-those steps in order.
+strategy → each camera-plan column's fine-tune (:mod:`.plan_columns`) → final evaluation (default view,
+final views, moving paths) of π0, of each selection and of each plan column (:mod:`.final`) → results
+(:mod:`.assembly`) and report. This module claims the run folder and runs those steps in order.
 
 Durability: the study stores hold every suggestion and observation (SQLite, one transaction per
 change) and every job's artifact is found by its key, so ``--resume`` after ``kill -9`` re-runs
@@ -31,6 +31,7 @@ from vantage.pipeline.assembly import assemble_results, utc_now
 from vantage.pipeline.config import RunConfig
 from vantage.pipeline.final import final_evaluation, make_recorded_selections
 from vantage.pipeline.jobs import BaseJob, DemosJob, execute
+from vantage.pipeline.plan_columns import plan_policies
 from vantage.pipeline.recorded import RecordedAnswers
 from vantage.pipeline.rounds import open_study, search
 from vantage.pipeline.run_results import RunResults
@@ -59,8 +60,9 @@ def run_pipeline(
             # each strategy's final choice, made once (a posterior-mean choice fits a GP)
             choices = {e.name: studies[e.name].selection(cfg.strategy_config(e).selection) for e in cfg.entries()}
             make_recorded_selections(executor, cfg, run, studies, choices, base, d0, progress)
-            finals = final_evaluation(executor, cfg, run, studies, choices, base, progress)
-            results = assemble_results(cfg, run, studies, choices, base, finals, started_at)
+            plans = plan_policies(executor, cfg, run, base, d0, progress)
+            finals = final_evaluation(executor, cfg, run, studies, choices, base, progress, plans)
+            results = assemble_results(cfg, run, studies, choices, base, finals, started_at, plans)
         finally:
             for study in studies.values():
                 study.close()

@@ -193,6 +193,22 @@ class StrategyResult(_Record):
         return sum(1 for t in self.trials if t.state == "done")
 
 
+class PlanResult(_Record):
+    """A camera-plan column: its plan (a camera per demonstration), its one fine-tune and that fine-tune's final."""
+
+    name: str = "?"
+    #: the plan as drawn: kind (uniform, stair, peer), demos, views per demo, seed
+    cameras: dict[str, Any] = {}
+    policy: str | None = None
+    final: FinalSummary | None = None
+    #: demonstrations rendered for it (demos × views per demo) and the CPU minutes of its work
+    demos: int | None = None
+    cpu_minutes: float | None = None
+    #: with ``seeds``: the camera_plans entry this column repeats, and its seed
+    column: str | None = None
+    seed: int | None = None
+
+
 class BaseResult(_Record):
     """π0: the path of its policy and its final evaluation."""
 
@@ -276,6 +292,8 @@ class RunResults(_Record):
     evaluation: EvaluationSummary = EvaluationSummary()
     base: BaseResult = BaseResult()
     strategies: list[StrategyResult] = []
+    #: camera-plan columns (``camera_plans`` in the config), none in results written before them
+    plans: list[PlanResult] = []
     tables: Tables = Tables()
     #: a run with ``seeds``: each entry over the seeds (None without)
     seeds: SeedSummary | None = None

@@ -131,15 +131,20 @@ def _headline_section(results: RunResults, figs: Sequence[FigureEntry]) -> str:
     )
 
 
+def _compared(results: RunResults) -> list[tuple[str, FinalSummary | None]]:
+    """Every compared column's final evaluation by name: the strategies' selections, then the camera plans."""
+    return [*((s.name, s.final) for s in results.strategies), *((p.name, p.final) for p in results.plans)]
+
+
 def _differences_section(results: RunResults) -> str:
     """Each selection minus π0, row by row, on the same cameras and scenes, with its paired interval."""
     rows = []
-    for strat in results.strategies:
-        vs = strat.final.vs_base if strat.final else None
+    for name, final in _compared(results):
+        vs = final.vs_base if final else None
         if vs is None:
             continue
         cells = [_difference_cell(d) for d in (vs.default, vs.views, vs.dynamic)]
-        rows.append([strat.name, *cells])
+        rows.append([name, *cells])
     if not rows:
         return ""
     header = ["policy − π0", "default (points)", "Θ final views (points)", "dynamic (points)"]
@@ -186,6 +191,10 @@ def _summary_section(results: RunResults) -> str:
                 *_final_cells(strat.final),
             ]
         )
+    for plan in results.plans:
+        made = "1/1" if plan.policy else "0/1"
+        rows.append([plan.name, f"camera plan: {_plan_text(plan.cameras)}", made, "a camera per demo", "—", "—",
+                     *_final_cells(plan.final)])  # fmt: skip
     header = [
         "policy",
         "strategy",
@@ -200,6 +209,12 @@ def _summary_section(results: RunResults) -> str:
     return "<h2>Summary</h2>\n" + _table(header, rows, cls="summary")
 
 
+def _plan_text(cameras: dict) -> str:
+    """``stair, 50 demos × 4 views (seed 1)`` for a plan's record."""
+    kind, demos, views = cameras.get("kind", "?"), cameras.get("demos", "?"), cameras.get("views_per_demo", 1)
+    return f"{kind}, {demos} demos × {views} view{'s' if views != 1 else ''} (seed {cameras.get('seed', '?')})"
+
+
 def _budget_section(results: RunResults) -> str:
     """What each strategy's search cost: fine-tunes, views recorded (with their demos), CPU minutes."""
     rows = [
@@ -207,6 +222,7 @@ def _budget_section(results: RunResults) -> str:
         for s in results.strategies
         if s.budget is not None
     ]
+    rows += [[p.name, 1, "a camera per demo", _or_dash(p.demos), _or_dash(p.cpu_minutes)] for p in results.plans]
     if not rows:
         return ""
     hint = ('<p class="hint">Views recorded: the distinct camera poses whose demonstrations the fine-tunes used '
@@ -259,7 +275,7 @@ def _trials_section(results: RunResults) -> str:
 
 def _paths_section(results: RunResults) -> str:
     """Per-path success under a moving camera, one column per evaluated policy."""
-    finals = [(BASE_LABEL, results.base.final), *((s.name, s.final) for s in results.strategies)]
+    finals = [(BASE_LABEL, results.base.final), *_compared(results)]
     finals = [(name, f) for name, f in finals if f and f.per_path]
     if not finals:
         return ""
