@@ -61,8 +61,7 @@ def arm_data(cfg: RunConfig, run: RunDir, arm: str) -> tuple[str, list[Path]]:
 def trained_policy(cfg: RunConfig, run: RunDir, d0: str, files: list[Path], camera: str) -> str:
     """A policy of the run's family and preset trained from scratch on D0 ∪ ``files`` with ``camera`` input."""
     p = cfg.policy
-    overrides = {**p.overrides, "camera": camera, **({"epochs": p.epochs} if p.epochs else {}),
-                 **({"steps": p.steps} if p.steps else {})}  # fmt: skip
+    overrides = {**p.training_overrides(), "camera": camera}
     key = content_key("trained", p.family, p.preset, overrides, [Path(d0).name, *(f.name for f in files)], cfg.seed)
     out = run.policy("trained", key)
     started = time.perf_counter()

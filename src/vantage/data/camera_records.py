@@ -11,6 +11,7 @@ robot's recording without a calibration) has no record.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import xml.etree.ElementTree as ET
@@ -50,8 +51,11 @@ def stored_camera(group: h5py.Group, where: str) -> CameraRecord | None:
         raise VantageError(f"{where}: {exc}") from None
 
 
+@functools.lru_cache(maxsize=8)
 def model_fovy(xml: str, camera: str) -> float | None:
-    """The vertical field of view of ``camera`` in a saved MJCF model, or None if the model has no such camera."""
+    """The vertical field of view of ``camera`` in a saved MJCF model, or None if the model has no such camera.
+
+    Kept for the last few models: the demos one environment recorded share one XML, parsed once per file."""
     try:
         root = ET.fromstring(xml)
     except ET.ParseError:

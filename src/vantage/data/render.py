@@ -75,14 +75,21 @@ def _existing_key(path: Path) -> str | None:
         return None
 
 
-def _copy_subset(src: h5py.File, dst: h5py.File, names: list[str]) -> None:
-    """The file's metadata and the demos ``names`` only, with their masks and step total."""
+def _copy_metadata(src: h5py.File, dst: h5py.File) -> h5py.Group:
+    """Everything of ``src`` but its demos and masks: the top-level groups and the data group's attributes;
+    the new, empty data group."""
     for name in src:
         if name not in ("data", "mask"):
             src.copy(src[name], dst, name=name)
     data = dst.create_group("data")
     for key, value in src["data"].attrs.items():
         data.attrs[key] = value
+    return data
+
+
+def _copy_subset(src: h5py.File, dst: h5py.File, names: list[str]) -> None:
+    """The file's metadata and the demos ``names`` only, with their masks and step total."""
+    data = _copy_metadata(src, dst)
     for name in names:
         src.copy(src["data"][name], data, name=name)
     data.attrs["total"] = int(sum(data[n]["actions"].shape[0] for n in names))
@@ -368,12 +375,7 @@ def _write_with_cameras(
 ) -> None:
     """``out``, atomically: a demo group per (source demo, camera), masks following the source demos."""
     with atomic_path(out) as tmp, open_dataset(source) as src, h5py.File(tmp, "w") as dst:
-        for name in src:
-            if name not in ("data", "mask"):
-                src.copy(src[name], dst, name=name)
-        data = dst.create_group("data")
-        for attr, value in src["data"].attrs.items():
-            data.attrs[attr] = value
+        data = _copy_metadata(src, dst)
         masks: dict[str, list[str]] = {"train": [], "valid": []}
         in_valid = set(read_mask(src, "valid"))
         views: list[list[float]] = []

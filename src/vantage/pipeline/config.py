@@ -88,6 +88,11 @@ class PolicySection(_Locked):
         get_family(self.family).config(self.preset, self.overrides)  # raises VantageError on a typo
         return self
 
+    def training_overrides(self) -> dict[str, Any]:
+        """The family config keys π0 trains with: ``overrides``, with ``epochs`` or ``steps`` where given."""
+        length = {k: v for k, v in (("epochs", self.epochs), ("steps", self.steps)) if v}
+        return {**self.overrides, **length}
+
 
 class FinetuneSection(_Locked):
     """Each fine-tune restarts from π0 on D0 ∪ Dθ (never cumulative). Every key left unset takes the

@@ -196,11 +196,7 @@ class BaseJob:
         if checkpoint_intact(out):
             return str(out)
         p = cfg.policy
-        overrides = {
-            **p.overrides,
-            **({"epochs": p.epochs} if p.epochs else {}),
-            **({"steps": p.steps} if p.steps else {}),
-        }
+        overrides = p.training_overrides()
         config = get_family(p.family).config(p.preset, overrides)
         shorter = shorter_run(run.root / "policies", p.family, p.preset, config, [Path(self.d0)], cfg.base_seed())
         with timed_work(run, "train", key):
