@@ -193,3 +193,23 @@ def test_commands_that_need_simulator_states_say_so(lift_default: Path, tmp_path
     info = vantage("dataset", "info", str(real), "--json")
     assert info.returncode == 0 and json.loads(info.stdout)["obs"]["state"] == [9]
     shutil.rmtree(rig)
+
+
+def test_a_moving_cameras_poses_go_out_and_come_back_per_frame(lift_raw: Path, tmp_path: Path):
+    from vantage.data.camera_records import per_step_poses
+    from vantage.data.render_moving import render_moving
+    from vantage.viewpoints import CameraPath
+
+    moving = render_moving(lift_raw, CameraPath(0.5, 1.0), tmp_path / "moving.hdf5", size=32, demos=2,
+                           progress=False).path  # fmt: skip
+    folder = export_lerobot(moving, tmp_path / "lerobot", images="png")
+    info = json.loads((folder / "meta/info.json").read_text())
+    assert info["features"]["observation.environment_state"]["shape"] == [10]  # the pose is not a state
+    data = pq.read_table(folder / "data/chunk-000/file-000.parquet")
+    exported = np.array(data["observation.camera_pose"].to_pylist())
+    track = per_step_poses(moving)
+    np.testing.assert_allclose(exported, np.concatenate([track[n] for n in sorted(track)]), atol=1e-12)
+    back = per_step_poses(import_lerobot(folder, tmp_path / "back.hdf5").path)
+    assert sorted(back) == sorted(track)
+    for name in track:
+        np.testing.assert_allclose(back[name], track[name], atol=1e-6)

@@ -38,6 +38,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         choices=CAMERA_PLANS,
         help="a camera per demo instead: uniform over Θ, stair order, or the peer's (arXiv 2510.02268) distribution",
     )
+    where.add_argument(
+        "--path", help="a moving camera instead: dv,dh[@h,v] degrees per step from a start view (poses kept)"
+    )
     render.add_argument("--out", required=True, help="HDF5 file to write")
     render.add_argument("--size", type=int, default=84, help="square image size in pixels")
     render.add_argument(
@@ -103,6 +106,8 @@ def run_render(args: argparse.Namespace) -> int:
 
     if args.cameras:
         return _render_with_cameras(args)
+    if args.path:
+        return _render_moving(args)
     view = Viewpoint.parse(args.view)
     result = render_dataset(
         args.dataset, view, args.out, size=args.size, profile=args.profile, workers=args.workers, demos=args.demos,
@@ -110,6 +115,18 @@ def run_render(args: argparse.Namespace) -> int:
     )  # fmt: skip
     verb = "found existing" if result.reused else "wrote"
     print(f"{verb} {result.path}: {result.demos} demos, {result.frames} frames from view ({view})")
+    return 0
+
+
+def _render_moving(args: argparse.Namespace) -> int:
+    from vantage.data.render_moving import render_moving
+    from vantage.viewpoints import parse_path
+
+    path = parse_path(args.path)
+    result = render_moving(args.dataset, path, args.out, size=args.size, profile=args.profile, workers=args.workers,
+                           demos=args.demos, scenery=scenery_from(args))  # fmt: skip
+    verb = "found existing" if result.reused else "wrote"
+    print(f"{verb} {result.path}: {result.demos} demos, {result.frames} frames from a camera moving {path.label()}")
     return 0
 
 
@@ -132,14 +149,15 @@ def _render_with_cameras(args: argparse.Namespace) -> int:
 
 
 def run_info(args: argparse.Namespace) -> int:
-    from vantage.data.camera_records import camera_plan_of, camera_records
+    from vantage.data.camera_records import camera_plan_of, camera_records, per_step_poses
     from vantage.data.hdf5 import info
 
     summary = info(args.file)
     cameras = [None if c is None else c.as_dict() for c in camera_records(args.file).values()]
     plan = camera_plan_of(args.file)
+    moving = len(per_step_poses(args.file))
     if args.json:
-        print(json.dumps({**summary.as_dict(), "cameras": cameras, "camera_plan": plan}))
+        print(json.dumps({**summary.as_dict(), "cameras": cameras, "camera_plan": plan, "moving_cameras": moving}))
         return 0
     print(f"{summary.path}")
     print(f"  task      {summary.task} (robosuite {summary.robosuite_version or 'unknown'})")
@@ -150,7 +168,7 @@ def run_info(args: argparse.Namespace) -> int:
     views = "; ".join(f"{h:g},{v:g}" for h, v in summary.views[:8]) or "none rendered"
     more = f" and {len(summary.views) - 8} more" if len(summary.views) > 8 else ""
     print(f"  views     {views}{more}")
-    print(f"  cameras   {_cameras_line(cameras, plan)}")
+    print(f"  cameras   {_cameras_line(cameras, plan)}{f'; {moving} moving (a pose per step)' if moving else ''}")
     looks = "fixed" if summary.scenery is None else "{kind} (seed {seed})".format(**summary.scenery)
     print(f"  scenery   {looks}")
     for key, shape in summary.obs.items():

@@ -18,8 +18,9 @@ import xml.etree.ElementTree as ET
 from typing import Any
 
 import h5py
+import numpy as np
 
-from vantage.cameras import CameraRecord
+from vantage.cameras import CAMERA_KEY, CameraRecord
 from vantage.data.hdf5 import IMAGE_KEY, demo_names, env_args, open_dataset
 from vantage.errors import VantageError
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
@@ -96,6 +97,24 @@ def camera_records(path: str | os.PathLike[str]) -> dict[str, CameraRecord | Non
     """Every demo's camera, by demo name (None where a demo's camera is not known)."""
     with open_dataset(path) as f:
         return {name: demo_camera(f, name, path) for name in demo_names(f)}
+
+
+def per_step_poses(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
+    """The per-step camera poses (T, 7) of the demos drawn by a moving camera (``obs/camera_pose``), by name;
+    one whose poses do not fit its frames is one line."""
+    out = {}
+    with open_dataset(path) as f:
+        for name in demo_names(f):
+            obs = f["data"][name].get("obs", {})
+            if CAMERA_KEY not in obs:
+                continue
+            poses = np.asarray(obs[CAMERA_KEY][()], dtype=np.float64)
+            steps = f["data"][name]["actions"].shape[0]
+            if poses.shape != (steps, 7) or not np.all(np.isfinite(poses)):
+                raise VantageError(f"{path}: data/{name}: obs/{CAMERA_KEY} has shape {poses.shape} for {steps} "
+                                   "steps (or is not finite): render the file again")  # fmt: skip
+            out[name] = poses
+    return out
 
 
 def attach_camera(path: str | os.PathLike[str], record: CameraRecord) -> int:

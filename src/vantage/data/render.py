@@ -67,7 +67,7 @@ def render_key(source_digest: str, view: Viewpoint, size: int, profile: str, dem
     return json_digest(fields, 24, sort_keys=False)  # insertion order: the keys of files rendered so far
 
 
-def _existing_key(path: Path) -> str | None:
+def existing_render_key(path: Path) -> str | None:
     try:
         with h5py.File(path, "r") as f:
             return str(f["data"].attrs.get("vantage_render_key", "")) or None
@@ -87,7 +87,7 @@ def _copy_metadata(src: h5py.File, dst: h5py.File) -> h5py.Group:
     return data
 
 
-def _copy_subset(src: h5py.File, dst: h5py.File, names: list[str]) -> None:
+def copy_subset(src: h5py.File, dst: h5py.File, names: list[str]) -> None:
     """The file's metadata and the demos ``names`` only, with their masks and step total."""
     data = _copy_metadata(src, dst)
     for name in names:
@@ -158,10 +158,13 @@ class DemoRenderer:
         model.cam_quat[renderer.camera_id] = pose.quat_wxyz
         return CameraRecord(pose, float(model.cam_fovy[renderer.camera_id]), self.size, self.size)
 
-    def render(self, name: str, xml: str, states: np.ndarray, look: str | None = None) -> np.ndarray:
+    def render(self, name: str, xml: str, states: np.ndarray, look: str | None = None,
+               poses: list[CameraPose] | None = None) -> np.ndarray:  # fmt: skip
         """Images (T, size, size, 3) uint8 of a demo's states; a randomized scenery draws them in the look of
-        ``look`` (default: the demo's name)."""
+        ``look`` (default: the demo's name); ``poses``: the camera's pose at each state (a moving camera)."""
         model, renderer = self._load(xml)
+        if poses is not None and len(poses) != len(states):
+            raise VantageError(f"data/{name}: {len(poses)} camera poses for {len(states)} states")
         if self.scenery.randomized:
             renderer.restyle(self.scenery.look(look or name))
         nq, nv = int(model.nq), int(model.nv)
@@ -174,6 +177,9 @@ class DemoRenderer:
         frames = np.empty((len(states), self.size, self.size, 3), dtype=np.uint8)
         for t, state in enumerate(states):
             data.time, data.qpos[:], data.qvel[:] = state[0], state[1 : 1 + nq], state[1 + nq :]
+            if poses is not None:
+                model.cam_pos[renderer.camera_id] = poses[t].pos
+                model.cam_quat[renderer.camera_id] = poses[t].quat_wxyz
             mujoco.mj_forward(model, data)
             frames[t] = renderer.render(data)
         return frames
@@ -203,7 +209,7 @@ def _render_demo_at(source: str, renderer: DemoRenderer, item: tuple[str, Placem
     return renderer.render(name, xml, states, look=copy), record.as_dict()
 
 
-def _check_settings(size: int, workers: int) -> None:
+def check_render_settings(size: int, workers: int) -> None:
     if size < 8:
         raise VantageError(f"image size {size} is too small: give at least 8, e.g. 84")
     if workers < 1:
@@ -228,7 +234,7 @@ def render_dataset(
     ``demos`` keeps only the first that many demos (their masks follow): a view's share when K views
     split one budget of demonstrations. ``scenery`` randomized: each demo in a look of its own."""
     source, out = Path(source), Path(out)
-    _check_settings(size, workers)
+    check_render_settings(size, workers)
     if demos is not None and demos < 1:
         raise VantageError(f"demos = {demos}: keep at least one demo")
     with open_dataset(source) as f:
@@ -242,7 +248,7 @@ def render_dataset(
     check_profile(profile)
     key = render_key(file_digest(source), view, size, profile, demos, scenery)
     # the key check has just opened the file: an unsealed one that has our key is readable, seal it
-    if _existing_key(out) == key and verified(out, unsealed_ok=lambda _path: True):
+    if existing_render_key(out) == key and verified(out, unsealed_ok=lambda _path: True):
         return RenderResult(out, reused=True, demos=len(names), frames=frame_count)
 
     with spooled(out, key) as spool:  # a stopped render, started again, renders only the demos it had not
@@ -281,7 +287,7 @@ def write_rendered(
             for name in src:
                 src.copy(src[name], dst, name=name)
         else:
-            _copy_subset(src, dst, names)
+            copy_subset(src, dst, names)
         data = dst["data"]
         for name in names:
             write_images(dst["data"][name].require_group("obs"), images[name])
@@ -291,11 +297,11 @@ def write_rendered(
         data.attrs["vantage_image_size"] = size
         data.attrs["vantage_render_profile"] = profile
         data.attrs["vantage_source"] = source.name
-        _write_scenery(data, scenery)
+        write_scenery(data, scenery)
         dst.flush()
 
 
-def _write_scenery(data: h5py.Group, scenery: Scenery) -> None:
+def write_scenery(data: h5py.Group, scenery: Scenery) -> None:
     """A randomized scenery's record in the file (a fixed one writes nothing: files keep their bytes)."""
     if scenery.randomized:
         data.attrs["vantage_scenery"] = json.dumps(scenery.as_dict())
@@ -330,7 +336,7 @@ def render_with_cameras(
     ``vantage_source_demo``, its ``vantage_camera`` record and, for a view of Θ, its ``vantage_view``; a copy
     goes to the mask its source demo is in. Resumable and found again by key as :func:`render_dataset` is."""
     source, out = Path(source), Path(out)
-    _check_settings(size, workers)
+    check_render_settings(size, workers)
     with open_dataset(source) as f:
         validate(f, source)
         task = env_args(f)["env_name"]
@@ -342,7 +348,7 @@ def render_with_cameras(
     check_profile(profile)
     placements = draw_cameras(plan, get_task(task).rig)
     key = camera_plan_key(file_digest(source), plan, placements, size, profile, scenery)
-    if _existing_key(out) == key and verified(out, unsealed_ok=lambda _path: True):
+    if existing_render_key(out) == key and verified(out, unsealed_ok=lambda _path: True):
         return RenderResult(out, reused=True, demos=plan.rendered, frames=frame_count)
     pairs = [(name, placement) for name, demo in zip(names, placements, strict=True) for placement in demo]
     items = [(name, placement, f"demo_{k}") for k, (name, placement) in enumerate(pairs)]
@@ -400,6 +406,6 @@ def _write_with_cameras(
         data.attrs["vantage_image_size"] = size
         data.attrs["vantage_render_profile"] = profile
         data.attrs["vantage_source"] = source.name
-        _write_scenery(data, scenery)
+        write_scenery(data, scenery)
         write_masks(dst, masks)
         dst.flush()

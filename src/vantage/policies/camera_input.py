@@ -3,7 +3,8 @@
 A camera-aware policy (config ``camera: plucker``) reads one more observation, ``camera_pose``: the
 pose of the camera that drew the frame, (x, y, z, qw, qx, qy, qz) in the world frame (MuJoCo's
 convention). In training it comes from the datasets' camera records (:mod:`vantage.data.camera_records`,
-the same pose at every step of a demo); in evaluation from the environment, which reports the pose
+the same pose at every step of a demo), or from a moving camera's per-step poses (``obs/camera_pose``,
+:mod:`vantage.data.render_moving`); in evaluation from the environment, which reports the pose
 the rig *believes* it has (the nominal one, when a calibration error moves the true camera). The
 policy turns it into the 6-channel ray map of :func:`vantage.cameras.plucker_map` and stacks it onto
 the image's channels before its random crop, so image and map are cropped together (``plucker``: early
@@ -73,8 +74,8 @@ def check_camera_input(camera: str, family: str, supported: frozenset[str]) -> N
 
 
 class WithCameraPoses(Dataset):
-    """A robomimic ``SequenceDataset`` whose samples carry ``obs/camera_pose`` (L, 7): each demo's
-    camera record, at every step of the window."""
+    """A robomimic ``SequenceDataset`` whose samples carry ``obs/camera_pose`` (L, 7): each demo's camera
+    record at every step of the window, or a moving camera's pose at each of the window's steps."""
 
     def __init__(self, dataset: Any, poses: dict[str, np.ndarray]) -> None:
         self.dataset = dataset
@@ -86,19 +87,33 @@ class WithCameraPoses(Dataset):
     def __getitem__(self, index: int) -> dict[str, Any]:
         sample = self.dataset[index]
         demo = self.dataset._index_to_demo_id[index]
+        poses = self.poses[demo]
         steps = max(value.shape[0] for value in sample["obs"].values())
-        sample["obs"][CAMERA_KEY] = np.broadcast_to(self.poses[demo], (steps, 7)).copy()
+        if poses.ndim == 1:
+            sample["obs"][CAMERA_KEY] = np.broadcast_to(poses, (steps, 7)).copy()
+        else:
+            sample["obs"][CAMERA_KEY] = poses[self._window(index, steps, len(poses))].copy()
         return sample
+
+    def _window(self, index: int, steps: int, length: int) -> np.ndarray:
+        """The demo steps of sample ``index``'s window, as robomimic draws it: from ``frame_stack − 1`` before
+        its step, ``steps`` long, the first and last step repeated where the window runs past the demo."""
+        ds = self.dataset
+        demo = ds._index_to_demo_id[index]
+        offset = 0 if ds.pad_frame_stack else ds.n_frame_stack - 1
+        at = index - ds._demo_id_to_start_indices[demo] + offset
+        return np.clip(np.arange(at - (ds.n_frame_stack - 1), at - (ds.n_frame_stack - 1) + steps), 0, length - 1)
 
 
 def dataset_camera_poses(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], float]:
-    """Each demo's camera pose vector, and the file's one field of view; a file without camera records,
-    or with several fields of view, is one line."""
-    from vantage.data.camera_records import require_cameras
+    """Each demo's camera pose vector (7,), or (T, 7) for a moving camera, and the file's one field of view;
+    a file without camera records, or with several fields of view, is one line."""
+    from vantage.data.camera_records import per_step_poses, require_cameras
 
     records = require_cameras(path)
     fovs = {round(r.fovy_deg, 6) for r in records.values()}
     if len(fovs) != 1:
         raise VantageError(f"{path}: its demos' cameras have {len(fovs)} fields of view: a policy takes one")
-    poses = {name: pose_vector(r.pose.pos, r.pose.quat_wxyz) for name, r in records.items()}
+    moving = per_step_poses(path)
+    poses = {name: moving.get(name, pose_vector(r.pose.pos, r.pose.quat_wxyz)) for name, r in records.items()}
     return poses, fovs.pop()

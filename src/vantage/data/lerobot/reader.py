@@ -13,7 +13,7 @@ from typing import Any
 import h5py
 import numpy as np
 
-from vantage.cameras import CameraRecord
+from vantage.cameras import CAMERA_KEY, CameraRecord
 from vantage.data.camera_records import CAMERA_ATTR, write_camera
 from vantage.data.hdf5 import (
     train_valid_split,
@@ -113,9 +113,11 @@ def import_lerobot(
             attrs = json.loads(episode.extra.get("vantage/attrs") or "{}")
             for key, value in {**attrs, "num_samples": episode.length}.items():
                 group.attrs[key] = value
-            record = _camera_of(rows, features[camera_key], (height, width), images.shape[1:3])
+            record, moving = _camera_of(rows, features[camera_key], (height, width), images.shape[1:3])
             if CAMERA_ATTR not in attrs and record is not None:
                 write_camera(group, record)
+            if moving is not None:  # a moving camera: its pose at every frame, as a render along a path keeps it
+                group.require_group("obs").create_dataset(CAMERA_KEY, data=moving)
             names.append(name)
             total += episode.length
         for key, value in (vantage.get("data_attrs") or {}).items():
@@ -140,19 +142,20 @@ def import_lerobot(
 
 def _camera_of(
     rows: Any, feature: dict[str, Any], original: tuple[int, int], size: tuple[int, ...]
-) -> CameraRecord | None:
+) -> tuple[CameraRecord | None, np.ndarray | None]:
     """The episode's camera from its per-frame pose and its camera feature's field of view, where the
-    folder records both, the camera stood still (a moving camera's frames would need a record each) and
-    a square crop kept the frames' full height (the vertical field of view is then the source's)."""
+    folder records both and a square crop kept the frames' full height (the vertical field of view is
+    then the source's): its first frame's camera, and its pose at every frame where the camera moved."""
     fovy = (feature.get("info") or {}).get("camera.fovy_deg")
     if CAMERA_POSE_FEATURE not in rows.column_names or fovy is None or original[0] > original[1]:
-        return None
+        return None, None
     poses = _column(rows, CAMERA_POSE_FEATURE)
-    if poses.ndim != 2 or poses.shape[1] != 7 or not np.allclose(poses, poses[0], atol=1e-6):
-        return None
+    if poses.ndim != 2 or poses.shape[1] != 7 or not np.all(np.isfinite(poses)):
+        return None, None
     pose = CameraPose(tuple(float(x) for x in poses[0, :3]), tuple(float(x) for x in poses[0, 3:]))
     height, width = (int(n) for n in size)
-    return CameraRecord(pose, float(fovy), width, height)
+    moving = None if np.allclose(poses, poses[0], atol=1e-6) else poses.astype(np.float64)
+    return CameraRecord(pose, float(fovy), width, height), moving
 
 
 def _read_info(root: Path) -> dict[str, Any]:

@@ -14,8 +14,8 @@ from typing import Any
 import h5py
 import numpy as np
 
-from vantage.cameras import pose_vector
-from vantage.data.camera_records import demo_camera
+from vantage.cameras import CAMERA_KEY, pose_vector
+from vantage.data.camera_records import demo_camera, per_step_poses
 from vantage.data.hdf5 import (
     IMAGE_KEY,
     demo_names,
@@ -54,7 +54,7 @@ class _StateGroup:
 
 
 def _state_groups(obs: h5py.Group) -> list[_StateGroup]:
-    low_dim = [(k, int(obs[k].shape[1])) for k in obs if obs[k].ndim == 2]
+    low_dim = [(k, int(obs[k].shape[1])) for k in obs if obs[k].ndim == 2 and k != CAMERA_KEY]  # the pose: below
     robot = tuple(item for item in low_dim if item[0].startswith("robot"))
     rest = tuple(item for item in low_dim if not item[0].startswith("robot"))
     groups = [_StateGroup("observation.state", robot), _StateGroup("observation.environment_state", rest)]
@@ -141,8 +141,9 @@ def export_lerobot(
         cameras = [demo_camera(f, n, source) for n in names] if camera_key else []
         known = all(c is not None for c in cameras) and bool(cameras)
         if known:  # the camera that drew every frame, as LeRobot users keep extrinsics: a per-frame feature
-            poses = [np.tile(pose_vector(c.pose.pos, c.pose.quat_wxyz), (n, 1))
-                     for c, n in zip(cameras, lengths, strict=True)]  # fmt: skip
+            moving = per_step_poses(source)  # a moving camera's pose at each frame; else the demo's one camera
+            poses = [moving.get(name, np.tile(pose_vector(c.pose.pos, c.pose.quat_wxyz), (n, 1)))
+                     for name, c, n in zip(names, cameras, lengths, strict=True)]  # fmt: skip
             add_vector(CAMERA_POSE_FEATURE, poses, list(POSE_NAMES))
         frame_index = np.concatenate([np.arange(n) for n in lengths])
         columns["timestamp"] = pa.array((frame_index / fps).astype(np.float32))
