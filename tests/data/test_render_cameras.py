@@ -101,7 +101,7 @@ def test_files_without_images_or_with_damaged_records_are_refused_in_one_line(li
 
 
 def test_a_plan_asking_for_more_demos_than_the_file_has_is_refused(lift_raw, tmp_path):
-    with pytest.raises(VantageError, match="ask the plan for fewer"):
+    with pytest.raises(VantageError, match="has 3 demos, not 50: ask for at most 3"):
         render_with_cameras(lift_raw, CameraPlan("uniform", demos=50), tmp_path / "x.hdf5", size=48, progress=False)
 
 

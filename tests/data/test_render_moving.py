@@ -84,7 +84,7 @@ def test_a_camera_aware_batch_carries_each_steps_pose(moving, family, way):
 
 def test_found_again_by_key_and_bad_counts_refused(lift_raw, moving, tmp_path):
     assert render_moving(lift_raw, PATH, moving.path, size=48, progress=False).reused
-    with pytest.raises(VantageError, match="ask for 1 to"):
+    with pytest.raises(VantageError, match="has 3 demos, not 99: ask for at most 3"):
         render_moving(lift_raw, PATH, tmp_path / "x.hdf5", size=48, demos=99, progress=False)
     broken = tmp_path / "broken.hdf5"
     with h5py.File(moving.path) as src, h5py.File(broken, "w") as dst:

@@ -216,6 +216,21 @@ def check_render_settings(size: int, workers: int) -> None:
         raise SettingError("workers", workers, "give at least 1")
 
 
+def source_demos(source: Path, demos: int | None = None) -> tuple[str, list[str], int]:
+    """A source's task, its first ``demos`` demos (all by default) and their frame count; a count the file
+    cannot give is one line."""
+    if demos is not None and demos < 1:
+        raise VantageError(f"demos = {demos}: keep at least one demo")
+    with open_dataset(source) as f:
+        validate(f, source)
+        task = env_args(f)["env_name"]
+        every = demo_names(f)
+        if demos is not None and demos > len(every):
+            raise VantageError(f"{source}: has {len(every)} demos, not {demos}: ask for at most {len(every)}")
+        names = every if demos is None else every[:demos]
+        return task, names, int(sum(f["data"][n]["states"].shape[0] for n in names))
+
+
 def render_dataset(
     source: str | os.PathLike[str],
     view: Viewpoint,
@@ -235,16 +250,7 @@ def render_dataset(
     split one budget of demonstrations. ``scenery`` randomized: each demo in a look of its own."""
     source, out = Path(source), Path(out)
     check_render_settings(size, workers)
-    if demos is not None and demos < 1:
-        raise VantageError(f"demos = {demos}: keep at least one demo")
-    with open_dataset(source) as f:
-        validate(f, source)
-        task = env_args(f)["env_name"]
-        every = demo_names(f)
-        if demos is not None and demos > len(every):
-            raise VantageError(f"{source}: has {len(every)} demos, not {demos}: ask for fewer per view")
-        names = every if demos is None else every[:demos]
-        frame_count = int(sum(f["data"][n]["states"].shape[0] for n in names))
+    task, names, frame_count = source_demos(source, demos)
     check_profile(profile)
     key = render_key(file_digest(source), view, size, profile, demos, scenery)
     # the key check has just opened the file: an unsealed one that has our key is readable, seal it
@@ -337,14 +343,8 @@ def render_with_cameras(
     goes to the mask its source demo is in. Resumable and found again by key as :func:`render_dataset` is."""
     source, out = Path(source), Path(out)
     check_render_settings(size, workers)
-    with open_dataset(source) as f:
-        validate(f, source)
-        task = env_args(f)["env_name"]
-        every = demo_names(f)
-        if plan.demos > len(every):
-            raise VantageError(f"{source}: has {len(every)} demos, not {plan.demos}: ask the plan for fewer")
-        names = every[: plan.demos]
-        frame_count = int(sum(f["data"][n]["states"].shape[0] for n in names)) * plan.views_per_demo
+    task, names, frames = source_demos(source, plan.demos)
+    frame_count = frames * plan.views_per_demo
     check_profile(profile)
     placements = draw_cameras(plan, get_task(task).rig)
     key = camera_plan_key(file_digest(source), plan, placements, size, profile, scenery)

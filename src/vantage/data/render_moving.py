@@ -22,21 +22,20 @@ import numpy as np
 from vantage import protocols
 from vantage.cameras import CAMERA_KEY, CameraRecord, pose_vector
 from vantage.data.camera_records import write_camera
-from vantage.data.hdf5 import FORMAT_VERSION, demo_names, env_args, open_dataset, validate, write_images
+from vantage.data.hdf5 import FORMAT_VERSION, open_dataset, write_images
 from vantage.data.render import (
     DemoRenderer,
     RenderResult,
     check_render_settings,
     copy_subset,
     existing_render_key,
+    source_demos,
     write_scenery,
 )
-from vantage.errors import VantageError
 from vantage.execution import map_ordered
 from vantage.fileio import atomic_path, file_digest, json_digest, seal, verified
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, check_profile
 from vantage.sim.scenery import FIXED_SCENERY, Scenery
-from vantage.sim.tasks import get_task
 from vantage.spool import spooled
 from vantage.viewpoints import CameraPath
 
@@ -87,16 +86,8 @@ def render_moving(
     along ``path``, each demo with its per-step poses (``obs/camera_pose``) and its first camera's record."""
     source, out = Path(source), Path(out)
     check_render_settings(size, workers)
-    with open_dataset(source) as f:
-        validate(f, source)
-        task = env_args(f)["env_name"]
-        every = demo_names(f)
-        if demos is not None and not 1 <= demos <= len(every):
-            raise VantageError(f"{source}: has {len(every)} demos, not {demos}: ask for 1 to {len(every)}")
-        names = every if demos is None else every[:demos]
-        frame_count = int(sum(f["data"][n]["states"].shape[0] for n in names))
+    task, names, frame_count = source_demos(source, demos)
     check_profile(profile)
-    get_task(task)
     key = moving_render_key(file_digest(source), path, size, profile, demos, scenery)
     if existing_render_key(out) == key and verified(out, unsealed_ok=lambda _path: True):
         return RenderResult(out, reused=True, demos=len(names), frames=frame_count)
