@@ -64,16 +64,23 @@ def final_records(cfg: RunConfig, run: RunDir, policy: str) -> res.FinalRecords:
     return default, views, paths
 
 
-def column_policies(cfg: RunConfig, run: RunDir) -> dict[str, str]:
-    """The run's own columns' chosen fine-tunes, from this seed's results: ``results.json`` when it holds
-    them, else the copy a seeds script keeps beside it (``results_seed<S>.json``, as the plans' run.sh does)."""
+def column_choices(cfg: RunConfig, run: RunDir) -> dict[str, tuple[str, list[list[float]]]]:
+    """The run's own columns' chosen fine-tunes and their views, from this seed's results: ``results.json``
+    when it holds them, else the copy a seeds script keeps beside it (``results_seed<S>.json``, as the
+    plans' run.sh does)."""
     for path in (run.results, run.root / f"results_seed{cfg.seed}.json"):
         if not path.exists():
             continue
         results = json.loads(path.read_text())
         if results.get("config", {}).get("seed") == cfg.seed:  # else the folder's last results are another seed's
-            return {e["name"]: str(run.root / e["best"]["policy"]) for e in results["strategies"] if e.get("best")}
+            return {e["name"]: (str(run.root / e["best"]["policy"]), e["best"]["views"])
+                    for e in results["strategies"] if e.get("best")}  # fmt: skip
     return {}
+
+
+def column_policies(cfg: RunConfig, run: RunDir) -> dict[str, str]:
+    """The run's own columns' chosen fine-tunes (:func:`column_choices`), by name."""
+    return {name: policy for name, (policy, _) in column_choices(cfg, run).items()}
 
 
 def main() -> None:
