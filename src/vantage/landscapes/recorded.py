@@ -37,6 +37,7 @@ LATER_SETTINGS: dict[tuple[str, ...], Any] = {
     ("seeds",): None,
     ("reference",): None,
     ("pi0_seed",): None,
+    ("evaluation", "scenery"): "fixed",
 }
 LATER_FINETUNE_SETTINGS: dict[tuple[str, ...], Any] = {("precision",): None}
 

@@ -23,6 +23,7 @@ from vantage.intervals import SceneDesign
 from vantage.optim.strategies import PRESETS, StrategyConfig, preset_config, strategy_class
 from vantage.policies.base import FinetuneSettings, Precision
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, RenderProfileName
+from vantage.sim.scenery import Scenery
 from vantage.sim.tasks import TASKS
 from vantage.viewpoints import Viewpoint, resolve_view_set
 
@@ -134,6 +135,11 @@ class EvaluationSection(_Locked):
     final_seed: int | None = Field(
         None, ge=0, description="scenes of the final evaluation (default: seed; another gives held-out scenes)"
     )
+    scenery: Literal["fixed", "randomized"] = Field(
+        "fixed",
+        description="how every evaluation's scenes look: robosuite's fixed arena, or its textures and lights "
+        "drawn per rollout from the rollout's scene seed (vantage.sim.scenery)",
+    )
 
     @field_validator("views", "final_views")
     @classmethod
@@ -141,6 +147,14 @@ class EvaluationSection(_Locked):
         if value is not None and not _view_list(value):
             raise ValueError("the view set is empty")
         return value
+
+    def scenery_look(self) -> Scenery:
+        """The evaluations' scenery (its looks follow each rollout's scene seed, so its own seed stays 0)."""
+        return Scenery(self.scenery)
+
+    def scenery_key_parts(self) -> list[dict[str, str]]:
+        """What an evaluation's or a study's key adds for the scenery: nothing for the fixed arena (old keys stay)."""
+        return [] if self.scenery == "fixed" else [{"scenery": self.scenery}]
 
     def objective_views(self) -> list[Viewpoint]:
         """The views the BO objective averages success over."""

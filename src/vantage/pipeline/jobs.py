@@ -69,7 +69,8 @@ def finetune_dir(run: RunDir, cfg: RunConfig, views: list[Viewpoint]) -> Path:
 def evaluation_key(cfg: RunConfig, policy_key: str, camera: Camera, rollouts: int, seed: int) -> str:
     """The key of ``rollouts`` evaluation rollouts of a policy from one camera, scenes seeded by ``seed``."""
     return content_key(policy_key, camera_spec(camera), rollouts, seed, cfg.evaluation.horizon, cfg.image_size,
-                       *protocols.evaluation_key_parts(cfg.evaluation.scenes))  # fmt: skip
+                       *protocols.evaluation_key_parts(cfg.evaluation.scenes),
+                       *cfg.evaluation.scenery_key_parts())  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -306,6 +307,7 @@ class EvaluationJob:
                         scenes=cfg.evaluation.scenes,
                         horizon=cfg.evaluation.horizon,
                         image_size=cfg.image_size,
+                        scenery=cfg.evaluation.scenery_look(),
                     ),
                     workers=1,
                     envs=cfg.evaluation.envs,

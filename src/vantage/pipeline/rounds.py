@@ -38,7 +38,7 @@ def open_study(run: RunDir, cfg: RunConfig, entry: StrategyEntry) -> Study:
     searched = optimizer.model_dump(mode="json", exclude={"selection"})  # the final choice does not change a search
     subset = [] if cfg.demos.per_view is None else [{"demos_per_view": cfg.demos.per_view}]  # old keys stay
     key = content_key(searched, base_key(cfg), objective, key_values(cfg.finetune),
-                      *protocols.evaluation_key_parts(ev.scenes), *subset)  # fmt: skip
+                      *protocols.evaluation_key_parts(ev.scenes), *subset, *ev.scenery_key_parts())  # fmt: skip
     path = run.study(entry.name, key)
     if path.exists():
         return Study.open(path)
