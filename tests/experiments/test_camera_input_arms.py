@@ -16,7 +16,6 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "experiments" / "camera_input"))
 
 import camera_input  # noqa: E402
-
 from vantage.data.hdf5 import info  # noqa: E402
 
 
