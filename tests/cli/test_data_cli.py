@@ -55,13 +55,23 @@ def test_render_with_a_camera_per_demo(demos: Path):
     # stair order with 2 cameras: the second demo keeps one camera of the first and moves the other
     assert "cameras   4 of 4 demos, 3 distinct (fovy 45°, 32x32); stair plan, seed 1" in text
     assert "scenery   fixed" in text
-    looks = vantage(*args[:-4], "--out", str(demos.parent / "looks.hdf5"), "--size", "32", "--scenery", "randomized",
-                    "--scenery-seed", "4", check=True)  # fmt: skip
-    assert looks.stdout.startswith("wrote")
-    assert "scenery   randomized (seed 4)" in vantage("dataset", "info", str(demos.parent / "looks.hdf5")).stdout
     bad = vantage("render", "--dataset", str(demos), "--cameras", "uniform", "--views-per-demo", "0", "--out",
                   str(demos.parent / "bad.hdf5"))  # fmt: skip
     assert_one_line_error(bad, "--views-per-demo 0: give at least 1")
+
+
+@pytest.mark.e2e  # two renders through the CLI (10 s or more): make test-e2e and CI run it
+def test_render_in_randomized_scenery_and_along_a_path(demos: Path):
+    looks = demos.parent / "looks.hdf5"
+    args = ("render", "--dataset", str(demos), "--cameras", "uniform", "--seed", "1", "--out", str(looks), "--size",
+            "32", "--scenery", "randomized", "--scenery-seed", "4")  # fmt: skip
+    assert vantage(*args, check=True).stdout.startswith("wrote")
+    assert "scenery   randomized (seed 4)" in vantage("dataset", "info", str(looks), check=True).stdout
+    moving = demos.parent / "moving.hdf5"
+    result = vantage("render", "--dataset", str(demos), "--path", "0.1,0.2@30,0", "--out", str(moving), "--size", "32",
+                     check=True)  # fmt: skip
+    assert "2 demos," in result.stdout and "from a camera moving 0.1,0.2@30,0" in result.stdout
+    assert "2 moving (a pose per step)" in vantage("dataset", "info", str(moving), check=True).stdout
 
 
 def test_bad_datasets_give_one_line_and_exit_2(demos: Path, tmp_path: Path):
