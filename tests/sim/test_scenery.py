@@ -13,6 +13,8 @@ from vantage.sim.env import ViewpointEnv
 from vantage.sim.render import FastRenderer
 from vantage.sim.scenery import LOOK_FIELDS, Scenery, SceneryStyler, arena_geom_names
 
+pytestmark = pytest.mark.sim
+
 
 @pytest.fixture(scope="module")
 def lift_env():

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from vantage.sim.snapshot import contact_sheet, sheet_layout
 from vantage.viewpoints import Viewpoint, grid67, random_views
@@ -45,3 +46,18 @@ def test_a_long_title_fits_a_narrow_sheet():
     assert ink_columns.size and ink_columns.max() < sheet.shape[1] - 2
     short = np.asarray(contact_sheet(tiles, views, "t"))
     assert (short[:28] < 100).all(axis=2).any()  # a short title is still drawn
+
+
+@pytest.mark.sim
+def test_a_sheet_in_randomized_scenery_shows_one_look_from_every_view():
+    from vantage.sim.scenery import Scenery
+    from vantage.sim.snapshot import images_over_views
+    from vantage.sim.tasks import get_task
+    from vantage.viewpoints import Viewpoint
+
+    views, lift = [Viewpoint(0, 0), Viewpoint(45, 15)], get_task("Lift")
+    fixed = images_over_views(lift, views, seed=3, size=32)
+    looks = images_over_views(lift, views, seed=3, size=32, scenery=Scenery("randomized", 1))
+    again = images_over_views(lift, views, seed=3, size=32, scenery=Scenery("randomized", 1))
+    assert all(np.array_equal(a, b) for a, b in zip(looks, again, strict=True))
+    assert all(not np.array_equal(a, b) for a, b in zip(looks, fixed, strict=True))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from vantage.cli.scenery_options import add_scenery_options, scenery_from
 from vantage.data.camera_plans import CAMERA_PLANS
 from vantage.sim.tasks import TASKS, get_task
 from vantage.viewpoints import VIEW_SET_HELP, Viewpoint, resolve_view_set
@@ -42,6 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     snap.add_argument("--out", required=True, help="PNG file to write")
     snap.add_argument("--seed", type=int, default=0, help="seed of the scene (and of random:N)")
     snap.add_argument("--size", type=int, default=84, help="tile size in pixels (square)")
+    add_scenery_options(snap)
     snap.set_defaults(func=run_snapshot)
 
 
@@ -99,6 +101,6 @@ def run_snapshot(args: argparse.Namespace) -> int:
 
     task = get_task(args.task)
     views = resolve_view_set(args.views, seed=args.seed)
-    path = write_contact_sheet(task, views, args.out, seed=args.seed, size=args.size)
+    path = write_contact_sheet(task, views, args.out, seed=args.seed, size=args.size, scenery=scenery_from(args))
     print(f"wrote {path} ({len(views)} views of {task.name}, seed {args.seed})")
     return 0

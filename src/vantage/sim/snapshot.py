@@ -16,6 +16,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from vantage.fileio import atomic_path
 from vantage.sim.env import ViewpointEnv
+from vantage.sim.scenery import FIXED_SCENERY, Scenery
 from vantage.sim.tasks import TaskSpec
 from vantage.viewpoints import Viewpoint
 
@@ -24,9 +25,10 @@ _INK = (30, 30, 30)
 _MIN_TILE = 120  # tiles are upscaled (nearest) to at least this many pixels
 
 
-def images_over_views(task: TaskSpec, views: Sequence[Viewpoint], *, seed: int, size: int) -> list[np.ndarray]:
-    """Images of the scene of ``reset(seed)`` from each view, in order."""
-    with ViewpointEnv(task, seed=seed, image_size=size) as env:
+def images_over_views(task: TaskSpec, views: Sequence[Viewpoint], *, seed: int, size: int,
+                      scenery: Scenery = FIXED_SCENERY) -> list[np.ndarray]:  # fmt: skip
+    """Images of the scene of ``reset(seed)`` (in its look, under a randomized scenery) from each view, in order."""
+    with ViewpointEnv(task, seed=seed, image_size=size, scenery=scenery) as env:
         env.reset(seed=seed)
         images = []
         for view in views:
@@ -84,11 +86,18 @@ def contact_sheet(images: Sequence[np.ndarray], views: Sequence[Viewpoint], titl
 
 
 def write_contact_sheet(
-    task: TaskSpec, views: Sequence[Viewpoint], out: str | os.PathLike[str], *, seed: int = 0, size: int = 84
+    task: TaskSpec,
+    views: Sequence[Viewpoint],
+    out: str | os.PathLike[str],
+    *,
+    seed: int = 0,
+    size: int = 84,
+    scenery: Scenery = FIXED_SCENERY,
 ) -> Path:
     """Render ``views`` of one seeded scene of ``task`` and write the sheet as PNG (atomically)."""
-    images = images_over_views(task, views, seed=seed, size=size)
-    title = f"{task.name}: {len(views)} viewpoints (h, v in degrees), scene seed {seed}, {size}x{size} px"
+    images = images_over_views(task, views, seed=seed, size=size, scenery=scenery)
+    looks = f", {scenery.kind} scenery (seed {scenery.seed})" if scenery.randomized else ""
+    title = f"{task.name}: {len(views)} viewpoints (h, v in degrees), scene seed {seed}{looks}, {size}x{size} px"
     sheet = contact_sheet(images, views, title)
     with atomic_path(out) as tmp:
         sheet.save(tmp, format="PNG")
