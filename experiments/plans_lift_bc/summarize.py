@@ -23,9 +23,10 @@ ROWS = {"views": "over Θ", "dynamic": "moving camera", "default": "default view
 
 
 def cells_of(results: dict) -> dict[str, dict[str, dict]]:
-    """Column → row → {successes, trials} of one seed's results (π0 as ``base``)."""
+    """Column → row → {successes, trials} of one seed's results (π0 as ``base``; camera-plan columns too)."""
     columns = {"base": results["base"]["final"]}
     columns.update({s["name"]: s["final"] for s in results["strategies"] if s.get("final")})
+    columns.update({p["name"]: p["final"] for p in results.get("plans", []) if p.get("final")})  # camera_plans
     return {name: {row: {"successes": f[row]["successes"], "trials": f[row]["trials"]} for row in ROWS}
             for name, f in columns.items()}  # fmt: skip
 

@@ -35,3 +35,18 @@ def test_differences_are_paired_within_seeds_and_averaged_over_them():
     assert summary["columns"]["grid4"]["default"]["minus_base"]["mean"] == pytest.approx(-0.2)
     table = markdown(summary)
     assert "| grid4 | 47.3% | 40/100, 54/100, 48/100 | +7.3 [" in table
+
+
+def test_a_seeds_cells_include_its_camera_plan_columns():
+    from summarize import cells_of
+
+    def final(views: int) -> dict:
+        return {"views": {"successes": views, "trials": 100}, "dynamic": {"successes": 1, "trials": 20},
+                "default": {"successes": 30, "trials": 50}}  # fmt: skip
+
+    results = {"base": {"final": final(5)}, "strategies": [{"name": "vr4", "final": final(30)}],
+               "plans": [{"name": "stair50x4", "final": final(44)}, {"name": "unfinished", "final": None}]}  # fmt: skip
+    cells = cells_of(results)
+    assert set(cells) == {"base", "vr4", "stair50x4"} and cells["stair50x4"]["views"]["successes"] == 44
+    older = {k: v for k, v in results.items() if k != "plans"}  # results written before plan columns
+    assert set(cells_of(older)) == {"base", "vr4"}
