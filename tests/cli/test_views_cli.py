@@ -117,3 +117,25 @@ def test_a_recording_schedule_is_the_plan_that_render_draws():
     assert text.returncode == 0 and "demo    1  pos (" in text.stdout, text.stderr
     bad = run_cli("plan", "--task", "Lift", "--cameras", "uniform", "--demos", "0")
     assert bad.returncode == 2 and bad.stderr.strip().splitlines() == ["vantage: error: --demos 0: give at least 1"]
+
+
+def test_a_run_configs_camera_plan_column_gives_its_recording_schedule(tmp_path, capsys):
+    import yaml
+
+    from run_records import TINY
+
+    config = tmp_path / "run.yaml"
+    stair = {"name": "stair", "cameras": "stair", "demos": 2, "views_per_demo": 2}
+    config.write_text(yaml.safe_dump({**TINY, "camera_plans": [stair], "seeds": [0, 3]}))
+    assert main(["plan", "--config", str(config), "--column", "stair-s3", "--json"]) == 0
+    asked = json.loads(capsys.readouterr().out)
+    assert asked["task"] == "Lift" and asked["plan"] == {"kind": "stair", "demos": 2, "views_per_demo": 2, "seed": 3}
+    assert main(["plan", "--task", "Lift", "--cameras", "stair", "--demos", "2", "--views-per-demo", "2", "--seed",
+                 "3", "--json"]) == 0  # fmt: skip
+    assert json.loads(capsys.readouterr().out) == asked  # the column's draw is the one its seed names
+    assert main(["plan", "--config", str(config), "--column", "stair"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"vantage: error: --column stair: not a camera_plans column of {config}: use stair-s0, stair-s3"
+    )
+    assert main(["plan", "--task", "Lift"]) == 2
+    assert "give --cameras, --demos (or --config RUN.yaml --column NAME)" in capsys.readouterr().err

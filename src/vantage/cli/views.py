@@ -27,11 +27,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     plan = subparsers.add_parser(
         "plan", help="a recording schedule: the camera pose(s) of each demonstration, drawn by a camera plan"
     )
-    plan.add_argument("--task", required=True, help=f"one of {', '.join(TASKS)} (its camera rig)")
-    plan.add_argument(
-        "--cameras", required=True, choices=CAMERA_PLANS, help="uniform over Θ, stair order, or the peer's"
-    )
-    plan.add_argument("--demos", type=int, required=True, help="demonstrations to record")
+    plan.add_argument("--task", help=f"one of {', '.join(TASKS)} (its camera rig)")
+    plan.add_argument("--cameras", choices=CAMERA_PLANS, help="uniform over Θ, stair order, or the peer's")
+    plan.add_argument("--demos", type=int, help="demonstrations to record")
+    plan.add_argument("--config", help="instead: a run config whose camera-plan column (--column) to record for")
+    plan.add_argument("--column", help="with --config: the camera_plans column (with seeds: NAME-s<seed>)")
     plan.add_argument("--views-per-demo", type=int, default=1, help="cameras rigged at once for each demonstration")
     plan.add_argument("--seed", type=int, default=0, help="the seed of the draw (the same as `vantage render`'s)")
     plan.add_argument("--json", action="store_true", help="print JSON")
@@ -61,21 +61,44 @@ def run_pose(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_plan(args: argparse.Namespace) -> int:
-    from vantage.data.camera_plans import CameraPlan, draw_cameras
+def _asked_plan(args: argparse.Namespace):
+    """The task and camera plan the flags name: a run config's camera-plan column, or --task/--cameras/--demos."""
+    from vantage.data.camera_plans import CameraPlan
+    from vantage.errors import VantageError
 
-    plan = CameraPlan(args.cameras, demos=args.demos, views_per_demo=args.views_per_demo, seed=args.seed)
+    if args.config or args.column:
+        from vantage.pipeline.config import load_config
+
+        if not (args.config and args.column):
+            raise VantageError("--config and --column go together: give the run config and its camera_plans column")
+        cfg = load_config(args.config)
+        columns = {e.name: e for e in cfg.plan_entries()}
+        if args.column not in columns:
+            names = ", ".join(columns) or "none"
+            raise VantageError(f"--column {args.column}: not a camera_plans column of {args.config}: use {names}")
+        return cfg.task, columns[args.column].plan(cfg.seed)
+    missing = [flag for flag, value in (("--task", args.task), ("--cameras", args.cameras), ("--demos", args.demos))
+               if value is None]  # fmt: skip
+    if missing:
+        raise VantageError(f"give {', '.join(missing)} (or --config RUN.yaml --column NAME)")
+    return args.task, CameraPlan(args.cameras, demos=args.demos, views_per_demo=args.views_per_demo, seed=args.seed)
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    from vantage.data.camera_plans import draw_cameras
+
+    task, plan = _asked_plan(args)
     schedule = [
         {
             "demo": i,
             "cameras": [{"view": None if p.view is None else p.view.as_list(), **p.pose.as_dict()} for p in demo],
         }
-        for i, demo in enumerate(draw_cameras(plan, get_task(args.task).rig))
+        for i, demo in enumerate(draw_cameras(plan, get_task(task).rig))
     ]
     if args.json:
-        print(json.dumps({"task": args.task, "plan": plan.as_dict(), "demos": schedule}))
+        print(json.dumps({"task": task, "plan": plan.as_dict(), "demos": schedule}))
         return 0
-    print(f"{args.task}: {plan.label()}")
+    print(f"{task}: {plan.label()}")
     for entry in schedule:
         cameras = "; ".join(
             f"({camera['view'][0]:g}, {camera['view'][1]:g})" if camera["view"] is not None
