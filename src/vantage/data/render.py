@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 import h5py
 import mujoco
@@ -216,6 +218,18 @@ def check_render_settings(size: int, workers: int) -> None:
         raise SettingError("workers", workers, "give at least 1")
 
 
+def render_spooled(out: Path, key: str, render_one: Callable[[DemoRenderer, Any], Any], items: list,
+                   make_renderer: Callable[[], DemoRenderer], write: Callable[[list], None], *, workers: int, desc: str,
+                   progress: bool) -> None:  # fmt: skip
+    """Render ``items`` with a renderer per worker into a spool under ``out`` (a stopped render, started again,
+    renders only the items it had not), hand the results in order to ``write`` (which writes ``out``), seal it."""
+    with spooled(out, key) as spool:
+        rendered = map_ordered(render_one, items, make_renderer, workers=workers, desc=desc, unit="demo",
+                               progress=progress, spool=spool)  # fmt: skip
+        write(rendered)
+    seal(out)
+
+
 def source_demos(source: Path, demos: int | None = None) -> tuple[str, list[str], int]:
     """A source's task, its first ``demos`` demos (all by default) and their frame count; a count the file
     cannot give is one line."""
@@ -257,20 +271,13 @@ def render_dataset(
     if existing_render_key(out) == key and verified(out, unsealed_ok=lambda _path: True):
         return RenderResult(out, reused=True, demos=len(names), frames=frame_count)
 
-    with spooled(out, key) as spool:  # a stopped render, started again, renders only the demos it had not
-        rendered = map_ordered(
-            partial(_render_demo, str(source)),
-            names,
-            partial(DemoRenderer, task, view, size, profile, scenery),
-            workers=workers,
-            desc=f"render {view}",
-            unit="demo",
-            progress=progress,
-            spool=spool,
-        )
+    def write(rendered: list) -> None:
         images = dict(zip(names, rendered, strict=True))
         write_rendered(source, out, names, images, view, key, size, profile, whole=demos is None, scenery=scenery)
-    seal(out)
+
+    render_spooled(out, key, partial(_render_demo, str(source)), names,
+                   partial(DemoRenderer, task, view, size, profile, scenery), write,
+                   workers=workers, desc=f"render {view}", progress=progress)  # fmt: skip
     return RenderResult(out, reused=False, demos=len(names), frames=frame_count)
 
 
@@ -352,19 +359,13 @@ def render_with_cameras(
         return RenderResult(out, reused=True, demos=plan.rendered, frames=frame_count)
     pairs = [(name, placement) for name, demo in zip(names, placements, strict=True) for placement in demo]
     items = [(name, placement, f"demo_{k}") for k, (name, placement) in enumerate(pairs)]
-    with spooled(out, key) as spool:
-        rendered = map_ordered(
-            partial(_render_demo_at, str(source)),
-            items,
-            partial(DemoRenderer, task, Viewpoint(0.0, 0.0), size, profile, scenery),
-            workers=workers,
-            desc=f"render {plan.kind} cameras",
-            unit="demo",
-            progress=progress,
-            spool=spool,
-        )
+
+    def write(rendered: list) -> None:
         _write_with_cameras(source, out, items, rendered, plan, key, size, profile, scenery)
-    seal(out)
+
+    render_spooled(out, key, partial(_render_demo_at, str(source)), items,
+                   partial(DemoRenderer, task, Viewpoint(0.0, 0.0), size, profile, scenery), write,
+                   workers=workers, desc=f"render {plan.kind} cameras", progress=progress)  # fmt: skip
     return RenderResult(out, reused=False, demos=plan.rendered, frames=frame_count)
 
 

@@ -29,14 +29,13 @@ from vantage.data.render import (
     check_render_settings,
     copy_subset,
     existing_render_key,
+    render_spooled,
     source_demos,
     write_scenery,
 )
-from vantage.execution import map_ordered
-from vantage.fileio import atomic_path, file_digest, json_digest, seal, verified
+from vantage.fileio import atomic_path, file_digest, json_digest, verified
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, check_profile
 from vantage.sim.scenery import FIXED_SCENERY, Scenery
-from vantage.spool import spooled
 from vantage.viewpoints import CameraPath
 
 PATH_ATTR = "vantage_camera_path"
@@ -91,19 +90,10 @@ def render_moving(
     key = moving_render_key(file_digest(source), path, size, profile, demos, scenery)
     if existing_render_key(out) == key and verified(out, unsealed_ok=lambda _path: True):
         return RenderResult(out, reused=True, demos=len(names), frames=frame_count)
-    with spooled(out, key) as spool:
-        rendered = map_ordered(
-            partial(_render_moving_demo, str(source), path),
-            names,
-            partial(DemoRenderer, task, path.start, size, profile, scenery),
-            workers=workers,
-            desc=f"render along {path.label()}",
-            unit="demo",
-            progress=progress,
-            spool=spool,
-        )
-        _write_moving(source, out, names, rendered, path, key, size, profile, scenery)
-    seal(out)
+    render_spooled(out, key, partial(_render_moving_demo, str(source), path), names,
+                   partial(DemoRenderer, task, path.start, size, profile, scenery),
+                   lambda rendered: _write_moving(source, out, names, rendered, path, key, size, profile, scenery),
+                   workers=workers, desc=f"render along {path.label()}", progress=progress)  # fmt: skip
     return RenderResult(out, reused=False, demos=len(names), frames=frame_count)
 
 
