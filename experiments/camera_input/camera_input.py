@@ -35,6 +35,7 @@ from vantage.pipeline import results as res
 from vantage.pipeline.artifacts import RunDir, content_key
 from vantage.pipeline.config import RunConfig, load_config
 from vantage.pipeline.jobs import DemosJob, demos_key, render_view
+from vantage.pipeline.plan_columns import plan_data
 from vantage.sim.scenery import FIXED_SCENERY, Scenery
 from vantage.training import read_checkpoint, train
 from vantage.viewpoints import parse_views
@@ -51,8 +52,7 @@ def arm_data(cfg: RunConfig, run: RunDir, arm: str) -> tuple[str, list[Path]]:
     arm, randomized = arm.removesuffix("@randomized"), arm.endswith("@randomized")
     name, plan = parse_arm(arm, cfg.seed)
     scenery = Scenery("randomized", cfg.seed) if randomized else FIXED_SCENERY
-    looks = [scenery.as_dict()] if randomized else []  # a fixed arena's file keeps its name
-    out = run.data(key) / f"cameras_{content_key(plan.as_dict(), cfg.image_size, cfg.render_profile, *looks)}.hdf5"
+    out = plan_data(run, cfg, plan, scenery)  # a run's camera-plan column renders the fixed one there too
     render_with_cameras(run.demos(key), plan, out, size=cfg.image_size, profile=cfg.render_profile, progress=True,
                         scenery=scenery)  # fmt: skip
     return name + ("_randomized" if randomized else ""), [out]

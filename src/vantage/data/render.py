@@ -62,8 +62,7 @@ def render_key(source_digest: str, view: Viewpoint, size: int, profile: str, dem
         fields["profile"] = profile
     if demos is not None:  # a subset: the first ``demos`` demos only
         fields["demos"] = demos
-    if scenery.randomized:  # fixed-scenery files keep their keys
-        fields["scenery"] = scenery.as_dict()
+    fields.update(scenery.record_fields())  # fixed-scenery files keep their keys
     if protocols.key_parts("render"):
         fields["protocol"] = protocols.version("render")
     return json_digest(fields, 24, sort_keys=False)  # insertion order: the keys of files rendered so far
@@ -306,16 +305,17 @@ def write_rendered(
             write_images(dst["data"][name].require_group("obs"), images[name])
             dst["data"][name].attrs["vantage_view"] = view.as_list()
         data.attrs["vantage_views"] = json.dumps([view.as_list()])
-        data.attrs["vantage_render_key"] = key
-        data.attrs["vantage_image_size"] = size
-        data.attrs["vantage_render_profile"] = profile
-        data.attrs["vantage_source"] = source.name
-        write_scenery(data, scenery)
+        record_render(data, source, key, size, profile, scenery)
         dst.flush()
 
 
-def write_scenery(data: h5py.Group, scenery: Scenery) -> None:
-    """A randomized scenery's record in the file (a fixed one writes nothing: files keep their bytes)."""
+def record_render(data: h5py.Group, source: Path, key: str, size: int, profile: str, scenery: Scenery) -> None:
+    """What drew a rendered file, in its data group: its render key, image size, render profile, source file
+    and, for a randomized scenery only, the scenery (a fixed arena's files keep their bytes)."""
+    data.attrs["vantage_render_key"] = key
+    data.attrs["vantage_image_size"] = size
+    data.attrs["vantage_render_profile"] = profile
+    data.attrs["vantage_source"] = source.name
     if scenery.randomized:
         data.attrs["vantage_scenery"] = json.dumps(scenery.as_dict())
 
@@ -325,9 +325,8 @@ def camera_plan_key(source_digest: str, plan: CameraPlan, placements: list[list[
     """Key of a rendering with a camera per demonstration: the source, the plan and the poses it drew."""
     poses = [[p.pose.as_dict() for p in demo] for demo in placements]
     fields = {"source": source_digest, "cameras": plan.as_dict(), "poses": json_digest(poses, 24), "size": size,
-              "format": FORMAT_VERSION, "profile": profile, "protocol": protocols.version("render")}  # fmt: skip
-    if scenery.randomized:
-        fields["scenery"] = scenery.as_dict()
+              "format": FORMAT_VERSION, "profile": profile, "protocol": protocols.version("render"),
+              **scenery.record_fields()}  # fmt: skip
     return json_digest(fields, 24)
 
 
@@ -403,10 +402,6 @@ def _write_with_cameras(
         data.attrs["vantage_demos_kept"] = len(items)
         data.attrs["vantage_views"] = json.dumps(views)
         data.attrs["vantage_camera_plan"] = json.dumps(plan.as_dict())
-        data.attrs["vantage_render_key"] = key
-        data.attrs["vantage_image_size"] = size
-        data.attrs["vantage_render_profile"] = profile
-        data.attrs["vantage_source"] = source.name
-        write_scenery(data, scenery)
+        record_render(data, source, key, size, profile, scenery)
         write_masks(dst, masks)
         dst.flush()

@@ -29,9 +29,9 @@ from vantage.data.render import (
     check_render_settings,
     copy_subset,
     existing_render_key,
+    record_render,
     render_spooled,
     source_demos,
-    write_scenery,
 )
 from vantage.fileio import atomic_path, file_digest, json_digest, verified
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, check_profile
@@ -51,9 +51,7 @@ def moving_render_key(source_digest: str, path: CameraPath, size: int, profile: 
     """Key of a moving-camera rendering: the source, the path, the image size and profile, the demos kept."""
     fields: dict[str, object] = {"source": source_digest, "path": path_record(path), "size": size,
                                  "format": FORMAT_VERSION, "profile": profile, "demos": demos,
-                                 "protocol": protocols.version("render")}  # fmt: skip
-    if scenery.randomized:
-        fields["scenery"] = scenery.as_dict()
+                                 "protocol": protocols.version("render"), **scenery.record_fields()}  # fmt: skip
     return json_digest(fields, 24)
 
 
@@ -115,9 +113,5 @@ def _write_moving(source: Path, out: Path, names: list[str], rendered: list[tupl
             group.attrs[PATH_ATTR] = path.label()
         data.attrs[PATH_ATTR] = json.dumps(path_record(path))
         data.attrs["vantage_views"] = json.dumps([])
-        data.attrs["vantage_render_key"] = key
-        data.attrs["vantage_image_size"] = size
-        data.attrs["vantage_render_profile"] = profile
-        data.attrs["vantage_source"] = source.name
-        write_scenery(data, scenery)
+        record_render(data, source, key, size, profile, scenery)
         dst.flush()

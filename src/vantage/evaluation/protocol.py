@@ -55,12 +55,9 @@ class EvaluationProtocol:
 
     def record(self) -> dict[str, Any]:
         """The protocol as an evaluation's settings record (plain data; a fixed scenery's records as before)."""
-        record = {"task": self.task, "rollouts": self.rollouts, "seed": self.seed, "horizon": self.steps,
-                  "image_size": self.image_size, "noise": asdict(self.noise) if self.noise else None,
-                  "control": self.control, "scenes": self.scenes}  # fmt: skip
-        if self.scenery.randomized:
-            record["scenery"] = self.scenery.as_dict()
-        return record
+        return {"task": self.task, "rollouts": self.rollouts, "seed": self.seed, "horizon": self.steps,
+                "image_size": self.image_size, "noise": asdict(self.noise) if self.noise else None,
+                "control": self.control, "scenes": self.scenes, **self.scenery.record_fields()}  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ budget; the study store's own config is :class:`vantage.study.StudyConfig`).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, TypeVar
 
 import yaml
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
@@ -23,7 +23,7 @@ from vantage.intervals import SceneDesign
 from vantage.optim.strategies import PRESETS, StrategyConfig, preset_config, strategy_class
 from vantage.policies.base import FinetuneSettings, Precision
 from vantage.sim.meshes import DEFAULT_RENDER_PROFILE, RenderProfileName
-from vantage.sim.scenery import Scenery
+from vantage.sim.scenery import Scenery, SceneryKind
 from vantage.sim.tasks import TASKS
 from vantage.viewpoints import Viewpoint, resolve_view_set
 
@@ -135,7 +135,7 @@ class EvaluationSection(_Locked):
     final_seed: int | None = Field(
         None, ge=0, description="scenes of the final evaluation (default: seed; another gives held-out scenes)"
     )
-    scenery: Literal["fixed", "randomized"] = Field(
+    scenery: SceneryKind = Field(
         "fixed",
         description="how every evaluation's scenes look: robosuite's fixed arena, or its textures and lights "
         "drawn per rollout from the rollout's scene seed (vantage.sim.scenery)",
@@ -247,6 +247,9 @@ class CameraPlanEntry(_Locked):
         return CameraPlan(self.cameras, self.demos, self.views_per_demo, run_seed if self.seed is None else self.seed)
 
 
+_Column = TypeVar("_Column", StrategyEntry, CameraPlanEntry)
+
+
 class RunConfig(_Locked):
     """Everything ``vantage run`` does, in one file."""
 
@@ -339,24 +342,29 @@ class RunConfig(_Locked):
 
     def entries(self) -> list[StrategyEntry]:
         """The strategies to run: each column, or with ``seeds`` each column once per seed (``<name>-s<seed>``)."""
-        if self.seeds is None:
-            return self.columns()
-        return [e.model_copy(update={"name": f"{e.name}-s{s}", "seed": s, "column": e.name})
-                for e in self.columns() for s in self.seeds]  # fmt: skip
+        return self._per_seed(self.columns())
 
     def plan_entries(self) -> list[CameraPlanEntry]:
         """The camera-plan columns to run: each entry, or with ``seeds`` each once per seed (``<name>-s<seed>``)."""
-        plans = list(self.camera_plans or [])
+        return self._per_seed(list(self.camera_plans or []))
+
+    def _per_seed(self, columns: list[_Column]) -> list[_Column]:
+        """``columns`` as they are, or with ``seeds`` each once per seed: ``<name>-s<seed>`` at that seed."""
         if self.seeds is None:
-            return plans
+            return columns
         return [e.model_copy(update={"name": f"{e.name}-s{s}", "seed": s, "column": e.name})
-                for e in plans for s in self.seeds]  # fmt: skip
+                for e in columns for s in self.seeds]  # fmt: skip
+
+    def _at_seed(self, seed: int | None) -> RunConfig:
+        """This config with its fine-tunes at ``seed`` (π0 stays the run's); itself at its own seed, so a
+        column at the run's own seed has the keys a run without seeds gives it."""
+        if seed is None or seed == self.seed:
+            return self
+        return self.model_copy(update={"seed": seed, "pi0_seed": self.base_seed()})
 
     def for_plan(self, entry: CameraPlanEntry) -> RunConfig:
         """The config a camera-plan column's fine-tune runs with: this one at the entry's seed (π0 the run's)."""
-        if entry.seed is None or entry.seed == self.seed:
-            return self
-        return self.model_copy(update={"seed": entry.seed, "pi0_seed": self.base_seed()})
+        return self._at_seed(entry.seed)
 
     def base_seed(self) -> int:
         """π0's training seed: ``pi0_seed``, else ``seed``."""
@@ -373,12 +381,9 @@ class RunConfig(_Locked):
         if entry.demos_per_view is not None:
             cfg = cfg.model_copy(update={"demos": cfg.demos.model_copy(update={"per_view": entry.demos_per_view})})
         if entry.seed is not None:  # π0 stays the run's: only the fine-tunes and the strategy take the seed
-            updates: dict[str, Any] = {}
-            if entry.seed != cfg.seed:  # (at the run's own seed, the keys a run without seeds has)
-                updates.update(seed=entry.seed, pi0_seed=cfg.base_seed())
+            cfg = cfg._at_seed(entry.seed)
             if entry.seed != cfg.study.seed:
-                updates["study"] = cfg.study.model_copy(update={"seed": entry.seed})
-            cfg = cfg.model_copy(update=updates)
+                cfg = cfg.model_copy(update={"study": cfg.study.model_copy(update={"seed": entry.seed})})
         return cfg
 
     def strategy_config(self, entry: StrategyEntry) -> StrategyConfig:

@@ -24,11 +24,14 @@ from vantage.pipeline.config import RunConfig
 from vantage.pipeline.jobs import base_key, demos_key, execute
 from vantage.pipeline.run_results import FinalSummary, PlanResult
 from vantage.policies.base import key_values
+from vantage.sim.scenery import FIXED_SCENERY, Scenery
 
 
-def plan_data(run: RunDir, cfg: RunConfig, plan: CameraPlan) -> Path:
-    """Where the plan's rendering of the run's demonstrations lives."""
-    return run.data(demos_key(cfg)) / f"cameras_{content_key(plan.as_dict(), cfg.image_size, cfg.render_profile)}.hdf5"
+def plan_data(run: RunDir, cfg: RunConfig, plan: CameraPlan, scenery: Scenery = FIXED_SCENERY) -> Path:
+    """Where the plan's rendering of the run's demonstrations (in ``scenery``'s looks) lives."""
+    looks = [scenery.as_dict()] if scenery.randomized else []  # a fixed arena's file keeps its name
+    name = content_key(plan.as_dict(), cfg.image_size, cfg.render_profile, *looks)
+    return run.data(demos_key(cfg)) / f"cameras_{name}.hdf5"
 
 
 def plan_finetune_key(cfg: RunConfig, plan: CameraPlan) -> str:

@@ -18,7 +18,7 @@ import contextlib
 import hashlib
 import io
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 import mujoco
 import numpy as np
@@ -26,7 +26,7 @@ import numpy as np
 from vantage.errors import SettingError
 
 SceneryKind = Literal["fixed", "randomized"]
-SCENERY_KINDS: tuple[str, ...] = ("fixed", "randomized")
+SCENERY_KINDS: tuple[str, ...] = get_args(SceneryKind)
 
 #: the model fields a look is made of (everything the two modders write)
 LOOK_FIELDS = (
@@ -60,6 +60,11 @@ class Scenery:
 
     def as_dict(self) -> dict[str, Any]:
         return {"kind": self.kind, "seed": self.seed}
+
+    def record_fields(self) -> dict[str, Any]:
+        """What a key or a settings record adds for this scenery: nothing for the fixed arena (so every key
+        and record made before sceneries stays), else ``{"scenery": …}``."""
+        return {"scenery": self.as_dict()} if self.randomized else {}
 
 
 FIXED_SCENERY = Scenery()
