@@ -37,6 +37,7 @@ compare:
   - {name: vr4, strategy: vr, vr_views: 4}
   - {name: grid4, strategy: grid_set, vr_views: 4, optimizer: {candidates: [[-77.14, -30], [-51.43, -30], [-25.71, -30], [0, -30], [25.71, -30], [51.43, -30], [77.14, -30], [-77.14, 0], [-51.43, 0], [-25.71, 0], [25.71, 0], [51.43, 0], [77.14, 0], [-77.14, 30], [-51.43, 30], [-25.71, 30], [0, 30], [25.71, 30], [51.43, 30], [77.14, 30]]}}
   - {name: cover4, strategy: vantage_cover, set_size: 4}
+  - {name: plansearch4, strategy: plan_search, set_size: 4}   # 4 design plans + 1 round of 4, each a whole 4-view plan
 camera_plans:             # a camera per demonstration at the same 200 added ones (the camera_plans experiment's arms, the same keys)
   - {name: uniform_200x1, cameras: uniform, demos: 200}
   - {name: stair_50x4, cameras: stair, demos: 50, views_per_demo: 4}

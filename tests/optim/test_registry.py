@@ -22,7 +22,7 @@ from vantage.viewpoints import Viewpoint
 
 
 def test_builtin_strategies_carry_their_facts() -> None:
-    built_in = ("vantage", "random", "grid", "default", "vr", "grid_set", "vantage_set", "vantage_cover")
+    built_in = ("vantage", "random", "grid", "default", "vr", "grid_set", "vantage_set", "vantage_cover", "plan_search")
     assert set(strategy_names()) >= set(built_in)
     facts = {name: strategy_class(name) for name in built_in}
     assert [n for n, c in facts.items() if c.grouped] == ["vr", "grid_set"]
@@ -32,9 +32,14 @@ def test_builtin_strategies_carry_their_facts() -> None:
     assert [n for n, c in facts.items() if c.final_round] == ["vantage_cover"]
     assert [n for n, c in facts.items() if c.builds_set and c.set_stages == "one"] == ["vantage_cover"]
     assert [n for n, c in facts.items() if c.surrogate] == ["vantage", "vantage_set", "vantage_cover"]
+    assert [n for n, c in facts.items() if c.plans] == ["plan_search"]
+    several = ["vr", "grid_set", "vantage_set", "vantage_cover", "plan_search"]
+    assert [n for n, c in facts.items() if c.trains_on_several()] == several
+    assert [n for n, c in facts.items() if c.choice_rule("posterior_mean") == "best_observed"] == [
+        "vr", "grid_set", "plan_search"]  # fmt: skip
     assert strategy_class("random").column_label() == "standard"
     assert table_strategies("table1")[-1] == "vantage" and table_strategies("table1")[:2] == ("grid", "random")
-    assert table_strategies("table2") == ("vr", "grid_set", "vantage_set", "vantage_cover", "vantage")
+    assert table_strategies("table2") == ("vr", "grid_set", "vantage_set", "vantage_cover", "plan_search", "vantage")
 
 
 def test_each_strategy_says_how_a_run_drives_it() -> None:
@@ -46,6 +51,8 @@ def test_each_strategy_says_how_a_run_drives_it() -> None:
     assert strategy_class("vr").settings_from_study(12, 8, 3) == {"vr_views": 8}
     assert strategy_class("vantage_cover").settings_from_study(12, 8, 3) == {"set_size": 3, "stage_budget": 12}
     assert strategy_class("vantage").settings_from_study(12, 8, 3) == {}
+    assert strategy_class("plan_search").settings_from_study(12, 8, 3) == {"set_size": 3}
+    assert rounds["plan_search"] == 3  # the design, then two rounds of q plans
     run = config_from_dict(
         {
             "study": {"n_init": 2, "rounds": 1, "q": 2, "set_size": 2},

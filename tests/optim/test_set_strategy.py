@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from vantage.cli.main import main
 from vantage.errors import VantageError
 from vantage.optim.strategies import StrategyConfig, make_strategy, preset_config
 from vantage.viewpoints import Viewpoint
@@ -106,17 +105,6 @@ def test_a_set_strategy_needs_its_stage_budget():
         StrategyConfig(strategy="vantage_set")
     with pytest.raises(ValidationError, match="set_size"):
         StrategyConfig(strategy="vantage_set", stage_budget=3, set_size=0)
-
-
-@pytest.fixture
-def cli(capsys):
-    """Run ``vantage ARGS…`` in-process; its standard output (it must exit 0)."""
-
-    def run(*args: str) -> str:
-        assert main(list(args)) == 0
-        return capsys.readouterr().out
-
-    return run
 
 
 def test_a_set_study_through_the_cli_says_which_fine_tune_to_run(tmp_path, cli):

@@ -121,3 +121,26 @@ def test_only_a_batch_with_a_fine_tune_on_several_views_renders_ahead(tmp_path) 
     renders = renders_ahead([job(cfg, a), job(cfg, b), job(cfg, a, c), job(half, a, b)])
     assert [(r.view, r.cfg.demos.per_view) for r in renders] == [(a, None), (b, None), (c, None), (a, 1), (b, 1)]
     assert all(r.run_dir == str(tmp_path) for r in renders)
+
+
+@pytest.mark.e2e  # a minute or more: make test-e2e and CI run it, make test leaves it out
+def test_a_plan_search_column_fine_tunes_whole_plans_and_resumes_without_new_work(local_run, tmp_path) -> None:
+    """plan_search (K = 2): every fine-tune is one plan of two distinct views from π0, the final choice is
+    the best observed plan, Table 2 has its column, and a second run finds all of it by key."""
+    out, _ = local_run
+    copy = tmp_path / "run"
+    shutil.copytree(out, copy)
+    cfg = config_from_dict({**TINY, "compare": [{"name": "plans2", "strategy": "plan_search", "set_size": 2}]})
+    (plans,) = run_pipeline(cfg, copy, resume=True, progress=False).strategies
+    assert len(plans.trials) == 3  # two design plans, one round of one
+    assert all(len(set(map(tuple, t.views))) == 2 and t.context == 1 for t in plans.trials)
+    assert len({frozenset(map(tuple, t.views)) for t in plans.trials}) == 3
+    done = [t for t in plans.trials if t.state == "done"]
+    assert plans.best.id == max(done, key=lambda t: (t.rate, t.trials, -t.id)).id
+    for t in plans.trials:
+        datasets = json.loads((copy / t.policy / "policy.json").read_text())["datasets"]
+        assert datasets[0]["name"] == "view_0_0.hdf5" and len(datasets) == 3
+    again = run_pipeline(cfg, copy, resume=True, progress=False)
+    assert [t.views for t in again.strategies[0].trials] == [t.views for t in plans.trials]
+    assert max(_done_work(copy).values()) == 1  # nothing was done twice
+    assert again.tables.table2.columns == ["base", "plans2"]

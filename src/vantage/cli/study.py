@@ -63,7 +63,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     create.add_argument("--budget", type=int, help="total evaluations (needed by --strategy grid)")
     create.add_argument("--vr-views", type=int, help="views per fine-tune for --strategy vr or grid_set")
     create.add_argument(
-        "--set-size", type=int, help="K, the views --strategy vantage_set or vantage_cover chooses (default 2)"
+        "--set-size",
+        type=int,
+        help="K, the views of a set (vantage_set, vantage_cover) or plan (plan_search); default 2",
     )
     create.add_argument(
         "--stage-budget", type=int, help="fine-tunes per stage of vantage_set (of the one search of vantage_cover)"
@@ -256,7 +258,7 @@ def run_suggest(args: argparse.Namespace) -> int:
             }
             if grouped:
                 rec["group"] = t.group
-            if study.strategy_class.builds_set:  # which set it extends, and so which fine-tune to run
+            if study.strategy_class.builds_set or study.strategy_class.plans:  # which fine-tune to run
                 rec["context"] = [c.as_list() for c in t.context]
                 rec["finetune_views"] = [c.as_list() for c in t.finetune_views]
             records.append(rec)

@@ -42,6 +42,12 @@ def fit_surrogate(observations: Sequence[Observation], model: SurrogateName, gp:
         except ValueError as exc:
             raise VantageError(str(exc)) from None
         return fit_composite(X, views_to_unit([Viewpoint(h, v) for h, v in views]), s, n, gp, seed=seed)
+    return fit_scalar(X, observations, gp, seed)
+
+
+def fit_scalar(X: torch.Tensor, observations: Sequence[Observation], gp: GPConfig, seed: int = 0):
+    """A GP of each observation's mean success at its inputs ``X`` (n × d: its view's ν, or a plan's
+    features), with the binomial noise of the independent draws behind it."""
     s = torch.tensor([o.successes for o in observations], dtype=torch.double)
     n = torch.tensor([o.trials for o in observations], dtype=torch.double)
     draws = None

@@ -144,9 +144,8 @@ def tables(base_final: FinalSummary | None, strategies: Sequence[StrategyResult]
     """
     t1 = [("base", base_final), *_columns("table1", strategies, _column)]
     t2 = _columns("table2", strategies)
-    # Table 2 compares fine-tunes on several views: viewpoint randomization, grid-K, a chosen set
-    grouped = any((cls := known_strategy(s.strategy)) is not None and (cls.grouped or cls.builds_set)
-                  for s in strategies)  # fmt: skip
+    # Table 2 compares fine-tunes on several views: viewpoint randomization, grid-K, a chosen set or plan
+    grouped = any((cls := known_strategy(s.strategy)) is not None and cls.trains_on_several() for s in strategies)
     return Tables(
         table1=_table("Success rates: base policy, grid, standard (random) and Vantage views", t1)
         if len(t1) > 1

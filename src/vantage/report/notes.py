@@ -16,11 +16,11 @@ BASE_LABEL = "base π0"
 
 def _table_needs(key: str) -> tuple[str, ...]:
     """The strategies whose presence makes a table expected: any of Table 1's; of Table 2's, one that
-    fine-tunes on several views (grouped, or building a set)."""
+    fine-tunes on several views (grouped, a set or a plan)."""
     names = table_strategies(key)
     if key == "table1":
         return names
-    return tuple(n for n in names if strategy_class(n).grouped or strategy_class(n).builds_set)
+    return tuple(n for n in names if strategy_class(n).trains_on_several())
 
 
 def _has_surrogate(strat: StrategyResult) -> bool:

@@ -102,9 +102,9 @@ class Study:
         trials = self.trials()
         done = [t for t in trials if t.state == "done" and t.successes is not None and t.trials is not None]
         observations = _observations(done)
-        pending = [t.view for t in trials if t.state == "pending"]
+        pending = [t for t in trials if t.state == "pending"]
         n_suggested = sum(1 for t in trials if t.strategy != MANUAL)
-        strat.restore(observations, pending, n_suggested)
+        strat.restore(observations, [t.view for t in pending], n_suggested, [t.context for t in pending])
         return strat
 
     def best(self) -> Trial | None:
@@ -123,7 +123,7 @@ class Study:
         if not done:
             return None
         opt = self.config.optimizer
-        rule = "best_observed" if self.strategy_class.grouped else (rule or opt.selection)
+        rule = self.strategy_class.choice_rule(rule or opt.selection)
         pool = make_strategy(opt).final_pool(_observations(done))  # a set study: its last stage's fine-tunes
         done = [done[i] for i in pool]
         pick = choose(_observations(done), rule, opt.gp, opt.model, seed=opt.seed, threads=opt.torch_threads)
@@ -152,7 +152,8 @@ class Study:
         if not views:
             return []
         # a grouped strategy's views are one fine-tune together: one group id for all of them
-        ids = set(self._store.add_round(views, strat.name, strat.grouped, strat.last_fit, strat.last_context))
+        contexts = strat.contexts_of_last_ask(len(views))
+        ids = set(self._store.add_round(views, strat.name, strat.grouped, strat.last_fit, contexts))
         return [t for t in self.trials() if t.id in ids]
 
     def observe(self, trial_id: int, successes: object, trials: object) -> list[Trial]:

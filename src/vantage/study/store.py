@@ -261,10 +261,13 @@ class StudyStore:
 
     # ------------------------------------------------------------------ writing
 
-    def add_round(self, views: Sequence[Viewpoint], strategy: str, grouped: bool,
-                  snapshot: dict[str, Any] | None, context: Sequence[Viewpoint] = ()) -> list[int]:  # fmt: skip
+    def add_round(self, views: Sequence[Viewpoint], strategy: str, grouped: bool, snapshot: dict[str, Any] | None,
+                  contexts: Sequence[Sequence[Viewpoint]] | None = None) -> list[int]:  # fmt: skip
         """Store ``views`` as the pending suggestions of a new round (one group if ``grouped``), each with
-        the ``context`` views its fine-tune also trains on; their ids."""
+        the views its fine-tune also trains on (``contexts``, one per view; none by default); their ids."""
+        contexts = [()] * len(views) if contexts is None else contexts
+        if len(contexts) != len(views):
+            raise ValueError(f"{len(contexts)} contexts for {len(views)} views: give one per view")
         stamp = now()
         with self.transaction() as conn:
             rnd = conn.execute("SELECT COALESCE(MAX(round), 0) + 1 FROM suggestions").fetchone()[0]
@@ -279,7 +282,7 @@ class StudyStore:
                 ids.append(int(cur.lastrowid))
                 conn.executemany(
                     "INSERT INTO suggestion_context (suggestion_id, position, h, v) VALUES (?, ?, ?, ?)",
-                    [(first + i, k, c.h, c.v) for k, c in enumerate(context)],
+                    [(first + i, k, c.h, c.v) for k, c in enumerate(contexts[i])],
                 )
             if snapshot is not None:
                 conn.execute(

@@ -20,17 +20,22 @@ The built-in strategies (the paper's method and its baselines, Sec. IV), one fam
   * ``vantage_cover``: K views from one ``vantage`` search of single-view fine-tunes: the K whose
     per-view results together cover the objective's views best (:mod:`vantage.optim.coverage`),
     then one fine-tune on all K.
+* :mod:`.plans` — whole collection plans, chosen by search:
+
+  * ``plan_search``: each suggestion is K views on a ring of some centre and spread
+    (:mod:`vantage.optim.plan_family`), one fine-tune; GP + q-UCB on the plans' centroid and spread.
 
 :mod:`.registry` finds strategies by name (other packages' through the ``vantage.strategies`` entry
 point), :mod:`.config` holds their settings and presets, :mod:`.base` the interface. A new strategy is
 one class in one file.
 """
 
-# the built-in strategies register in this order: one view per fine-tune, then grouped, then sets
+# the built-in strategies register in this order: one view per fine-tune, then grouped, sets, plans
 # isort: off
 from vantage.optim.strategies.single_view import DefaultStrategy, GridStrategy, RandomStrategy, VantageStrategy
 from vantage.optim.strategies.grouped import GridSetStrategy, VRStrategy
 from vantage.optim.strategies.sets import VantageCoverStrategy, VantageSetStrategy
+from vantage.optim.strategies.plans import PlanSearchStrategy
 
 # isort: on
 from vantage.optim.observations import Observation
@@ -58,6 +63,7 @@ __all__ = [
     "GridSetStrategy",
     "GridStrategy",
     "Observation",
+    "PlanSearchStrategy",
     "RandomStrategy",
     "Strategy",
     "StrategyConfig",

@@ -50,6 +50,9 @@ class Strategy(ABC):
     * ``set_stages``: for a set strategy, whether its search runs once per view of the set
       (``"per_view"``) or once (``"one"``); ``final_round``: after its search it asks once more,
       for the fine-tune on the set it chose.
+    * ``plans``: each suggestion is a whole plan of ``set_size`` views for one fine-tune: its view with
+      the plan's other views as its context (:attr:`last_contexts`, one per suggestion), so a q-batch
+      is q plans; its final choice is the best observed plan (a model of single views cannot rank them).
     * ``surrogate``: it fits a model of the landscape (:meth:`fit_model`); the stopping rules read
       it and each BO round stores a posterior snapshot for the report's maps.
     * ``tables``: which of the paper's tables compare it: ``"table1"`` (one view per fine-tune)
@@ -66,12 +69,24 @@ class Strategy(ABC):
     single_round: ClassVar[bool] = False
     needs_budget: ClassVar[bool] = False
     builds_set: ClassVar[bool] = False
+    plans: ClassVar[bool] = False
     set_stages: ClassVar[Literal["per_view", "one"]] = "per_view"
     final_round: ClassVar[bool] = False
     surrogate: ClassVar[bool] = False
     tables: ClassVar[tuple[str, ...]] = ()
     table_order: ClassVar[int] = 50
     column: ClassVar[str] = ""
+
+    @classmethod
+    def trains_on_several(cls) -> bool:
+        """Whether its fine-tunes add several views at once (grouped, a set, or a plan): Table 2's columns."""
+        return cls.grouped or cls.builds_set or cls.plans
+
+    @classmethod
+    def choice_rule(cls, rule: str) -> str:
+        """The selection rule its final choice uses when ``rule`` is asked for: a model of single views
+        cannot rank fine-tunes on several views together, so those keep the best observed."""
+        return "best_observed" if cls.grouped or cls.plans else rule
 
     @classmethod
     def column_label(cls) -> str:
@@ -105,16 +120,21 @@ class Strategy(ABC):
         self.last_fit: dict[str, object] | None = None  # GP snapshot of the last BO step, for plots
         #: the views the last ask's fine-tunes also train on (a set strategy's S; empty otherwise)
         self.last_context: tuple[Viewpoint, ...] = ()
+        #: the last ask's context of each view, where they differ (a plan strategy's); None: last_context
+        self.last_contexts: list[tuple[Viewpoint, ...]] | None = None
         self._asked_context: dict[Viewpoint, tuple[Viewpoint, ...]] = {}  # pending view -> its context
         self._candidates = [Viewpoint(h, v) for h, v in config.candidates] if config.candidates else None
 
     # ------------------------------------------------------------------ state
 
-    def restore(self, observations: Sequence[Observation], pending: Sequence[Viewpoint], n_suggested: int) -> None:
-        """Rebuild the state of a strategy from a study store's records."""
+    def restore(self, observations: Sequence[Observation], pending: Sequence[Viewpoint], n_suggested: int,
+                pending_contexts: Sequence[Sequence[Viewpoint]] | None = None) -> None:  # fmt: skip
+        """Rebuild the state of a strategy from a study store's records (the pending views' contexts too)."""
         self.observations = list(observations)
         self.pending = list(pending)
         self.n_suggested = int(n_suggested)
+        if pending_contexts is not None:
+            self._asked_context = {round_view(v): tuple(c) for v, c in zip(pending, pending_contexts, strict=True)}
 
     def tell(self, view: Viewpoint, successes: int, trials: int, per_view: Sequence[ViewResult] = ()) -> None:
         """Record ``successes`` out of ``trials`` for the policy fine-tuned on ``view`` (``per_view``: by view)."""
@@ -142,12 +162,19 @@ class Strategy(ABC):
         if q < 1:
             raise VantageError(f"q = {q} asks for no views: give q ≥ 1")
         seed = derived_seed(self.config.seed, self.n_suggested)
+        self.last_contexts = None
         with torch_threads(self.config.torch_threads):
             views = [round_view(v) for v in self._propose(q, seed)]
         self.pending.extend(views)
         self.n_suggested += len(views)
-        self._asked_context.update((v, self.last_context) for v in views)
+        self._asked_context.update(zip(views, self.contexts_of_last_ask(len(views)), strict=True))
         return views
+
+    def contexts_of_last_ask(self, n: int) -> list[tuple[Viewpoint, ...]]:
+        """The context of each of the last ask's ``n`` views (what the store keeps with each suggestion)."""
+        if self.last_contexts is None:
+            return [self.last_context] * n
+        return [tuple(round_view(c) for c in context) for context in self.last_contexts]
 
     @abstractmethod
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:

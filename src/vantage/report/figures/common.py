@@ -58,6 +58,7 @@ STRATEGY_COLOURS = {
     "grid_set": "tab:olive",
     "vantage_set": "tab:orange",
     "vantage_cover": "tab:brown",
+    "plan_search": "tab:cyan",
 }
 SPARE_COLOURS = ("tab:orange", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray")
 
