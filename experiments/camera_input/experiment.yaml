@@ -8,3 +8,7 @@ settings:
   noise-deg: [1, 2, 5]
   randomized-scenery: true
   results: experiments/camera_input/results_seed0.json
+variants:
+  bc:   # the same arms with BC cpu, the paper's family (its ray map joins the image before robomimic's encoder)
+    config: experiments/camera_input/lift_bc_seed0.yaml
+    results: experiments/camera_input/results_bc_seed0.json

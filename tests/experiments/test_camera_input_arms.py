@@ -25,17 +25,17 @@ def test_blind_and_aware_policies_on_each_arm(tmp_path, monkeypatch):
     config.write_text(yaml.safe_dump(TINY))
     out = tmp_path / "arms.json"
     argv = ["camera_input.py", "--config", str(config), "--out", str(tmp_path / "run"), "--arm", "views:45,15",
-            "--arm", "uniform:2x1@randomized", "--camera", "none", "--camera", "pose", "--noise-deg", "5",
+            "--arm", "uniform:2x1@randomized", "--camera", "none", "--camera", "plucker", "--noise-deg", "5",
             "--randomized-scenery", "--results", str(out)]  # fmt: skip
     monkeypatch.setattr(sys, "argv", argv)
     camera_input.main()
     record = json.loads(out.read_text())
     assert set(record["arms"]) == {"views1", "uniform_2x1_randomized"}
     for cells in record["arms"].values():
-        assert set(cells) == {"none", "pose"}
-        assert cells["pose"]["final"]["vs_base"]["views"]["clusters"] == 2  # paired with the blind one
+        assert set(cells) == {"none", "plucker"}
+        assert cells["plucker"]["final"]["vs_base"]["views"]["clusters"] == 2  # paired with the blind one
         assert cells["none"]["final"]["vs_base"] is None
-        assert cells["pose"]["noise"]["5"]["trials"] == 2
+        assert cells["plucker"]["noise"]["5"]["trials"] == 2
         assert cells["none"]["randomized_scenery"]["trials"] == 2
     (rendered,) = (tmp_path / "run").glob("data/*/cameras_*.hdf5")  # the plan arm's, in randomized scenery
     assert info(rendered).scenery == {"kind": "randomized", "seed": TINY.get("seed", 0)}

@@ -39,7 +39,7 @@ def test_the_torch_ray_map_is_the_reference_one():
 def test_every_built_in_family_takes_the_camera():
     ways = {n: get_family(n).policy_class.camera_inputs for n in BUILT_IN}
     assert ways["act"] == ways["diffusion"] == {"plucker"}
-    assert all(ways[n] == {"pose"} for n in BUILT_IN - {"act", "diffusion"})
+    assert all(ways[n] == {"plucker", "pose"} for n in BUILT_IN - {"act", "diffusion"})
 
 
 def build(name, spec, camera="plucker"):
@@ -81,9 +81,9 @@ def test_the_camera_blind_setting_writes_the_spec_and_keys_it_always_had(lift_vi
 
 
 def test_families_without_camera_input_and_files_without_records_are_refused(lift_view, tmp_path):
-    spec = policy_spec(lift_view, "plucker")
-    with pytest.raises(VantageError, match="'plucker' is not built for this family: use camera: none or pose") as err:
-        build("bc", spec)
+    spec = policy_spec(lift_view, "pose")
+    with pytest.raises(VantageError, match="'pose' is not built for this family: use camera: none or plucker") as err:
+        build("act", spec, "pose")
     assert "\n" not in str(err.value)
     unknown = tmp_path / "no_records.hdf5"
     unknown.write_bytes(lift_view.read_bytes())
@@ -94,8 +94,28 @@ def test_families_without_camera_input_and_files_without_records_are_refused(lif
     assert "\n" not in str(err.value)
 
 
-def test_a_camera_aware_checkpoint_fine_tunes_and_is_told_the_believed_camera(lift_default, lift_view, tmp_path):
-    pi0 = train("act", "tiny", [lift_default], tmp_path / "pi0", overrides={"steps": 3, "camera": "plucker"},
+def test_robomimic_crops_the_image_and_its_ray_map_together(lift_view):
+    """A camera-aware BC's crop randomizer takes one window for all 9 channels, in training and at eval."""
+    policy = build("bc", policy_spec(lift_view, "plucker"))
+    (crop,) = [m for m in policy.algo.nets.modules() if type(m).__name__ == "AnyChannelCropRandomizer"]
+    size = policy.spec.image_size
+    ramp = torch.arange(size * size, dtype=torch.float32).reshape(1, 1, size, size)
+    x = ramp.expand(2, 9, size, size).clone()
+    x[:, 3:] += 0.5  # the map's channels: the same pixel index, told apart from the image's
+    crop.train()
+    out = crop.forward_in(x)
+    assert out.shape[-3:] == (9, policy.config.crop, policy.config.crop)
+    assert torch.equal(out[:, 3:] - 0.5, out[:, :1].expand_as(out[:, 3:]))  # every channel: the same window
+    assert torch.equal(out[:, :3], out[:, :1].expand_as(out[:, :3]))
+    crop.eval()
+    centre = crop.forward_in(x)
+    top = (size - policy.config.crop) // 2
+    assert torch.equal(centre, x[..., top : top + policy.config.crop, top : top + policy.config.crop])
+
+
+@pytest.mark.parametrize("name", ["act", "bc"])
+def test_a_camera_aware_checkpoint_fine_tunes_and_is_told_the_believed_camera(name, lift_default, lift_view, tmp_path):
+    pi0 = train(name, "tiny", [lift_default], tmp_path / "pi0", overrides={"steps": 3, "camera": "plucker"},
                 progress=False)  # fmt: skip
     assert pi0.meta["spec"]["camera"] == "plucker"
     tuned = finetune(pi0.path, [lift_default, lift_view], tmp_path / "ft", overrides={"steps": 3}, progress=False)

@@ -8,9 +8,10 @@ the same pose at every step of a demo), or from a moving camera's per-step poses
 the rig *believes* it has (the nominal one, when a calibration error moves the true camera). The
 policy turns it into the 6-channel ray map of :func:`vantage.cameras.plucker_map` and stacks it onto
 the image's channels before its random crop, so image and map are cropped together (``plucker``: early
-fusion, as arXiv 2510.02268 does for its conv encoders; ACT and Diffusion Policy), or takes the 7 numbers
-as one more low-dim input beside the robot state (``pose``: late fusion through the policy's MLP, the
-robomimic families, whose image encoder is robomimic's own).
+fusion, as arXiv 2510.02268 does for its conv encoders; every family: in the robomimic ones the map
+joins the image before robomimic's encoder and crop randomizer), or takes the 7 numbers as one more
+low-dim input beside the robot state (``pose``: late fusion through the policy's MLP; the robomimic
+families).
 """
 
 from __future__ import annotations

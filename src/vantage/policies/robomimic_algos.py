@@ -29,6 +29,7 @@ from vantage.cameras import CAMERA_KEY
 from vantage.errors import VantageError
 from vantage.policies.base import Family, ObsSpec, Policy, PolicyConfig, eval_mode
 from vantage.policies.batches import quiet_stdout
+from vantage.policies.camera_input import RAY_CHANNELS, with_rays
 
 
 class RobomimicConfig(PolicyConfig):
@@ -95,7 +96,8 @@ def robomimic_config(algo: str, cfg: RobomimicConfig, spec: ObsSpec):
             "pool_kwargs": {"num_kp": cfg.keypoints, "learnable_temperature": False, "temperature": 1.0},
         }
         if cfg.crop is not None:
-            obs.encoder.rgb.obs_randomizer_class = "CropRandomizer"
+            # robomimic's eval-time centre crop takes 1 or 3 channels; an image with its ray map has 9
+            obs.encoder.rgb.obs_randomizer_class = "CropRandomizer" if spec.camera != "plucker" else _any_channel_crop()
             obs.encoder.rgb.obs_randomizer_kwargs = {
                 "crop_height": cfg.crop,
                 "crop_width": cfg.crop,
@@ -136,6 +138,21 @@ def robomimic_config(algo: str, cfg: RobomimicConfig, spec: ObsSpec):
     return config
 
 
+@functools.cache
+def _any_channel_crop() -> str:
+    """The name of robomimic's ``CropRandomizer`` with a centre crop at eval time for any number of channels
+    (an image with its ray map stacked on), registered with robomimic once per process."""
+    from robomimic.models.obs_core import CropRandomizer
+
+    class AnyChannelCropRandomizer(CropRandomizer):  # robomimic registers every subclass by its name
+        def _forward_in_eval(self, inputs: torch.Tensor) -> torch.Tensor:
+            top = (inputs.shape[-2] - self.crop_height) // 2
+            left = (inputs.shape[-1] - self.crop_width) // 2
+            return inputs[..., top : top + self.crop_height, left : left + self.crop_width]
+
+    return AnyChannelCropRandomizer.__name__
+
+
 @dataclass
 class _Episode:
     """One slot's rollout state: its frame stack, its random stream, BC-RNN's hidden state and step count."""
@@ -151,7 +168,9 @@ class RobomimicPolicy(Policy):
 
     algo_name: ClassVar[str]
     dataset_keys: ClassVar[tuple[str, ...]] = ("actions",)
-    camera_inputs = frozenset({"pose"})  # the camera's pose joins the low-dim input robomimic's MLP reads
+    #: ``plucker``: the ray map joins the image's channels before robomimic's encoder, so its crop randomizer
+    #: crops image and map together (early fusion); ``pose``: the 7 numbers join the low-dim input its MLP reads
+    camera_inputs = frozenset({"plucker", "pose"})
 
     def __init__(self, config: RobomimicConfig, spec: ObsSpec, device: str = "cpu") -> None:
         super().__init__(config, spec, device)
@@ -167,7 +186,8 @@ class RobomimicPolicy(Policy):
         self._rm_config = robomimic_config(self.algo_name, config, spec)
         with quiet_stdout():
             ObsUtils.initialize_obs_utils_with_config(self._rm_config)
-        shapes = {spec.image_key: [3, spec.image_size, spec.image_size], **{k: [d] for k, d in spec.low_dim}}
+        channels = 3 + (RAY_CHANNELS if spec.camera == "plucker" else 0)
+        shapes = {spec.image_key: [channels, spec.image_size, spec.image_size], **{k: [d] for k, d in spec.low_dim}}
         if spec.camera == "pose":
             shapes[CAMERA_KEY] = [7]
         self.algo = algo_factory(
@@ -188,8 +208,25 @@ class RobomimicPolicy(Policy):
     def _robomimic_batch(self, batch: dict[str, Any]) -> dict[str, Any]:
         batch = dict(batch)
         batch["obs"] = {k: v.float() for k, v in batch["obs"].items()}
-        batch = self.algo.process_batch_for_training(batch)
-        return self.algo.postprocess_batch_for_training(batch, obs_normalization_stats=None)
+        batch = self.algo.process_batch_for_training(batch)  # each algorithm's own steps of the window
+        if self.spec.camera != "plucker":
+            return self.algo.postprocess_batch_for_training(batch, obs_normalization_stats=None)
+        # the pose is no robomimic observation: set it aside, let robomimic make the images float CHW,
+        # then stack each frame's ray map on its image (a next_obs without poses: its obs' camera)
+        poses = batch["obs"].pop(CAMERA_KEY)
+        next_obs = batch.get("next_obs")
+        next_poses = next_obs.pop(CAMERA_KEY, poses) if next_obs else None
+        batch = self.algo.postprocess_batch_for_training(batch, obs_normalization_stats=None)
+        batch["obs"][self.spec.image_key] = self._with_rays(batch["obs"][self.spec.image_key], poses)
+        if next_poses is not None:
+            batch["next_obs"][self.spec.image_key] = self._with_rays(batch["next_obs"][self.spec.image_key], next_poses)
+        return batch
+
+    def _with_rays(self, images: torch.Tensor, poses: torch.Tensor) -> torch.Tensor:
+        """Float images (..., 3, H, W) with their cameras' ray maps stacked on: (..., 9, H, W)."""
+        lead = images.shape[:-3]
+        flat = with_rays(images.reshape(-1, *images.shape[-3:]), poses.reshape(-1, 7), self.spec.camera_fovy)
+        return flat.reshape(*lead, *flat.shape[-3:])
 
     def train_step(self, batch: dict[str, Any]) -> float:
         self.algo.set_train()
@@ -226,11 +263,17 @@ class RobomimicPolicy(Policy):
         """One step's observations (slots, ...) as the network's float inputs (images CHW in [0, 1])."""
         import robomimic.utils.obs_utils as ObsUtils
 
+        if self.spec.camera != "none" and CAMERA_KEY not in obs:
+            raise VantageError(f"this {self.family} policy takes the camera: give the {CAMERA_KEY} observation")
         image = np.asarray(obs[self.spec.image_key])
         out = {self.spec.image_key: torch.from_numpy(ObsUtils.process_obs(image, obs_key=self.spec.image_key))}
         for key in self.spec.low_dim_keys + ((CAMERA_KEY,) if self.spec.camera == "pose" else ()):
             out[key] = torch.as_tensor(np.asarray(obs[key], dtype=np.float32))
-        return {k: v.float().to(self.device) for k, v in out.items()}
+        out = {k: v.float().to(self.device) for k, v in out.items()}
+        if self.spec.camera == "plucker":
+            poses = torch.as_tensor(np.asarray(obs[CAMERA_KEY], dtype=np.float32), device=self.device)
+            out[self.spec.image_key] = self._with_rays(out[self.spec.image_key], poses)
+        return out
 
     def _stacked(self, current: dict[str, torch.Tensor], episodes: list[_Episode]) -> dict[str, torch.Tensor]:
         """Each slot's last ``frame_stack`` observations (slots, frame_stack, ...); padded at its start."""
