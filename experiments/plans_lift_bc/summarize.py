@@ -36,19 +36,22 @@ def rate(cell: dict) -> float:
 
 
 def summarize(per_seed: dict[int, dict[str, dict[str, dict]]], reference: str = "vr4") -> dict:
-    """Per column and row: the seeds' cells, their mean rate, and the mean paired difference against
-    ``reference`` and against π0 with its interval over the seeds (None with fewer than two seeds)."""
-    columns = [c for c in next(iter(per_seed.values())) if all(c in cells for cells in per_seed.values())]
+    """Per column and row: the cells of the seeds that ran it, their mean rate, and the mean paired difference
+    against ``reference`` and against π0 over the seeds that ran both, with its interval over those seeds (a
+    column added after some seeds ran is summarized over the seeds it has, and says so in ``per_seed``)."""
+    columns = list(dict.fromkeys(c for cells in per_seed.values() for c in cells))  # first seen first
     out: dict = {"seeds": sorted(per_seed), "reference": reference, "columns": {}}
     for column in columns:
+        seeds = [s for s in sorted(per_seed) if column in per_seed[s]]
         rows = {}
         for row in ROWS:
-            cells = {seed: per_seed[seed][column][row] for seed in sorted(per_seed)}
+            cells = {seed: per_seed[seed][column][row] for seed in seeds}
             entry: dict = {"per_seed": cells, "mean": sum(map(rate, cells.values())) / len(cells)}
             for against in (reference, "base"):
-                if column == against or against not in per_seed[next(iter(per_seed))]:
+                paired = [s for s in seeds if against in per_seed[s]]
+                if column == against or not paired:
                     continue
-                diffs = [rate(per_seed[s][column][row]) - rate(per_seed[s][against][row]) for s in sorted(per_seed)]
+                diffs = [rate(per_seed[s][column][row]) - rate(per_seed[s][against][row]) for s in paired]
                 entry[f"minus_{against}"] = over_repeats(diffs).as_dict() if len(diffs) > 1 else {"mean": diffs[0]}
             rows[row] = entry
         out["columns"][column] = rows
@@ -60,13 +63,13 @@ def markdown(summary: dict) -> str:
     ref = summary["reference"]
     seeds = summary["seeds"]
     lines = [
-        f"| column | over Θ, mean of {len(seeds)} seed(s) | per seed | − {ref} over Θ (points, t over seeds) "
+        f"| column | over Θ, mean of its seeds (of {len(seeds)}) | per seed | − {ref} over Θ (points, t over seeds) "
         "| moving camera | default view | − π0 at the default view |",
         "|---|---|---|---|---|---|---|",
     ]
     for column, rows in summary["columns"].items():
         views = rows["views"]
-        per_seed = ", ".join(f"{c['successes']}/{c['trials']}" for c in views["per_seed"].values())
+        per_seed = ", ".join(f"s{seed}: {c['successes']}/{c['trials']}" for seed, c in views["per_seed"].items())
         lines.append(
             f"| {column} | {100 * views['mean']:.1f}% | {per_seed} | {_difference(views.get(f'minus_{ref}'))} "
             f"| {100 * rows['dynamic']['mean']:.1f}% | {100 * rows['default']['mean']:.1f}% "

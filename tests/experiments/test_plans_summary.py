@@ -34,7 +34,21 @@ def test_differences_are_paired_within_seeds_and_averaged_over_them():
     assert "minus_vr4" not in summary["columns"]["vr4"]["views"]
     assert summary["columns"]["grid4"]["default"]["minus_base"]["mean"] == pytest.approx(-0.2)
     table = markdown(summary)
-    assert "| grid4 | 47.3% | 40/100, 54/100, 48/100 | +7.3 [" in table
+    assert "| grid4 | 47.3% | s0: 40/100, s1: 54/100, s2: 48/100 | +7.3 [" in table
+
+
+def test_a_column_added_after_some_seeds_is_summarized_over_the_seeds_that_ran_it():
+    per_seed = {
+        0: {"base": cells(5, 30), "vr4": cells(30, 25)},
+        1: {"base": cells(7, 32), "vr4": cells(50, 26), "plans4": cells(60, 28)},
+        2: {"base": cells(6, 31), "vr4": cells(40, 24), "plans4": cells(46, 27)},
+    }
+    summary = summarize(per_seed)
+    plans = summary["columns"]["plans4"]["views"]
+    assert list(plans["per_seed"]) == [1, 2] and plans["mean"] == pytest.approx(0.53)
+    assert plans["minus_vr4"]["mean"] == pytest.approx(0.08) and plans["minus_vr4"]["clusters"] == 2
+    assert summary["columns"]["vr4"]["views"]["minus_base"]["clusters"] == 3  # the others keep every seed
+    assert "| plans4 | 53.0% | s1: 60/100, s2: 46/100 | +8.0 [" in markdown(summary)
 
 
 def test_a_seeds_cells_include_its_camera_plan_columns():
