@@ -1,7 +1,7 @@
 """Camera-blind against camera-aware policies on the same data, trained from scratch, on a run's scenes.
 
 For each data arm (D0 plus a collection plan's demonstrations) and each camera input (``none``, or the
-family's way: ``plucker`` for ACT and Diffusion Policy, ``pose`` for the robomimic families), one policy is
+family's way: ``plucker`` for every family, ``pose`` for the robomimic families too), one policy is
 trained from scratch with the run's family, preset and seed, and evaluated by the run's own jobs in the
 run's folder: its final cameras, rollouts and held-out scenes, so every pair of arms is paired scene for
 scene. The calibration sweep evaluates each policy over the final views again with the camera placed off

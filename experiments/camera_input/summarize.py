@@ -1,0 +1,147 @@
+"""The camera-input experiment over seeds: camera-aware minus camera-blind per family and arm, and the targets.
+
+Reads every results file of the experiment (``experiments/camera_input/results*.json``, one per family and
+training seed, each written by ``camera_input.py``) and writes a Markdown table and ``summary.json`` beside
+them. Within a seed the aware and the blind policy of an arm met the same scenes, so their difference is
+paired there (``final.vs_base``, the interval of the rollouts' design); the seeds are independent repeats,
+so with two or more seeds the interval is Student's t over the seeds' differences, which holds however each
+seed's rollouts were drawn. The calibration sweep and randomized scenery are counts per seed, and their
+differences are taken the same way over seeds.
+
+Targets (the camera-input issue): camera-aware at least 10 points above camera-blind over Θ on the same data
+with an interval excluding 0, and the best arm at 90% or more over Θ.
+
+    .venv/bin/python experiments/camera_input/summarize.py [--results experiments/camera_input]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from vantage.fileio import write_json
+from vantage.intervals import over_repeats
+
+HERE = Path(__file__).resolve().parent
+AWARE_GAIN_TARGET = 0.10
+BEST_ARM_TARGET = 0.90
+
+
+def rate(cell: dict) -> float:
+    return cell["successes"] / cell["trials"]
+
+
+def conditions(cell: dict) -> dict[str, dict]:
+    """A policy's counts by condition: over Θ, moving camera, default view, each calibration error, randomized."""
+    final = cell["final"]
+    out = {"views": final["views"], "dynamic": final["dynamic"], "default": final["default"]}
+    out.update({f"noise_{deg}": counts for deg, counts in cell.get("noise", {}).items()})
+    if "randomized_scenery" in cell:
+        out["randomized"] = cell["randomized_scenery"]
+    return out
+
+
+def summarize(records: list[dict]) -> dict:
+    """Family → arm → camera → condition: per-seed counts, mean rate; the aware cells' difference from blind."""
+    out: dict = {"families": {}}
+    by_family: dict[str, dict[int, dict]] = {}
+    for record in records:
+        by_family.setdefault(record["family"], {})[int(record["seed"])] = record
+    for family, seeds in sorted(by_family.items()):
+        arms: dict = {}
+        for arm in dict.fromkeys(a for r in seeds.values() for a in r["arms"]):
+            cameras: dict = {}
+            for camera in dict.fromkeys(c for r in seeds.values() for c in r["arms"].get(arm, {})):
+                runs = {s: r["arms"][arm][camera] for s, r in sorted(seeds.items()) if camera in r["arms"].get(arm, {})}
+                cameras[camera] = _camera_summary(runs, seeds, arm, camera)
+            arms[arm] = cameras
+        out["families"][family] = {"seeds": sorted(seeds), "arms": arms}
+    out["targets"] = targets(out)
+    return out
+
+
+def _camera_summary(runs: dict[int, dict], seeds: dict[int, dict], arm: str, camera: str) -> dict:
+    rows: dict = {}
+    for condition in dict.fromkeys(k for cell in runs.values() for k in conditions(cell)):
+        cells = {s: conditions(cell)[condition] for s, cell in runs.items() if condition in conditions(cell)}
+        entry: dict = {"per_seed": cells, "mean": sum(map(rate, cells.values())) / len(cells)}
+        if camera != "none":
+            blind = {s: conditions(seeds[s]["arms"][arm]["none"]).get(condition) for s in cells
+                     if "none" in seeds[s]["arms"][arm]}  # fmt: skip
+            diffs = [rate(cells[s]) - rate(b) for s, b in blind.items() if b is not None]
+            if len(diffs) > 1:
+                entry["minus_blind"] = over_repeats(diffs).as_dict()
+            elif diffs:  # one seed: the paired interval of its rollouts, where the experiment recorded it
+                within = (runs[next(iter(blind))]["final"].get("vs_base") or {}).get(condition)
+                entry["minus_blind"] = within if within else {"mean": diffs[0]}
+        rows[condition] = entry
+    return rows
+
+
+def targets(summary: dict) -> dict:
+    """Per family: the largest aware − blind gain over Θ (and whether it meets the target with its interval
+    above 0), and the best arm over Θ (and whether it reaches 90%)."""
+    out: dict = {}
+    for family, fam in summary["families"].items():
+        gains = [(arm, cam, row["views"]["minus_blind"]) for arm, cams in fam["arms"].items()
+                 for cam, row in cams.items() if "minus_blind" in row.get("views", {})]  # fmt: skip
+        best = max(((arm, cam, row["views"]["mean"]) for arm, cams in fam["arms"].items()
+                    for cam, row in cams.items()), key=lambda t: t[2], default=None)  # fmt: skip
+        entry: dict = {"seeds": fam["seeds"]}
+        if gains:
+            arm, cam, gain = max(gains, key=lambda t: t[2]["mean"])
+            met = gain["mean"] >= AWARE_GAIN_TARGET and (gain.get("low") or 0) > 0  # its interval above 0 too
+            entry["largest_gain"] = {"arm": arm, "camera": cam, **gain, "met": met}
+        if best is not None:
+            arm, cam, mean = best
+            entry["best_arm"] = {"arm": arm, "camera": cam, "mean": mean, "met": mean >= BEST_ARM_TARGET}
+        out[family] = entry
+    return out
+
+
+def markdown(summary: dict) -> str:
+    """One row per family, arm and camera: over Θ, moving, default, calibration errors, randomized; the gain."""
+    lines = []
+    for family, fam in summary["families"].items():
+        header = "| arm | camera | over Θ | moving | default | calibration 1° / 2° / 5° | randomized | aware − blind |"
+        lines += [f"**{family}** (seeds {', '.join(map(str, fam['seeds']))})", "", header, "|---" * 8 + "|"]
+        for arm, cams in fam["arms"].items():
+            for cam, rows in cams.items():
+                noise = " / ".join(_pct(rows.get(f"noise_{d}")) for d in ("1", "2", "5"))
+                gain = _difference(rows["views"].get("minus_blind"))
+                cells = [_pct(rows.get(k)) for k in ("views", "dynamic", "default")]
+                lines.append(
+                    f"| {arm} | {cam} | {' | '.join(cells)} | {noise} | {_pct(rows.get('randomized'))} | {gain} |"
+                )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _pct(row: dict | None) -> str:
+    return "–" if row is None else f"{100 * row['mean']:.1f}%"
+
+
+def _difference(interval: dict | None) -> str:
+    if interval is None:
+        return "–"
+    if interval.get("low") is None:
+        return f"{100 * interval['mean']:+.1f} (one seed)"
+    return f"{100 * interval['mean']:+.1f} [{100 * interval['low']:+.1f}, {100 * interval['high']:+.1f}]"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--results", default=str(HERE), help="folder of the experiment's results*.json files")
+    args = parser.parse_args()
+    folder = Path(args.results)
+    records = [json.loads(p.read_text()) for p in sorted(folder.glob("results*.json"))]
+    if not records:
+        raise SystemExit(f"summarize.py: no results*.json in {folder}: run experiments/run.py camera_input first")
+    summary = summarize(records)
+    write_json(folder / "summary.json", summary)
+    print(markdown(summary))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,57 @@
+"""The camera-input summary: aware minus blind paired within a seed, t over seeds, and the targets."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "experiments" / "camera_input"))
+
+import summarize as camera_summary  # noqa: E402
+
+
+def count(successes: int, trials: int = 100) -> dict:
+    return {"successes": successes, "trials": trials, "mean": successes / trials}
+
+
+def cell(views: int, noise5: int, randomized: int, vs_base: dict | None = None) -> dict:
+    final = {"views": count(views), "dynamic": count(10, 24), "default": count(30, 50), "vs_base": vs_base}
+    return {"final": final, "noise": {"5": count(noise5)}, "randomized_scenery": count(randomized)}
+
+
+def record(family: str, seed: int, blind: int, aware: int) -> dict:
+    within = {"views": {"mean": (aware - blind) / 100, "low": 0.01, "high": 0.2, "clusters": 100}}
+    arms = {"views4": {"none": cell(blind, blind - 10, blind - 20),
+                       "plucker": cell(aware, aware - 2, aware - 5, within)}}  # fmt: skip
+    return {"family": family, "seed": seed, "arms": arms}
+
+
+def test_aware_minus_blind_is_paired_per_seed_and_taken_over_seeds():
+    summary = camera_summary.summarize([record("act", 0, 50, 62), record("act", 1, 40, 56), record("bc", 0, 20, 25)])
+    act = summary["families"]["act"]
+    assert act["seeds"] == [0, 1]
+    views = act["arms"]["views4"]["plucker"]["views"]
+    assert views["mean"] == pytest.approx(0.59)
+    assert views["minus_blind"]["mean"] == pytest.approx(0.14) and views["minus_blind"]["clusters"] == 2
+    # the calibration sweep and randomized scenery: differences over seeds as well (+20/+24 and +27/+31 points)
+    assert act["arms"]["views4"]["plucker"]["noise_5"]["minus_blind"]["mean"] == pytest.approx(0.22)
+    assert act["arms"]["views4"]["plucker"]["randomized"]["minus_blind"]["mean"] == pytest.approx(0.29)
+    assert "minus_blind" not in act["arms"]["views4"]["none"]["views"]
+    one = summary["families"]["bc"]["arms"]["views4"]["plucker"]["views"]["minus_blind"]
+    assert one["low"] == 0.01 and one["clusters"] == 100  # one seed: its rollouts' paired interval
+    targets = summary["targets"]
+    assert targets["act"]["largest_gain"]["camera"] == "plucker" and targets["act"]["best_arm"]["met"] is False
+    assert targets["bc"]["largest_gain"]["met"] is False  # +5 points is short of 10
+    table = camera_summary.markdown(summary)
+    assert "| views4 | plucker | 59.0% |" in table and "+14.0 [" in table
+
+
+def test_a_gain_meets_the_target_only_with_its_interval_above_zero():
+    strong = camera_summary.summarize([record("act", s, 40, 60 + s) for s in range(3)])
+    assert strong["targets"]["act"]["largest_gain"]["met"] is True
+    noisy = camera_summary.summarize([record("act", 0, 40, 80), record("act", 1, 60, 52)])  # +40, −8
+    gain = noisy["targets"]["act"]["largest_gain"]
+    assert gain["mean"] == pytest.approx(0.16) and gain["low"] < 0 and gain["met"] is False
