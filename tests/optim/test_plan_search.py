@@ -94,8 +94,9 @@ def test_asking_before_the_results_are_in_gives_other_plans_also_from_a_reopened
 
 def test_a_plan_study_through_the_cli_prints_each_plan_as_its_fine_tune(tmp_path, cli) -> None:
     store = str(tmp_path / "plans.db")
-    cli("study", "create", "--store", store, "--task", "Lift", "--strategy", "plan_search", "--set-size", "3",
-        "--init", "2", "--q", "2", "--candidates", "grid:5x3")  # fmt: skip
+    created = cli("study", "create", "--store", store, "--task", "Lift", "--strategy", "plan_search", "--set-size",
+                  "3", "--init", "2", "--q", "2", "--candidates", "grid:5x3")  # fmt: skip
+    assert "2 sobol initial plans of 3 views" in created
     asked = json.loads(cli("study", "suggest", "--store", store, "--json"))
     assert len(asked) == 2
     for row in asked:

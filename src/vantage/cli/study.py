@@ -234,10 +234,15 @@ def run_create(args: argparse.Namespace) -> int:
         else:
             print(
                 f"created study {args.store}: strategy {opt.strategy}, q = {opt.q}, "
-                f"{opt.n_init} {opt.init} initial views, β = {opt.acquisition.beta:g}, "
+                f"{opt.n_init} {opt.init} initial {_suggestions_of(study)}, β = {opt.acquisition.beta:g}, "
                 f"noise {opt.gp.noise}, seed {opt.seed}" + (f", {len(objective)} objective views" if objective else "")
             )
     return 0
+
+
+def _suggestions_of(study) -> str:
+    """What one suggestion of the study's strategy is: a view, or a plan of K views."""
+    return f"plans of {study.config.optimizer.set_size} views" if study.strategy_class.plans else "views"
 
 
 # ---------------------------------------------------------------------- suggest / observe
