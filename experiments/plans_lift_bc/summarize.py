@@ -31,11 +31,23 @@ def cells_of(results: dict) -> dict[str, dict[str, dict]]:
             for name, f in columns.items()}  # fmt: skip
 
 
+def cost_of(results: dict) -> dict[str, float]:
+    """Column → the CPU-minutes its own jobs took in one seed (fine-tunes, their evaluations and renders)."""
+    out = {
+        s["name"]: s["budget"]["cpu_minutes"]
+        for s in results["strategies"]
+        if (s.get("budget") or {}).get("cpu_minutes")
+    }
+    out.update({p["name"]: p["cpu_minutes"] for p in results.get("plans", []) if p.get("cpu_minutes")})
+    return out
+
+
 def rate(cell: dict) -> float:
     return cell["successes"] / cell["trials"]
 
 
-def summarize(per_seed: dict[int, dict[str, dict[str, dict]]], reference: str = "vr4") -> dict:
+def summarize(per_seed: dict[int, dict[str, dict[str, dict]]], reference: str = "vr4",
+              costs: dict[int, dict[str, float]] | None = None) -> dict:  # fmt: skip
     """Per column and row: the cells of the seeds that ran it, their mean rate, and the mean paired difference
     against ``reference`` and against π0 over the seeds that ran both, with its interval over those seeds (a
     column added after some seeds ran is summarized over the seeds it has, and says so in ``per_seed``)."""
@@ -54,6 +66,9 @@ def summarize(per_seed: dict[int, dict[str, dict[str, dict]]], reference: str = 
                 diffs = [rate(per_seed[s][column][row]) - rate(per_seed[s][against][row]) for s in paired]
                 entry[f"minus_{against}"] = over_repeats(diffs).as_dict() if len(diffs) > 1 else {"mean": diffs[0]}
             rows[row] = entry
+        spent = {seed: (costs or {}).get(seed, {}).get(column) for seed in seeds}
+        if any(v is not None for v in spent.values()):
+            rows["cpu_minutes"] = {seed: v for seed, v in spent.items() if v is not None}
         out["columns"][column] = rows
     return out
 
@@ -64,8 +79,8 @@ def markdown(summary: dict) -> str:
     seeds = summary["seeds"]
     lines = [
         f"| column | over Θ, mean of its seeds (of {len(seeds)}) | per seed | − {ref} over Θ (points, t over seeds) "
-        "| moving camera | default view | − π0 at the default view |",
-        "|---|---|---|---|---|---|---|",
+        "| moving camera | default view | − π0 at the default view | CPU-minutes, mean |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for column, rows in summary["columns"].items():
         views = rows["views"]
@@ -73,9 +88,13 @@ def markdown(summary: dict) -> str:
         lines.append(
             f"| {column} | {100 * views['mean']:.1f}% | {per_seed} | {_difference(views.get(f'minus_{ref}'))} "
             f"| {100 * rows['dynamic']['mean']:.1f}% | {100 * rows['default']['mean']:.1f}% "
-            f"| {_difference(rows['default'].get('minus_base'))} |"
+            f"| {_difference(rows['default'].get('minus_base'))} | {_minutes(rows.get('cpu_minutes'))} |"
         )
     return "\n".join(lines)
+
+
+def _minutes(spent: dict | None) -> str:
+    return "–" if not spent else f"{sum(spent.values()) / len(spent):.0f}"
 
 
 def _difference(interval: dict | None) -> str:
@@ -92,11 +111,11 @@ def main() -> None:
     parser.add_argument("--reference", default="vr4")
     args = parser.parse_args()
     folder = Path(args.results)
-    per_seed = {int(p.stem.removeprefix("seed")): cells_of(json.loads(p.read_text()))
-                for p in sorted(folder.glob("seed*.json"))}  # fmt: skip
-    if not per_seed:
+    results = {int(p.stem.removeprefix("seed")): json.loads(p.read_text()) for p in sorted(folder.glob("seed*.json"))}
+    if not results:
         raise SystemExit(f"summarize.py: no seed<S>.json in {folder}")
-    summary = summarize(per_seed, args.reference)
+    per_seed = {seed: cells_of(r) for seed, r in results.items()}
+    summary = summarize(per_seed, args.reference, {seed: cost_of(r) for seed, r in results.items()})
     write_json(folder / "summary.json", summary)
     print(markdown(summary))
 

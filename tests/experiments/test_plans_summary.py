@@ -51,6 +51,19 @@ def test_a_column_added_after_some_seeds_is_summarized_over_the_seeds_that_ran_i
     assert "| plans4 | 53.0% | s1: 60/100, s2: 46/100 | +8.0 [" in markdown(summary)
 
 
+def test_each_columns_cpu_minutes_come_from_its_budget_and_are_averaged_over_its_seeds():
+    from summarize import cost_of
+
+    results = {"strategies": [{"name": "vr4", "budget": {"cpu_minutes": 100.0}}, {"name": "new", "budget": None}],
+               "plans": [{"name": "stair50x4", "cpu_minutes": 30.0}]}  # fmt: skip
+    assert cost_of(results) == {"vr4": 100.0, "stair50x4": 30.0}
+    per_seed = {0: {"base": cells(5, 30), "vr4": cells(30, 25)}, 1: {"base": cells(7, 32), "vr4": cells(50, 26)}}
+    summary = summarize(per_seed, costs={0: {"vr4": 100.0}, 1: {"vr4": 120.0}})
+    assert summary["columns"]["vr4"]["cpu_minutes"] == {0: 100.0, 1: 120.0}
+    assert "cpu_minutes" not in summary["columns"]["base"]
+    assert markdown(summary).splitlines()[3].endswith("| 110 |")
+
+
 def test_a_seeds_cells_include_its_camera_plan_columns():
     from summarize import cells_of
 
