@@ -2,7 +2,8 @@
 against VR-4 (and π0's default view) with Student's t interval over the seeds.
 
 Reads the seeds' results files (``benchmarks/results/plans_lift_bc/seed<S>.json``, each one ``vantage run``
-of ``experiments/plans_lift_bc/seed<S>.yaml``) and writes a Markdown table and ``summary.json`` beside them.
+of ``experiments/plans_lift_bc/seed<S>.yaml``) and writes a Markdown table and ``summary.json`` beside them, and
+the picture of each column's rate per seed (``docs/plans_over_seeds.png``).
 Within a seed every column met the same held-out scenes, so a seed's difference between two columns is
 paired; the seeds are independent repeats, so the interval over seeds holds however each was drawn.
 
@@ -105,10 +106,44 @@ def _difference(interval: dict | None) -> str:
     return f"{100 * interval['mean']:+.1f} [{100 * interval['low']:+.1f}, {100 * interval['high']:+.1f}]"
 
 
+LABELS = {"base": "π0", "vr4": "VR-4", "grid4": "grid-4", "cover4": "cover-4", "plansearch4": "plan search",
+          "uniform_200x1": "uniform 200×1", "stair_50x4": "stair 50×4"}  # fmt: skip
+
+
+def figure(summary: dict, path: Path) -> Path:
+    """Over Θ and at the default view: each column's rate per seed (dots, by seed) and its mean over them."""
+    from matplotlib.figure import Figure
+
+    from vantage.report.figures.common import save_figure
+
+    columns = list(summary["columns"])
+    fig = Figure(figsize=(1.2 + 1.05 * len(columns), 3.4), layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
+    seeds = summary["seeds"]
+    for ax, (row, title) in zip(axes, (("views", "over Θ (26 views × 4, held-out scenes)"),
+                                       ("default", "default view (× 50)")), strict=True):  # fmt: skip
+        for x, column in enumerate(columns):
+            entry = summary["columns"][column][row]
+            for k, seed in enumerate(seeds):
+                cell = entry["per_seed"].get(seed) or entry["per_seed"].get(str(seed))
+                if cell is not None:
+                    ax.scatter(x + 0.12 * (k - (len(seeds) - 1) / 2), rate(cell), s=18, color=f"C{k}",
+                               label=f"seed {seed}" if x == 0 else None, zorder=3)  # fmt: skip
+            ax.hlines(entry["mean"], x - 0.3, x + 0.3, color="black", linewidth=1.5, zorder=2)
+        ax.set_xticks(range(len(columns)), [LABELS.get(c, c) for c in columns], rotation=30, ha="right")
+        ax.set_title(title, fontsize=9)
+        ax.set_ylim(0, 1)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].set_ylabel("success rate (bar: mean over seeds)")
+    axes[0].legend(fontsize=7, loc="upper left")
+    return save_figure(fig, path)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", default=str(ROOT / "benchmarks/results/plans_lift_bc"), help="seed<S>.json files")
     parser.add_argument("--reference", default="vr4")
+    parser.add_argument("--figure", default=str(ROOT / "docs/plans_over_seeds.png"), help="the picture's PNG path")
     args = parser.parse_args()
     folder = Path(args.results)
     results = {int(p.stem.removeprefix("seed")): json.loads(p.read_text()) for p in sorted(folder.glob("seed*.json"))}
@@ -117,6 +152,7 @@ def main() -> None:
     per_seed = {seed: cells_of(r) for seed, r in results.items()}
     summary = summarize(per_seed, args.reference, {seed: cost_of(r) for seed, r in results.items()})
     write_json(folder / "summary.json", summary)
+    figure(summary, Path(args.figure))
     print(markdown(summary))
 
 

@@ -77,3 +77,11 @@ def test_a_seeds_cells_include_its_camera_plan_columns():
     assert set(cells) == {"base", "vr4", "stair50x4"} and cells["stair50x4"]["views"]["successes"] == 44
     older = {k: v for k, v in results.items() if k != "plans"}  # results written before plan columns
     assert set(cells_of(older)) == {"base", "vr4"}
+
+
+def test_the_picture_is_written_whole_as_a_png(tmp_path):
+    from summarize import figure
+
+    per_seed = {0: {"base": cells(5, 30), "vr4": cells(30, 25)}, 1: {"base": cells(7, 32), "vr4": cells(50, 26)}}
+    path = figure(summarize(per_seed), tmp_path / "plans.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and not list(tmp_path.glob("*.tmp*"))
