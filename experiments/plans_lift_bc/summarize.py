@@ -43,6 +43,24 @@ def cost_of(results: dict) -> dict[str, float]:
     return out
 
 
+def results_by_seed(folder: Path) -> dict[int, list[dict]]:
+    """Seed → its results files: ``seed<S>.json`` first, then ``seed<S>_<what>.json`` (columns added to that
+    seed by a later run of the same keys, e.g. ``seed0_added.yaml``'s)."""
+    out: dict[int, list[tuple[str, dict]]] = {}
+    for path in folder.glob("seed*.json"):
+        seed, _, added = path.stem.removeprefix("seed").partition("_")
+        out.setdefault(int(seed), []).append((added, json.loads(path.read_text())))
+    return {seed: [r for _, r in sorted(files, key=lambda f: f[0])] for seed, files in sorted(out.items())}
+
+
+def merged(parts) -> dict:
+    """One seed's columns from several results files: a column already given keeps the first file's cells."""
+    out: dict = {}
+    for part in parts:
+        out.update({k: v for k, v in part.items() if k not in out})
+    return out
+
+
 def rate(cell: dict) -> float:
     return cell["successes"] / cell["trials"]
 
@@ -146,11 +164,12 @@ def main() -> None:
     parser.add_argument("--figure", default=str(ROOT / "docs/plans_over_seeds.png"), help="the picture's PNG path")
     args = parser.parse_args()
     folder = Path(args.results)
-    results = {int(p.stem.removeprefix("seed")): json.loads(p.read_text()) for p in sorted(folder.glob("seed*.json"))}
+    results = results_by_seed(folder)
     if not results:
         raise SystemExit(f"summarize.py: no seed<S>.json in {folder}")
-    per_seed = {seed: cells_of(r) for seed, r in results.items()}
-    summary = summarize(per_seed, args.reference, {seed: cost_of(r) for seed, r in results.items()})
+    per_seed = {seed: merged(cells_of(r) for r in files) for seed, files in results.items()}
+    costs = {seed: merged(cost_of(r) for r in files) for seed, files in results.items()}
+    summary = summarize(per_seed, args.reference, costs)
     write_json(folder / "summary.json", summary)
     figure(summary, Path(args.figure))
     print(markdown(summary))

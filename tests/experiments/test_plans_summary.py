@@ -85,3 +85,23 @@ def test_the_picture_is_written_whole_as_a_png(tmp_path):
     per_seed = {0: {"base": cells(5, 30), "vr4": cells(30, 25)}, 1: {"base": cells(7, 32), "vr4": cells(50, 26)}}
     path = figure(summarize(per_seed), tmp_path / "plans.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and not list(tmp_path.glob("*.tmp*"))
+
+
+def test_a_seeds_added_columns_join_its_own_from_their_results_file(tmp_path):
+    from summarize import cells_of, merged, results_by_seed
+
+    def final(views: int) -> dict:
+        return {"views": {"successes": views, "trials": 100}, "dynamic": {"successes": 1, "trials": 20},
+                "default": {"successes": 30, "trials": 50}}  # fmt: skip
+
+    import json
+
+    first = {"base": {"final": final(5)}, "strategies": [{"name": "vr4", "final": final(30)}]}
+    added = {"base": {"final": final(5)}, "strategies": [{"name": "plans4", "final": final(44)}]}
+    (tmp_path / "seed0.json").write_text(json.dumps(first))
+    (tmp_path / "seed0_added.json").write_text(json.dumps(added))
+    (tmp_path / "seed1.json").write_text(json.dumps(first))
+    files = results_by_seed(tmp_path)
+    assert list(files) == [0, 1] and len(files[0]) == 2 and files[0][0] == first  # the seed's own file first
+    cells = merged(cells_of(r) for r in files[0])
+    assert set(cells) == {"base", "vr4", "plans4"} and cells["plans4"]["views"]["successes"] == 44
