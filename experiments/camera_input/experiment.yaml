@@ -8,7 +8,11 @@ settings:
   noise-deg: [1, 2, 5]
   randomized-scenery: true
   results: experiments/camera_input/results_seed0.json
-variants:
+variants:   # ACT seed 0 is the default; act_seed1, act_seed2; bc (seed 0), bc_seed1, bc_seed2
+  act_seed1: {config: experiments/camera_input/lift_act_seed1.yaml, results: experiments/camera_input/results_seed1.json}
+  act_seed2: {config: experiments/camera_input/lift_act_seed2.yaml, results: experiments/camera_input/results_seed2.json}
   bc:   # the same arms with BC cpu, the paper's family (its ray map joins the image before robomimic's encoder)
     config: experiments/camera_input/lift_bc_seed0.yaml
     results: experiments/camera_input/results_bc_seed0.json
+  bc_seed1: {config: experiments/camera_input/lift_bc_seed1.yaml, results: experiments/camera_input/results_bc_seed1.json}
+  bc_seed2: {config: experiments/camera_input/lift_bc_seed2.yaml, results: experiments/camera_input/results_bc_seed2.json}

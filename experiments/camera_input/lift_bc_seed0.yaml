@@ -1,7 +1,7 @@
 # Camera-blind against camera-aware BC on Lift (training seed 0 of 0, 1, 2): each arm trains a policy from
 # scratch on D0 (the 200 scripted demonstrations at the default view) plus 200 rendered by a collection plan, and
 # is evaluated on the plans experiment's held-out scenes (seed 1: the 26-view subset x 4, the six moving paths x 4,
-# the default view x 50). experiments/camera_input/README.md. Seeds 1 and 2: set seed (and name) to 1, 2.
+# the default view x 50). experiments/camera_input/README.md. Seeds 1 and 2: lift_bc_seed1.yaml, lift_bc_seed2.yaml.
 name: camera_input_lift_bc_seed0
 task: Lift
 seed: 0
