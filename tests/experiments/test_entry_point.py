@@ -15,7 +15,7 @@ import yaml
 ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = ROOT / "experiments"
 #: folders that were there before the entry point and run their own way (their README says how)
-OWN_WAY = {"plans_lift_bc", "rollout_allocation"}
+OWN_WAY = {"plans_lift_act", "plans_lift_bc", "rollout_allocation"}
 
 
 def run(*args: str, entry: Path = EXPERIMENTS / "run.py") -> subprocess.CompletedProcess:
