@@ -50,3 +50,58 @@ def test_the_runs_evaluation_job_draws_the_randomized_scenery(tiny_run, tmp_path
     again = done_work(run_dir)
     job.run()
     assert done_work(run_dir) == again
+
+
+TRAINED_RANDOMIZED = {**TINY, "render_scenery": "randomized"}
+
+
+def test_training_data_in_randomized_scenery_keys_pi0_its_fine_tunes_and_plans_apart(tmp_path):
+    from vantage.data.camera_plans import CameraPlan
+    from vantage.pipeline.jobs import base_key, finetune_key
+    from vantage.pipeline.plan_columns import plan_data, plan_finetune_key
+    from vantage.viewpoints import Viewpoint
+
+    fixed, explicit = config_from_dict(TINY), config_from_dict({**TINY, "render_scenery": "fixed"})
+    randomized = config_from_dict(TRAINED_RANDOMIZED)
+    assert base_key(fixed) == base_key(explicit) != base_key(randomized)
+    views = [Viewpoint(45, 15)]
+    assert finetune_key(fixed, views) == finetune_key(explicit, views) != finetune_key(randomized, views)
+    plan = CameraPlan("uniform", 2, 1, 0)
+    assert plan_finetune_key(fixed, plan) != plan_finetune_key(randomized, plan)
+    run = RunDir(tmp_path)
+    assert plan_data(run, fixed, plan) != plan_data(run, randomized, plan, randomized.training_scenery())
+    assert landscape_fingerprint(explicit) == landscape_fingerprint(fixed) != landscape_fingerprint(randomized)
+    assert randomized.training_scenery().as_dict() == {"kind": "randomized", "seed": TINY["demos"]["seed"]}
+    with pytest.raises(VantageError, match="render_scenery"):
+        config_from_dict({**TINY, "render_scenery": "sunny"})
+
+
+def test_d0_and_each_view_are_rendered_in_the_runs_training_scenery(tiny_run, tmp_path):
+    from vantage.data.hdf5 import info
+    from vantage.pipeline.jobs import DemosJob, RenderJob
+    from vantage.viewpoints import Viewpoint
+
+    run_dir = tmp_path / "run"
+    shutil.copytree(tiny_run[0], run_dir)  # the demos are recorded: only the renders are new
+    cfg = config_from_dict(TRAINED_RANDOMIZED)
+    d0 = DemosJob(cfg, str(run_dir)).run()
+    view = RenderJob(cfg, str(run_dir), Viewpoint(45, 15)).run()
+    for path in (d0, view):
+        assert "randomized" in path and info(path).scenery == {"kind": "randomized", "seed": TINY["demos"]["seed"]}
+    fixed_d0 = DemosJob(config_from_dict(TINY), str(run_dir)).run()
+    assert fixed_d0 != d0 and info(fixed_d0).scenery is None  # the fixed arena's D0 is the one it always was
+
+
+def test_the_check_line_says_where_the_run_trains_and_is_evaluated_in_randomized_scenery(tmp_path, capsys):
+    import yaml
+
+    from vantage.cli.main import main
+
+    both = {**TRAINED_RANDOMIZED, "evaluation": {**TINY["evaluation"], "scenery": "randomized"}}
+    for config, said in ((TINY, None), (TRAINED_RANDOMIZED, "(trained in randomized scenery)"),
+                         (both, "(trained in randomized scenery, evaluated in randomized scenery)")):  # fmt: skip
+        path = tmp_path / "run.yaml"
+        path.write_text(yaml.safe_dump(config))
+        assert main(["run", str(path), "--check"]) == 0
+        line = capsys.readouterr().out.splitlines()[0]
+        assert ("randomized" not in line) if said is None else (said in line), line

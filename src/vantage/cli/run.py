@@ -73,7 +73,10 @@ def run_run(args: argparse.Namespace) -> int:
             *(f"{e.name} ({e.cameras} cameras, {e.demos}x{e.views_per_demo})" for e in cfg.plan_entries()),
         ]
     )
-    print(f"{cfg.name}: {cfg.task}, {cfg.policy.family}/{cfg.policy.preset}, budget {cfg.study.budget}: {plan}")
+    where = (("trained", cfg.render_scenery), ("evaluated", cfg.evaluation.scenery))
+    looks = ", ".join(f"{what} in randomized scenery" for what, kind in where if kind != "fixed")
+    family = f"{cfg.policy.family}/{cfg.policy.preset}" + (f" ({looks})" if looks else "")
+    print(f"{cfg.name}: {cfg.task}, {family}, budget {cfg.study.budget}: {plan}")
     from vantage.pipeline.run import preflight, run_pipeline
 
     if args.check:

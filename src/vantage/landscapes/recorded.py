@@ -38,6 +38,7 @@ LATER_SETTINGS: dict[tuple[str, ...], Any] = {
     ("reference",): None,
     ("pi0_seed",): None,
     ("evaluation", "scenery"): "fixed",
+    ("render_scenery",): "fixed",
 }
 LATER_FINETUNE_SETTINGS: dict[tuple[str, ...], Any] = {("precision",): None}
 

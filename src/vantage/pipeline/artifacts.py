@@ -99,10 +99,12 @@ class RunDir:
         """The recorded (or imported) demonstrations of ``demos_key``."""
         return self.data(demos_key) / "demos.hdf5"
 
-    def render(self, demos_key: str, view: Viewpoint, demos: int | None = None) -> Path:
-        """The demos of ``demos_key`` rendered from ``view`` (only the first ``demos`` of them, if given)."""
+    def render(self, demos_key: str, view: Viewpoint, demos: int | None = None, looks: str = "") -> Path:
+        """The demos of ``demos_key`` rendered from ``view`` (only the first ``demos`` of them, if given; in
+        the scenery named ``looks``, if not the fixed arena)."""
         subset = "" if demos is None else f"_first{demos}"
-        return self.data(demos_key) / f"{view_name(view)}{subset}.hdf5"
+        scenery = f"_{looks}" if looks else ""
+        return self.data(demos_key) / f"{view_name(view)}{subset}{scenery}.hdf5"
 
     def policy(self, kind: str, key: str) -> Path:
         """The checkpoint folder of a policy: ``kind`` pi0 or ft, and its key."""

@@ -11,7 +11,7 @@ from vantage.pipeline import results as res
 from vantage.pipeline.artifacts import RunDir
 from vantage.pipeline.config import RunConfig
 from vantage.pipeline.final import Choice
-from vantage.pipeline.jobs import demos_key, finetune_dir
+from vantage.pipeline.jobs import finetune_dir, rendered_path
 from vantage.pipeline.plan_columns import plan_results
 from vantage.pipeline.rounds import entries_by_name, finetune_views, groups_of
 from vantage.pipeline.run_results import (
@@ -43,7 +43,7 @@ def assemble_results(
 ) -> RunResults:
     strategies = []
     work = list(run.work())
-    d0_demos = demo_count(run.render(demos_key(cfg), DEFAULT_VIEW))  # read once for every strategy's budget
+    d0_demos = demo_count(rendered_path(run, cfg, DEFAULT_VIEW))  # read once for every strategy's budget
     for name, entry in entries_by_name(cfg).items():
         study = studies[name]
         trials = study.trials()
@@ -109,7 +109,7 @@ def strategy_budget(
     made_names = {folder.name for folder in made}
     views = {v for vs in dirs.values() for v in vs}
     per_view = cfg.demos.per_view or d0_demos
-    renders = {run.render("", v, cfg.demos.per_view).name for vs in made.values() for v in vs}
+    renders = {rendered_path(run, cfg, v, cfg.demos.per_view).name for vs in made.values() for v in vs}
     seconds = [
         line["seconds"]
         for line in work

@@ -259,6 +259,11 @@ class RunConfig(_Locked):
     render_profile: RenderProfileName = Field(
         DEFAULT_RENDER_PROFILE, description="how D0 and every Dθ are drawn (sim/meshes.py); full: robosuite's meshes"
     )
+    render_scenery: SceneryKind = Field(
+        "fixed",
+        description="the arena D0, every Dθ and every camera plan's data are drawn in: fixed, or randomized (each "
+        "demonstration in a look of its own, from demos.seed; evaluation.scenery is the evaluations')",
+    )
     seed: int = Field(0, ge=0, description="seed of π0 training and of every fine-tune")
     pi0_seed: int | None = Field(
         None, ge=0, description="π0's training seed where it differs from the fine-tunes' (set for a seed's column)"
@@ -409,6 +414,15 @@ class RunConfig(_Locked):
     def batch_size(self, entry: StrategyEntry, round_index: int) -> int:
         """Views asked in round ``round_index`` of ``entry`` (the first of each stage: the initial design)."""
         return self.study.n_init if round_index % (1 + self.study.rounds) == 0 else self.study.q
+
+    def training_scenery(self) -> Scenery:
+        """The looks of the run's training data: a randomized arena's follow each demo's name and ``demos.seed``."""
+        return Scenery(self.render_scenery, self.demos.seed if self.render_scenery == "randomized" else 0)
+
+    def training_scenery_key_parts(self) -> list[dict[str, object]]:
+        """What π0's key adds for the training data's scenery: nothing for the fixed arena (old keys stay)."""
+        looks = self.training_scenery()
+        return [{"render_scenery": looks.as_dict()}] if looks.randomized else []
 
     def digest(self) -> str:
         """A short hash of the whole config (artifacts use narrower keys of their own inputs)."""

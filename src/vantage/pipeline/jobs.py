@@ -20,6 +20,7 @@ from vantage.pipeline.artifacts import Camera, RunDir, camera_spec, content_key,
 from vantage.pipeline.config import RunConfig
 from vantage.policies.base import key_values
 from vantage.sim.meshes import ROBOSUITE_PROFILE
+from vantage.sim.scenery import FIXED_SCENERY, Scenery
 from vantage.spool import spooled
 from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
 
@@ -46,11 +47,13 @@ def base_key(cfg: RunConfig) -> str:
     """
     p = cfg.policy
     profile = [cfg.render_profile] if cfg.render_profile != ROBOSUITE_PROFILE else []  # keys from before profiles stay
+    looks = cfg.training_scenery_key_parts()  # D0 and every Dθ drawn in randomized scenery: other data, other keys
     if p.checkpoint:
         return content_key("checkpoint", str(Path(p.checkpoint).resolve()), demos_key(cfg), cfg.image_size, *profile,
-                           *protocols.key_parts("render"))  # fmt: skip
+                           *protocols.key_parts("render"), *looks)  # fmt: skip
     return content_key(demos_key(cfg), cfg.image_size, *profile, p.family, p.preset, p.overrides, p.epochs, p.steps,
-                       cfg.base_seed(), *protocols.key_parts("render"), *protocols.key_parts("policy"))  # fmt: skip
+                       cfg.base_seed(), *protocols.key_parts("render"), *protocols.key_parts("policy"),
+                       *looks)  # fmt: skip
 
 
 def finetune_key(cfg: RunConfig, views: list[Viewpoint]) -> str:
@@ -103,7 +106,8 @@ class DemosJob:
                         demos.unlink()
                         raise VantageError(f"the {cfg.task} expert kept 0 of {attempted} demos: check the task")
                 seal(demos)
-        return str(render_view(run, key, demos, DEFAULT_VIEW, cfg.image_size, cfg.render_profile, self.workers))
+        return str(render_view(run, key, demos, DEFAULT_VIEW, cfg.image_size, cfg.render_profile, self.workers,
+                               scenery=cfg.training_scenery()))  # fmt: skip
 
 
 def _readable_dataset(path: Path) -> bool:
@@ -126,6 +130,16 @@ def _check_task(path: Path, task: str, source: str) -> None:
         raise VantageError(f"demos.source {source} holds {found} demos, not {task}: set task: {found}")
 
 
+def scenery_tag(scenery: Scenery) -> str:
+    """What a rendered file's name adds for its scenery: nothing for the fixed arena (old names stay)."""
+    return f"{scenery.kind}{scenery.seed}" if scenery.randomized else ""
+
+
+def rendered_path(run: RunDir, cfg: RunConfig, view: Viewpoint, first: int | None = None) -> Path:
+    """Where the run's demos rendered from ``view`` (the ``first`` N, if given) in its training scenery live."""
+    return run.render(demos_key(cfg), view, first, scenery_tag(cfg.training_scenery()))
+
+
 def render_view(
     run: RunDir,
     key: str,
@@ -135,15 +149,16 @@ def render_view(
     profile: str,
     workers: int = 1,
     first: int | None = None,
+    scenery: Scenery = FIXED_SCENERY,
 ) -> Path:
-    """Dθ: the demos (the ``first`` N, if given) re-rendered from ``view`` with ``profile`` (found by its
-    render key when done already)."""
+    """Dθ: the demos (the ``first`` N, if given) re-rendered from ``view`` with ``profile`` in ``scenery``
+    (found by its render key when done already)."""
     from vantage.data.render import render_dataset
 
-    out = run.render(key, view, first)
+    out = run.render(key, view, first, scenery_tag(scenery))
     started = time.perf_counter()
     result = render_dataset(demos, view, out, size=size, profile=profile, workers=workers, progress=False,
-                            demos=first)  # fmt: skip
+                            demos=first, scenery=scenery)  # fmt: skip
     if not result.reused:
         run.log_work("render", f"{key}/{out.name}", time.perf_counter() - started)
     return result.path
@@ -164,7 +179,7 @@ class RenderJob:
         cfg, run = self.cfg, RunDir(self.run_dir)
         key = demos_key(cfg)
         return str(render_view(run, key, run.demos(key), self.view, cfg.image_size, cfg.render_profile,
-                               first=cfg.demos.per_view))  # fmt: skip
+                               first=cfg.demos.per_view, scenery=cfg.training_scenery()))  # fmt: skip
 
 
 @dataclass(frozen=True)

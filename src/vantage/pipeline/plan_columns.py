@@ -57,10 +57,11 @@ class PlanJob:
 
         cfg, run = self.cfg, RunDir(self.run_dir)
         key = demos_key(cfg)
-        data = plan_data(run, cfg, self.plan)
+        data = plan_data(run, cfg, self.plan, cfg.training_scenery())
         started = time.perf_counter()
         rendered = render_with_cameras(run.demos(key), self.plan, data, size=cfg.image_size,
-                                       profile=cfg.render_profile, progress=False)  # fmt: skip
+                                       profile=cfg.render_profile, progress=False,
+                                       scenery=cfg.training_scenery())  # fmt: skip
         if not rendered.reused:
             run.log_work("render", f"{key}/{data.name}", time.perf_counter() - started)
         ft_key = plan_finetune_key(cfg, self.plan)
@@ -101,7 +102,7 @@ def plan_results(cfg: RunConfig, run: RunDir, policies: dict[str, str], finals: 
     for entry in cfg.plan_entries():
         plan, policy = entry.plan(cfg.seed), policies.get(entry.name)
         folder = Path(policy).name if policy else None
-        data = plan_data(run, cfg, plan).name
+        data = plan_data(run, cfg, plan, cfg.training_scenery()).name
         seconds = [line["seconds"] for line in work
                    if (line["kind"] == "finetune" and f"ft-{line['key']}" == folder)
                    or (line["kind"] == "evaluate" and line.get("policy") == folder)
