@@ -107,6 +107,7 @@ def main() -> None:
     d0 = DemosJob(cfg, str(run.root)).run()
     scenes = cfg.evaluation.scenes
     record: dict = {"config": args.config, "seed": cfg.seed, "family": cfg.policy.family, "arms": {}}
+    out = Path(args.results or Path(__file__).parent / f"results_seed{cfg.seed}.json")
     for arm in args.arm:
         name, files = arm_data(cfg, run, arm)
         cells: dict = {}
@@ -124,8 +125,7 @@ def main() -> None:
             views = cell["final"]["views"]
             print(f"{name} camera={camera}: over Θ {views['successes']}/{views['trials']}")
         record["arms"][name] = cells
-    out = Path(args.results or Path(__file__).parent / f"results_seed{cfg.seed}.json")
-    write_json(out, record)
+        write_json(out, record)  # after every arm: a stopped run leaves the arms it finished (the rest resume by key)
     print(f"wrote {out}")
 
 
