@@ -115,3 +115,11 @@ def test_one_view_plans_are_single_views() -> None:
 def test_plans_of_other_sizes_keep_their_k(k: int) -> None:
     history = _play(make_strategy(_config(set_size=k, candidates=CANDIDATES)), rounds=2)
     assert all(len(set(plan)) == k for plan, _ in history)
+
+
+def test_a_plan_larger_than_the_candidate_set_is_refused_in_one_line() -> None:
+    from vantage.errors import VantageError
+
+    with pytest.raises(VantageError, match="a plan of 4 views needs as many candidates, and there are 3") as err:
+        make_strategy(_config(candidates=CANDIDATES[:3]))
+    assert "\n" not in str(err.value)

@@ -7,10 +7,12 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
+from vantage.errors import VantageError
 from vantage.optim.acquisition import optimize_qucb
 from vantage.optim.plan_family import parameter_points, plan_features, plan_key, plan_views
 from vantage.optim.space import derived_seed, round_view
 from vantage.optim.strategies.base import Strategy
+from vantage.optim.strategies.config import StrategyConfig
 from vantage.optim.strategies.registry import register_strategy
 from vantage.optim.surrogate import fit_scalar
 from vantage.viewpoints import Viewpoint
@@ -54,6 +56,14 @@ class PlanSearchStrategy(Strategy):
     def settings_from_study(cls, budget: int, views_per_finetune: int, set_size: int) -> dict[str, object]:
         """Its K: the views of every plan."""
         return {**super().settings_from_study(budget, views_per_finetune, set_size), "set_size": set_size}
+
+    def __init__(self, config: StrategyConfig) -> None:
+        super().__init__(config)
+        if self._candidates is not None and len(self._candidates) < config.set_size:
+            raise VantageError(
+                f"{self.name}: a plan of {config.set_size} views needs as many candidates, and there are "
+                f"{len(self._candidates)}: give more candidates or a smaller set_size"
+            )
 
     # ------------------------------------------------------------------ plans seen so far
 
