@@ -8,6 +8,7 @@ import h5py
 import pytest
 
 from run_records import TINY, done_work
+from vantage.data.camera_plans import CameraPlan
 from vantage.errors import VantageError
 from vantage.landscapes.recorded import landscape_fingerprint
 from vantage.pipeline.config import config_from_dict
@@ -17,6 +18,7 @@ from vantage.pipeline.run import run_pipeline
 from vantage.pipeline.run_results import Cell, FinalSummary, PlanResult, StrategyResult
 
 UNIFORM = {"name": "uni", "cameras": "uniform", "demos": 2}
+UNIFORM_PLAN = CameraPlan("uniform", 2, 1, 0)
 
 
 def test_plan_columns_repeat_per_seed_and_keep_the_runs_keys():
@@ -89,3 +91,45 @@ def test_a_plan_column_is_fine_tuned_once_and_paired_with_pi0(tiny_run, tmp_path
     again = done_work(run_dir)
     run_pipeline(cfg, run_dir, resume=True, progress=False)  # every job found by key
     assert done_work(run_dir) == again
+
+
+def test_only_keeps_the_named_columns_with_their_keys_and_refuses_other_names():
+    from vantage.pipeline.jobs import finetune_key
+    from vantage.viewpoints import Viewpoint
+
+    compare = [{"name": "vr2", "strategy": "vr", "vr_views": 2}, {"name": "rnd", "strategy": "random"}]
+    full = config_from_dict({**TINY, "compare": compare, "camera_plans": [UNIFORM], "reference": "vr2"})
+    plans_only = full.only(["uni"])
+    assert plans_only.entries() == [] and [e.name for e in plans_only.plan_entries()] == ["uni"]
+    assert plans_only.reference is None
+    assert plan_finetune_key(plans_only, UNIFORM_PLAN) == plan_finetune_key(full, UNIFORM_PLAN)
+    one = full.only(["rnd"])
+    assert [e.name for e in one.entries()] == ["rnd"] and one.plan_entries() == []
+    view = [Viewpoint(45, 15)]
+    assert finetune_key(one.for_entry(one.entries()[0]), view) == finetune_key(full.for_entry(full.entries()[1]), view)
+    with pytest.raises(VantageError, match=r"--only nope: name columns of tiny: vr2, rnd, uni") as err:
+        full.only(["nope"])
+    assert "\n" not in str(err.value)
+    assert [e.name for e in config_from_dict(TINY).columns()] == ["vantage"]  # no compare: the study's strategy
+
+
+@pytest.mark.e2e  # half a minute or more: make test-e2e and CI run it
+def test_a_run_of_only_its_plan_column_then_of_all_reuses_that_column(tiny_run, tmp_path, capsys):
+    import yaml
+
+    from vantage.cli.main import main
+
+    run_dir = tmp_path / "run"
+    shutil.copytree(tiny_run[0], run_dir)
+    config = tmp_path / "run.yaml"
+    config.write_text(yaml.safe_dump({**TINY, "camera_plans": [UNIFORM]}))
+    assert main(["run", str(config), "--out", str(run_dir), "--resume", "--only", "uni"]) == 0
+    saved = json.loads((run_dir / "results.json").read_text())
+    assert saved["strategies"] == [] and [p["name"] for p in saved["plans"]] == ["uni"]
+    assert (run_dir / "report" / "report.html").exists()
+    after_plan = done_work(run_dir)
+    assert main(["run", str(config), "--out", str(run_dir), "--resume"]) == 0  # every column: the plan is found
+    added = done_work(run_dir) - after_plan
+    assert sum(n for (kind, _), n in added.items() if kind == "finetune") == 0  # the tiny run's search, too
+    assert [s["name"] for s in json.loads((run_dir / "results.json").read_text())["strategies"]] == ["vantage"]
+    capsys.readouterr()

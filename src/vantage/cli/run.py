@@ -20,6 +20,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument("--ray-address", help="join this Ray cluster (e.g. auto or ray://head:10001)")
     run.add_argument("--seeds", help="repeat every column with these training and strategy seeds, e.g. 0,1,2 "
                      "(overrides the config's seeds)")  # fmt: skip
+    run.add_argument("--only", help="run only these columns (compare or camera_plans names, comma-separated): a "
+                     "later run without it adds the rest, reusing their work")  # fmt: skip
     run.add_argument(
         "--check", action="store_true", help="validate the config and the files it names, print the plan and stop"
     )
@@ -65,6 +67,8 @@ def run_run(args: argparse.Namespace) -> int:
     from vantage.pipeline.config import load_config
 
     cfg = _with_seeds(_with_execution(load_config(args.config), args), args.seeds)
+    if args.only is not None:
+        cfg = cfg.only([name.strip() for name in args.only.split(",") if name.strip()])
     out = args.out or f"runs/{cfg.name}"
     entries = cfg.entries()
     plan = ", ".join(

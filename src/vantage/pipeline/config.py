@@ -9,6 +9,7 @@ budget; the study store's own config is :class:`vantage.study.StudyConfig`).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal, TypeVar
 
@@ -340,10 +341,24 @@ class RunConfig(_Locked):
             raise ValueError(f"finetune: {exc}") from None
 
     def columns(self) -> list[StrategyEntry]:
-        """The compared strategies as the config names them: the ``compare`` list, or ``study.strategy``."""
-        if self.compare:
+        """The compared strategies as the config names them: the ``compare`` list, or ``study.strategy``
+        (none where ``compare`` is empty and camera-plan columns are all the run compares)."""
+        if self.compare or (self.compare is not None and self.camera_plans):
             return list(self.compare)
         return [StrategyEntry(name=self.study.strategy, strategy=self.study.strategy, vr_views=self.study.vr_views)]
+
+    def only(self, names: Sequence[str]) -> RunConfig:
+        """This config with only the columns called ``names`` (strategies and camera plans, as the config names
+        them): a run of some columns first, whose work a later run of all of them finds by key."""
+        known = [e.name for e in self.columns()] + [e.name for e in self.camera_plans or []]
+        unknown = [n for n in names if n not in known]
+        if unknown or not names:
+            raise VantageError(f"--only {','.join(unknown) or '(nothing)'}: name columns of {self.name}: "
+                               f"{', '.join(known)}")  # fmt: skip
+        compare = [e for e in self.columns() if e.name in names]
+        plans = [e for e in self.camera_plans or [] if e.name in names] or None
+        reference = self.reference if self.reference in names else None
+        return self.model_copy(update={"compare": compare, "camera_plans": plans, "reference": reference})
 
     def entries(self) -> list[StrategyEntry]:
         """The strategies to run: each column, or with ``seeds`` each column once per seed (``<name>-s<seed>``)."""
