@@ -24,10 +24,13 @@ ROWS = {"views": "over Θ", "dynamic": "moving camera", "default": "default view
 
 
 def cells_of(results: dict) -> dict[str, dict[str, dict]]:
-    """Column → row → {successes, trials} of one seed's results (π0 as ``base``; camera-plan columns too)."""
-    columns = {"base": results["base"]["final"]}
-    columns.update({s["name"]: s["final"] for s in results["strategies"] if s.get("final")})
+    """Column → row → {successes, trials} of one seed's results (π0 as ``base``; camera-plan columns too), from
+    a run's ``results.json`` or from the camera_plans experiment's results (its ``arms``)."""
+    base = results["base"]
+    columns = {"base": base.get("final", base)}  # a run's π0 column, or the camera_plans experiment's π0 final
+    columns.update({s["name"]: s["final"] for s in results.get("strategies", []) if s.get("final")})
     columns.update({p["name"]: p["final"] for p in results.get("plans", []) if p.get("final")})  # camera_plans
+    columns.update({name: arm["final"] for name, arm in results.get("arms", {}).items() if arm.get("final")})
     return {name: {row: {"successes": f[row]["successes"], "trials": f[row]["trials"]} for row in ROWS}
             for name, f in columns.items()}  # fmt: skip
 
@@ -36,7 +39,7 @@ def cost_of(results: dict) -> dict[str, float]:
     """Column → the CPU-minutes its own jobs took in one seed (fine-tunes, their evaluations and renders)."""
     out = {
         s["name"]: s["budget"]["cpu_minutes"]
-        for s in results["strategies"]
+        for s in results.get("strategies", [])
         if (s.get("budget") or {}).get("cpu_minutes")
     }
     out.update({p["name"]: p["cpu_minutes"] for p in results.get("plans", []) if p.get("cpu_minutes")})

@@ -77,6 +77,10 @@ def test_a_seeds_cells_include_its_camera_plan_columns():
     assert set(cells) == {"base", "vr4", "stair50x4"} and cells["stair50x4"]["views"]["successes"] == 44
     older = {k: v for k, v in results.items() if k != "plans"}  # results written before plan columns
     assert set(cells_of(older)) == {"base", "vr4"}
+    arms = {"base": final(5), "arms": {"uniform_200x1": {"final": final(39)}}}  # the camera_plans experiment's
+    assert (
+        set(cells_of(arms)) == {"base", "uniform_200x1"} and cells_of(arms)["uniform_200x1"]["views"]["successes"] == 39
+    )
 
 
 def test_the_picture_is_written_whole_as_a_png(tmp_path):
