@@ -34,6 +34,7 @@ PAGE_OF_SECTION = {
     "sample_efficiency": "optimizer.md",
     "composite": "optimizer.md",
     "set_replay": "optimizer.md",
+    "plan_replay": "optimizer.md",
     "selection_rules": "optimizer.md",
     "landscape_replay": "optimizer.md",
     "policies": "policies.md",

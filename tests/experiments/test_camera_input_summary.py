@@ -2,15 +2,11 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "experiments" / "camera_input"))
+from experiment_scripts import load_script
 
-import summarize as camera_summary  # noqa: E402
+camera_summary = load_script("camera_input", "summarize")
 
 
 def count(successes: int, trials: int = 100) -> dict:

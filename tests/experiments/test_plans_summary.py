@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "experiments" / "plans_lift_bc"))
+from experiment_scripts import load_script
 
-from summarize import markdown, summarize  # noqa: E402
+plans_summary = load_script("plans_lift_bc", "summarize")
+markdown, summarize = plans_summary.markdown, plans_summary.summarize
 
 
 def cells(views: int, default: int) -> dict:
@@ -52,7 +49,7 @@ def test_a_column_added_after_some_seeds_is_summarized_over_the_seeds_that_ran_i
 
 
 def test_each_columns_cpu_minutes_come_from_its_budget_and_are_averaged_over_its_seeds():
-    from summarize import cost_of
+    cost_of = plans_summary.cost_of
 
     results = {"strategies": [{"name": "vr4", "budget": {"cpu_minutes": 100.0}}, {"name": "new", "budget": None}],
                "plans": [{"name": "stair50x4", "cpu_minutes": 30.0}]}  # fmt: skip
@@ -65,7 +62,7 @@ def test_each_columns_cpu_minutes_come_from_its_budget_and_are_averaged_over_its
 
 
 def test_a_seeds_cells_include_its_camera_plan_columns():
-    from summarize import cells_of
+    cells_of = plans_summary.cells_of
 
     def final(views: int) -> dict:
         return {"views": {"successes": views, "trials": 100}, "dynamic": {"successes": 1, "trials": 20},
@@ -84,7 +81,7 @@ def test_a_seeds_cells_include_its_camera_plan_columns():
 
 
 def test_the_picture_is_written_whole_as_a_png(tmp_path):
-    from summarize import figure
+    figure = plans_summary.figure
 
     per_seed = {0: {"base": cells(5, 30), "vr4": cells(30, 25)}, 1: {"base": cells(7, 32), "vr4": cells(50, 26)}}
     path = figure(summarize(per_seed), tmp_path / "plans.png")
@@ -92,7 +89,7 @@ def test_the_picture_is_written_whole_as_a_png(tmp_path):
 
 
 def test_a_seeds_added_columns_join_its_own_from_their_results_file(tmp_path):
-    from summarize import cells_of, merged, results_by_seed
+    cells_of, merged, results_by_seed = plans_summary.cells_of, plans_summary.merged, plans_summary.results_by_seed
 
     def final(views: int) -> dict:
         return {"views": {"successes": views, "trials": 100}, "dynamic": {"successes": 1, "trials": 20},

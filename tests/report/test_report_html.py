@@ -220,8 +220,8 @@ def test_a_table_without_its_strategies_says_what_to_add(results) -> None:
     results["strategies"] = [s for s in results["strategies"] if s["strategy"] != "vr"]
     results["tables"] = {"table1": results["tables"]["table1"], "table2": None}
     assert (
-        "*Table 2 needs a vr / grid_set / vantage_set / vantage_cover strategy in the run (add one to `compare`).*"
-        in tables_markdown(results)
+        "*Table 2 needs a vr / grid_set / vantage_set / vantage_cover / plan_search strategy in the run "
+        "(add one to `compare`).*" in tables_markdown(results)
     )
 
 
