@@ -211,6 +211,7 @@ def test_a_randomized_scenery_gives_each_rollout_the_look_of_its_scene():
             assert not np.array_equal(episode["frames"][0], fixed.reset(seed=seed)[fixed.image_key])
 
 
+@pytest.mark.e2e  # 35 s or more on 2 cores: make test-e2e and CI run it, make test leaves it out
 def test_lockstep_environments_give_the_results_of_one_for_any_workers():
     """One against two workers (one environment each), and three environments in lockstep (slots refilled
     as rollouts of different lengths end) on two workers: the same successes and steps for every rollout."""

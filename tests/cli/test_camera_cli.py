@@ -10,6 +10,7 @@ import cv2
 import h5py
 import mujoco
 import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation
 
 from cli_runs import assert_one_line_error, vantage
@@ -18,6 +19,7 @@ from test_calibration import FOVY, HEIGHT, WIDTH, board_pose, scene_xml
 from vantage.data.camera_records import camera_records
 
 
+@pytest.mark.e2e  # 20 s or more on 2 cores: make test-e2e and CI run it, make test leaves it out
 def test_print_the_board_photograph_it_and_calibrate(tmp_path: Path):
     board = tmp_path / "board.png"
     made = vantage("camera", "board", "--out", str(board), "--pixels-per-square", "160")

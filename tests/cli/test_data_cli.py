@@ -23,6 +23,7 @@ def demos(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.mark.e2e  # 28 s or more on 2 cores: make test-e2e and CI run it, make test leaves it out
 def test_demos_render_merge_info(demos: Path):
     folder = demos.parent
 
@@ -44,6 +45,7 @@ def test_demos_render_merge_info(demos: Path):
     assert "kept 2 of 2 attempted" in text and "none rendered" in text and "cameras   none recorded" in text
 
 
+@pytest.mark.e2e  # 20 s or more on 2 cores: make test-e2e and CI run it, make test leaves it out
 def test_render_with_a_camera_per_demo(demos: Path):
     out = demos.parent / "stair.hdf5"
     args = ("render", "--dataset", str(demos), "--cameras", "stair", "--views-per-demo", "2", "--seed", "1",

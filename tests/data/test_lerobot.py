@@ -101,6 +101,7 @@ def test_a_foreign_folder_with_camera_poses_imports_them_as_camera_records(lift_
         np.testing.assert_allclose(got[name].pose.pos, record.pose.pos, atol=1e-6)
 
 
+@pytest.mark.e2e  # 17 s or more on 2 cores: make test-e2e and CI run it, make test leaves it out
 def test_a_rigs_folder_imports_the_named_camera(lift_default: Path, tmp_path: Path):
     episodes = rig_episodes_from(lift_default)
     rig = write_rig_folder(tmp_path / "rig", episodes)

@@ -80,6 +80,7 @@ def test_sigkill_at_ten_random_moments_resumes_to_the_same_results(uninterrupted
     assert json.loads((out / "run.json").read_text())["sittings"] == results.sittings
 
 
+@pytest.mark.e2e  # 15 s or more on 2 cores: make test-e2e and CI run it, make test leaves it out
 def test_a_job_that_raises_is_marked_failed_and_the_run_finishes(uninterrupted, tmp_path, monkeypatch) -> None:
     from vantage.pipeline import jobs
 
