@@ -111,7 +111,9 @@ def test_an_installed_strategy_plugin_is_known_to_configs_and_studies(site, tmp_
     """A strategy registered through ``vantage.strategies`` is a name like any other; a broken one is a line."""
     listed = run(["-c", "from vantage.optim.strategies import strategy_names; print(','.join(strategy_names()))"],
                  site)  # fmt: skip
-    assert listed.returncode == 0 and listed.stdout.strip().endswith(",vantage_cover,toy_sweep"), listed.stderr
+    assert listed.returncode == 0 and listed.stdout.strip().endswith(",vantage_cover,plan_search,toy_sweep"), (
+        listed.stderr
+    )
     warnings = [line for line in listed.stderr.splitlines() if "strategy plugin" in line]
     assert len(warnings) == 1 and "'broken_search'" in warnings[0] and "built-in strategies still work" in warnings[0]
     config = tmp_path / "run.yaml"
