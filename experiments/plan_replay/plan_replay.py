@@ -32,7 +32,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "set_replay"))
 from per_view_landscapes import MODELS, lift_objective_views
 
 from _report import machine, publish
-from set_replay import MOUNTS, CoverArm, SetLandscape, greedy_oracle, one_fine_tune_arm, run_vantage_cover
+from set_replay import (
+    MOUNTS,
+    CoverArm,
+    SetLandscape,
+    add_replay_arguments,
+    greedy_oracle,
+    one_fine_tune_arm,
+    run_vantage_cover,
+)
 from vantage.optim.strategies import make_strategy, preset_config
 from vantage.viewpoints import Viewpoint
 
@@ -109,10 +117,7 @@ def markdown(result: dict, command: str) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=20)
-    parser.add_argument("--sizes", default="2,4")
-    parser.add_argument("--landscapes", default=",".join(MODELS))
-    parser.add_argument("--rollouts", type=int, default=4)
+    add_replay_arguments(parser)
     parser.add_argument("--n-init", type=int, default=4, help="the plan search's design plans")
     parser.add_argument("--rounds", type=int, default=2, help="its rounds after the design")
     parser.add_argument("--q", type=int, default=4, help="plans per round")

@@ -282,12 +282,17 @@ def markdown(result: dict, command: str) -> str:
     return "\n".join(lines)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_replay_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options every replay on these landscapes takes: seeds, set sizes, landscapes, rollouts per view."""
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--sizes", default="2,4")
     parser.add_argument("--landscapes", default=",".join(MODELS))
     parser.add_argument("--rollouts", type=int, default=4)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_replay_arguments(parser)
     parser.add_argument("--covers", default=",".join(COVER_ARMS),
                         help="vantage_cover arms to run beside it (comma-separated names; empty: none)")  # fmt: skip
     parser.add_argument("--variants", action=argparse.BooleanOptionalAction, default=True,

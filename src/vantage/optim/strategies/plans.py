@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -75,6 +76,16 @@ class PlanSearchStrategy(Strategy):
         """The views of every plan asked and not told yet."""
         return [(*self._asked_context.get(v, ()), v) for v in self.pending]
 
+    @functools.cached_property
+    def design_plans(self) -> list[Plan]:
+        """The distinct plans along the seeded design sequence (a function of the config alone)."""
+        return self._plans_of(parameter_points(DESIGN_POOL, self.config.seed))
+
+    @functools.cached_property
+    def acquisition_pool(self) -> list[Plan]:
+        """The distinct plans the acquisition chooses among (a function of the config alone)."""
+        return self._plans_of(parameter_points(ACQUISITION_POOL, derived_seed(self.config.seed, 3)))
+
     def _plans_of(self, points: np.ndarray) -> list[Plan]:
         """The distinct plans of parameter points, in order."""
         candidates = self._candidates or None
@@ -96,12 +107,10 @@ class PlanSearchStrategy(Strategy):
     def _propose(self, q: int, seed: int) -> list[Viewpoint]:
         chosen: list[Plan] = []
         if self.n_suggested < self.config.n_init:
-            design = self._plans_of(parameter_points(DESIGN_POOL, self.config.seed))
-            chosen = self._untried(design)[: min(q, self.config.n_init - self.n_suggested)]
+            chosen = self._untried(self.design_plans)[: min(q, self.config.n_init - self.n_suggested)]
         if len(chosen) < q:
             if len(self.observations) < 2:  # nothing to fit a GP to yet: go on along the design
-                design = self._plans_of(parameter_points(DESIGN_POOL, self.config.seed))
-                chosen += self._untried(design, chosen)[: q - len(chosen)]
+                chosen += self._untried(self.design_plans, chosen)[: q - len(chosen)]
             else:
                 chosen += self._bo_plans(q - len(chosen), seed, chosen)
         return self._as_suggestions(chosen)
@@ -109,13 +118,12 @@ class PlanSearchStrategy(Strategy):
     def _bo_plans(self, q: int, seed: int, extra_pending: Sequence[Plan]) -> list[Plan]:
         """``q`` plans by q-UCB, one at a time, each joining the pending plans of the next."""
         gp = self.config.gp.model_copy(update={"noise_deg": 0.0})
-        features = torch.tensor(np.array([plan_features(p) for p in self.observed_plans()]), dtype=torch.double)
+        features = _features_of(self.observed_plans())
         model = fit_scalar(features, self.observations, gp, seed=seed)
-        pool = self._plans_of(parameter_points(ACQUISITION_POOL, derived_seed(self.config.seed, 3)))
         pending = [*self.pending_plans(), *extra_pending]
         chosen: list[Plan] = []
         for step in range(q):
-            left = self._untried(pool, [*extra_pending, *chosen])
+            left = self._untried(self.acquisition_pool, [*extra_pending, *chosen])
             if not left:
                 break
             choices = _features_of(left)
