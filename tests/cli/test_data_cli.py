@@ -76,6 +76,24 @@ def test_render_in_randomized_scenery_and_along_a_path(demos: Path):
     assert "2 moving (a pose per step)" in vantage("dataset", "info", str(moving), check=True).stdout
 
 
+def test_dataset_info_reads_the_file_once(demos: Path, monkeypatch, capsys):
+    import argparse
+
+    from vantage.cli.data import run_info
+
+    opened: list[str] = []
+    real = h5py.File
+
+    def counting(name, *args, **kwargs):
+        opened.append(str(name))
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(h5py, "File", counting)
+    assert run_info(argparse.Namespace(file=str(demos), json=True)) == 0
+    assert opened == [str(demos)]
+    assert json.loads(capsys.readouterr().out)["demos"] == 2
+
+
 def test_bad_datasets_give_one_line_and_exit_2(demos: Path, tmp_path: Path):
     missing_key = tmp_path / "missing.hdf5"
     with h5py.File(demos) as src, h5py.File(missing_key, "w") as dst:

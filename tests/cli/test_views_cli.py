@@ -138,4 +138,20 @@ def test_a_run_configs_camera_plan_column_gives_its_recording_schedule(tmp_path,
         f"vantage: error: --column stair: not a camera_plans column of {config}: use stair-s0, stair-s3"
     )
     assert main(["plan", "--task", "Lift"]) == 2
-    assert "give --cameras, --demos (or --config RUN.yaml --column NAME)" in capsys.readouterr().err
+    assert "give --demos (or --config RUN.yaml --column NAME)" in capsys.readouterr().err
+
+
+def test_the_default_schedule_is_a_camera_per_demonstration_uniform_over_theta(tmp_path, capsys):
+    import yaml
+
+    from run_records import TINY
+    from vantage.pipeline.config import load_config
+
+    assert main(["plan", "--task", "Lift", "--demos", "2", "--seed", "4", "--json"]) == 0
+    schedule = json.loads(capsys.readouterr().out)
+    assert schedule["plan"] == {"kind": "uniform", "demos": 2, "views_per_demo": 1, "seed": 4}
+    assert [len(d["cameras"]) for d in schedule["demos"]] == [1, 1]
+    config = tmp_path / "run.yaml"
+    config.write_text(yaml.safe_dump({**TINY, "camera_plans": [{"name": "spread", "demos": 2}]}))
+    (column,) = load_config(config).plan_entries()
+    assert column.plan(4).as_dict() == schedule["plan"]  # a column that names no cameras draws the same

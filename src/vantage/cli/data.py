@@ -149,13 +149,14 @@ def _render_with_cameras(args: argparse.Namespace) -> int:
 
 
 def run_info(args: argparse.Namespace) -> int:
-    from vantage.data.camera_records import camera_plan_of, camera_records, per_step_poses
-    from vantage.data.hdf5 import info
+    from vantage.data.camera_records import cameras_in, plan_in, poses_in
+    from vantage.data.hdf5 import info_of, open_dataset
 
-    summary = info(args.file)
-    cameras = [None if c is None else c.as_dict() for c in camera_records(args.file).values()]
-    plan = camera_plan_of(args.file)
-    moving = len(per_step_poses(args.file))
+    with open_dataset(args.file) as f:  # once: a large file's metadata is read in one pass
+        summary = info_of(f, args.file)
+        cameras = [None if c is None else c.as_dict() for c in cameras_in(f, args.file).values()]
+        plan = plan_in(f)
+        moving = len(poses_in(f, args.file))
     if args.json:
         print(json.dumps({**summary.as_dict(), "cameras": cameras, "camera_plan": plan, "moving_cameras": moving}))
         return 0

@@ -28,7 +28,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "plan", help="a recording schedule: the camera pose(s) of each demonstration, drawn by a camera plan"
     )
     plan.add_argument("--task", help=f"one of {', '.join(TASKS)} (its camera rig)")
-    plan.add_argument("--cameras", choices=CAMERA_PLANS, help="uniform over Θ, stair order, or the peer's")
+    plan.add_argument(
+        "--cameras",
+        choices=CAMERA_PLANS,
+        default="uniform",
+        help="uniform over Θ (default: the measured best, docs/studies.md), stair order, or the peer's",
+    )
     plan.add_argument("--demos", type=int, help="demonstrations to record")
     plan.add_argument("--config", help="instead: a run config whose camera-plan column (--column) to record for")
     plan.add_argument("--column", help="with --config: the camera_plans column (with seeds: NAME-s<seed>)")
@@ -77,8 +82,7 @@ def _asked_plan(args: argparse.Namespace):
             names = ", ".join(columns) or "none"
             raise VantageError(f"--column {args.column}: not a camera_plans column of {args.config}: use {names}")
         return cfg.task, columns[args.column].plan(cfg.seed)
-    missing = [flag for flag, value in (("--task", args.task), ("--cameras", args.cameras), ("--demos", args.demos))
-               if value is None]  # fmt: skip
+    missing = [flag for flag, value in (("--task", args.task), ("--demos", args.demos)) if value is None]
     if missing:
         raise VantageError(f"give {', '.join(missing)} (or --config RUN.yaml --column NAME)")
     return args.task, CameraPlan(args.cameras, demos=args.demos, views_per_demo=args.views_per_demo, seed=args.seed)

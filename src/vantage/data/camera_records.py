@@ -93,28 +93,38 @@ def demo_camera(f: h5py.File, name: str, path: str | os.PathLike[str] = "") -> C
     return stored if stored is not None else derived_camera(group, env_args(f)["env_name"])
 
 
+def cameras_in(f: h5py.File, path: str | os.PathLike[str] = "") -> dict[str, CameraRecord | None]:
+    """Every demo's camera in an open file, by demo name (None where a demo's camera is not known)."""
+    return {name: demo_camera(f, name, path) for name in demo_names(f)}
+
+
 def camera_records(path: str | os.PathLike[str]) -> dict[str, CameraRecord | None]:
     """Every demo's camera, by demo name (None where a demo's camera is not known)."""
     with open_dataset(path) as f:
-        return {name: demo_camera(f, name, path) for name in demo_names(f)}
+        return cameras_in(f, path)
+
+
+def poses_in(f: h5py.File, path: str | os.PathLike[str] = "") -> dict[str, np.ndarray]:
+    """The per-step camera poses (T, 7) of an open file's demos drawn by a moving camera (``obs/camera_pose``),
+    by name; one whose poses do not fit its frames is one line."""
+    out = {}
+    for name in demo_names(f):
+        obs = f["data"][name].get("obs", {})
+        if CAMERA_KEY not in obs:
+            continue
+        poses = np.asarray(obs[CAMERA_KEY][()], dtype=np.float64)
+        steps = f["data"][name]["actions"].shape[0]
+        if poses.shape != (steps, 7) or not np.all(np.isfinite(poses)):
+            raise VantageError(f"{path}: data/{name}: obs/{CAMERA_KEY} has shape {poses.shape} for {steps} "
+                               "steps (or is not finite): render the file again")  # fmt: skip
+        out[name] = poses
+    return out
 
 
 def per_step_poses(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
-    """The per-step camera poses (T, 7) of the demos drawn by a moving camera (``obs/camera_pose``), by name;
-    one whose poses do not fit its frames is one line."""
-    out = {}
+    """The per-step camera poses (T, 7) of the demos drawn by a moving camera, by name (:func:`poses_in`)."""
     with open_dataset(path) as f:
-        for name in demo_names(f):
-            obs = f["data"][name].get("obs", {})
-            if CAMERA_KEY not in obs:
-                continue
-            poses = np.asarray(obs[CAMERA_KEY][()], dtype=np.float64)
-            steps = f["data"][name]["actions"].shape[0]
-            if poses.shape != (steps, 7) or not np.all(np.isfinite(poses)):
-                raise VantageError(f"{path}: data/{name}: obs/{CAMERA_KEY} has shape {poses.shape} for {steps} "
-                                   "steps (or is not finite): render the file again")  # fmt: skip
-            out[name] = poses
-    return out
+        return poses_in(f, path)
 
 
 def attach_camera(path: str | os.PathLike[str], record: CameraRecord) -> int:
@@ -141,11 +151,16 @@ def attach_camera(path: str | os.PathLike[str], record: CameraRecord) -> int:
     return len(names)
 
 
+def plan_in(f: h5py.File) -> dict[str, Any] | None:
+    """The camera plan that drew an open file's cameras (``vantage render --cameras``), or None."""
+    plan = f["data"].attrs.get("vantage_camera_plan")
+    return None if plan is None else json.loads(plan)
+
+
 def camera_plan_of(path: str | os.PathLike[str]) -> dict[str, Any] | None:
     """The camera plan that drew a file's cameras (``vantage render --cameras``), or None."""
     with open_dataset(path) as f:
-        plan = f["data"].attrs.get("vantage_camera_plan")
-        return None if plan is None else json.loads(plan)
+        return plan_in(f)
 
 
 def require_cameras(path: str | os.PathLike[str]) -> dict[str, CameraRecord]:

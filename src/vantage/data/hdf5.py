@@ -172,29 +172,30 @@ def validate(
 def info(path: str | os.PathLike[str]) -> DatasetInfo:
     """A summary of a dataset: task, demos, steps, observation keys and shapes, views."""
     with open_dataset(path) as f:
-        validate(f, path, states=False)
-        data = f["data"]
-        names = demo_names(f)
-        first = data[names[0]]
-        obs = {key: tuple(first["obs"][key].shape[1:]) for key in first.get("obs", {})}
-        views = json.loads(data.attrs.get("vantage_views", "[]"))
-        masks = {key: len(f["mask"][key]) for key in f.get("mask", {})}
-        steps = int(sum(data[n]["actions"].shape[0] for n in names))
-        attempted = data.attrs.get("vantage_attempted")
-        kept = data.attrs.get("vantage_kept")
-        return DatasetInfo(
-            path=str(path),
-            task=env_args(f)["env_name"],
-            demos=len(names),
-            steps=steps,
-            obs=obs,
-            views=views,
-            masks=masks,
-            attempted=None if attempted is None else int(attempted),
-            kept=None if kept is None else int(kept),
-            robosuite_version=env_args(f).get("env_version"),
-            scenery=json.loads(data.attrs["vantage_scenery"]) if "vantage_scenery" in data.attrs else None,
-        )
+        return info_of(f, path)
+
+
+def info_of(f: h5py.File, path: str | os.PathLike[str]) -> DatasetInfo:
+    """:func:`info` of a file already open (validated first: a malformed one is one line)."""
+    validate(f, path, states=False)
+    data = f["data"]
+    names = demo_names(f)
+    first = data[names[0]]
+    attempted = data.attrs.get("vantage_attempted")
+    kept = data.attrs.get("vantage_kept")
+    return DatasetInfo(
+        path=str(path),
+        task=env_args(f)["env_name"],
+        demos=len(names),
+        steps=int(sum(data[n]["actions"].shape[0] for n in names)),
+        obs={key: tuple(first["obs"][key].shape[1:]) for key in first.get("obs", {})},
+        views=json.loads(data.attrs.get("vantage_views", "[]")),
+        masks={key: len(f["mask"][key]) for key in f.get("mask", {})},
+        attempted=None if attempted is None else int(attempted),
+        kept=None if kept is None else int(kept),
+        robosuite_version=env_args(f).get("env_version"),
+        scenery=json.loads(data.attrs["vantage_scenery"]) if "vantage_scenery" in data.attrs else None,
+    )
 
 
 def write_masks(f: h5py.File, splits: dict[str, list[str]]) -> None:

@@ -237,7 +237,11 @@ class CameraPlanEntry(_Locked):
     fine-tune of π0 on D0 ∪ the plan's rendering, evaluated beside the strategies' choices; no search."""
 
     name: str = Field(pattern=r"^[A-Za-z0-9_-]{1,32}$")
-    cameras: Literal["uniform", "stair", "peer"] = Field(description="how each demonstration's cameras are drawn")
+    cameras: Literal["uniform", "stair", "peer"] = Field(
+        "uniform",
+        description="how each demonstration's cameras are drawn (default uniform over Θ, one camera each: the "
+        "measured best plan of docs/studies.md)",
+    )
     demos: int = Field(ge=1, description="demonstrations re-rendered (the first of D0's recordings)")
     views_per_demo: int = Field(1, ge=1, le=16, description="cameras each demonstration is drawn from")
     seed: int | None = Field(None, ge=0, description="its draw's and fine-tune's seed (set by `seeds`; default: seed)")
