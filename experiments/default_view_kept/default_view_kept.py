@@ -13,7 +13,9 @@ fix; ``experiments/camera_input`` measures it (its ``none`` cells).
         --config experiments/plans_lift_bc/seed1.yaml --out runs/plans_lift_bc --column vr4 \\
         --variant base_fraction=0.75 --variant epochs=1 --variant learning_rate=3e-4
 
-A variant is ``KEY=VALUE[,KEY=VALUE…]`` of the run config's ``finetune`` section.
+A variant is ``KEY=VALUE[,KEY=VALUE…]`` of the run config's ``finetune`` section. ``--arm uniform:200x1``
+instead of ``--column`` re-makes a camera plan's fine-tune (a camera per demonstration, as
+``experiments/camera_plans`` makes it, found by key in the same folder).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "camera_plans"))
-from camera_plans import column_choices, final_records
+from camera_plans import column_choices, final_records, parse_arm, plan_policy
 from vantage.cli.pairs import key_values
 from vantage.fileio import write_json
 from vantage.pipeline import results as res
@@ -46,26 +48,43 @@ def main() -> None:
     parser.add_argument("--config", required=True, help="the plans run's config of one seed")
     parser.add_argument("--out", required=True, help="its run folder (finished for that seed)")
     parser.add_argument("--column", default="vr4", help="the run's column whose fine-tune is re-made")
+    parser.add_argument("--arm", help="instead of --column: a camera plan KIND:DEMOSxVIEWS whose fine-tune is re-made")
     parser.add_argument("--variant", action="append", required=True, help="finetune KEY=VALUE[,…] (repeat)")
     parser.add_argument("--results", help="results file (default: beside this script, results_seed<S>.json)")
     args = parser.parse_args()
     cfg = load_config(args.config)
     run = RunDir(args.out)
-    chosen = column_choices(cfg, run).get(args.column)
-    if chosen is None:
-        raise SystemExit(f"default_view_kept.py: {args.out} holds no finished column {args.column!r} of seed "
-                         f"{cfg.seed}: finish the plans run's seed first")  # fmt: skip
-    column, views = chosen[0], tuple(Viewpoint(float(h), float(v)) for h, v in chosen[1])
     d0 = DemosJob(cfg, str(run.root)).run()
     base = BaseJob(cfg, str(run.root), d0).run()
+    if args.arm:
+        name, plan = parse_arm(args.arm, cfg.seed)
+        what: dict = {"column": name, "cameras": plan.as_dict()}
+
+        def remake(config: RunConfig) -> str:
+            return plan_policy(config, run, base, d0, plan)
+
+        own_policy = remake(cfg)  # the arm's own fine-tune, found by key
+    else:
+        chosen = column_choices(cfg, run).get(args.column)
+        if chosen is None:
+            raise SystemExit(f"default_view_kept.py: {args.out} holds no finished column {args.column!r} of seed "
+                             f"{cfg.seed}: finish the plans run's seed first")  # fmt: skip
+        views = tuple(Viewpoint(float(h), float(v)) for h, v in chosen[1])
+        what = {"column": args.column, "views": [v.as_list() for v in views]}
+        own_policy = chosen[0]
+
+        def remake(config: RunConfig) -> str:
+            return CandidateJob(config, str(run.root), base, d0, views, objective=False).run()["policy"]
+
     scenes = cfg.evaluation.scenes
-    pi0, own = final_records(cfg, run, base), final_records(cfg, run, column)
-    record: dict = {"config": args.config, "seed": cfg.seed, "column": args.column,
-                    "views": [v.as_list() for v in views], "base": res.final_summary(*pi0, scenes=scenes).as_json(),
+    pi0, own = final_records(cfg, run, base), final_records(cfg, run, own_policy)
+    record: dict = {"config": args.config, "seed": cfg.seed, **what,
+                    "base": res.final_summary(*pi0, scenes=scenes).as_json(),
                     "own": res.final_summary(*own, scenes=scenes, base=pi0).as_json(), "variants": {}}  # fmt: skip
+    out = Path(args.results or Path(__file__).parent / f"results_seed{cfg.seed}.json")
     for variant in args.variant:
         varied = with_finetune(cfg, variant)
-        policy = CandidateJob(varied, str(run.root), base, d0, views, objective=False).run()["policy"]
+        policy = remake(varied)
         mine = final_records(varied, run, policy)
         cell = {"finetune": varied.finetune.model_dump(exclude_none=True),
                 "final": res.final_summary(*mine, scenes=scenes, base=pi0).as_json(),
@@ -74,8 +93,7 @@ def main() -> None:
         default = cell["final"]["default"]
         print(f"{variant}: default view {default['successes']}/{default['trials']}, "
               f"over Θ {cell['final']['views']['successes']}/{cell['final']['views']['trials']}")  # fmt: skip
-    out = Path(args.results or Path(__file__).parent / f"results_seed{cfg.seed}.json")
-    write_json(out, record)
+        write_json(out, record)  # after every variant: a stopped run keeps the ones it finished
     print(f"wrote {out}")
 
 

@@ -9,3 +9,7 @@ settings:
 variants:
   seed1: {config: experiments/plans_lift_bc/seed1.yaml, results: experiments/default_view_kept/results_seed1.json}
   seed2: {config: experiments/plans_lift_bc/seed2.yaml, results: experiments/default_view_kept/results_seed2.json}
+  # the camera-per-demonstration plan (uniform over Θ, 200 × 1) instead of VR-4; seed 0's columns are seed0_added's
+  uniform_seed0: {config: experiments/plans_lift_bc/seed0_added.yaml, arm: "uniform:200x1", column: null, results: experiments/default_view_kept/results_uniform_seed0.json}
+  uniform_seed1: {config: experiments/plans_lift_bc/seed1.yaml, arm: "uniform:200x1", column: null, results: experiments/default_view_kept/results_uniform_seed1.json}
+  uniform_seed2: {config: experiments/plans_lift_bc/seed2.yaml, arm: "uniform:200x1", column: null, results: experiments/default_view_kept/results_uniform_seed2.json}

@@ -48,3 +48,28 @@ def test_a_variant_is_the_columns_fine_tune_with_other_settings(tiny_run, tmp_pa
     monkeypatch.setattr(sys, "argv", [*argv[:6], "absent", *argv[7:]])
     with pytest.raises(SystemExit, match="holds no finished column 'absent'"):
         default_view_kept.main()
+
+
+@pytest.mark.e2e  # renders a camera plan, fine-tunes and evaluates twice: make test-e2e and CI run it
+def test_a_camera_plans_fine_tune_is_re_made_the_same_way(tiny_run, tmp_path, monkeypatch):
+    run_dir = tmp_path / "run"
+    shutil.copytree(tiny_run[0], run_dir)
+    config = tmp_path / "tiny.yaml"
+    config.write_text(yaml.safe_dump(TINY))
+    out = tmp_path / "kept.json"
+    argv = ["default_view_kept.py", "--config", str(config), "--out", str(run_dir), "--arm", "uniform:2x1",
+            "--variant", "steps=2", "--results", str(out)]  # fmt: skip
+    monkeypatch.setattr(sys, "argv", argv)
+    before = done_work(run_dir)
+    default_view_kept.main()
+    record = json.loads(out.read_text())
+    assert record["column"] == "uniform_2x1" and "views" not in record
+    assert record["cameras"] == {"kind": "uniform", "demos": 2, "views_per_demo": 1, "seed": TINY.get("seed", 0)}
+    (cell,) = record["variants"].values()
+    assert cell["finetune"]["steps"] == 2 and cell["vs_column"]["views"]["clusters"] == 2
+    made = done_work(run_dir) - before
+    assert sum(n for (kind, _), n in made.items() if kind == "finetune") == 2  # the arm's own and the variant
+    assert sum(n for (kind, _), n in made.items() if kind == "render") == 1  # one rendering, shared by both
+    again = done_work(run_dir)
+    default_view_kept.main()
+    assert done_work(run_dir) == again
