@@ -123,6 +123,12 @@ def test_cli_train_and_finetune(lift_default, lift_view, tmp_path):
     )  # fmt: skip
     assert tuned.returncode == 0 and tuned.stdout.startswith("fine-tuned"), tuned.stderr
     assert "loss on D0 (train demos): π0 " in tuned.stdout and "warning" not in tuned.stderr
+    aware = vantage(
+        "finetune", "--base", str(out), "--dataset", str(lift_default), "--dataset", str(lift_view),
+        "--out", str(tmp_path / "ft_aware"), "--steps", "2", "--camera", "plucker",
+    )  # fmt: skip
+    assert aware.returncode == 0 and "camera plucker" in aware.stdout, aware.stderr
+    assert json.loads((tmp_path / "ft_aware" / "policy.json").read_text())["spec"]["camera"] == "plucker"
     broken = vantage(
         "finetune", "--base", str(out), "--dataset", str(lift_default), "--dataset", str(lift_view),
         "--out", str(tmp_path / "ft_broken"), "--steps", "3", "--lr", "1.0", "--warmup-steps", "0",

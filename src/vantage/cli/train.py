@@ -54,6 +54,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tune.add_argument("--base-fraction", type=float, help="share of each batch drawn from D0 (the first --dataset)")
     tune.add_argument("--optimizer-state", choices=("fresh", "base"), help="fresh Adam, or π0's saved moments")
     tune.add_argument("--precision", choices=PRECISIONS, help=PRECISION_OPTION_HELP + " (default: π0's)")
+    tune.add_argument(
+        "--camera",
+        choices=("none", "plucker"),
+        help="plucker: a camera-aware fine-tune of a camera-blind π0 (its ray map's input weights start at 0)",
+    )
     tune.add_argument("--device", default="auto", help="cpu, cuda or auto")
     tune.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     tune.set_defaults(func=run_finetune)
@@ -67,6 +72,7 @@ def _report(verb: str, checkpoint) -> None:
         print(
             f"{verb} {checkpoint.path}: {meta['family']} ({meta['preset']}), {meta['steps']} steps on "
             f"{meta['samples']} samples, loss {meta['first_loss']:.4f} -> {meta['final_loss']:.4f}"
+            + (f", camera {meta['spec']['camera']}" if meta.get("spec", {}).get("camera") else "")
         )
 
 
@@ -111,7 +117,8 @@ def run_train(args: argparse.Namespace) -> int:
 
 
 FINETUNE_OPTIONS = (
-    "epochs", "steps", "learning_rate", "warmup_steps", "schedule", "base_fraction", "optimizer_state", "precision"
+    "epochs", "steps", "learning_rate", "warmup_steps", "schedule", "base_fraction", "optimizer_state", "precision",
+    "camera",
 )  # fmt: skip
 
 

@@ -108,6 +108,9 @@ class FinetuneSection(_Locked):
     base_fraction: float | None = Field(None, ge=0, le=1, description="share of each batch from D0")
     optimizer_state: Literal["fresh", "base"] | None = Field(None, description="fresh, or π0's Adam moments")
     precision: Precision | None = Field(None, description="fp32 or bf16 (mixed precision; default: π0's)")
+    camera: Literal["none", "plucker"] | None = Field(
+        None, description="plucker: camera-aware fine-tunes of a camera-blind π0 (the ray map's channels start at 0)"
+    )
 
     def overrides(self) -> dict[str, Any]:
         """The keys set here, as overrides of the preset's fine-tune settings."""

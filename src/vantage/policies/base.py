@@ -164,6 +164,11 @@ class FinetuneSettings(BaseModel):
         "fresh", description="fresh optimizer, or start from π0's saved moments (Adam's m and v)"
     )
     precision: Precision | None = Field(None, description="the fine-tune's (default: π0's); " + PRECISION_HELP)
+    camera: Literal["none", "plucker"] = Field(
+        "none",
+        description="plucker: the fine-tune takes the camera as input from a camera-blind π0 (its weights, the "
+        "ray map's new input channels at zero: vantage.training.camera_start)",
+    )
 
     def describe(self) -> str:
         """A short human summary, e.g. ``lr 0.001, warm-up 100, cosine, 3 epochs``."""
@@ -178,6 +183,8 @@ class FinetuneSettings(BaseModel):
             parts.append("π0's optimizer state")
         if self.precision is not None:
             parts.append(self.precision)
+        if self.camera != "none":
+            parts.append(f"camera {self.camera}")
         return ", ".join(parts)
 
 

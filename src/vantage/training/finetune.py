@@ -31,6 +31,7 @@ from vantage.policies import get_family
 from vantage.policies.base import FinetuneSettings, Policy, key_values
 from vantage.policies.batches import batch_loader
 from vantage.safe_files import load_state
+from vantage.training.camera_start import camera_aware_start
 from vantage.training.checkpoints import (
     OPTIMIZER,
     WEIGHTS,
@@ -143,6 +144,10 @@ def finetune(
         start = weights_digest(policy)
         if start != meta0.get("weights_sha256", start):
             raise VantageError(f"{base}: {WEIGHTS} changed since it was trained: retrain π0")
+        if settings.camera != "none":
+            if settings.optimizer_state == "base":
+                raise VantageError("a camera-aware fine-tune widens π0's first layer: its optimizer_state is fresh")
+            policy = camera_aware_start(policy, settings.camera, paths[0])
         if settings.optimizer_state == "base":
             _load_base_optimizer_state(policy, base_ckpt.path)
         peak = settings.learning_rate or policy.config.learning_rate
@@ -164,9 +169,13 @@ def finetune(
                 resume=resume,
             )
             after = mean_loss(policy, check_batches)
+            # a camera-aware fine-tune of a blind π0 reads other inputs than π0: its own config and spec
+            widened = {"config": policy.config.model_dump(mode="json"), "spec": policy.spec.as_dict()}
+            widened = widened if settings.camera != "none" else {}
             ratio = after / before if before > 0 else math.inf
             meta = {
                 **{k: meta0[k] for k in ("family", "preset", "config", "spec")},
+                **widened,
                 "seed": seed,
                 "datasets": record,
                 "base": {"path": str(base_ckpt.path), "key": base_ckpt.key},
