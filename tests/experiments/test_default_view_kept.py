@@ -19,13 +19,18 @@ sys.path.insert(0, str(ROOT / "experiments" / "default_view_kept"))
 import default_view_kept  # noqa: E402
 
 
-@pytest.mark.e2e  # fine-tunes and evaluates twice (half a minute or more): make test-e2e and CI run it
-def test_a_variant_is_the_columns_fine_tune_with_other_settings(tiny_run, tmp_path, monkeypatch):
+def a_copy_of_the_tiny_run(tiny_run, tmp_path: Path) -> tuple[Path, Path, Path]:
+    """A copy of the tiny run's folder, its config file, and where the experiment's results go."""
     run_dir = tmp_path / "run"
     shutil.copytree(tiny_run[0], run_dir)
     config = tmp_path / "tiny.yaml"
     config.write_text(yaml.safe_dump(TINY))
-    out = tmp_path / "kept.json"
+    return run_dir, config, tmp_path / "kept.json"
+
+
+@pytest.mark.e2e  # fine-tunes and evaluates twice (half a minute or more): make test-e2e and CI run it
+def test_a_variant_is_the_columns_fine_tune_with_other_settings(tiny_run, tmp_path, monkeypatch):
+    run_dir, config, out = a_copy_of_the_tiny_run(tiny_run, tmp_path)
     argv = ["default_view_kept.py", "--config", str(config), "--out", str(run_dir), "--column", "vantage",
             "--variant", "steps=2", "--variant", "steps=2,base_fraction=0.75", "--results", str(out)]  # fmt: skip
     monkeypatch.setattr(sys, "argv", argv)
@@ -52,11 +57,7 @@ def test_a_variant_is_the_columns_fine_tune_with_other_settings(tiny_run, tmp_pa
 
 @pytest.mark.e2e  # renders a camera plan, fine-tunes and evaluates twice: make test-e2e and CI run it
 def test_a_camera_plans_fine_tune_is_re_made_the_same_way(tiny_run, tmp_path, monkeypatch):
-    run_dir = tmp_path / "run"
-    shutil.copytree(tiny_run[0], run_dir)
-    config = tmp_path / "tiny.yaml"
-    config.write_text(yaml.safe_dump(TINY))
-    out = tmp_path / "kept.json"
+    run_dir, config, out = a_copy_of_the_tiny_run(tiny_run, tmp_path)
     argv = ["default_view_kept.py", "--config", str(config), "--out", str(run_dir), "--arm", "uniform:2x1",
             "--variant", "steps=2", "--results", str(out)]  # fmt: skip
     monkeypatch.setattr(sys, "argv", argv)
