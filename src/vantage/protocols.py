@@ -21,6 +21,10 @@ PROTOCOLS: dict[str, tuple[int, str]] = {
     "render": (1, "re-rendering demonstrations from a view (images, their profile and format)"),
     "policy": (1, "training π0 and fine-tuning it (losses, schedules, checkpoints)"),
     "evaluation": (2, "the evaluation protocol (scenes per camera and rollout since 2, first frame, horizon)"),
+    "checkpoint": (
+        2,
+        "a given π0 checkpoint's part of every key: its weights' digest since 2, its folder's path before",
+    ),
 }
 
 #: the evaluation version whose scenes ``evaluation.scenes: shared`` reproduces (one scene per rollout

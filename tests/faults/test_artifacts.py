@@ -94,16 +94,16 @@ def test_a_checkpoint_from_before_file_digests_is_checked_by_its_tensors(lift_de
 
 
 def test_protocol_versions_change_keys_only_past_version_1(monkeypatch) -> None:
-    assert protocols.key_parts("policy") == [] and protocols.stale({"evaluation": 2}) == {}
+    assert protocols.key_parts("policy") == [] and protocols.stale({"evaluation": 2, "checkpoint": 2}) == {}
     monkeypatch.setitem(protocols.PROTOCOLS, "policy", (2, "a changed protocol"))
     assert protocols.key_parts("policy") == ["policy protocol 2"]
-    assert protocols.stale({"evaluation": 2}) == {"policy": (1, 2)}
+    assert protocols.stale({"evaluation": 2, "checkpoint": 2}) == {"policy": (1, 2)}
     assert protocols.stale(protocols.current()) == {}
 
 
 def test_per_view_scenes_are_evaluation_protocol_2_and_shared_ones_keep_version_1s_keys(monkeypatch) -> None:
     assert protocols.evaluation_key_parts("per_view") == ["evaluation protocol 2"]
     assert protocols.evaluation_key_parts("shared") == []  # evaluations made before per-view scenes are found
-    assert protocols.stale(None) == {"evaluation": (1, 2)}  # a run folder from before: refused on resume
+    assert protocols.stale(None) == {"evaluation": (1, 2), "checkpoint": (1, 2)}  # from before: refused on resume
     monkeypatch.setitem(protocols.PROTOCOLS, "evaluation", (3, "a later change"))
     assert protocols.evaluation_key_parts("per_view") == ["evaluation protocol 3"]

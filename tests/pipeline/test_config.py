@@ -12,6 +12,7 @@ from vantage.errors import VantageError
 from vantage.pipeline.config import config_from_dict, load_config
 
 ROOT = Path(__file__).resolve().parents[2]
+SHIPPED_PI0 = ROOT / "checkpoints" / "lift_bc_cpu_faces50"
 
 
 def _error(data: dict) -> str:
@@ -186,14 +187,14 @@ def test_finetune_keys_override_the_presets_settings_and_name_the_finetune() -> 
     assert "precision" in _error({"policy": {"family": "bc", "overrides": {"precision": "half"}}})
 
 
-def test_a_given_checkpoints_keys_follow_the_runs_data(tmp_path) -> None:
+def test_a_given_checkpoints_keys_follow_the_runs_data() -> None:
     """π0 from a checkpoint: fine-tunes and evaluations depend on how D0 and Dθ are drawn, so a change
     of render profile or image size must not find the old fine-tune by key."""
     from vantage.pipeline.jobs import base_key, finetune_key
     from vantage.viewpoints import Viewpoint
 
     def keys(**changes):
-        cfg = config_from_dict({"policy": {"checkpoint": str(tmp_path / "pi0")}, **changes})
+        cfg = config_from_dict({"policy": {"checkpoint": str(SHIPPED_PI0)}, **changes})
         return base_key(cfg), finetune_key(cfg, [Viewpoint(30, 15)])
 
     plain = keys()

@@ -115,3 +115,25 @@ def test_the_default_view_row_takes_its_own_rollouts(local_run, tmp_path: Path) 
     for final, earlier in zip(_finals(again), _finals(results), strict=True):
         assert final.default.trials == 3 and earlier.default.trials == 1
         assert final.views == earlier.views and final.dynamic == earlier.dynamic
+
+
+def test_a_folder_that_keyed_a_given_pi0_by_its_path_is_refused_on_resume(tmp_path: Path) -> None:
+    """Before checkpoint protocol 2 a given π0 was keyed by its folder's path: such a run folder is refused
+    on resume (its fine-tunes' keys changed); one whose π0 it trained itself is not concerned."""
+    root = Path(__file__).resolve().parents[2]
+    given = {
+        **TINY,
+        "image_size": 84,
+        "render_profile": "faces50",
+        "policy": {"family": "bc", "preset": "cpu", "checkpoint": str(root / "checkpoints/lift_bc_cpu_faces50")},
+    }
+    folder = tmp_path / "old"
+    folder.mkdir()
+    before = {"state": "finished", "started": "2026-01-01T00:00:00Z", "sittings": [],
+              "protocols": {**protocols.current(), "checkpoint": 1}}  # fmt: skip
+    (folder / "run.json").write_text(json.dumps(before))
+    with pytest.raises(VantageError, match=r"checkpoint \(made with protocol 1, now 2\).*--recompute-stale"):
+        run_pipeline(config_from_dict(given), folder, resume=True, progress=False)
+    from vantage.pipeline import run as run_module
+
+    run_module._start(RunDir(folder), config_from_dict(TINY), resume=True, recompute_stale=False)  # no refusal

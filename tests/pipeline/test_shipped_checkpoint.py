@@ -69,3 +69,20 @@ def test_the_shipped_task_pi0s_are_whole_and_can_be_trained_on_exactly(folder: s
     assert (ckpt.meta["family"], ckpt.meta["preset"], ckpt.meta["config"]["epochs"]) == ("act", "cpu", epochs)
     assert (ckpt.meta["spec"]["image_size"], ckpt.meta["spec"]["render_profile"]) == (84, "faces50")
     assert (ckpt.path / "end_state.pt").exists() and ckpt.meta["end_state_sha256"]
+
+
+def test_a_given_pi0_is_keyed_by_its_weights_not_its_folder(tmp_path):
+    """A copy of the shipped π0 elsewhere (another clone, a moved folder) keys every fine-tune as the original
+    does; other weights key them apart."""
+    from vantage.pipeline.jobs import base_key, finetune_key
+    from vantage.viewpoints import Viewpoint
+
+    cfg = quickstart_config()
+    copy = tmp_path / "elsewhere" / "pi0"
+    shutil.copytree(cfg.policy.checkpoint, copy)
+    moved = cfg.model_copy(update={"policy": cfg.policy.model_copy(update={"checkpoint": str(copy)})})
+    assert base_key(moved) == base_key(cfg)
+    assert finetune_key(moved, [Viewpoint(30, 0)]) == finetune_key(cfg, [Viewpoint(30, 0)])
+    act = ROOT / "checkpoints" / "lift_act_cpu_faces50"
+    other = cfg.model_copy(update={"policy": cfg.policy.model_copy(update={"checkpoint": str(act)})})
+    assert base_key(other) != base_key(cfg)

@@ -33,6 +33,7 @@ LATER_SETTINGS: dict[tuple[str, ...], Any] = {
     ("demos", "action_noise"): 0.0,
     ("evaluation", "final_default_rollouts"): None,
     ("finetune", "precision"): None,
+    ("finetune", "camera"): None,
     ("evaluation", "scenes"): "shared",  # every landscape before per-view scenes was recorded on shared ones
     ("seeds",): None,
     ("reference",): None,
@@ -40,7 +41,7 @@ LATER_SETTINGS: dict[tuple[str, ...], Any] = {
     ("evaluation", "scenery"): "fixed",
     ("render_scenery",): "fixed",
 }
-LATER_FINETUNE_SETTINGS: dict[tuple[str, ...], Any] = {("precision",): None}
+LATER_FINETUNE_SETTINGS: dict[tuple[str, ...], Any] = {("precision",): None, ("camera",): "none"}
 
 
 def _without_later_defaults(settings: dict[str, Any], later: dict[tuple[str, ...], Any]) -> dict[str, Any]:
@@ -65,7 +66,9 @@ def landscape_fingerprint(cfg: RunConfig) -> str:
     if cfg.policy.checkpoint:
         settings["policy"]["checkpoint"] = read_checkpoint(cfg.policy.checkpoint).meta["weights_sha256"]
     finetune = _without_later_defaults(cfg.finetune_settings().model_dump(mode="json"), LATER_FINETUNE_SETTINGS)
-    protocol = [part for kind in protocols.PROTOCOLS if kind != "evaluation" for part in protocols.key_parts(kind)]
+    # π0's weights stand above; how a run folder keys them (the checkpoint protocol) is no part of its counts
+    protocol = [part for kind in protocols.PROTOCOLS if kind not in ("evaluation", "checkpoint")
+                for part in protocols.key_parts(kind)]  # fmt: skip
     protocol += protocols.evaluation_key_parts(cfg.evaluation.scenes)
     return content_key(_without_later_defaults(settings, LATER_SETTINGS), finetune, *protocol)
 

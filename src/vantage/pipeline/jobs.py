@@ -8,6 +8,7 @@ torch thread: several jobs side by side use the cores better than one job with s
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,19 +39,39 @@ def demos_key(cfg: RunConfig) -> str:
     return content_key("expert", cfg.task, cfg.demos.episodes, cfg.demos.seed, *protocols.key_parts("demos"), *noise)
 
 
+def given_weights_digest(checkpoint: str | Path) -> str:
+    """The weights digest a given checkpoint's ``policy.json`` records (read once per file version)."""
+    path = Path(checkpoint).resolve()
+    meta = path / "policy.json"
+    return _recorded_digest(str(path), meta.stat().st_mtime_ns if meta.is_file() else 0)
+
+
+@functools.lru_cache(maxsize=64)
+def _recorded_digest(path: str, _version: int) -> str:
+    from vantage.training import read_checkpoint
+
+    digest = read_checkpoint(path).meta.get("weights_sha256")
+    if not digest:
+        raise VantageError(f"policy.checkpoint {path}: its policy.json records no weights_sha256: train π0 again "
+                           "with `vantage train`, or convert it with `vantage checkpoint convert`")  # fmt: skip
+    return str(digest)
+
+
 def base_key(cfg: RunConfig) -> str:
     """Key of π0: the demos, image size, render profile, family, preset, overrides, length and seed.
 
-    A given checkpoint is keyed by its folder *and* the run's data (demos, image size, render profile):
-    every fine-tune and evaluation key derives from this one, and both depend on how D0, Dθ and the
-    evaluation frames are drawn even when π0 itself was trained elsewhere.
+    A given checkpoint is keyed by its weights (the digest its ``policy.json`` records and the run checks)
+    *and* the run's data (demos, image size, render profile): every fine-tune and evaluation key derives
+    from this one, and both depend on how D0, Dθ and the evaluation frames are drawn even when π0 itself
+    was trained elsewhere. Its weights, not its folder: a clone of the repository elsewhere, or a moved
+    checkpoint, finds the same run folder's work.
     """
     p = cfg.policy
     profile = [cfg.render_profile] if cfg.render_profile != ROBOSUITE_PROFILE else []  # keys from before profiles stay
     looks = cfg.training_scenery_key_parts()  # D0 and every Dθ drawn in randomized scenery: other data, other keys
     if p.checkpoint:
-        return content_key("checkpoint", str(Path(p.checkpoint).resolve()), demos_key(cfg), cfg.image_size, *profile,
-                           *protocols.key_parts("render"), *looks)  # fmt: skip
+        return content_key("checkpoint", given_weights_digest(p.checkpoint), demos_key(cfg), cfg.image_size, *profile,
+                           *protocols.key_parts("render"), *protocols.key_parts("checkpoint"), *looks)  # fmt: skip
     return content_key(demos_key(cfg), cfg.image_size, *profile, p.family, p.preset, p.overrides, p.epochs, p.steps,
                        cfg.base_seed(), *protocols.key_parts("render"), *protocols.key_parts("policy"),
                        *looks)  # fmt: skip

@@ -131,6 +131,8 @@ def _start(run: RunDir, cfg: RunConfig, resume: bool, recompute_stale: bool) -> 
         started = state.get("started", started)
         sittings = list(state.get("sittings", []))
         stale = protocols.stale(state.get("protocols"))
+        if not cfg.policy.checkpoint:  # a π0 trained in the run: the given checkpoint's keys are not in its folder
+            stale.pop("checkpoint", None)
         if stale and not recompute_stale:
             kinds = ", ".join(f"{kind} (made with protocol {old}, now {new})" for kind, (old, new) in stale.items())
             raise VantageError(
