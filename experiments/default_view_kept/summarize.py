@@ -81,7 +81,8 @@ def summarize(records: list[dict]) -> dict:
 
 def _points(entry: dict) -> str:
     text = f"{100 * entry['mean']:+.1f}"
-    return text + (f" [{100 * entry['low']:+.1f}, {100 * entry['high']:+.1f}]" if "low" in entry else "")
+    text += f" [{100 * entry['low']:+.1f}, {100 * entry['high']:+.1f}]" if "low" in entry else ""
+    return text.replace("-", "−")  # the documentation's minus sign
 
 
 def _counts(cells: dict) -> str:

@@ -36,7 +36,7 @@ def test_a_variants_default_view_loss_is_taken_over_seeds_and_checked_against_fi
     assert variant["default_minus_pi0"]["mean"] == pytest.approx(-0.02)  # −1, 0, −2 of 50
     assert variant["default_target"]["holds"] is True
     assert variant["views_minus_own"]["mean"] == pytest.approx(-4 / 104)  # what it costs over Θ
-    assert "`epochs=1` | 26 / 27 / 25 | −2.0" in kept_summary.markdown(summary).replace("-", "−")
+    assert "`epochs=1` | 26 / 27 / 25 | −2.0" in kept_summary.markdown(summary)
 
 
 def test_one_seed_keeps_its_rollouts_paired_interval():
