@@ -75,7 +75,8 @@ def test_keys_from_before_the_setting_stay():
                "seed": meta["seed"], "base": None, "spec": meta["spec"]}  # fmt: skip
     assert "precision" not in meta["config"] and run_key(payload) == meta["key"]
     settings = family.finetune_settings("cpu", None)
-    assert key_values(settings) == settings.model_dump(mode="json", exclude={"precision"})
+    # the settings added later (precision, the fine-tune's camera) enter no key at their defaults
+    assert key_values(settings) == settings.model_dump(mode="json", exclude={"precision", "camera"})
     assert key_values(family.finetune_settings("cpu", {"precision": "bf16"}))["precision"] == "bf16"
 
 
