@@ -3,7 +3,8 @@
 Reads every results file of the experiment (``experiments/default_view_kept/results*.json``, one per column and
 seed, each written by ``default_view_kept.py``) and writes ``summary.json`` beside them and a Markdown table
 to stdout. For each column (``vr4``, ``uniform_200x1``) and each variant, and for the column's own fine-tune:
-the default view against π0 and over Θ against π0 and against the column's own fine-tune. Within a seed both
+the default view against π0, over Θ against π0 and against the column's own fine-tune, and under the moving
+camera against the column's own fine-tune. Within a seed both
 met the same scenes, so a difference is paired there (the interval of the rollouts' design); with two or
 more seeds the interval is Student's t over the seeds' differences.
 
@@ -48,10 +49,10 @@ def fine_tune_row(cells: dict[int, dict], bases: dict[int, dict], owns: dict[int
         minus_pi0 = {s: rate(c["final"][condition]) - rate(bases[s][condition]) for s, c in cells.items()}
         paired = {s: (c["final"].get("vs_base") or {}).get(condition) for s, c in cells.items()}
         row[f"{condition}_minus_pi0"] = difference(minus_pi0, paired)
-    if owns:
-        minus_own = {s: rate(c["final"]["views"]) - rate(owns[s]["views"]) for s, c in cells.items()}
-        paired = {s: (c.get("vs_column") or {}).get("views") for s, c in cells.items()}
-        row["views_minus_own"] = difference(minus_own, paired)
+    for condition in ("views", "dynamic") if owns else ():
+        minus_own = {s: rate(c["final"][condition]) - rate(owns[s][condition]) for s, c in cells.items()}
+        paired = {s: (c.get("vs_column") or {}).get(condition) for s, c in cells.items()}
+        row[f"{condition}_minus_own"] = difference(minus_own, paired)
     loss = row["default_minus_pi0"]
     row["default_target"] = {
         "holds": loss["mean"] >= -DEFAULT_LOSS_TARGET,
@@ -94,15 +95,15 @@ def markdown(summary: dict) -> str:
     for column, entry in summary["columns"].items():
         pi0 = " / ".join(str(c["successes"]) for c in entry["pi0_default"].values())
         lines += [f"### {column} (seeds {', '.join(map(str, entry['seeds']))}; π0 at the default view: {pi0} of 50)",
-                  "", "| fine-tune | default view | − π0 | over Θ | − π0 | − own fine-tune | within 5 points |",
-                  "|---|---|---|---|---|---|---|"]  # fmt: skip
+                  "", "| fine-tune | default view | − π0 | over Θ | − π0 | − own fine-tune | moving camera − own "
+                  "| within 5 points |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
         for name, row in [("own (the column's)", entry["own"]), *entry["variants"].items()]:
             target = (
                 "shown" if row["default_target"]["shown"] else "mean only" if row["default_target"]["holds"] else "no"
             )
-            own = _points(row["views_minus_own"]) if "views_minus_own" in row else "—"
+            own = [_points(row[k]) if k in row else "—" for k in ("views_minus_own", "dynamic_minus_own")]
             cells = [f"`{name}`", _counts(row["default"]), _points(row["default_minus_pi0"]), _counts(row["views"]),
-                     _points(row["views_minus_pi0"]), own, target]  # fmt: skip
+                     _points(row["views_minus_pi0"]), *own, target]  # fmt: skip
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)

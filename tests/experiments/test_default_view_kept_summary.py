@@ -20,7 +20,10 @@ def final(default: int, views: int, vs_base: dict | None = None) -> dict:
 
 def record(seed: int, pi0: int, own: int, variant: int, views: int = 40) -> dict:
     within = {"default": {"mean": (variant - pi0) / 50, "low": -0.04, "high": 0.08}}
-    cell = {"final": final(variant, views, within), "vs_column": {"views": {"mean": (views - 44) / 104}}}
+    cell = {
+        "final": final(variant, views, within),
+        "vs_column": {"views": {"mean": (views - 44) / 104}, "dynamic": {"mean": 0.0}},
+    }
     return {"seed": seed, "column": "uniform_200x1", "base": final(pi0, 6), "own": final(own, 44),
             "variants": {"epochs=1": cell}}  # fmt: skip
 
@@ -36,6 +39,7 @@ def test_a_variants_default_view_loss_is_taken_over_seeds_and_checked_against_fi
     assert variant["default_minus_pi0"]["mean"] == pytest.approx(-0.02)  # −1, 0, −2 of 50
     assert variant["default_target"]["holds"] is True
     assert variant["views_minus_own"]["mean"] == pytest.approx(-4 / 104)  # what it costs over Θ
+    assert variant["dynamic_minus_own"]["mean"] == 0.0  # and under the moving camera (10 of 24 in each)
     assert "`epochs=1` | 26 / 27 / 25 | −2.0" in kept_summary.markdown(summary)
 
 
