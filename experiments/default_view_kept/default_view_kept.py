@@ -86,7 +86,7 @@ def main() -> None:
         varied = with_finetune(cfg, variant)
         policy = remake(varied)
         mine = final_records(varied, run, policy)
-        cell = {"finetune": varied.finetune.model_dump(exclude_none=True),
+        cell = {"finetune": varied.finetune.model_dump(exclude_none=True), "policy": run.relative(policy),
                 "final": res.final_summary(*mine, scenes=scenes, base=pi0).as_json(),
                 "vs_column": res.final_summary(*mine, scenes=scenes, base=own).as_json()["vs_base"]}  # fmt: skip
         record["variants"][variant] = cell

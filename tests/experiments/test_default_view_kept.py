@@ -68,6 +68,7 @@ def test_a_camera_plans_fine_tune_is_re_made_the_same_way(tiny_run, tmp_path, mo
     assert record["cameras"] == {"kind": "uniform", "demos": 2, "views_per_demo": 1, "seed": TINY.get("seed", 0)}
     (cell,) = record["variants"].values()
     assert cell["finetune"]["steps"] == 2 and cell["vs_column"]["views"]["clusters"] == 2
+    assert (run_dir / cell["policy"] / "policy.json").is_file()  # the variant's fine-tune, named in the run
     made = done_work(run_dir) - before
     assert sum(n for (kind, _), n in made.items() if kind == "finetune") == 2  # the arm's own and the variant
     assert sum(n for (kind, _), n in made.items() if kind == "render") == 1  # one rendering, shared by both
