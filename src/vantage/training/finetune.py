@@ -170,8 +170,11 @@ def finetune(
             )
             after = mean_loss(policy, check_batches)
             # a camera-aware fine-tune of a blind π0 reads other inputs than π0: its own config and spec
-            widened = {"config": policy.config.model_dump(mode="json"), "spec": policy.spec.as_dict()}
-            widened = widened if settings.camera != "none" else {}
+            widened = (
+                {"config": policy.config.model_dump(mode="json"), "spec": policy.spec.as_dict()}
+                if settings.camera != "none"
+                else {}
+            )
             ratio = after / before if before > 0 else math.inf
             meta = {
                 **{k: meta0[k] for k in ("family", "preset", "config", "spec")},
