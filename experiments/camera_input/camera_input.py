@@ -7,11 +7,16 @@ run's folder: its final cameras, rollouts and held-out scenes, so every pair of 
 scene. The calibration sweep evaluates each policy over the final views again with the camera placed off
 its nominal pose by Gaussian noise of each ``--noise-deg`` (the policy is told the nominal pose);
 ``--randomized-scenery`` once more in randomized scenery (the arena's textures and lights drawn per rollout).
+``--told-default`` evaluates each camera-aware policy once more with its camera input held at the default
+camera's pose at every view (the images still drawn from the true one): whether, and how much, it acts on
+the map; a camera-blind policy would score the same as it does told the truth. Every cell records the
+policy's reliance on its image and camera (:mod:`vantage.training.reliance`): an image reliance of 0 is a
+dead image encoder, a policy acting on the robot's state alone.
 
     .venv/bin/python experiments/camera_input/camera_input.py --config experiments/camera_input/lift_act.yaml \\
         --out runs/camera_input --arm views:77.14,-30;-25.71,0;-77.14,-30;25.71,0 --arm uniform:200x1 \\
         --arm peer:200x1 --camera none --camera plucker [--noise-deg 1 --noise-deg 2 --noise-deg 5] \
-        [--randomized-scenery]
+        [--randomized-scenery] [--told-default]
 
 An arm is ``views:H,V;H,V;…`` (each view's first ``demos.per_view`` demos, as a run's Dθ) or
 ``KIND:DEMOSxVIEWS`` (a camera plan, as ``vantage render --cameras`` draws it with the run's seed); a plan
@@ -23,10 +28,15 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "camera_plans"))
 from camera_plans import final_records, parse_arm
+from vantage.cameras import CAMERA_KEY, pose_vector
 from vantage.data.render import render_with_cameras
 from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, evaluate
 from vantage.evaluation.scenes import PlacementNoise
@@ -37,8 +47,10 @@ from vantage.pipeline.config import RunConfig, load_config
 from vantage.pipeline.jobs import DemosJob, demos_key, render_view
 from vantage.pipeline.plan_columns import plan_data
 from vantage.sim.scenery import FIXED_SCENERY, Scenery
-from vantage.training import read_checkpoint, train
-from vantage.viewpoints import parse_views
+from vantage.sim.tasks import TASKS
+from vantage.training import load_policy, read_checkpoint, train
+from vantage.training.reliance import reliance_of
+from vantage.viewpoints import DEFAULT_VIEW, parse_views
 
 
 def arm_data(cfg: RunConfig, run: RunDir, arm: str) -> tuple[str, list[Path]]:
@@ -71,12 +83,55 @@ def trained_policy(cfg: RunConfig, run: RunDir, d0: str, files: list[Path], came
     return str(out)
 
 
-def stressed(cfg: RunConfig, run: RunDir, policy: str, noise_deg: float = 0.0, scenery: Scenery = FIXED_SCENERY
-             ) -> dict[str, int]:  # fmt: skip
-    """Success over the final views on the final scenes with the camera off its nominal pose by ``noise_deg``
-    and in ``scenery``'s looks, kept by key."""
+class _ToldPose:
+    """A camera-aware policy whose camera input is ``pose`` (7,) whatever camera drew the frame."""
+
+    def __init__(self, policy: Any, pose: np.ndarray) -> None:
+        self.policy, self.pose, self.spec = policy, pose, policy.spec
+
+    def reset(self, slots: int) -> None:
+        self.policy.reset(slots)
+
+    def reset_slot(self, slot: int) -> None:
+        self.policy.reset_slot(slot)
+
+    def act_batch(self, obs: dict[str, np.ndarray], slots: Any) -> np.ndarray:
+        held = np.broadcast_to(self.pose, obs[CAMERA_KEY].shape).astype(obs[CAMERA_KEY].dtype)
+        return self.policy.act_batch({**obs, CAMERA_KEY: held}, slots)
+
+
+@dataclass(frozen=True)
+class ToldDefaultCamera(CheckpointPolicy):
+    """A checkpoint told the task's default camera pose at every step (its images from the true camera)."""
+
+    task: str = "Lift"
+
+    def build(self, env: Any) -> Any:
+        pose = TASKS[self.task].rig.pose_for(DEFAULT_VIEW)
+        return _ToldPose(super().build(env), pose_vector(pose.pos, pose.quat_wxyz))
+
+    def describe(self) -> str:
+        return super().describe() + " told the default camera"
+
+
+def input_reliance(policy: str, d0: str, files: list[Path]) -> dict[str, float]:
+    """How much the policy's actions move when its image is another frame's (on D0's frames: 0 for a dead
+    image encoder), and its camera (on a plan arm's file, whose demos have cameras of their own)."""
+    loaded, _ = load_policy(policy)
+    out = {r.key: r.ratio for r in reliance_of(loaded, d0)}
+    if len(files) == 1 and CAMERA_KEY in loaded.spec.obs_keys:
+        out.update({r.key: r.ratio for r in reliance_of(loaded, files[0]) if r.key == CAMERA_KEY})
+    return out
+
+
+def stressed(cfg: RunConfig, run: RunDir, policy: str, noise_deg: float = 0.0, scenery: Scenery = FIXED_SCENERY,
+             told_default: bool = False) -> dict[str, int]:  # fmt: skip
+    """Success over the final views on the final scenes with the camera off its nominal pose by ``noise_deg``,
+    in ``scenery``'s looks, and (``told_default``) the policy told the default camera, kept by key."""
     rollouts, seed = cfg.evaluation.final_rollout_count(), cfg.evaluation.final_scene_seed()
     condition = {"noise_deg": noise_deg, "scenery": scenery.as_dict()}
+    if told_default:  # only then in the key: the other conditions keep the keys they were recorded under
+        condition["told"] = "default"
     path = run.evaluation(content_key("stressed", read_checkpoint(policy).key, condition, rollouts, seed))
     record = read_sealed_json(path)
     if record is None:
@@ -84,8 +139,9 @@ def stressed(cfg: RunConfig, run: RunDir, policy: str, noise_deg: float = 0.0, s
         protocol = EvaluationProtocol(cfg.task, rollouts=rollouts, seed=seed, scenes=cfg.evaluation.scenes,
                                       horizon=cfg.evaluation.horizon, image_size=cfg.image_size, noise=noise,
                                       scenery=scenery)  # fmt: skip
-        ev = evaluate(CheckpointPolicy(policy, cfg.policy.device), cfg.evaluation.final_view_list(), protocol,
-                      envs=cfg.evaluation.envs, progress=False)  # fmt: skip
+        source = (ToldDefaultCamera(policy, cfg.policy.device, task=cfg.task) if told_default
+                  else CheckpointPolicy(policy, cfg.policy.device))  # fmt: skip
+        ev = evaluate(source, cfg.evaluation.final_view_list(), protocol, envs=cfg.evaluation.envs, progress=False)
         counts = {"successes": sum(c.successes for c in ev.cameras), "trials": sum(c.trials for c in ev.cameras)}
         write_sealed_json(path, {**condition, **counts})
         record = read_sealed_json(path)
@@ -100,6 +156,8 @@ def main() -> None:
     parser.add_argument("--camera", action="append", required=True, help="none, plucker or pose (repeat)")
     parser.add_argument("--noise-deg", type=float, action="append", default=[], help="calibration error sweep")
     parser.add_argument("--randomized-scenery", action="store_true", help="also evaluate in randomized scenery")
+    parser.add_argument("--told-default", action="store_true", help="also evaluate camera-aware policies told the "
+                        "default camera at every view")  # fmt: skip
     parser.add_argument("--results", help="results file (default: experiments/camera_input/results_seed<S>.json)")
     args = parser.parse_args()
     cfg = load_config(args.config)
@@ -119,6 +177,9 @@ def main() -> None:
             cell = {"final": res.final_summary(*mine, scenes=scenes, base=blind).as_json(), "noise": noise}
             if args.randomized_scenery:
                 cell["randomized_scenery"] = stressed(cfg, run, policy, scenery=Scenery("randomized", cfg.seed))
+            cell["reliance"] = input_reliance(policy, d0, files)
+            if args.told_default and camera != "none":
+                cell["told_default"] = stressed(cfg, run, policy, told_default=True)
             if camera == "none":
                 blind = mine  # the camera-aware cells are paired with it (``final.vs_base``)
             cells[camera] = cell

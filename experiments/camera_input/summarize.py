@@ -8,6 +8,10 @@ so with two or more seeds the interval is Student's t over the seeds' difference
 seed's rollouts were drawn. The calibration sweep and randomized scenery are counts per seed, and their
 differences are taken the same way over seeds.
 
+A seed's arm where either policy ignores its image (its recorded ``reliance`` on the image under
+:data:`~vantage.training.reliance.IGNORED_BELOW`: a dead image encoder, a policy acting on the robot's state
+alone) compares nothing about the camera: it is listed as void and left out of the table and the targets.
+
 Targets (the camera-input issue): camera-aware at least 10 points above camera-blind over Θ on the same data
 with an interval excluding 0, and the best arm at 90% or more over Θ.
 
@@ -22,6 +26,7 @@ from pathlib import Path
 
 from vantage.fileio import write_json
 from vantage.intervals import over_repeats
+from vantage.training.reliance import IGNORED_BELOW
 
 HERE = Path(__file__).resolve().parent
 AWARE_GAIN_TARGET = 0.10
@@ -42,9 +47,32 @@ def conditions(cell: dict) -> dict[str, dict]:
     return out
 
 
+def blind_to_image(cell: dict) -> bool:
+    """Whether the policy's recorded reliance on its image says it ignores it (unrecorded: assumed not)."""
+    image = {k: v for k, v in cell.get("reliance", {}).items() if k != "camera_pose"}
+    return any(ratio < IGNORED_BELOW for ratio in image.values())
+
+
+def without_void(records: list[dict]) -> tuple[list[dict], list[dict]]:
+    """The records less their void arms (a policy in them ignores its image), and those arms named."""
+    kept, void = [], []
+    for record in records:
+        arms = {}
+        for arm, cells in record["arms"].items():
+            dead = [camera for camera, cell in cells.items() if blind_to_image(cell)]
+            if dead:
+                void.append({"family": record["family"], "seed": int(record["seed"]), "arm": arm, "dead": dead})
+            else:
+                arms[arm] = cells
+        kept.append({**record, "arms": arms})
+    return kept, void
+
+
 def summarize(records: list[dict]) -> dict:
-    """Family → arm → camera → condition: per-seed counts, mean rate; the aware cells' difference from blind."""
-    out: dict = {"families": {}}
+    """Family → arm → camera → condition: per-seed counts, mean rate; the aware cells' difference from blind;
+    the void arms (a policy's image encoder dead) listed apart and left out."""
+    records, void = without_void(records)
+    out: dict = {"families": {}, "void": void}
     by_family: dict[str, dict[int, dict]] = {}
     for record in records:
         by_family.setdefault(record["family"], {})[int(record["seed"])] = record
@@ -103,7 +131,13 @@ def targets(summary: dict) -> dict:
 def markdown(summary: dict) -> str:
     """One row per family, arm and camera: over Θ, moving, default, calibration errors, randomized; the gain."""
     lines = []
+    for v in summary.get("void", []):
+        dead = " and ".join(f"camera-{c}" for c in v["dead"])
+        lines += [f"void: {v['family']} seed {v['seed']} {v['arm']}: image encoder dead ({dead}: acting on the "
+                  "robot's state alone); left out", ""]  # fmt: skip
     for family, fam in summary["families"].items():
+        if not fam["arms"]:
+            continue
         header = "| arm | camera | over Θ | moving | default | calibration 1° / 2° / 5° | randomized | aware − blind |"
         lines += [f"**{family}** (seeds {', '.join(map(str, fam['seeds']))})", "", header, "|---" * 8 + "|"]
         for arm, cams in fam["arms"].items():

@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -43,3 +44,36 @@ def test_blind_and_aware_policies_on_each_arm(tmp_path, monkeypatch):
     assert sum(1 for kind, _ in before if kind == "train") == 4
     camera_input.main()  # again: every policy and evaluation found by key
     assert done_work(tmp_path / "run") == before
+
+
+def test_a_policy_told_the_default_camera_is_told_it_at_every_view(lift_view, tmp_path):
+    """The diagnostic of whether a camera-aware policy acts on its map: its camera input held at the default
+    camera's pose while the renderer draws the true view."""
+    from vantage.cameras import CAMERA_KEY
+    from vantage.evaluation import EvaluationProtocol, evaluate
+    from vantage.sim.tasks import get_task
+    from vantage.training import train
+    from vantage.viewpoints import DEFAULT_VIEW, Viewpoint
+
+    policy = train("bc", "tiny", [lift_view], tmp_path / "aware", overrides={"steps": 3, "camera": "plucker"},
+                   progress=False)  # fmt: skip
+    seen: list = []
+
+    class Spied(camera_input.ToldDefaultCamera):
+        def build(self, env):
+            told = super().build(env)
+            act_episodes = told.policy.act_episodes
+
+            def noting(obs, episodes):
+                seen.extend(obs[CAMERA_KEY])
+                return act_episodes(obs, episodes)
+
+            told.policy.act_episodes = noting
+            return told
+
+    result = evaluate(Spied(str(policy.path), task="Lift"), [Viewpoint(60, 20)],
+                      EvaluationProtocol("Lift", rollouts=1, horizon=3, image_size=48), progress=False)  # fmt: skip
+    assert result.cameras[0].trials == 1 and seen
+    default = get_task("Lift").rig.pose_for(DEFAULT_VIEW)
+    for pose in seen:  # the default camera's pose, though the renderer drew (60, 20)
+        np.testing.assert_allclose(pose, [*default.pos, *default.quat_wxyz], atol=1e-6)

@@ -51,3 +51,16 @@ def test_a_gain_meets_the_target_only_with_its_interval_above_zero():
     noisy = camera_summary.summarize([record("act", 0, 40, 80), record("act", 1, 60, 52)])  # +40, −8
     gain = noisy["targets"]["act"]["largest_gain"]
     assert gain["mean"] == pytest.approx(0.16) and gain["low"] < 0 and gain["met"] is False
+
+
+def test_an_arm_whose_policy_ignores_its_image_is_void_and_left_out():
+    dead = record("bc", 0, 54, 37)
+    dead["arms"]["views4"]["none"]["reliance"] = {"agentview_image": 0.0}
+    dead["arms"]["views4"]["plucker"]["reliance"] = {"agentview_image": 0.4, "camera_pose": 0.0}
+    live = record("bc", 1, 40, 50)
+    live["arms"]["views4"]["plucker"]["reliance"] = {"agentview_image": 0.3, "camera_pose": 0.0}  # camera unused
+    summary = camera_summary.summarize([dead, live])
+    assert summary["void"] == [{"family": "bc", "seed": 0, "arm": "views4", "dead": ["none"]}]
+    views = summary["families"]["bc"]["arms"]["views4"]["plucker"]["views"]
+    assert views["per_seed"].keys() == {1} and views["mean"] == pytest.approx(0.5)  # seed 1's only
+    assert "void: bc seed 0 views4: image encoder dead (camera-none:" in camera_summary.markdown(summary)

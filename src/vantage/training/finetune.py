@@ -45,6 +45,7 @@ from vantage.training.checkpoints import (
     write_checkpoint,
 )
 from vantage.training.loop import fit, policy_dataset, seed_everything
+from vantage.training.reliance import reliance_record
 from vantage.training.resume import resumable
 
 # a fine-tune whose held-out D0 loss ends above this multiple of π0's is reported as forgetting
@@ -194,6 +195,7 @@ def finetune(
                     "forgetting": bool(ratio > FORGETTING_RATIO),
                 },
                 **fitted,
+                "reliance": reliance_record(policy, paths[0]),
             }
             checkpoint = write_checkpoint(Path(out), policy, meta, curves=resume.curves)
         return checkpoint

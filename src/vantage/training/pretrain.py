@@ -23,6 +23,7 @@ from vantage.training.checkpoints import (
     write_checkpoint,
 )
 from vantage.training.loop import StartState, fit, seed_everything
+from vantage.training.reliance import reliance_record
 from vantage.training.resume import resumable
 
 
@@ -91,6 +92,7 @@ def train(
                 "base": None,
                 "key": key,
                 **fitted,
+                "reliance": reliance_record(policy, paths[0]),
             }
             if continuation is not None:
                 meta["continued_from"] = continuation.record
