@@ -203,3 +203,23 @@ def test_a_given_checkpoint_is_checked_against_its_digest(local_run, tmp_path) -
     with pytest.raises(VantageError, match="weights do not match the digest") as error:
         BaseJob(cfg, str(tmp_path / "run"), "unused-d0.hdf5").run()
     assert "\n" not in str(error.value)
+
+
+def test_a_given_pi0_that_ignores_its_image_is_warned_of(local_run, tmp_path, capsys) -> None:
+    """A π0 whose recorded reliance on its image is 0 (a dead encoder) is used, with one line saying so."""
+    import json
+
+    from vantage.pipeline.jobs import BaseJob
+
+    out, _ = local_run
+    pi0 = tmp_path / "pi0"
+    shutil.copytree(next((out / "policies").glob("pi0-*")), pi0)
+    cfg = config_from_dict({**TINY, "policy": {"checkpoint": str(pi0)}})
+    BaseJob(cfg, str(tmp_path / "run"), "unused-d0.hdf5").run()
+    assert "image encoder is dead" not in capsys.readouterr().err  # the tiny run's π0 sees
+    meta = json.loads((pi0 / "policy.json").read_text())
+    meta["reliance"]["agentview_image"]["ratio"] = 0.0  # what a dead encoder records
+    (pi0 / "policy.json").write_text(json.dumps(meta))
+    assert BaseJob(cfg, str(tmp_path / "run"), "unused-d0.hdf5").run() == str(pi0)
+    err = capsys.readouterr().err
+    assert "image encoder is dead" in err and err.count("\n") == 1

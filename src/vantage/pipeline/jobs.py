@@ -227,11 +227,11 @@ class BaseJob:
                     f"policy.checkpoint {cfg.policy.checkpoint}: its weights do not match the digest in its "
                     "policy.json (truncated or edited): restore the folder, or train π0 again with `vantage train`"
                 )
-            return str(ckpt.path)
+            return _warned_if_image_blind(str(ckpt.path))
         key = base_key(cfg)
         out = run.policy("pi0", key)
         if checkpoint_intact(out):
-            return str(out)
+            return _warned_if_image_blind(str(out))
         p = cfg.policy
         overrides = p.training_overrides()
         config = get_family(p.family).config(p.preset, overrides)
@@ -246,7 +246,20 @@ class BaseJob:
                     p.family, p.preset, [self.d0], out, seed=cfg.base_seed(), device=p.device, overrides=overrides,
                     progress=False,
                 )  # fmt: skip
-        return str(out)
+        return _warned_if_image_blind(str(out))
+
+
+def _warned_if_image_blind(pi0: str) -> str:
+    """``pi0``, after a line on stderr if its recorded reliance says it ignores its image (a dead encoder):
+    every fine-tune of the study would start from a policy that cannot see."""
+    import sys
+
+    from vantage.training import read_checkpoint
+    from vantage.training.reliance import image_blind_warning
+
+    if warning := image_blind_warning(read_checkpoint(pi0)):
+        print(warning, file=sys.stderr)
+    return pi0
 
 
 @dataclass(frozen=True)
