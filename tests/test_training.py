@@ -135,7 +135,9 @@ def test_cli_train_and_finetune(lift_default, lift_view, tmp_path):
     )  # fmt: skip
     assert broken.returncode == 0, broken.stderr
     warnings = [line for line in broken.stderr.splitlines() if line.startswith("warning:")]
-    assert len(warnings) == 1 and "forgetting the default view" in warnings[0]
+    assert any("forgetting the default view" in w for w in warnings)
+    # a learning rate of 1 also wrecks the image encoder here, and the fine-tune says that too, in a line
+    assert len(warnings) == 2 and any("image encoder is dead" in w for w in warnings)
     for args, needle in [
         (("train", "--policy", "gail", "--dataset", str(lift_default), "--out", str(tmp_path / "y")), "unknown policy"),
         (
