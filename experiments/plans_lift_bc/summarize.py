@@ -164,7 +164,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", default=str(ROOT / "benchmarks/results/plans_lift_bc"), help="seed<S>.json files")
     parser.add_argument("--reference", default="vr4")
-    parser.add_argument("--figure", default=str(ROOT / "docs/plans_over_seeds.png"), help="the picture's PNG path")
+    parser.add_argument("--figure", help="the picture's PNG path (default: docs/plans_over_seeds.png for the BC "
+                        "results, none for another folder, whose picture would otherwise replace BC's)")  # fmt: skip
     args = parser.parse_args()
     folder = Path(args.results)
     results = results_by_seed(folder)
@@ -174,7 +175,9 @@ def main() -> None:
     costs = {seed: merged(cost_of(r) for r in files) for seed, files in results.items()}
     summary = summarize(per_seed, args.reference, costs)
     write_json(folder / "summary.json", summary)
-    figure(summary, Path(args.figure))
+    default_folder = folder.resolve() == (ROOT / "benchmarks/results/plans_lift_bc").resolve()
+    if args.figure or default_folder:
+        figure(summary, Path(args.figure or ROOT / "docs/plans_over_seeds.png"))
     print(markdown(summary))
 
 
