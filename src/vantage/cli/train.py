@@ -74,10 +74,9 @@ def _report(verb: str, checkpoint) -> None:
             f"{meta['samples']} samples, loss {meta['first_loss']:.4f} -> {meta['final_loss']:.4f}"
             + (f", camera {meta['spec']['camera']}" if meta.get("spec", {}).get("camera") else "")
         )
-    from vantage.training.reliance import image_blind_warning
+    from vantage.training.reliance import warn_if_image_blind
 
-    if warning := image_blind_warning(checkpoint):
-        print(warning, file=sys.stderr)
+    warn_if_image_blind(checkpoint)
 
 
 def run_train(args: argparse.Namespace) -> int:

@@ -252,13 +252,10 @@ class BaseJob:
 def _warned_if_image_blind(pi0: str) -> str:
     """``pi0``, after a line on stderr if its recorded reliance says it ignores its image (a dead encoder):
     every fine-tune of the study would start from a policy that cannot see."""
-    import sys
-
     from vantage.training import read_checkpoint
-    from vantage.training.reliance import image_blind_warning
+    from vantage.training.reliance import warn_if_image_blind
 
-    if warning := image_blind_warning(read_checkpoint(pi0)):
-        print(warning, file=sys.stderr)
+    warn_if_image_blind(read_checkpoint(pi0))
     return pi0
 
 

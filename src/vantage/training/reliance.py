@@ -119,6 +119,14 @@ def reliance_record(policy: Policy, path: str | os.PathLike[str]) -> dict[str, d
         return {r.key: r.as_dict() for r in reliance_of(policy, path, CHECK_FRAMES)}
 
 
+def warn_if_image_blind(checkpoint: Checkpoint) -> None:
+    """Print :func:`image_blind_warning`'s line on stderr, if it has one."""
+    import sys
+
+    if warning := image_blind_warning(checkpoint):
+        print(warning, file=sys.stderr)
+
+
 def image_blind_warning(checkpoint: Checkpoint) -> str | None:
     """One line when a checkpoint's actions do not depend on its image (its visual encoder dead); None
     otherwise, or when it was not measured (checkpoints written before it was)."""
