@@ -21,6 +21,16 @@ def test_halving_keeps_the_better_half_each_sweep_and_picks_the_last_one_left() 
     assert result.successes == (0, 9, 0, 9, 0)
 
 
+def test_a_smaller_keep_share_drops_more_each_round_and_spends_under_half_of_fixed() -> None:
+    rates = [0.0] * 20 + [1.0]  # the last column is the best
+    result = successive_halving(21, views=2, draw=constant_draw(rates), max_sweeps=8, keep=0.45)
+    assert [len(kept) for kept in result.rounds] == [10, 5, 3, 2, 1]  # ceil(0.45 n) each round
+    assert result.pick == 20 and result.rollouts == 2 * (21 + 10 + 5 + 3 + 2)
+    assert result.rollouts <= fixed_allocation(21, 2 * 4, constant_draw(rates)).rollouts / 2  # today's 4 sweeps
+    halved = successive_halving(21, views=2, draw=constant_draw(rates), max_sweeps=8)
+    assert [len(kept) for kept in halved.rounds] == [11, 6, 3, 2, 1] and halved.rollouts > result.rollouts
+
+
 def test_halving_stops_at_its_cap_and_picks_the_best_observed_of_the_survivors() -> None:
     result = successive_halving(8, views=2, draw=constant_draw([0, 0, 0, 1, 0, 0, 1, 0]), max_sweeps=2)
     assert len(result.rounds) == 2 and result.rounds[-1] == (3,)

@@ -116,5 +116,8 @@ def test_allocations_replayed_on_a_landscape_pair_with_fixed_and_spend_what_they
     assert fixed["found_best_minus_fixed"] is None and fixed["agrees_with_fixed"] == 1.0
     diff = halving["found_best_minus_fixed"]
     assert diff["mean"] == pytest.approx(halving["found_best"] - fixed["found_best"]) and diff["clusters"] == 20
+    every = replay_allocations(rates, rollouts, ["halving-2x-keep0.45"], replays=2)
+    assert every["arms"]["halving-2x-keep0.45"]["rollouts"] == 26 * (21 + 10 + 5 + 3 + 2)  # under half of fixed's
+    assert every["arms"]["halving-2x-keep0.45"]["rollouts_share"] < 0.5
     with pytest.raises(SettingError, match="columns = 30: give 2 to 21"):
         replay_allocations(rates, rollouts, ["halving"], replays=20, columns=30)

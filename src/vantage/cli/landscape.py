@@ -39,8 +39,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "allocate", help="final-evaluation rollouts: successive halving against today's fixed design, replayed"
     )
     allocate.add_argument("landscapes", nargs="+", help="version-2 landscape files (counts per objective view)")
-    allocate.add_argument("--arms", default="fixed-half,halving,halving-2x,race", help="allocations besides fixed "
-                          "(default: %(default)s)")  # fmt: skip
+    allocate.add_argument("--arms", default="fixed-half,halving,halving-2x,halving-2x-keep0.45,race",
+                          help="allocations besides fixed (default: %(default)s)")  # fmt: skip
     allocate.add_argument("--replays", type=int, default=400, help="replays per landscape (default: %(default)s)")
     allocate.add_argument("--seed", type=int, default=0, help="seed of the replays' draws (default: %(default)s)")
     allocate.add_argument("--columns", help="columns per replay, comma-separated, each drawn at random from the "

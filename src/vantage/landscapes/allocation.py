@@ -8,6 +8,9 @@ so the allocations compared in one replay read the same rollouts. Arms:
 - ``fixed-half``: half of them for every column (the naive way to spend half);
 - ``halving``: successive halving in sweeps, capped at today's rollouts per view;
 - ``halving-2x``: the same, capped at twice today's (the finalists get more, the field still less);
+- ``halving-2x-keep0.45``: the same with 45% of the columns kept each round (rounded up), the largest
+  share that keeps 21 columns' budget under half of today's (21 → 10 → 5 → 3 → 2 → 1: 41 sweeps of 84),
+  chosen by that count alone, not by the replays' outcomes;
 - ``race``: sweeps until the Wilson intervals rule a column out, capped at today's rollouts.
 
 A decision is the pick: the column the allocation would report as best. It is scored against the
@@ -41,6 +44,7 @@ ARMS: dict[str, Callable[[int, int, Draw, int], Allocation]] = {
     "fixed-half": lambda c, v, draw, n: fixed_allocation(c, max(1, n // 2) * v, draw),
     "halving": lambda c, v, draw, n: successive_halving(c, v, draw, n),
     "halving-2x": lambda c, v, draw, n: successive_halving(c, v, draw, 2 * n),
+    "halving-2x-keep0.45": lambda c, v, draw, n: successive_halving(c, v, draw, 2 * n, keep=0.45),
     "race": lambda c, v, draw, n: race(c, v, draw, n),
 }
 
