@@ -8,7 +8,7 @@ settings:
   noise-deg: [1, 2, 5]
   randomized-scenery: true
   results: experiments/camera_input/results_seed0.json
-variants:   # ACT seed 0 is the default; act_seed1, act_seed2; bc (seed 0), bc_seed1, bc_seed2; bc_lr1e-4 (seed 0)
+variants:   # ACT seed 0 is the default; act_seed1, act_seed2; bc (seed 0), bc_seed1, bc_seed2; bc_lr1e-4 (seed 0), bc_lr1e-4_seed1, bc_lr1e-4_seed2
   act_seed1: {config: experiments/camera_input/lift_act_seed1.yaml, results: experiments/camera_input/results_seed1.json}
   act_seed2: {config: experiments/camera_input/lift_act_seed2.yaml, results: experiments/camera_input/results_seed2.json}
   bc:   # the same arms with BC cpu, the paper's family (its ray map joins the image before robomimic's encoder)
@@ -19,3 +19,5 @@ variants:   # ACT seed 0 is the default; act_seed1, act_seed2; bc (seed 0), bc_s
   bc_lr1e-4:   # BC at a tenth of the preset's learning rate, where its image encoder stays alive on several views
     config: experiments/camera_input/lift_bc_lr1e-4_seed0.yaml
     results: experiments/camera_input/results_bc_lr1e-4_seed0.json
+  bc_lr1e-4_seed1: {config: experiments/camera_input/lift_bc_lr1e-4_seed1.yaml, results: experiments/camera_input/results_bc_lr1e-4_seed1.json}
+  bc_lr1e-4_seed2: {config: experiments/camera_input/lift_bc_lr1e-4_seed2.yaml, results: experiments/camera_input/results_bc_lr1e-4_seed2.json}
