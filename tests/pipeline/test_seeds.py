@@ -3,7 +3,7 @@ summarized over seeds against a reference column."""
 
 import pytest
 
-from run_records import TINY
+from run_records import TINY, done_work, finals, observed
 from vantage.errors import VantageError
 from vantage.pipeline.config import config_from_dict
 from vantage.pipeline.jobs import base_key, finetune_key
@@ -65,6 +65,34 @@ def test_a_run_with_seeds_evaluates_every_column_on_the_same_scenes_and_summariz
     assert len(summary.columns[1].vs_reference_per_seed) == 2 and summary.columns[1].vs_reference is not None
     report = (tmp_path / "run" / "report" / "report.html").read_text()
     assert "<h3>Across seeds</h3>" in report
+
+
+@pytest.mark.e2e  # three tiny runs: make test-e2e and CI run it
+def test_a_run_with_seeds_stopped_in_its_second_seed_resumes_to_the_results_of_one_never_stopped(tmp_path, monkeypatch):
+    from vantage.pipeline import jobs
+
+    one_worker = {**TWO, "seeds": [0, 1], "execution": {"executor": "local", "workers": 1}}  # in-process: the patch
+    whole = run_pipeline(config_from_dict(one_worker), tmp_path / "whole", progress=False)
+    real, started = jobs.CandidateJob.run, []
+
+    def stops_in_seed_1(self):
+        if self.cfg.seed == 1:
+            started.append(self.views)
+            if len(started) == 2:  # seed 1's second fine-tune: its first is done and kept
+                raise KeyboardInterrupt
+        return real(self)
+
+    cfg, out = config_from_dict(one_worker), tmp_path / "stopped"
+    with monkeypatch.context() as patch:
+        patch.setattr(jobs.CandidateJob, "run", stops_in_seed_1)
+        with pytest.raises(KeyboardInterrupt):
+            run_pipeline(cfg, out, progress=False)
+    before = done_work(out)
+    assert sum(kind == "finetune" for kind, _ in before) >= 3  # seed 0's fine-tunes and seed 1's first
+    resumed = run_pipeline(cfg, out, resume=True, progress=False)
+    assert observed(resumed) == observed(whole) and finals(resumed) == finals(whole)
+    assert resumed.seeds == whole.seeds
+    assert all(count == 1 for count in done_work(out).values())  # nothing done twice across the stop
 
 
 def test_the_seeds_flag_overrides_the_config_and_a_bad_list_is_one_line(tmp_path, capsys) -> None:
