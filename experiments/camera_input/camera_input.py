@@ -164,7 +164,8 @@ def main() -> None:
     run = RunDir(args.out)
     d0 = DemosJob(cfg, str(run.root)).run()
     scenes = cfg.evaluation.scenes
-    record: dict = {"config": args.config, "seed": cfg.seed, "family": cfg.policy.family, "arms": {}}
+    record: dict = {"config": args.config, "seed": cfg.seed, "family": cfg.policy.family,
+                    "overrides": cfg.policy.training_overrides(), "arms": {}}  # fmt: skip
     out = Path(args.results or Path(__file__).parent / f"results_seed{cfg.seed}.json")
     for arm in args.arm:
         name, files = arm_data(cfg, run, arm)

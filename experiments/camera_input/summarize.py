@@ -1,8 +1,8 @@
 """The camera-input experiment over seeds: camera-aware minus camera-blind per family and arm, and the targets.
 
-Reads every results file of the experiment (``experiments/camera_input/results*.json``, one per family and
-training seed, each written by ``camera_input.py``) and writes a Markdown table and ``summary.json`` beside
-them. Within a seed the aware and the blind policy of an arm met the same scenes, so their difference is
+Reads every results file of the experiment (``experiments/camera_input/results*.json``, one per family, its
+training settings and training seed, each written by ``camera_input.py``) and writes a Markdown table and
+``summary.json`` beside them. Within a seed the aware and the blind policy of an arm met the same scenes, so their difference is
 paired there (``final.vs_base``, the interval of the rollouts' design); the seeds are independent repeats,
 so with two or more seeds the interval is Student's t over the seeds' differences, which holds however each
 seed's rollouts were drawn. The calibration sweep and randomized scenery are counts per seed, and their
@@ -26,6 +26,7 @@ from pathlib import Path
 
 from vantage.fileio import write_json
 from vantage.intervals import over_repeats
+from vantage.pipeline.config import load_config
 from vantage.training.reliance import IGNORED_BELOW
 
 HERE = Path(__file__).resolve().parent
@@ -53,6 +54,19 @@ def blind_to_image(cell: dict) -> bool:
     return any(ratio < IGNORED_BELOW for ratio in image.values())
 
 
+def policy_name(record: dict) -> str:
+    """The family, with the training settings its config changes from the preset (``bc (learning_rate 0.0001)``):
+    one seed's records of two settings are two policies, summarized apart. Read from the record's
+    ``overrides``, or for a record written before it kept them, from its config."""
+    overrides = record.get("overrides")
+    if overrides is None:
+        config = HERE.parents[1] / record.get("config", "")
+        overrides = load_config(config).policy.training_overrides() if config.is_file() else {}
+    changed = ", ".join(f"{key} {value:g}" if isinstance(value, float) else f"{key} {value}"
+                        for key, value in sorted(overrides.items()))  # fmt: skip
+    return f"{record['family']} ({changed})" if changed else record["family"]
+
+
 def without_void(records: list[dict]) -> tuple[list[dict], list[dict]]:
     """The records less their void arms (a policy in them ignores its image), and those arms named."""
     kept, void = [], []
@@ -61,7 +75,7 @@ def without_void(records: list[dict]) -> tuple[list[dict], list[dict]]:
         for arm, cells in record["arms"].items():
             dead = [camera for camera, cell in cells.items() if blind_to_image(cell)]
             if dead:
-                void.append({"family": record["family"], "seed": int(record["seed"]), "arm": arm, "dead": dead})
+                void.append({"family": policy_name(record), "seed": int(record["seed"]), "arm": arm, "dead": dead})
             else:
                 arms[arm] = cells
         kept.append({**record, "arms": arms})
@@ -75,7 +89,7 @@ def summarize(records: list[dict]) -> dict:
     out: dict = {"families": {}, "void": void}
     by_family: dict[str, dict[int, dict]] = {}
     for record in records:
-        by_family.setdefault(record["family"], {})[int(record["seed"])] = record
+        by_family.setdefault(policy_name(record), {})[int(record["seed"])] = record
     for family, seeds in sorted(by_family.items()):
         arms: dict = {}
         for arm in dict.fromkeys(a for r in seeds.values() for a in r["arms"]):

@@ -64,3 +64,13 @@ def test_an_arm_whose_policy_ignores_its_image_is_void_and_left_out():
     views = summary["families"]["bc"]["arms"]["views4"]["plucker"]["views"]
     assert views["per_seed"].keys() == {1} and views["mean"] == pytest.approx(0.5)  # seed 1's only
     assert "void: bc seed 0 views4: image encoder dead (camera-none:" in camera_summary.markdown(summary)
+
+
+def test_records_of_one_family_and_seed_at_other_training_settings_are_summarized_apart():
+    preset, slower = record("bc", 0, 54, 37), {**record("bc", 0, 29, 40), "overrides": {"learning_rate": 1e-4}}
+    summary = camera_summary.summarize([{**preset, "overrides": {}}, slower])
+    assert set(summary["families"]) == {"bc", "bc (learning_rate 0.0001)"}
+    assert summary["families"]["bc (learning_rate 0.0001)"]["arms"]["views4"]["none"]["views"]["mean"] == 0.29
+    assert summary["families"]["bc"]["arms"]["views4"]["none"]["views"]["mean"] == 0.54
+    older = camera_summary.summarize([record("bc", 0, 54, 37)])  # no overrides kept, no config file: the family
+    assert set(older["families"]) == {"bc"}
