@@ -3,10 +3,10 @@
 Reads every results file of the experiment (``experiments/camera_input/results*.json``, one per family, its
 training settings and training seed, each written by ``camera_input.py``) and writes a Markdown table and
 ``summary.json`` beside them. Within a seed the aware and the blind policy of an arm met the same scenes, so
-their difference is paired there (``final.vs_base``, the interval of the rollouts' design); the seeds are independent repeats,
-so with two or more seeds the interval is Student's t over the seeds' differences, which holds however each
-seed's rollouts were drawn. The calibration sweep and randomized scenery are counts per seed, and their
-differences are taken the same way over seeds.
+their difference is paired there (``final.vs_base``, the interval of the rollouts' design); the seeds are
+independent repeats, so with two or more seeds the interval is Student's t over the seeds' differences, which
+holds however each seed's rollouts were drawn. The calibration sweep and randomized scenery are counts per seed,
+and their differences are taken the same way over seeds.
 
 A seed's arm where either policy ignores its image (its recorded ``reliance`` on the image under
 :data:`~vantage.training.reliance.IGNORED_BELOW`: a dead image encoder, a policy acting on the robot's state
