@@ -38,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "camera_plans"))
 from camera_plans import final_records, parse_arm
 from vantage.cameras import CAMERA_KEY, pose_vector
 from vantage.data.render import render_with_cameras
-from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, evaluate
+from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, RewrittenObservations, evaluate
 from vantage.evaluation.scenes import PlacementNoise
 from vantage.fileio import read_sealed_json, write_json, write_sealed_json
 from vantage.pipeline import results as res
@@ -83,21 +83,13 @@ def trained_policy(cfg: RunConfig, run: RunDir, d0: str, files: list[Path], came
     return str(out)
 
 
-class _ToldPose:
-    """A camera-aware policy whose camera input is ``pose`` (7,) whatever camera drew the frame."""
+def held_camera(pose: np.ndarray):
+    """An observation rewrite: the camera input at ``pose`` (7,) whatever camera drew the frame."""
 
-    def __init__(self, policy: Any, pose: np.ndarray) -> None:
-        self.policy, self.pose, self.spec = policy, pose, policy.spec
+    def rewrite(obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        return {**obs, CAMERA_KEY: np.broadcast_to(pose, obs[CAMERA_KEY].shape).astype(obs[CAMERA_KEY].dtype)}
 
-    def reset(self, slots: int) -> None:
-        self.policy.reset(slots)
-
-    def reset_slot(self, slot: int) -> None:
-        self.policy.reset_slot(slot)
-
-    def act_batch(self, obs: dict[str, np.ndarray], slots: Any) -> np.ndarray:
-        held = np.broadcast_to(self.pose, obs[CAMERA_KEY].shape).astype(obs[CAMERA_KEY].dtype)
-        return self.policy.act_batch({**obs, CAMERA_KEY: held}, slots)
+    return rewrite
 
 
 @dataclass(frozen=True)
@@ -108,7 +100,7 @@ class ToldDefaultCamera(CheckpointPolicy):
 
     def build(self, env: Any) -> Any:
         pose = TASKS[self.task].rig.pose_for(DEFAULT_VIEW)
-        return _ToldPose(super().build(env), pose_vector(pose.pos, pose.quat_wxyz))
+        return RewrittenObservations(super().build(env), held_camera(pose_vector(pose.pos, pose.quat_wxyz)))
 
     def describe(self) -> str:
         return super().describe() + " told the default camera"

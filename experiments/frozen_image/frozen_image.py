@@ -22,7 +22,7 @@ from typing import Any
 import h5py
 import numpy as np
 
-from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, evaluate
+from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, RewrittenObservations, evaluate
 from vantage.fileio import read_sealed_json, write_json, write_sealed_json
 from vantage.intervals import over_views, paired_difference
 from vantage.pipeline.artifacts import content_key
@@ -30,24 +30,15 @@ from vantage.pipeline.config import RunConfig, load_config
 from vantage.training import read_checkpoint
 
 
-class _FrozenImage:
-    """A policy shown ``frame`` in place of its camera's image at every step (its state as it is)."""
+def frozen_image(key: str, frame: np.ndarray):
+    """An observation rewrite: the image ``key`` replaced by ``frame`` at every step (the state as it is)."""
 
-    def __init__(self, policy: Any, frame: np.ndarray) -> None:
-        self.policy, self.frame, self.spec = policy, frame, policy.spec
+    def rewrite(obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        if obs[key].shape[1:] != frame.shape:
+            raise SystemExit(f"frozen frame {frame.shape} against the camera's {obs[key].shape[1:]}")
+        return {**obs, key: np.broadcast_to(frame, obs[key].shape).astype(obs[key].dtype)}
 
-    def reset(self, slots: int) -> None:
-        self.policy.reset(slots)
-
-    def reset_slot(self, slot: int) -> None:
-        self.policy.reset_slot(slot)
-
-    def act_batch(self, obs: dict[str, np.ndarray], slots: Any) -> np.ndarray:
-        key = self.spec.image_key
-        if obs[key].shape[1:] != self.frame.shape:
-            raise SystemExit(f"frozen frame {self.frame.shape} against the camera's {obs[key].shape[1:]}")
-        frozen = np.broadcast_to(self.frame, obs[key].shape).astype(obs[key].dtype)
-        return self.policy.act_batch({**obs, key: frozen}, slots)
+    return rewrite
 
 
 @dataclass(frozen=True)
@@ -61,7 +52,7 @@ class FrozenImagePolicy(CheckpointPolicy):
         with h5py.File(self.data, "r") as f:
             first = sorted(f["data"], key=lambda name: int(name.split("_")[-1]))[0]
             frame = np.asarray(f["data"][first]["obs"][policy.spec.image_key][0])
-        return _FrozenImage(policy, frame)
+        return RewrittenObservations(policy, frozen_image(policy.spec.image_key, frame))
 
     def describe(self) -> str:
         return super().describe() + f" shown one frame of {Path(self.data).name}"

@@ -34,7 +34,7 @@ from vantage.evaluation.lockstep import ROLLOUTS_PER_SLOT, Rollout, RolloutResul
 from vantage.evaluation.protocol import EvaluationProtocol, Videos
 from vantage.evaluation.results import CameraResult, Evaluation
 from vantage.evaluation.scenes import EVAL_SEED_BASE, Camera, PlacementNoise, camera_identity, scene_seed
-from vantage.evaluation.sources import CheckpointPolicy, ExpertPolicy, PolicySource
+from vantage.evaluation.sources import CheckpointPolicy, ExpertPolicy, PolicySource, RewrittenObservations
 from vantage.evaluation.success import evaluate, success_from_demo_starts
 
 __all__ = [
@@ -48,6 +48,7 @@ __all__ = [
     "ExpertPolicy",
     "PlacementNoise",
     "PolicySource",
+    "RewrittenObservations",
     "Rollout",
     "RolloutResult",
     "Videos",

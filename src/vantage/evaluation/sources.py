@@ -3,8 +3,11 @@ each worker process builds its policy from once."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
+
+import numpy as np
 
 from vantage.errors import VantageError
 from vantage.sim.meshes import ROBOSUITE_PROFILE
@@ -70,3 +73,21 @@ class ExpertPolicy:
 
     def describe(self) -> str:
         return f"expert:{self.task}"
+
+
+class RewrittenObservations:
+    """A built policy that acts on its observations as ``rewrite`` changes them: what a diagnostic evaluation
+    shows a policy in place of the truth (its camera input held at one pose, its image frozen to one frame),
+    while the environment, the scenes and the rest of the observation stay as they are."""
+
+    def __init__(self, policy: Any, rewrite: Callable[[dict[str, np.ndarray]], dict[str, np.ndarray]]) -> None:
+        self.policy, self.rewrite, self.spec = policy, rewrite, policy.spec
+
+    def reset(self, slots: int) -> None:
+        self.policy.reset(slots)
+
+    def reset_slot(self, slot: int) -> None:
+        self.policy.reset_slot(slot)
+
+    def act_batch(self, obs: dict[str, np.ndarray], slots: Any) -> np.ndarray:
+        return self.policy.act_batch(self.rewrite(obs), slots)
