@@ -22,9 +22,10 @@ from typing import Any
 import h5py
 import numpy as np
 
+from vantage.data.hdf5 import demo_names
 from vantage.evaluation import CheckpointPolicy, EvaluationProtocol, RewrittenObservations, evaluate
 from vantage.fileio import read_sealed_json, write_json, write_sealed_json
-from vantage.intervals import over_views, paired_difference
+from vantage.intervals import over_views, paired_difference, rollout_outcomes
 from vantage.pipeline.artifacts import content_key
 from vantage.pipeline.config import RunConfig, load_config
 from vantage.training import read_checkpoint
@@ -50,20 +51,18 @@ class FrozenImagePolicy(CheckpointPolicy):
     def build(self, env: Any) -> Any:
         policy = super().build(env)
         with h5py.File(self.data, "r") as f:
-            first = sorted(f["data"], key=lambda name: int(name.split("_")[-1]))[0]
-            frame = np.asarray(f["data"][first]["obs"][policy.spec.image_key][0])
+            frame = np.asarray(f["data"][demo_names(f)[0]]["obs"][policy.spec.image_key][0])
         return RewrittenObservations(policy, frozen_image(policy.spec.image_key, frame))
 
     def describe(self) -> str:
         return super().describe() + f" shown one frame of {Path(self.data).name}"
 
 
-def outcomes(record: dict) -> dict[int, dict[int, float]]:
-    """An evaluation's rollouts as camera → {rollout: success}."""
-    out: dict[int, dict[int, float]] = {}
-    for r in record["rollouts"]:
-        out.setdefault(int(r["camera"]), {})[int(r["rollout"])] = float(bool(r["success"]))
-    return out
+def counted(outcomes: dict[int, dict[int, float]], scenes: str) -> dict:
+    """Successes and trials over Θ with the interval of the scene design."""
+    successes = int(sum(sum(rollouts.values()) for rollouts in outcomes.values()))
+    trials = sum(len(rollouts) for rollouts in outcomes.values())
+    return {"successes": successes, "trials": trials, "interval": over_views(outcomes, scenes).as_dict()}
 
 
 def evaluation(cfg: RunConfig, checkpoint: str, data: str | None, out: Path) -> dict:
@@ -96,21 +95,15 @@ def main() -> None:
     scenes = cfg.evaluation.scenes
     rows = []
     for checkpoint in args.checkpoint:
-        seen, frozen = (outcomes(evaluation(cfg, checkpoint, d, out)) for d in (None, args.data))
-        counts = {name: (int(sum(sum(v.values()) for v in o.values())), sum(len(v) for v in o.values()))
-                  for name, o in (("as_is", seen), ("frozen", frozen))}  # fmt: skip
-        rows.append({
-            "checkpoint": checkpoint,
-            "as_is": {"successes": counts["as_is"][0], "trials": counts["as_is"][1],
-                      "interval": over_views(seen, scenes).as_dict()},
-            "frozen": {"successes": counts["frozen"][0], "trials": counts["frozen"][1],
-                       "interval": over_views(frozen, scenes).as_dict()},
-            "frozen_minus_as_is": paired_difference(frozen, seen, scenes).as_dict(),
-        })  # fmt: skip
-        d = rows[-1]["frozen_minus_as_is"]
-        print(f"{checkpoint}: over Θ {counts['as_is'][0]}/{counts['as_is'][1]} as it is, "
-              f"{counts['frozen'][0]}/{counts['frozen'][1]} with its image frozen "
-              f"({100 * d['mean']:+.1f} [{100 * d['low']:+.1f}, {100 * d['high']:+.1f}] points)")  # fmt: skip
+        seen, frozen = (rollout_outcomes(evaluation(cfg, checkpoint, d, out)["rollouts"]) for d in (None, args.data))
+        row = {"checkpoint": checkpoint, "as_is": counted(seen, scenes), "frozen": counted(frozen, scenes),
+               "frozen_minus_as_is": paired_difference(frozen, seen, scenes).as_dict()}  # fmt: skip
+        rows.append(row)
+        (a, f), d = (row[k] for k in ("as_is", "frozen")), row["frozen_minus_as_is"]
+        print(
+            f"{checkpoint}: over Θ {a['successes']}/{a['trials']} as it is, {f['successes']}/{f['trials']} with "
+            f"its image frozen ({100 * d['mean']:+.1f} [{100 * d['low']:+.1f}, {100 * d['high']:+.1f}] points)"
+        )
     write_json(Path(args.json), {"config": args.config, "data": Path(args.data).name, "checkpoints": rows})
 
 

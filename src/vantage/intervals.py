@@ -201,6 +201,15 @@ def over_repeats(values: Sequence[float]) -> Interval:
                     _two_sided_p(mean, stderr, len(values) - 1))  # fmt: skip
 
 
+def rollout_outcomes(rollouts: Iterable[Mapping[str, Any]]) -> dict[Any, dict[int, float]]:
+    """An evaluation's per-rollout records (each with its ``camera``, ``rollout`` and ``success``) as camera →
+    {rollout: outcome}."""
+    out: dict[Any, dict[int, float]] = {}
+    for record in rollouts:
+        out.setdefault(record["camera"], {})[int(record["rollout"])] = float(bool(record["success"]))
+    return out
+
+
 def outcomes_of(records: Iterable[Mapping[str, Any]]) -> dict[Any, dict[int, float]]:
     """Per-camera evaluation records (each with its ``rollouts`` list) as camera → {rollout: outcome}.
 

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vantage.intervals import Interval, SceneDesign, over_views
+from vantage.intervals import Interval, SceneDesign, over_views, rollout_outcomes
 
 if TYPE_CHECKING:
     pass
@@ -48,10 +48,7 @@ class Evaluation:
 
     def interval(self) -> Interval:
         """The mean with the standard error and 95% interval of its scene design (:mod:`vantage.intervals`)."""
-        outcomes: dict[int, dict[int, float]] = {}
-        for record in self.rollouts:
-            outcomes.setdefault(record["camera"], {})[int(record["rollout"])] = float(bool(record["success"]))
-        return over_views(outcomes, self.scenes)
+        return over_views(rollout_outcomes(self.rollouts), self.scenes)
 
     @property
     def stderr(self) -> float:
