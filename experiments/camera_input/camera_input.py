@@ -7,10 +7,11 @@ run's folder: its final cameras, rollouts and held-out scenes, so every pair of 
 scene. The calibration sweep evaluates each policy over the final views again with the camera placed off
 its nominal pose by Gaussian noise of each ``--noise-deg`` (the policy is told the nominal pose);
 ``--randomized-scenery`` once more in randomized scenery (the arena's textures and lights drawn per rollout).
-``--told-default`` evaluates each camera-aware policy once more with its camera input held at the default
-camera's pose at every view (the images still drawn from the true one): whether, and how much, it acts on
-the map; a camera-blind policy would score the same as it does told the truth. Every cell records the
-policy's reliance on its image and camera (:mod:`vantage.training.reliance`): an image reliance of 0 is a
+Each later arm's camera-blind cell is also paired with the first arm's (``vs_first_arm``: the data's effect on
+a blind policy, scene for scene). ``--told-default`` evaluates each camera-aware policy once more with its camera
+input held at the default camera's pose at every view (the images still drawn from the true one): whether, and
+how much, it acts on the map; a camera-blind policy would score the same as it does told the truth. Every cell
+records the policy's reliance on its image and camera (:mod:`vantage.training.reliance`): an image reliance of 0 is a
 dead image encoder, a policy acting on the robot's state alone.
 
     .venv/bin/python experiments/camera_input/camera_input.py --config experiments/camera_input/lift_act.yaml \\
@@ -159,6 +160,7 @@ def main() -> None:
     record: dict = {"config": args.config, "seed": cfg.seed, "family": cfg.policy.family,
                     "overrides": cfg.policy.training_overrides(), "arms": {}}  # fmt: skip
     out = Path(args.results or Path(__file__).parent / f"results_seed{cfg.seed}.json")
+    first_blind = None  # the first arm's camera-blind records: each later arm's blind cell is paired with them
     for arm in args.arm:
         name, files = arm_data(cfg, run, arm)
         cells: dict = {}
@@ -175,6 +177,11 @@ def main() -> None:
                 cell["told_default"] = stressed(cfg, run, policy, told_default=True)
             if camera == "none":
                 blind = mine  # the camera-aware cells are paired with it (``final.vs_base``)
+                if first_blind is None:
+                    first_blind = mine
+                else:  # the data's effect on a blind policy: this arm minus the first, scene for scene
+                    paired = res.final_summary(*mine, scenes=scenes, base=first_blind)
+                    cell["vs_first_arm"] = paired.as_json()["vs_base"]
             cells[camera] = cell
             views = cell["final"]["views"]
             print(f"{name} camera={camera}: over Θ {views['successes']}/{views['trials']}")

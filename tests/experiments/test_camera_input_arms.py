@@ -38,6 +38,10 @@ def test_blind_and_aware_policies_on_each_arm(tmp_path, monkeypatch):
         assert cells["none"]["final"]["vs_base"] is None
         assert cells["plucker"]["noise"]["5"]["trials"] == 2
         assert cells["none"]["randomized_scenery"]["trials"] == 2
+    assert "vs_first_arm" not in record["arms"]["views1"]["none"]
+    later = record["arms"]["uniform_2x1_randomized"]
+    assert later["none"]["vs_first_arm"]["views"]["clusters"] == 2  # the plan arm's blind policy minus the first's
+    assert "vs_first_arm" not in later["plucker"]
     (rendered,) = (tmp_path / "run").glob("data/*/cameras_*.hdf5")  # the plan arm's, in randomized scenery
     assert info(rendered).scenery == {"kind": "randomized", "seed": TINY.get("seed", 0)}
     before = done_work(tmp_path / "run")
