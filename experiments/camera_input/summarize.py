@@ -6,7 +6,9 @@ training settings and training seed, each written by ``camera_input.py``) and wr
 their difference is paired there (``final.vs_base``, the interval of the rollouts' design); the seeds are
 independent repeats, so with two or more seeds the interval is Student's t over the seeds' differences, which
 holds however each seed's rollouts were drawn. The calibration sweep and randomized scenery are counts per seed,
-and their differences are taken the same way over seeds.
+and their differences are taken the same way over seeds. Each later arm's camera-blind row also carries its
+difference from the first arm's camera-blind policy of the same seed (``minus_first_arm``: what the data alone
+does for a blind policy; one seed: the pairing ``camera_input.py`` recorded as ``vs_first_arm``).
 
 A seed's arm where either policy ignores its image (its recorded ``reliance`` on the image under
 :data:`~vantage.training.reliance.IGNORED_BELOW`: a dead image encoder, a policy acting on the robot's state
@@ -68,7 +70,8 @@ def policy_name(record: dict) -> str:
 
 
 def without_void(records: list[dict]) -> tuple[list[dict], list[dict]]:
-    """The records less their void arms (a policy in them ignores its image), and those arms named."""
+    """The records less their void arms (a policy in them ignores its image), and those arms named; each keeps
+    the name of its first arm, the one its later arms' blind cells were paired with."""
     kept, void = [], []
     for record in records:
         arms = {}
@@ -78,7 +81,7 @@ def without_void(records: list[dict]) -> tuple[list[dict], list[dict]]:
                 void.append({"family": policy_name(record), "seed": int(record["seed"]), "arm": arm, "dead": dead})
             else:
                 arms[arm] = cells
-        kept.append({**record, "arms": arms})
+        kept.append({**record, "arms": arms, "first_arm": next(iter(record["arms"]), None)})
     return kept, void
 
 
@@ -111,14 +114,28 @@ def _camera_summary(runs: dict[int, dict], seeds: dict[int, dict], arm: str, cam
         if camera != "none":
             blind = {s: conditions(seeds[s]["arms"][arm]["none"]).get(condition) for s in cells
                      if "none" in seeds[s]["arms"][arm]}  # fmt: skip
-            diffs = [rate(cells[s]) - rate(b) for s, b in blind.items() if b is not None]
-            if len(diffs) > 1:
-                entry["minus_blind"] = over_repeats(diffs).as_dict()
-            elif diffs:  # one seed: the paired interval of its rollouts, where the experiment recorded it
-                within = (runs[next(iter(blind))]["final"].get("vs_base") or {}).get(condition)
-                entry["minus_blind"] = within if within else {"mean": diffs[0]}
+            paired = (runs[next(iter(blind))]["final"].get("vs_base") or {}).get(condition) if blind else None
+            if (minus := _minus(cells, blind, paired)) is not None:
+                entry["minus_blind"] = minus
+        else:  # the data's effect on a blind policy: this arm minus the seed's first arm
+            first = {s: conditions(seeds[s]["arms"][f]["none"]).get(condition) for s in cells
+                     if (f := seeds[s]["first_arm"]) != arm and "none" in seeds[s]["arms"].get(f, {})}  # fmt: skip
+            paired = (runs[next(iter(first))].get("vs_first_arm") or {}).get(condition) if first else None
+            if (minus := _minus(cells, first, paired)) is not None:
+                entry["minus_first_arm"] = minus
         rows[condition] = entry
     return rows
+
+
+def _minus(cells: dict[int, dict], bases: dict[int, dict | None], paired: dict | None) -> dict | None:
+    """``cells`` minus ``bases``, seed by seed: Student's t over two or more seeds; with one, the paired interval
+    of its rollouts where the experiment recorded it (``paired``), else the bare difference."""
+    diffs = [rate(cells[s]) - rate(b) for s, b in bases.items() if b is not None]
+    if len(diffs) > 1:
+        return over_repeats(diffs).as_dict()
+    if diffs:
+        return paired if paired else {"mean": diffs[0]}
+    return None
 
 
 def targets(summary: dict) -> dict:
@@ -152,15 +169,18 @@ def markdown(summary: dict) -> str:
     for family, fam in summary["families"].items():
         if not fam["arms"]:
             continue
-        header = "| arm | camera | over Θ | moving | default | calibration 1° / 2° / 5° | randomized | aware − blind |"
-        lines += [f"**{family}** (seeds {', '.join(map(str, fam['seeds']))})", "", header, "|---" * 8 + "|"]
+        header = ("| arm | camera | over Θ | moving | default | calibration 1° / 2° / 5° | randomized | aware − blind "
+                  "| blind − the first arm's blind |")  # fmt: skip
+        lines += [f"**{family}** (seeds {', '.join(map(str, fam['seeds']))})", "", header, "|---" * 9 + "|"]
         for arm, cams in fam["arms"].items():
             for cam, rows in cams.items():
                 noise = " / ".join(_pct(rows.get(f"noise_{d}")) for d in ("1", "2", "5"))
                 gain = _difference(rows["views"].get("minus_blind"))
+                data = _difference(rows["views"].get("minus_first_arm"))
                 cells = [_pct(rows.get(k)) for k in ("views", "dynamic", "default")]
                 lines.append(
-                    f"| {arm} | {cam} | {' | '.join(cells)} | {noise} | {_pct(rows.get('randomized'))} | {gain} |"
+                    f"| {arm} | {cam} | {' | '.join(cells)} | {noise} | {_pct(rows.get('randomized'))} | {gain} "
+                    f"| {data} |"
                 )
         lines.append("")
     return "\n".join(lines)

@@ -74,3 +74,24 @@ def test_records_of_one_family_and_seed_at_other_training_settings_are_summarize
     assert summary["families"]["bc"]["arms"]["views4"]["none"]["views"]["mean"] == 0.54
     older = camera_summary.summarize([record("bc", 0, 54, 37)])  # no overrides kept, no config file: the family
     assert set(older["families"]) == {"bc"}
+
+
+def test_a_later_arms_blind_policy_is_compared_with_the_first_arms_over_seeds():
+    def two_arms(seed: int, first: int, later: int) -> dict:
+        out = record("bc", seed, first, first + 1)
+        out["arms"]["uniform_200x1"] = record("bc", seed, later, later - 7)["arms"]["views4"]
+        out["arms"]["uniform_200x1"]["none"]["vs_first_arm"] = {"views": {"mean": 0.22, "low": 0.1, "high": 0.34}}
+        return out
+
+    one = camera_summary.summarize([two_arms(0, 29, 52)])["families"]["bc"]["arms"]
+    assert one["uniform_200x1"]["none"]["views"]["minus_first_arm"]["low"] == 0.1  # one seed: the recorded pairing
+    assert "minus_first_arm" not in one["views4"]["none"]["views"]  # the first arm has nothing to differ from
+    assert "minus_first_arm" not in one["uniform_200x1"]["plucker"]["views"]
+    over = camera_summary.summarize([two_arms(0, 29, 52), two_arms(1, 30, 47)])["families"]["bc"]["arms"]
+    data = over["uniform_200x1"]["none"]["views"]["minus_first_arm"]
+    assert data["mean"] == pytest.approx(0.20) and data["clusters"] == 2  # +23 and +17 points, t over the seeds
+    void = two_arms(0, 29, 52)
+    void["arms"]["views4"]["none"]["reliance"] = {"agentview_image": 0.0}  # the first arm void: nothing to pair
+    left = camera_summary.summarize([void])["families"]["bc"]["arms"]
+    assert "minus_first_arm" not in left["uniform_200x1"]["none"]["views"]
+    assert "+22.0 [+10.0, +34.0]" in camera_summary.markdown(camera_summary.summarize([two_arms(0, 29, 52)]))
