@@ -180,8 +180,7 @@ def main() -> None:
                 if first_blind is None:
                     first_blind = mine
                 else:  # the data's effect on a blind policy: this arm minus the first, scene for scene
-                    paired = res.final_summary(*mine, scenes=scenes, base=first_blind)
-                    cell["vs_first_arm"] = paired.as_json()["vs_base"]
+                    cell["vs_first_arm"] = res.paired_differences(mine, first_blind, scenes).as_json()
             cells[camera] = cell
             views = cell["final"]["views"]
             print(f"{name} camera={camera}: over Θ {views['successes']}/{views['trials']}")

@@ -83,6 +83,18 @@ def difference(
 FinalRecords = tuple[dict[str, Any], Sequence[dict[str, Any]], Sequence[dict[str, Any]]]  # default, views, paths
 
 
+def paired_differences(
+    records: FinalRecords, base: FinalRecords, scenes: SceneDesign = "per_view"
+) -> PairedDifferences:
+    """One policy's final records minus another's, row by row (default view, final views, moving paths), paired
+    on the same cameras, rollouts and scenes."""
+    return PairedDifferences(
+        default=difference([records[0]], [base[0]], scenes),
+        views=difference(records[1], base[1], scenes),
+        dynamic=difference(records[2], base[2], scenes),
+    )
+
+
 def final_summary(
     default: dict[str, Any],
     views: Sequence[dict[str, Any]],
@@ -92,13 +104,7 @@ def final_summary(
 ) -> FinalSummary:
     """A policy's final evaluation from per-camera evaluation records (default view, final views, moving
     paths), with its paired differences against π0's records ``base`` when given."""
-    vs_base = None
-    if base is not None:
-        vs_base = PairedDifferences(
-            default=difference([default], [base[0]], scenes),
-            views=difference(views, base[1], scenes),
-            dynamic=difference(paths, base[2], scenes),
-        )
+    vs_base = None if base is None else paired_differences((default, views, paths), base, scenes)
     return FinalSummary(
         default=cell([default], scenes),
         views=cell(views, scenes),
